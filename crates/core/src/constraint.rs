@@ -1,0 +1,309 @@
+//! Fixed cell volumes as a hard constraint.
+//!
+//! Method: after every unconstrained step the positions are projected back onto the
+//! constraint manifold {V_i = 1} by Newton's method along the constraint normals,
+//! r ← r + Jᵀμ with (J Jᵀ) μ = 1 − V, where J = ∂V/∂r is the sparse volume
+//! Jacobian. J Jᵀ is symmetric positive definite and couples only neighbouring
+//! cells; it is solved matrix-free by conjugate gradients with a Jacobi
+//! preconditioner. To first order in dt this is the constrained gradient flow
+//! ṙ = F − Jᵀλ with the Lagrange multipliers λ (cell pressures) that keep J ṙ = 0.
+//! Per step one or two Newton iterations of a few CG iterations each suffice, every
+//! CG iteration costing two sweeps over the cells; a step whose volumes are already
+//! within tolerance costs one volume evaluation and nothing more.
+//!
+//! The same machinery gives the constrained force (the force with the pressure
+//! forces included), which is what "force-free" means for a tissue of fixed volumes.
+
+use crate::energy::Gradient;
+use crate::geometry::{CellPoints, cell_volume_grad};
+use crate::{Tissue, V3};
+
+/// Settings of the volume projection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VolumeConstraint {
+    /// Target volume of every cell (1 in reduced units).
+    pub target: f64,
+    /// Newton stops once max |V − target| is below this.
+    pub tolerance: f64,
+    pub max_newton: usize,
+    pub max_cg: usize,
+    /// Basal vertices keep their z (the pinned basal plane).
+    pub pinned_basal: bool,
+}
+
+impl Default for VolumeConstraint {
+    fn default() -> Self {
+        Self {
+            target: 1.0,
+            tolerance: 1e-10,
+            max_newton: 30,
+            max_cg: 1000,
+            pinned_basal: false,
+        }
+    }
+}
+
+/// The projection could not restore the volumes.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConstraintError {
+    #[error(
+        "volume projection did not converge: cell {cell} has |V − 1| = {error:e} after {iterations} Newton iterations"
+    )]
+    NotConverged {
+        cell: usize,
+        error: f64,
+        iterations: usize,
+    },
+    #[error("cell {cell} has a non-finite volume")]
+    NonFinite { cell: usize },
+}
+
+/// What one projection did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ProjectionStats {
+    pub newton_iterations: usize,
+    pub cg_iterations: usize,
+    /// max |V − target| after the projection.
+    pub max_error: f64,
+}
+
+/// Volumes and per-cell volume gradients, stored in ring order
+/// (`offsets[c]..offsets[c+1]` indexes cell c's vertices).
+#[derive(Clone, Debug, Default)]
+pub struct VolumeJacobian {
+    pub volumes: Vec<f64>,
+    offsets: Vec<usize>,
+    vertices: Vec<u32>,
+    apical: Vec<V3>,
+    basal: Vec<V3>,
+}
+
+impl VolumeJacobian {
+    /// Recomputes volumes and gradients for the tissue's current positions.
+    pub fn compute(&mut self, t: &Tissue, pinned_basal: bool) {
+        self.volumes.clear();
+        self.offsets.clear();
+        self.vertices.clear();
+        self.apical.clear();
+        self.basal.clear();
+        let mut pts = CellPoints::new();
+        self.offsets.push(0);
+        for c in 0..t.n_cells() {
+            pts.load(t, c);
+            let start = self.apical.len();
+            let n = pts.apical.len();
+            self.apical.resize(start + n, V3::zeros());
+            self.basal.resize(start + n, V3::zeros());
+            let v = cell_volume_grad(
+                &pts.apical,
+                &pts.basal,
+                &mut self.apical[start..],
+                &mut self.basal[start..],
+            );
+            if pinned_basal {
+                for g in &mut self.basal[start..] {
+                    g.z = 0.0;
+                }
+            }
+            self.volumes.push(v);
+            self.vertices.extend_from_slice(&t.cells[c]);
+            self.offsets.push(start + n);
+        }
+    }
+
+    fn n_cells(&self) -> usize {
+        self.volumes.len()
+    }
+
+    /// out = Jᵀ μ = Σ_c μ_c ∇V_c (overwrites `out`).
+    pub fn transpose_into(&self, mu: &[f64], out: &mut Gradient) {
+        for g in out.iter_mut() {
+            *g = V3::zeros();
+        }
+        for c in 0..self.n_cells() {
+            let m = mu[c];
+            for k in self.offsets[c]..self.offsets[c + 1] {
+                let v = self.vertices[k] as usize;
+                out.apical[v] += m * self.apical[k];
+                out.basal[v] += m * self.basal[k];
+            }
+        }
+    }
+
+    /// out = J x.
+    fn apply(&self, x: &Gradient, out: &mut [f64]) {
+        for (c, o) in out.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for k in self.offsets[c]..self.offsets[c + 1] {
+                let v = self.vertices[k] as usize;
+                s += self.apical[k].dot(&x.apical[v]) + self.basal[k].dot(&x.basal[v]);
+            }
+            *o = s;
+        }
+    }
+
+    /// Diagonal of J Jᵀ: |∇V_c|².
+    fn diagonal(&self) -> Vec<f64> {
+        (0..self.n_cells())
+            .map(|c| {
+                (self.offsets[c]..self.offsets[c + 1])
+                    .map(|k| self.apical[k].norm_squared() + self.basal[k].norm_squared())
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// Solves (J Jᵀ) μ = rhs by preconditioned conjugate gradients to a relative
+    /// residual of `rel_tol`; returns the number of iterations.
+    pub fn solve(
+        &self,
+        rhs: &[f64],
+        mu: &mut [f64],
+        rel_tol: f64,
+        max_iter: usize,
+        nv: usize,
+    ) -> usize {
+        let n = self.n_cells();
+        let diag = self.diagonal();
+        let mut work = Gradient::zeros(nv);
+        let mut gp = vec![0.0; n];
+        let mult = |x: &[f64], out: &mut [f64], work: &mut Gradient| {
+            self.transpose_into(x, work);
+            self.apply(work, out);
+        };
+        mult(mu, &mut gp, &mut work);
+        let mut r: Vec<f64> = rhs.iter().zip(&gp).map(|(b, a)| b - a).collect();
+        let bnorm = rhs.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if bnorm == 0.0 {
+            mu.iter_mut().for_each(|m| *m = 0.0);
+            return 0;
+        }
+        let mut z: Vec<f64> = r.iter().zip(&diag).map(|(r, d)| r / d).collect();
+        let mut p = z.clone();
+        let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        for it in 0..max_iter {
+            let rnorm = r.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if rnorm <= rel_tol * bnorm {
+                return it;
+            }
+            mult(&p, &mut gp, &mut work);
+            let pap: f64 = p.iter().zip(&gp).map(|(a, b)| a * b).sum();
+            if !(pap > 0.0) {
+                return it;
+            }
+            let a = rz / pap;
+            for i in 0..n {
+                mu[i] += a * p[i];
+                r[i] -= a * gp[i];
+            }
+            for i in 0..n {
+                z[i] = r[i] / diag[i];
+            }
+            let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+            let b = rz_new / rz;
+            rz = rz_new;
+            for i in 0..n {
+                p[i] = z[i] + b * p[i];
+            }
+        }
+        max_iter
+    }
+}
+
+/// Scratch memory of the projection, kept between steps to avoid reallocation.
+#[derive(Clone, Debug, Default)]
+pub struct Projector {
+    jacobian: VolumeJacobian,
+    mu: Vec<f64>,
+    rhs: Vec<f64>,
+    shift: Option<Gradient>,
+}
+
+impl Projector {
+    /// Moves the vertices along the volume gradients until every cell volume is
+    /// within `settings.tolerance` of the target.
+    pub fn project(
+        &mut self,
+        t: &mut Tissue,
+        settings: &VolumeConstraint,
+    ) -> Result<ProjectionStats, ConstraintError> {
+        let mut stats = ProjectionStats::default();
+        let nv = t.n_vertices();
+        let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
+        shift.reset(nv);
+        loop {
+            self.jacobian.compute(t, settings.pinned_basal);
+            let (worst, err) = max_error(&self.jacobian.volumes, settings.target)?;
+            stats.max_error = err;
+            if err <= settings.tolerance {
+                return Ok(stats);
+            }
+            if stats.newton_iterations == settings.max_newton {
+                return Err(ConstraintError::NotConverged {
+                    cell: worst,
+                    error: err,
+                    iterations: stats.newton_iterations,
+                });
+            }
+            self.rhs.clear();
+            self.rhs
+                .extend(self.jacobian.volumes.iter().map(|v| settings.target - v));
+            self.mu.clear();
+            self.mu.resize(self.rhs.len(), 0.0);
+            stats.cg_iterations +=
+                self.jacobian
+                    .solve(&self.rhs, &mut self.mu, 1e-3, settings.max_cg, nv);
+            self.jacobian.transpose_into(&self.mu, shift);
+            for (p, d) in t.apical.iter_mut().zip(&shift.apical) {
+                *p = t.bbox.wrap(*p + d);
+            }
+            for (p, d) in t.basal.iter_mut().zip(&shift.basal) {
+                *p = t.bbox.wrap(*p + d);
+            }
+            stats.newton_iterations += 1;
+        }
+    }
+
+    /// Replaces `force` by its component tangent to the constraint manifold,
+    /// F − Jᵀλ with (J Jᵀ) λ = J F, and returns the multipliers λ (one per cell;
+    /// −λ is the cell's pressure force coefficient).
+    pub fn constrain_force(
+        &mut self,
+        t: &Tissue,
+        force: &mut Gradient,
+        pinned_basal: bool,
+        rel_tol: f64,
+    ) -> Vec<f64> {
+        let nv = t.n_vertices();
+        if pinned_basal {
+            force.pin_basal_z();
+        }
+        self.jacobian.compute(t, pinned_basal);
+        let n = t.n_cells();
+        let mut rhs = vec![0.0; n];
+        self.jacobian.apply(force, &mut rhs);
+        let mut lambda = vec![0.0; n];
+        self.jacobian.solve(&rhs, &mut lambda, rel_tol, 10_000, nv);
+        let mut jt = Gradient::zeros(nv);
+        self.jacobian.transpose_into(&lambda, &mut jt);
+        for (f, d) in force.iter_mut().zip(jt.iter()) {
+            *f -= d;
+        }
+        lambda
+    }
+}
+
+/// The worst cell and its |V − target|.
+fn max_error(volumes: &[f64], target: f64) -> Result<(usize, f64), ConstraintError> {
+    let mut worst = (0, 0.0);
+    for (c, v) in volumes.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(ConstraintError::NonFinite { cell: c });
+        }
+        let e = (v - target).abs();
+        if e > worst.1 {
+            worst = (c, e);
+        }
+    }
+    Ok(worst)
+}

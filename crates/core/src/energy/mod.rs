@@ -1,0 +1,148 @@
+//! The energy w = Σ_i [α a_a + β a_b + ½ a_l] (+ the optional basal-area penalty),
+//! one type per term, each with its analytic gradient beside its energy.
+
+mod basal_penalty;
+mod surface;
+
+pub use basal_penalty::BasalAreaPenalty;
+pub use surface::{ApicalTension, BasalTension, LateralTension};
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Tissue, V3};
+
+/// ∂w/∂r for every apical and basal vertex position.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Gradient {
+    pub apical: Vec<V3>,
+    pub basal: Vec<V3>,
+}
+
+impl Gradient {
+    pub fn zeros(n_vertices: usize) -> Self {
+        Self {
+            apical: vec![V3::zeros(); n_vertices],
+            basal: vec![V3::zeros(); n_vertices],
+        }
+    }
+
+    /// Resizes to `n_vertices` and sets every entry to zero.
+    pub fn reset(&mut self, n_vertices: usize) {
+        self.apical.clear();
+        self.apical.resize(n_vertices, V3::zeros());
+        self.basal.clear();
+        self.basal.resize(n_vertices, V3::zeros());
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = &V3> {
+        self.apical.iter().chain(self.basal.iter())
+    }
+
+    pub fn iter_mut(&mut self) -> impl Iterator<Item = &mut V3> {
+        self.apical.iter_mut().chain(self.basal.iter_mut())
+    }
+
+    pub fn dot(&self, other: &Gradient) -> f64 {
+        self.iter().zip(other.iter()).map(|(a, b)| a.dot(b)).sum()
+    }
+
+    /// Largest vertex-vector norm.
+    pub fn max_norm(&self) -> f64 {
+        self.iter().map(|g| g.norm()).fold(0.0, f64::max)
+    }
+
+    /// Sum of all entries: the net force on the tissue, negated.
+    pub fn sum(&self) -> V3 {
+        self.iter().sum()
+    }
+
+    /// Zeroes the z component of every basal entry (the pinned basal plane).
+    pub fn pin_basal_z(&mut self) {
+        for g in &mut self.basal {
+            g.z = 0.0;
+        }
+    }
+}
+
+/// One energy term: its value and its gradient, side by side.
+pub trait EnergyTerm: Send + Sync {
+    /// Short name used in outputs (`apical`, `basal`, `lateral`, …).
+    fn name(&self) -> &'static str;
+    /// The term's energy.
+    fn energy(&self, t: &Tissue) -> f64;
+    /// Adds the term's gradient to `grad` and returns its energy.
+    fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64;
+}
+
+/// The sum of the model's energy terms.
+pub struct Energy {
+    pub terms: Vec<Box<dyn EnergyTerm>>,
+}
+
+impl Energy {
+    /// w = Σ [α a_a + β a_b + ½ a_l], plus the basal-area penalty if given.
+    pub fn new(alpha: f64, beta: f64, penalty: Option<BasalAreaPenalty>) -> Self {
+        let mut terms: Vec<Box<dyn EnergyTerm>> = vec![
+            Box::new(ApicalTension { alpha }),
+            Box::new(BasalTension { beta }),
+            Box::new(LateralTension),
+        ];
+        if let Some(p) = penalty {
+            terms.push(Box::new(p));
+        }
+        Self { terms }
+    }
+
+    pub fn total(&self, t: &Tissue) -> f64 {
+        self.terms.iter().map(|e| e.energy(t)).sum()
+    }
+
+    /// Energy of each term by name.
+    pub fn breakdown(&self, t: &Tissue) -> Vec<(&'static str, f64)> {
+        self.terms.iter().map(|e| (e.name(), e.energy(t))).collect()
+    }
+
+    /// Overwrites `grad` with ∇w and returns w.
+    pub fn gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
+        grad.reset(t.n_vertices());
+        self.terms.iter().map(|e| e.add_gradient(t, grad)).sum()
+    }
+}
+
+/// Σ over cells of `f(area)` for one layer, adding `f'(area) ∂area/∂r` to `grad`.
+///
+/// `f` returns the energy and its derivative for a cell's face area.
+pub(crate) fn layer_area_term(
+    t: &Tissue,
+    pos: &[V3],
+    grad: Option<&mut [V3]>,
+    f: impl Fn(f64) -> (f64, f64),
+) -> f64 {
+    let mut local: Vec<V3> = Vec::with_capacity(12);
+    let mut pts: Vec<V3> = Vec::with_capacity(12);
+    let mut energy = 0.0;
+    let mut grad = grad;
+    for ring in &t.cells {
+        let o = pos[ring[0] as usize];
+        pts.clear();
+        pts.extend(ring.iter().map(|&v| t.bbox.min_image(pos[v as usize] - o)));
+        match grad.as_deref_mut() {
+            None => energy += f(crate::geometry::polygon_area(&pts)).0,
+            Some(g) => {
+                local.clear();
+                local.resize(ring.len(), V3::zeros());
+                // The area is needed before its derivative: evaluate with weight 1
+                // and scale, since the area gradient is linear in the weight.
+                let area = crate::geometry::polygon_area_grad(&pts, 1.0, &mut local);
+                let (e, de) = f(area);
+                energy += e;
+                if de != 0.0 {
+                    for (&v, l) in ring.iter().zip(&local) {
+                        g[v as usize] += de * l;
+                    }
+                }
+            }
+        }
+    }
+    energy
+}

@@ -1,0 +1,379 @@
+//! Geometry recomputed from the stored positions: unwrapped cell rings, edge
+//! lengths, face areas, centroids and cell volumes.
+//!
+//! Every face — apical and basal polygons and lateral quads, planar or not — is
+//! triangulated about its vertex centroid. Areas are sums of the triangles' areas and
+//! volumes come from the same closed triangulated surface by the divergence theorem,
+//! so areas, volumes and their gradients describe one polyhedron per cell.
+
+use crate::{Tissue, V3};
+
+/// Positions of a cell's ring, unwrapped by minimum image relative to the first
+/// apical vertex (`origin`, wrapped); the returned points are relative to `origin`.
+pub struct CellPoints {
+    pub origin: V3,
+    pub apical: Vec<V3>,
+    pub basal: Vec<V3>,
+}
+
+impl CellPoints {
+    pub fn new() -> Self {
+        Self {
+            origin: V3::zeros(),
+            apical: Vec::with_capacity(12),
+            basal: Vec::with_capacity(12),
+        }
+    }
+
+    /// Fills in the unwrapped ring of cell `c`.
+    pub fn load(&mut self, t: &Tissue, c: usize) {
+        let ring = &t.cells[c];
+        self.origin = t.apical[ring[0] as usize];
+        self.apical.clear();
+        self.basal.clear();
+        for &v in ring {
+            let v = v as usize;
+            self.apical
+                .push(t.bbox.min_image(t.apical[v] - self.origin));
+            self.basal.push(t.bbox.min_image(t.basal[v] - self.origin));
+        }
+    }
+}
+
+impl Default for CellPoints {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The four corners of junction `j`'s lateral quad, `[a0, a1, b1, b0]`, unwrapped
+/// relative to its first apical vertex (which is returned as well).
+pub fn lateral_quad(t: &Tissue, j: usize) -> (V3, [V3; 4]) {
+    let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
+    let o = t.apical[v0];
+    let m = |p: V3| t.bbox.min_image(p - o);
+    (
+        o,
+        [V3::zeros(), m(t.apical[v1]), m(t.basal[v1]), m(t.basal[v0])],
+    )
+}
+
+/// Apical and basal edge lengths of junction `j` (minimum image).
+pub fn junction_lengths(t: &Tissue, j: usize) -> (f64, f64) {
+    let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
+    let la = t.bbox.min_image(t.apical[v1] - t.apical[v0]).norm();
+    let lb = t.bbox.min_image(t.basal[v1] - t.basal[v0]).norm();
+    (la, lb)
+}
+
+/// Vertex centroid of a polygon.
+#[inline]
+pub fn centroid(p: &[V3]) -> V3 {
+    p.iter().sum::<V3>() / p.len() as f64
+}
+
+/// Area of a (possibly non-planar) polygon triangulated about its vertex centroid.
+pub fn polygon_area(p: &[V3]) -> f64 {
+    let c = centroid(p);
+    let n = p.len();
+    (0..n)
+        .map(|k| 0.5 * (p[k] - c).cross(&(p[(k + 1) % n] - c)).norm())
+        .sum()
+}
+
+/// [`polygon_area`], adding `weight · ∂A/∂p_k` to `grad[k]` (centroid included).
+pub fn polygon_area_grad(p: &[V3], weight: f64, grad: &mut [V3]) -> f64 {
+    let n = p.len();
+    let c = centroid(p);
+    let mut area = 0.0;
+    let mut dc = V3::zeros();
+    for k in 0..n {
+        let k1 = (k + 1) % n;
+        let (u, w) = (p[k] - c, p[k1] - c);
+        let nrm = u.cross(&w);
+        let len = nrm.norm();
+        area += 0.5 * len;
+        if len <= f64::MIN_POSITIVE {
+            continue;
+        }
+        let nh = nrm * (0.5 * weight / len);
+        // ∂A/∂p = ½ n̂ × (edge opposite p, taken counter-clockwise).
+        grad[k] += nh.cross(&(c - p[k1]));
+        grad[k1] += nh.cross(&(p[k] - c));
+        dc += nh.cross(&(p[k1] - p[k]));
+    }
+    let dc = dc / n as f64;
+    for g in grad.iter_mut() {
+        *g += dc;
+    }
+    area
+}
+
+/// Vector area Σ ½ (p_k − c) × (p_{k+1} − c); its direction is the face normal.
+pub fn vector_area(p: &[V3]) -> V3 {
+    let c = centroid(p);
+    let n = p.len();
+    (0..n)
+        .map(|k| 0.5 * (p[k] - c).cross(&(p[(k + 1) % n] - c)))
+        .sum()
+}
+
+/// One face's share of a cell volume, (1/6) Σ det(c, p_k, p_{k+1}), for a face
+/// ordered with its outward normal by the right-hand rule.
+fn face_volume(p: &[V3]) -> f64 {
+    let c = centroid(p);
+    let n = p.len();
+    (0..n)
+        .map(|k| c.dot(&p[k].cross(&p[(k + 1) % n])))
+        .sum::<f64>()
+        / 6.0
+}
+
+/// [`face_volume`], adding `sign · ∂V/∂p_k` through `slot` (centroid included).
+fn face_volume_grad(p: &[V3], sign: f64, mut slot: impl FnMut(usize, V3)) -> f64 {
+    let n = p.len();
+    let c = centroid(p);
+    let s = sign / 6.0;
+    let mut v = 0.0;
+    let mut dc = V3::zeros();
+    for k in 0..n {
+        let k1 = (k + 1) % n;
+        let cross = p[k].cross(&p[k1]);
+        v += c.dot(&cross);
+        dc += cross;
+        slot(k, p[k1].cross(&c) * s);
+        slot(k1, c.cross(&p[k]) * s);
+    }
+    let dc = dc * (s / n as f64);
+    for k in 0..n {
+        slot(k, dc);
+    }
+    v / 6.0
+}
+
+/// Volume of a cell from its unwrapped apical and basal rings (apical ring
+/// counter-clockwise seen from the apical side).
+pub fn cell_volume(a: &[V3], b: &[V3]) -> f64 {
+    let n = a.len();
+    let mut v = face_volume(a);
+    let rev: Vec<V3> = b.iter().rev().copied().collect();
+    v += face_volume(&rev);
+    for k in 0..n {
+        let k1 = (k + 1) % n;
+        v += face_volume(&[a[k], b[k], b[k1], a[k1]]);
+    }
+    v
+}
+
+/// [`cell_volume`], adding ∂V/∂a_k to `ga[k]` and ∂V/∂b_k to `gb[k]`.
+pub fn cell_volume_grad(a: &[V3], b: &[V3], ga: &mut [V3], gb: &mut [V3]) -> f64 {
+    let n = a.len();
+    let mut v = face_volume_grad(a, 1.0, |k, g| ga[k] += g);
+    // The basal face seen from outside is the reversed ring: −(forward volume).
+    v -= face_volume_grad(b, -1.0, |k, g| gb[k] += g);
+    for k in 0..n {
+        let k1 = (k + 1) % n;
+        let quad = [a[k], b[k], b[k1], a[k1]];
+        v += face_volume_grad(&quad, 1.0, |q, g| match q {
+            0 => ga[k] += g,
+            1 => gb[k] += g,
+            2 => gb[k1] += g,
+            _ => ga[k1] += g,
+        });
+    }
+    v
+}
+
+/// Derived per-cell geometry.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellGeometry {
+    pub apical_area: f64,
+    pub basal_area: f64,
+    pub volume: f64,
+    /// Apical face vertex centroid, wrapped into the box.
+    pub apical_centroid: V3,
+    /// Basal face vertex centroid, wrapped into the box.
+    pub basal_centroid: V3,
+    /// |apical centroid − basal centroid|.
+    pub height: f64,
+}
+
+/// Geometry of every cell.
+pub fn cell_geometry(t: &Tissue) -> Vec<CellGeometry> {
+    let mut pts = CellPoints::new();
+    (0..t.n_cells())
+        .map(|c| {
+            pts.load(t, c);
+            let ca = centroid(&pts.apical);
+            let cb = centroid(&pts.basal);
+            CellGeometry {
+                apical_area: polygon_area(&pts.apical),
+                basal_area: polygon_area(&pts.basal),
+                volume: cell_volume(&pts.apical, &pts.basal),
+                apical_centroid: t.bbox.wrap(pts.origin + ca),
+                basal_centroid: t.bbox.wrap(pts.origin + cb),
+                height: (ca - cb).norm(),
+            }
+        })
+        .collect()
+}
+
+/// Volume of every cell.
+pub fn cell_volumes(t: &Tissue) -> Vec<f64> {
+    let mut pts = CellPoints::new();
+    (0..t.n_cells())
+        .map(|c| {
+            pts.load(t, c);
+            cell_volume(&pts.apical, &pts.basal)
+        })
+        .collect()
+}
+
+/// Area of every junction's lateral quad.
+pub fn lateral_areas(t: &Tissue) -> Vec<f64> {
+    (0..t.junctions.len())
+        .map(|j| polygon_area(&lateral_quad(t, j).1))
+        .collect()
+}
+
+/// Whether cell `c`'s ring on one layer (`pos` = apical or basal positions) is a
+/// simple polygon, judged in the plane normal to its vector area.
+pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3]) -> bool {
+    let ring = &t.cells[c];
+    let o = pos[ring[0] as usize];
+    let p: Vec<V3> = ring
+        .iter()
+        .map(|&v| t.bbox.min_image(pos[v as usize] - o))
+        .collect();
+    let normal = vector_area(&p);
+    let len = normal.norm();
+    if !(len > 0.0) {
+        return false;
+    }
+    let nz = normal / len;
+    let helper = if nz.x.abs() < 0.9 { V3::x() } else { V3::y() };
+    let e1 = nz.cross(&helper).normalize();
+    let e2 = nz.cross(&e1);
+    let q: Vec<(f64, f64)> = p.iter().map(|x| (x.dot(&e1), x.dot(&e2))).collect();
+    let n = q.len();
+    for i in 0..n {
+        for j in i + 1..n {
+            // Adjacent edges share a vertex and cannot cross properly.
+            if j == i + 1 || (i == 0 && j == n - 1) {
+                continue;
+            }
+            if segments_cross(q[i], q[(i + 1) % n], q[j], q[(j + 1) % n]) {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+fn segments_cross(a: (f64, f64), b: (f64, f64), c: (f64, f64), d: (f64, f64)) -> bool {
+    let orient = |p: (f64, f64), q: (f64, f64), r: (f64, f64)| {
+        (q.0 - p.0) * (r.1 - p.1) - (q.1 - p.1) * (r.0 - p.0)
+    };
+    let (d1, d2) = (orient(c, d, a), orient(c, d, b));
+    let (d3, d4) = (orient(a, b, c), orient(a, b, d));
+    d1 * d2 < 0.0 && d3 * d4 < 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring(n: usize, r: f64, z: f64) -> Vec<V3> {
+        (0..n)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / n as f64;
+                V3::new(r * a.cos(), r * a.sin(), z)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn regular_prism_area_and_volume() {
+        let (r, h) = (0.7, 1.3);
+        let a = ring(6, r, h);
+        let b = ring(6, r, 0.0);
+        let hex = 1.5 * 3f64.sqrt() * r * r;
+        assert!((polygon_area(&a) - hex).abs() < 1e-14);
+        assert!((cell_volume(&a, &b) - hex * h).abs() < 1e-13);
+        // A frustum: basal ring smaller, volume = h/3 (A1 + A2 + √(A1A2)).
+        let bs = ring(6, 0.4, 0.0);
+        let hb = 1.5 * 3f64.sqrt() * 0.16;
+        let frustum = h / 3.0 * (hex + hb + (hex * hb).sqrt());
+        assert!((cell_volume(&a, &bs) - frustum).abs() < 1e-13);
+    }
+
+    #[test]
+    fn volume_is_translation_and_rotation_invariant() {
+        let a: Vec<V3> = ring(5, 0.6, 1.0)
+            .into_iter()
+            .enumerate()
+            .map(|(k, p)| p + V3::new(0.0, 0.0, 0.1 * (k as f64).sin()))
+            .collect();
+        let b = ring(5, 0.5, 0.0);
+        let v0 = cell_volume(&a, &b);
+        let rot = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0);
+        let shift = V3::new(3.0, -2.0, 7.0);
+        let tr = |p: &Vec<V3>| -> Vec<V3> { p.iter().map(|x| rot * x + shift).collect() };
+        assert!((cell_volume(&tr(&a), &tr(&b)) - v0).abs() < 1e-12);
+        assert!((polygon_area(&tr(&a)) - polygon_area(&a)).abs() < 1e-13);
+    }
+
+    fn fd_check(f: impl Fn(&[V3]) -> f64, p: &[V3], g: &[V3]) {
+        let h = 1e-6;
+        for k in 0..p.len() {
+            for d in 0..3 {
+                let mut pp = p.to_vec();
+                pp[k][d] += h;
+                let fp = f(&pp);
+                pp[k][d] -= 2.0 * h;
+                let fm = f(&pp);
+                let num = (fp - fm) / (2.0 * h);
+                assert!(
+                    (num - g[k][d]).abs() <= 1e-7 * (1.0 + num.abs()),
+                    "k={k} d={d}: fd {num} vs analytic {}",
+                    g[k][d]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn area_and_volume_gradients_match_finite_differences() {
+        let a: Vec<V3> = ring(6, 0.6, 1.0)
+            .into_iter()
+            .enumerate()
+            .map(|(k, p)| p + V3::new(0.05 * k as f64, -0.03, 0.2 * (k as f64 * 1.7).sin()))
+            .collect();
+        let b: Vec<V3> = ring(6, 0.5, 0.0)
+            .into_iter()
+            .enumerate()
+            .map(|(k, p)| p + V3::new(0.0, 0.04 * k as f64, 0.1 * (k as f64).cos()))
+            .collect();
+        let mut g = vec![V3::zeros(); 6];
+        polygon_area_grad(&a, 1.0, &mut g);
+        fd_check(polygon_area, &a, &g);
+
+        let mut ga = vec![V3::zeros(); 6];
+        let mut gb = vec![V3::zeros(); 6];
+        cell_volume_grad(&a, &b, &mut ga, &mut gb);
+        fd_check(|x| cell_volume(x, &b), &a, &ga);
+        fd_check(|x| cell_volume(&a, x), &b, &gb);
+    }
+
+    #[test]
+    fn self_crossing_polygon_is_not_simple() {
+        let bow = [(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)];
+        assert!(segments_cross(bow[0], bow[1], bow[2], bow[3]));
+        assert!(!segments_cross(
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (0.0, 1.0),
+            (1.0, 1.0)
+        ));
+    }
+}

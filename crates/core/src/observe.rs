@@ -1,0 +1,112 @@
+//! Observables, computed only when asked for.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::cell_geometry;
+use crate::{Energy, Tissue, V3};
+
+/// δz_a: the standard deviation of the apical vertex heights.
+pub fn delta_z_apical(t: &Tissue) -> f64 {
+    std_dev(t.apical.iter().map(|p| p.z))
+}
+
+fn std_dev(xs: impl Iterator<Item = f64> + Clone) -> f64 {
+    let n = xs.clone().count() as f64;
+    let mean = xs.clone().sum::<f64>() / n;
+    (xs.map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+/// Apical face centroids (wrapped in-plane) with z relative to their mean.
+pub fn apical_height_field(t: &Tissue) -> Vec<V3> {
+    let mut c: Vec<V3> = cell_geometry(t).iter().map(|g| g.apical_centroid).collect();
+    let mean = c.iter().map(|p| p.z).sum::<f64>() / c.len() as f64;
+    for p in &mut c {
+        p.z -= mean;
+    }
+    c
+}
+
+/// Thickness modulation ρ = (h − h0)/h0 of every cell.
+pub fn thickness_modulation(t: &Tissue, h0: f64) -> Vec<f64> {
+    cell_geometry(t)
+        .iter()
+        .map(|g| (g.height - h0) / h0)
+        .collect()
+}
+
+/// Number of cells with each number of neighbours.
+pub fn neighbour_histogram(t: &Tissue) -> BTreeMap<usize, usize> {
+    let mut h = BTreeMap::new();
+    for n in t.neighbour_counts() {
+        *h.entry(n).or_insert(0) += 1;
+    }
+    h
+}
+
+/// A snapshot of the scalar observables.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    pub time: f64,
+    pub delta_z_apical: f64,
+    pub energy: f64,
+    /// Energy of each term, in the order of [`Energy::terms`].
+    pub energy_terms: Vec<(String, f64)>,
+    pub max_volume_error: f64,
+    pub min_volume: f64,
+    pub max_volume: f64,
+    pub mean_height: f64,
+    pub lx: f64,
+    pub ly: f64,
+}
+
+impl Snapshot {
+    pub fn of(t: &Tissue, energy: &Energy, time: f64) -> Self {
+        let geo = cell_geometry(t);
+        let terms: Vec<(String, f64)> = energy
+            .breakdown(t)
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+        let vol = geo.iter().map(|g| g.volume);
+        Self {
+            time,
+            delta_z_apical: delta_z_apical(t),
+            energy: terms.iter().map(|(_, v)| v).sum(),
+            energy_terms: terms,
+            max_volume_error: vol.clone().map(|v| (v - 1.0).abs()).fold(0.0, f64::max),
+            min_volume: vol.clone().fold(f64::INFINITY, f64::min),
+            max_volume: vol.fold(f64::NEG_INFINITY, f64::max),
+            mean_height: geo.iter().map(|g| g.height).sum::<f64>() / geo.len() as f64,
+            lx: t.bbox.lx,
+            ly: t.bbox.ly,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_honeycomb_observables() {
+        let t = crate::honeycomb(6, 6, 2.0).unwrap();
+        assert!(delta_z_apical(&t) < 1e-12);
+        let h0 = crate::flat_height(2.0);
+        assert!(thickness_modulation(&t, h0).iter().all(|r| r.abs() < 1e-12));
+        assert_eq!(neighbour_histogram(&t), BTreeMap::from([(6, 36)]));
+        let f = apical_height_field(&t);
+        assert_eq!(f.len(), 36);
+        assert!(f.iter().all(|p| p.z.abs() < 1e-12));
+    }
+
+    #[test]
+    fn delta_z_of_known_heights() {
+        let mut t = crate::honeycomb(4, 4, 2.0).unwrap();
+        for (v, p) in t.apical.iter_mut().enumerate() {
+            p.z += if v % 2 == 0 { 0.1 } else { -0.1 };
+        }
+        assert!((delta_z_apical(&t) - 0.1).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,277 @@
+//! Overdamped dynamics ṙ = −∇w (+ active forces) in the strained periodic box, with
+//! the cell volumes held fixed by projection after every explicit step.
+
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use crate::constraint::{ConstraintError, ProjectionStats, Projector, VolumeConstraint};
+use crate::energy::{BasalAreaPenalty, Energy, Gradient};
+use crate::rng::{Purpose, stream};
+use crate::{PeriodicBox, Strain, Tissue, V3};
+
+/// Everything that defines a run besides its initial tissue and seed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimParams {
+    /// Reduced apical surface tension α.
+    pub alpha: f64,
+    /// Reduced basal surface tension β.
+    pub beta: f64,
+    /// Explicit Euler time step.
+    pub dt: f64,
+    /// Standard deviation of the initial Gaussian displacement of every vertex.
+    pub initial_noise: f64,
+    pub strain: Strain,
+    /// Keep basal vertices in the plane z = 0 (the σ* protocol).
+    pub pinned_basal: bool,
+    /// Add the basal-area penalty with the paper's k_b and A0.
+    pub basal_penalty: bool,
+    /// Cell volumes are projected back to 1 within this tolerance every step.
+    pub volume_tolerance: f64,
+    /// Time at step 0 (negative for an unmeasured warm-up; strain starts at t = 0).
+    pub t_start: f64,
+}
+
+impl SimParams {
+    /// The paper's defaults for given α+β and β−α: no strain, initial noise 0.03.
+    ///
+    /// dt = 0.005: explicit Euler is stable while dt is below 2/k for the stiffest
+    /// vertex mode; a lateral quad of height h ≈ 1.3 around a junction near the T1
+    /// threshold (length ≈ l0 = 0.01) has transverse stiffness k ≈ h / l0 ≈ 130,
+    /// so dt must stay below ≈ 0.015, and 0.005 keeps a factor of three in hand
+    /// and resolves the rosette hold of 0.02 with four steps.
+    pub fn new(alpha_plus_beta: f64, beta_minus_alpha: f64) -> Self {
+        Self {
+            alpha: 0.5 * (alpha_plus_beta - beta_minus_alpha),
+            beta: 0.5 * (alpha_plus_beta + beta_minus_alpha),
+            dt: 0.005,
+            initial_noise: 0.03,
+            strain: Strain::None,
+            pinned_basal: false,
+            basal_penalty: false,
+            volume_tolerance: 1e-10,
+            t_start: 0.0,
+        }
+    }
+
+    pub fn alpha_plus_beta(&self) -> f64 {
+        self.alpha + self.beta
+    }
+
+    /// Checks the parameters for values the model cannot run with.
+    pub fn validate(&self) -> Result<(), String> {
+        let finite = [
+            ("alpha", self.alpha),
+            ("beta", self.beta),
+            ("dt", self.dt),
+            ("initial_noise", self.initial_noise),
+            ("volume_tolerance", self.volume_tolerance),
+            ("t_start", self.t_start),
+        ];
+        if let Some((k, v)) = finite.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(format!("{k} must be finite, got {v}"));
+        }
+        if self.dt <= 0.0 {
+            return Err(format!("dt must be positive, got {}", self.dt));
+        }
+        if self.alpha_plus_beta() <= 0.0 {
+            return Err(format!(
+                "alpha + beta must be positive, got {}",
+                self.alpha_plus_beta()
+            ));
+        }
+        if self.initial_noise < 0.0 {
+            return Err(format!(
+                "initial_noise must be ≥ 0, got {}",
+                self.initial_noise
+            ));
+        }
+        if !(self.volume_tolerance > 0.0 && self.volume_tolerance <= 1e-6) {
+            return Err(format!(
+                "volume_tolerance must be in (0, 1e-6], got {}",
+                self.volume_tolerance
+            ));
+        }
+        self.strain.validate()
+    }
+
+    /// The energy these parameters define.
+    pub fn energy(&self) -> Energy {
+        let penalty = self
+            .basal_penalty
+            .then(|| BasalAreaPenalty::paper(self.alpha_plus_beta()));
+        Energy::new(self.alpha, self.beta, penalty)
+    }
+
+    fn constraint(&self) -> VolumeConstraint {
+        VolumeConstraint {
+            tolerance: self.volume_tolerance,
+            pinned_basal: self.pinned_basal,
+            ..VolumeConstraint::default()
+        }
+    }
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error("invalid parameters: {0}")]
+    Params(String),
+    #[error("t = {time}: {source}")]
+    Constraint {
+        time: f64,
+        #[source]
+        source: ConstraintError,
+    },
+    #[error("t = {time}: non-finite position at vertex {vertex}")]
+    NonFinite { time: f64, vertex: usize },
+}
+
+/// A running simulation: the tissue plus the clock and the scratch memory.
+pub struct Simulation {
+    pub tissue: Tissue,
+    pub params: SimParams,
+    /// The box at t = 0, from which the strain protocol is measured.
+    pub box0: PeriodicBox,
+    /// Steps taken since t_start.
+    pub step: u64,
+    pub seed: u64,
+    energy: Energy,
+    projector: Projector,
+    grad: Gradient,
+}
+
+impl Simulation {
+    /// Starts a run: displaces every vertex by the initial noise drawn from the
+    /// run's own stream, then restores the volumes.
+    pub fn new(tissue: Tissue, params: SimParams, seed: u64) -> Result<Self, SimError> {
+        let box0 = tissue.bbox;
+        let mut sim = Self::from_parts(tissue, params, seed, 0, box0)?;
+        sim.apply_initial_noise();
+        sim.project()?;
+        Ok(sim)
+    }
+
+    /// Continues a run from its parts (e.g. a loaded state), with no initial noise.
+    pub fn from_parts(
+        tissue: Tissue,
+        params: SimParams,
+        seed: u64,
+        step: u64,
+        box0: PeriodicBox,
+    ) -> Result<Self, SimError> {
+        params.validate().map_err(SimError::Params)?;
+        let nv = tissue.n_vertices();
+        Ok(Self {
+            energy: params.energy(),
+            tissue,
+            params,
+            box0,
+            step,
+            seed,
+            projector: Projector::default(),
+            grad: Gradient::zeros(nv),
+        })
+    }
+
+    pub fn time(&self) -> f64 {
+        self.params.t_start + self.step as f64 * self.params.dt
+    }
+
+    pub fn energy(&self) -> &Energy {
+        &self.energy
+    }
+
+    fn apply_initial_noise(&mut self) {
+        let s = self.params.initial_noise;
+        if s == 0.0 {
+            return;
+        }
+        let mut rng = stream(self.seed, Purpose::InitialNoise);
+        let mut gauss = || -> f64 { StandardNormal.sample(&mut rng) };
+        let pinned = self.params.pinned_basal;
+        let t = &mut self.tissue;
+        for v in 0..t.n_vertices() {
+            let da = V3::new(gauss(), gauss(), gauss()) * s;
+            let mut db = V3::new(gauss(), gauss(), gauss()) * s;
+            if pinned {
+                db.z = 0.0;
+            }
+            t.apical[v] = t.bbox.wrap(t.apical[v] + da);
+            t.basal[v] = t.bbox.wrap(t.basal[v] + db);
+        }
+    }
+
+    fn project(&mut self) -> Result<ProjectionStats, SimError> {
+        let settings = self.params.constraint();
+        let time = self.time();
+        self.projector
+            .project(&mut self.tissue, &settings)
+            .map_err(|source| SimError::Constraint { time, source })
+    }
+
+    /// One explicit Euler step: forces, move, box update, volume projection.
+    pub fn step(&mut self) -> Result<ProjectionStats, SimError> {
+        self.energy.gradient(&self.tissue, &mut self.grad);
+        if self.params.pinned_basal {
+            self.grad.pin_basal_z();
+        }
+        let dt = self.params.dt;
+        let t = &mut self.tissue;
+        for (p, g) in t.apical.iter_mut().zip(&self.grad.apical) {
+            *p -= dt * g;
+        }
+        for (p, g) in t.basal.iter_mut().zip(&self.grad.basal) {
+            *p -= dt * g;
+        }
+        self.step += 1;
+        if self.params.strain.is_static() {
+            self.tissue.wrap_positions();
+        } else {
+            let new_box = self.params.strain.box_at(self.box0, self.time());
+            self.tissue.rescale_box(new_box);
+        }
+        self.check_finite()?;
+        self.project()
+    }
+
+    /// Steps until the clock reaches `t_end` (to within half a step).
+    pub fn run_until(&mut self, t_end: f64) -> Result<(), SimError> {
+        while self.time() < t_end - 0.5 * self.params.dt {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn check_finite(&self) -> Result<(), SimError> {
+        let t = &self.tissue;
+        let bad = t.apical.iter().zip(&t.basal).position(|(a, b)| {
+            !(a.iter().all(|x| x.is_finite()) && b.iter().all(|x| x.is_finite()))
+        });
+        match bad {
+            Some(vertex) => Err(SimError::NonFinite {
+                time: self.time(),
+                vertex,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// The force on every vertex with the pressure forces that hold the volumes
+    /// fixed included (tangent to the constraint manifold), and the Lagrange
+    /// multipliers of the cells.
+    pub fn constrained_force(&mut self) -> (Gradient, Vec<f64>) {
+        let mut force = Gradient::zeros(self.tissue.n_vertices());
+        self.energy.gradient(&self.tissue, &mut force);
+        for f in force.iter_mut() {
+            *f = -*f;
+        }
+        let lambda = self.projector.constrain_force(
+            &self.tissue,
+            &mut force,
+            self.params.pinned_basal,
+            1e-13,
+        );
+        (force, lambda)
+    }
+}

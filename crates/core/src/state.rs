@@ -1,0 +1,133 @@
+//! Versioned save/load of a whole simulation state (see `docs/state-format.md`).
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::{PeriodicBox, SimError, SimParams, Simulation, Tissue};
+
+/// The format tag and version written into every state file.
+pub const FORMAT: &str = "epimorph-state";
+pub const VERSION: u32 = 1;
+
+/// Everything needed to continue a run bit-identically.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimState {
+    pub format: String,
+    pub version: u32,
+    pub params: SimParams,
+    pub seed: u64,
+    pub step: u64,
+    /// Simulated time, `t_start + step · dt` (informative; `step` is authoritative).
+    pub time: f64,
+    pub box0: PeriodicBox,
+    pub tissue: Tissue,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: not a valid state file: {source}")]
+    Parse {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("{path}: format `{format}` version {version}; expected `{FORMAT}` version {VERSION}")]
+    Version {
+        path: PathBuf,
+        format: String,
+        version: u32,
+    },
+    #[error("{path}: {source}")]
+    Sim {
+        path: PathBuf,
+        #[source]
+        source: SimError,
+    },
+}
+
+impl SimState {
+    pub fn of(sim: &Simulation) -> Self {
+        Self {
+            format: FORMAT.into(),
+            version: VERSION,
+            params: sim.params.clone(),
+            seed: sim.seed,
+            step: sim.step,
+            time: sim.time(),
+            box0: sim.box0,
+            tissue: sim.tissue.clone(),
+        }
+    }
+
+    /// A simulation that continues from this state.
+    pub fn into_simulation(self) -> Result<Simulation, SimError> {
+        Simulation::from_parts(self.tissue, self.params, self.seed, self.step, self.box0)
+    }
+
+    /// Writes the state as JSON, atomically: a crash leaves the old file or the new.
+    pub fn save(&self, path: &Path) -> Result<(), StateError> {
+        let json = serde_json::to_vec(self).expect("a state always serialises");
+        write_atomic(path, &json).map_err(|source| StateError::Io {
+            path: path.into(),
+            source,
+        })
+    }
+
+    pub fn load(path: &Path) -> Result<Self, StateError> {
+        let bytes = fs::read(path).map_err(|source| StateError::Io {
+            path: path.into(),
+            source,
+        })?;
+        let state: SimState =
+            serde_json::from_slice(&bytes).map_err(|source| StateError::Parse {
+                path: path.into(),
+                source,
+            })?;
+        if state.format != FORMAT || state.version != VERSION {
+            return Err(StateError::Version {
+                path: path.into(),
+                format: state.format,
+                version: state.version,
+            });
+        }
+        state.params.validate().map_err(|e| StateError::Sim {
+            path: path.into(),
+            source: SimError::Params(e),
+        })?;
+        Ok(state)
+    }
+}
+
+/// Writes `bytes` to a temporary file beside `path`, syncs it, and renames it over
+/// `path`, so readers see either the old or the new contents.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    fs::rename(&tmp, path)?;
+    if let Ok(d) = fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}

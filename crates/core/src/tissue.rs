@@ -1,0 +1,226 @@
+//! Topology and positions: the only stored state of the tissue.
+//!
+//! The in-plane cell network is one topology shared by both layers: every network
+//! vertex has an apical and a basal position, every junction an apical edge, a basal
+//! edge and one lateral quad. Positions are stored wrapped into the periodic box.
+
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::{PeriodicBox, V3};
+
+/// A cell–cell junction between network vertices `vertices[0]` and `vertices[1]`.
+///
+/// `cells[0]` meets the junction as `vertices[0] → vertices[1]` in its
+/// counter-clockwise ring, `cells[1]` as `vertices[1] → vertices[0]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Junction {
+    pub vertices: [u32; 2],
+    pub cells: [u32; 2],
+}
+
+/// The tissue: periodic box, topology and apical/basal vertex positions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tissue {
+    pub bbox: PeriodicBox,
+    pub apical: Vec<V3>,
+    pub basal: Vec<V3>,
+    /// Each cell's vertex ring, counter-clockwise seen from the apical side.
+    pub cells: Vec<Vec<u32>>,
+    pub junctions: Vec<Junction>,
+}
+
+/// A violated topological or geometric invariant.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeshError {
+    #[error("cell {cell} has {sides} sides (at least 3 required)")]
+    TooFewSides { cell: usize, sides: usize },
+    #[error("cell {cell} repeats vertex {vertex}")]
+    RepeatedVertex { cell: usize, vertex: u32 },
+    #[error("vertex index {vertex} out of range in cell {cell}")]
+    VertexOutOfRange { cell: usize, vertex: u32 },
+    #[error(
+        "junction {junction} ({a}→{b}) is not an edge of cell {cell} in the stated orientation"
+    )]
+    JunctionMismatch {
+        junction: usize,
+        cell: u32,
+        a: u32,
+        b: u32,
+    },
+    #[error("cell edge {a}→{b} of cell {cell} has no junction, or more than one")]
+    EdgeWithoutJunction { cell: usize, a: u32, b: u32 },
+    #[error("vertex {vertex} is {degree}-fold (3-fold required)")]
+    VertexDegree { vertex: usize, degree: usize },
+    #[error("Euler characteristic V − E + F = {chi} (0 on the torus)")]
+    EulerCharacteristic { chi: i64 },
+    #[error("Σ(6 − n) = {sum} (0 on a torus of 3-fold vertices)")]
+    ShapeSum { sum: i64 },
+    #[error("apical and basal arrays differ in length ({apical} vs {basal})")]
+    LayerMismatch { apical: usize, basal: usize },
+    #[error("non-finite position at vertex {vertex}")]
+    NonFinite { vertex: usize },
+    #[error("cell {cell} is not a simple polygon on the {layer} side")]
+    NotSimple { cell: usize, layer: &'static str },
+}
+
+impl Tissue {
+    pub fn n_cells(&self) -> usize {
+        self.cells.len()
+    }
+
+    pub fn n_vertices(&self) -> usize {
+        self.apical.len()
+    }
+
+    /// Number of sides (= neighbours) of each cell.
+    pub fn neighbour_counts(&self) -> Vec<usize> {
+        self.cells.iter().map(Vec::len).collect()
+    }
+
+    /// Number of junctions meeting at each vertex.
+    pub fn vertex_degrees(&self) -> Vec<usize> {
+        let mut deg = vec![0; self.n_vertices()];
+        for j in &self.junctions {
+            deg[j.vertices[0] as usize] += 1;
+            deg[j.vertices[1] as usize] += 1;
+        }
+        deg
+    }
+
+    /// Translates every position by `d` and wraps it back into the box.
+    pub fn translate(&mut self, d: V3) {
+        let b = self.bbox;
+        for p in self.apical.iter_mut().chain(self.basal.iter_mut()) {
+            *p = b.wrap(*p + d);
+        }
+    }
+
+    /// Wraps every position into the box.
+    pub fn wrap_positions(&mut self) {
+        let b = self.bbox;
+        for p in self.apical.iter_mut().chain(self.basal.iter_mut()) {
+            *p = b.wrap(*p);
+        }
+    }
+
+    /// Rescales the box to `new` and maps in-plane coordinates affinely with it.
+    pub fn rescale_box(&mut self, new: PeriodicBox) {
+        let sx = new.lx / self.bbox.lx;
+        let sy = new.ly / self.bbox.ly;
+        for p in self.apical.iter_mut().chain(self.basal.iter_mut()) {
+            p.x *= sx;
+            p.y *= sy;
+        }
+        self.bbox = new;
+        self.wrap_positions();
+    }
+
+    /// Checks every invariant of the mesh; `allowed_rosettes` lists vertices that
+    /// may be 4-fold (rosettes held during a T1).
+    pub fn validate_with(&self, allowed_rosettes: &[u32]) -> Result<(), MeshError> {
+        let nv = self.n_vertices();
+        if self.basal.len() != nv {
+            return Err(MeshError::LayerMismatch {
+                apical: nv,
+                basal: self.basal.len(),
+            });
+        }
+        for (v, (a, b)) in self.apical.iter().zip(&self.basal).enumerate() {
+            if !(a.iter().all(|x| x.is_finite()) && b.iter().all(|x| x.is_finite())) {
+                return Err(MeshError::NonFinite { vertex: v });
+            }
+        }
+        let mut edges: HashMap<(u32, u32), usize> = HashMap::new();
+        for (j, junction) in self.junctions.iter().enumerate() {
+            let [a, b] = junction.vertices;
+            for key in [(a, b), (b, a)] {
+                if edges.insert(key, j).is_some() {
+                    return Err(MeshError::EdgeWithoutJunction {
+                        cell: usize::MAX,
+                        a: key.0,
+                        b: key.1,
+                    });
+                }
+            }
+        }
+        let mut used = vec![0u8; self.junctions.len()];
+        for (c, ring) in self.cells.iter().enumerate() {
+            if ring.len() < 3 {
+                return Err(MeshError::TooFewSides {
+                    cell: c,
+                    sides: ring.len(),
+                });
+            }
+            for (k, &v) in ring.iter().enumerate() {
+                if v as usize >= nv {
+                    return Err(MeshError::VertexOutOfRange { cell: c, vertex: v });
+                }
+                if ring[k + 1..].contains(&v) {
+                    return Err(MeshError::RepeatedVertex { cell: c, vertex: v });
+                }
+                let w = ring[(k + 1) % ring.len()];
+                let Some(&j) = edges.get(&(v, w)) else {
+                    return Err(MeshError::EdgeWithoutJunction {
+                        cell: c,
+                        a: v,
+                        b: w,
+                    });
+                };
+                let junction = self.junctions[j];
+                let side = if junction.vertices == [v, w] { 0 } else { 1 };
+                if junction.cells[side] as usize != c {
+                    return Err(MeshError::JunctionMismatch {
+                        junction: j,
+                        cell: junction.cells[side],
+                        a: v,
+                        b: w,
+                    });
+                }
+                used[j] += 1;
+            }
+        }
+        if let Some(j) = used.iter().position(|&u| u != 2) {
+            let [a, b] = self.junctions[j].vertices;
+            return Err(MeshError::JunctionMismatch {
+                junction: j,
+                cell: self.junctions[j].cells[0],
+                a,
+                b,
+            });
+        }
+        for (v, &d) in self.vertex_degrees().iter().enumerate() {
+            let rosette = allowed_rosettes.contains(&(v as u32));
+            if !(d == 3 || (rosette && d == 4)) {
+                return Err(MeshError::VertexDegree {
+                    vertex: v,
+                    degree: d,
+                });
+            }
+        }
+        let chi = nv as i64 - self.junctions.len() as i64 + self.cells.len() as i64;
+        if chi != 0 {
+            return Err(MeshError::EulerCharacteristic { chi });
+        }
+        if allowed_rosettes.is_empty() {
+            let sum: i64 = self.cells.iter().map(|r| 6 - r.len() as i64).sum();
+            if sum != 0 {
+                return Err(MeshError::ShapeSum { sum });
+            }
+        }
+        for c in 0..self.n_cells() {
+            for (layer, pos) in [("apical", &self.apical), ("basal", &self.basal)] {
+                if !crate::geometry::is_simple_in_plane(self, c, pos) {
+                    return Err(MeshError::NotSimple { cell: c, layer });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Tissue::validate_with`] for a mesh with no rosettes.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        self.validate_with(&[])
+    }
+}

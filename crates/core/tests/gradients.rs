@@ -1,0 +1,123 @@
+//! Finite-difference checks of every energy term and of the total, and the
+//! symmetries of the energy, on perturbed, strained meshes straddling the boundary.
+
+mod common;
+
+use common::{max_gradient_error, perturbed_mesh};
+use epimorph_core::energy::{
+    ApicalTension, BasalAreaPenalty, BasalTension, EnergyTerm, Gradient, LateralTension,
+};
+use epimorph_core::geometry::cell_volumes;
+use epimorph_core::{Energy, Tissue, V3, flat_area};
+
+fn check_term(term: &dyn EnergyTerm, t: &Tissue) {
+    let mut g = Gradient::zeros(t.n_vertices());
+    let e = term.add_gradient(t, &mut g);
+    assert!((e - term.energy(t)).abs() <= 1e-12 * e.abs().max(1.0));
+    let err = max_gradient_error(&|x| term.energy(x), &g, t);
+    assert!(
+        err <= 1e-6,
+        "{}: relative gradient error {err:e}",
+        term.name()
+    );
+}
+
+#[test]
+fn each_term_matches_finite_differences() {
+    let t = perturbed_mesh(6, 6, 2.0, 0.05, 1);
+    check_term(&ApicalTension { alpha: 0.6 }, &t);
+    check_term(&BasalTension { beta: 1.4 }, &t);
+    check_term(&LateralTension, &t);
+    // A threshold near the typical basal area so that the penalty is active in
+    // some cells and not in others.
+    let penalty = BasalAreaPenalty {
+        k_b: 200.0,
+        a0: flat_area(2.0),
+    };
+    let mut g = Gradient::zeros(t.n_vertices());
+    penalty.add_gradient(&t, &mut g);
+    assert!(g.max_norm() > 0.0, "the penalty must be active somewhere");
+    check_term(&penalty, &t);
+}
+
+#[test]
+fn total_energy_gradient_matches_finite_differences() {
+    for (apb, bma, seed) in [(1.0, 0.0, 2), (2.0, 0.8, 3), (3.0, 2.4, 4)] {
+        let t = perturbed_mesh(4, 5, apb, 0.04, seed);
+        let alpha = 0.5 * (apb - bma);
+        let beta = 0.5 * (apb + bma);
+        let energy = Energy::new(alpha, beta, Some(BasalAreaPenalty::paper(apb)));
+        let mut g = Gradient::zeros(t.n_vertices());
+        energy.gradient(&t, &mut g);
+        let err = max_gradient_error(&|x| energy.total(x), &g, &t);
+        assert!(err <= 1e-6, "α+β={apb}: relative gradient error {err:e}");
+    }
+}
+
+#[test]
+fn volume_gradient_matches_finite_differences() {
+    // The volume of one cell, as a function of all positions, through the same
+    // check as the energies.
+    let t = perturbed_mesh(4, 4, 2.0, 0.05, 5);
+    let mut jac = epimorph_core::constraint::VolumeJacobian::default();
+    jac.compute(&t, false);
+    for c in [0, 7, 15] {
+        let mut mu = vec![0.0; t.n_cells()];
+        mu[c] = 1.0;
+        let mut g = Gradient::zeros(t.n_vertices());
+        jac.transpose_into(&mu, &mut g);
+        let err = max_gradient_error(&|x| cell_volumes(x)[c], &g, &t);
+        assert!(
+            err <= 1e-6,
+            "cell {c}: relative volume-gradient error {err:e}"
+        );
+    }
+}
+
+#[test]
+fn net_force_vanishes() {
+    let t = perturbed_mesh(6, 6, 2.0, 0.05, 6);
+    let energy = Energy::new(
+        0.6,
+        1.4,
+        Some(BasalAreaPenalty {
+            k_b: 200.0,
+            a0: flat_area(2.0),
+        }),
+    );
+    let mut g = Gradient::zeros(t.n_vertices());
+    energy.gradient(&t, &mut g);
+    let scale: f64 = g.iter().map(|x| x.norm()).sum();
+    assert!(g.sum().norm() <= 1e-13 * scale, "net force {:?}", g.sum());
+}
+
+#[test]
+fn energy_and_volumes_are_invariant_under_symmetries() {
+    let t = perturbed_mesh(6, 6, 2.0, 0.05, 7);
+    let energy = Energy::new(0.6, 1.4, None);
+    let e0 = energy.total(&t);
+    let v0 = cell_volumes(&t);
+    let same = |u: &Tissue, what: &str| {
+        let e = energy.total(u);
+        assert!((e - e0).abs() <= 1e-12 * e0, "{what}: energy {e} vs {e0}");
+        for (a, b) in cell_volumes(u).iter().zip(&v0) {
+            assert!((a - b).abs() <= 1e-12, "{what}: volume {a} vs {b}");
+        }
+    };
+    // Across the periodic boundary, by arbitrary amounts, several times.
+    let mut u = t.clone();
+    for k in 1..=5 {
+        u.translate(V3::new(0.31 * k as f64 * u.bbox.lx, -0.77 * u.bbox.ly, 0.0));
+        same(&u, "in-plane translation");
+    }
+    let mut u = t.clone();
+    u.translate(V3::new(0.0, 0.0, 12.5));
+    same(&u, "translation along z");
+    // Rotation by π about the z axis maps the periodic box onto itself.
+    let mut u = t.clone();
+    for p in u.apical.iter_mut().chain(u.basal.iter_mut()) {
+        *p = V3::new(-p.x, -p.y, p.z);
+    }
+    u.wrap_positions();
+    same(&u, "rotation by π about z");
+}
