@@ -17,13 +17,13 @@ impl PeriodicBox {
     }
 
     /// The shortest periodic image of a separation vector (x and y only).
+    ///
+    /// Stored positions lie in the box, so separations lie within one box length;
+    /// a compare-and-shift is exact there and avoids a call to `round` (this sits in
+    /// the innermost loop of every geometric quantity).
     #[inline]
     pub fn min_image(&self, d: V3) -> V3 {
-        V3::new(
-            d.x - self.lx * (d.x / self.lx).round(),
-            d.y - self.ly * (d.y / self.ly).round(),
-            d.z,
-        )
+        V3::new(image1(d.x, self.lx), image1(d.y, self.ly), d.z)
     }
 
     /// The image of a point inside `[0, lx) × [0, ly)`.
@@ -34,6 +34,26 @@ impl PeriodicBox {
 
     pub fn area(&self) -> f64 {
         self.lx * self.ly
+    }
+}
+
+#[inline]
+fn image1(d: f64, l: f64) -> f64 {
+    let h = 0.5 * l;
+    if d > h {
+        if d - l > h {
+            d - l * (d / l).round()
+        } else {
+            d - l
+        }
+    } else if d < -h {
+        if d + l < -h {
+            d - l * (d / l).round()
+        } else {
+            d + l
+        }
+    } else {
+        d
     }
 }
 
@@ -162,6 +182,13 @@ mod tests {
         let b = PeriodicBox::new(2.0, 3.0);
         let d = b.min_image(V3::new(1.9, -2.9, 5.0));
         assert!((d - V3::new(-0.1, 0.1, 5.0)).norm() < 1e-12);
+        // Far-away separations still map to the nearest image.
+        let far = b.min_image(V3::new(7.9, -10.4, 0.0));
+        assert!((far - V3::new(-0.1, 1.6, 0.0)).norm() < 1e-12);
+        assert_eq!(
+            b.min_image(V3::new(0.3, -1.2, 0.0)),
+            V3::new(0.3, -1.2, 0.0)
+        );
         let p = b.wrap(V3::new(-0.5, 7.0, 1.0));
         assert!((p - V3::new(1.5, 1.0, 1.0)).norm() < 1e-12);
         assert_eq!(b.wrap(V3::new(-1e-18, 0.0, 0.0)).x, 0.0);

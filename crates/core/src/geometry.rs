@@ -66,6 +66,12 @@ pub fn junction_lengths(t: &Tissue, j: usize) -> (f64, f64) {
     (la, lb)
 }
 
+/// Index of the next vertex around a ring of `n`.
+#[inline]
+fn next(k: usize, n: usize) -> usize {
+    if k + 1 == n { 0 } else { k + 1 }
+}
+
 /// Vertex centroid of a polygon.
 #[inline]
 pub fn centroid(p: &[V3]) -> V3 {
@@ -77,7 +83,7 @@ pub fn polygon_area(p: &[V3]) -> f64 {
     let c = centroid(p);
     let n = p.len();
     (0..n)
-        .map(|k| 0.5 * (p[k] - c).cross(&(p[(k + 1) % n] - c)).norm())
+        .map(|k| 0.5 * (p[k] - c).cross(&(p[next(k, n)] - c)).norm())
         .sum()
 }
 
@@ -88,7 +94,7 @@ pub fn polygon_area_grad(p: &[V3], weight: f64, grad: &mut [V3]) -> f64 {
     let mut area = 0.0;
     let mut dc = V3::zeros();
     for k in 0..n {
-        let k1 = (k + 1) % n;
+        let k1 = next(k, n);
         let (u, w) = (p[k] - c, p[k1] - c);
         let nrm = u.cross(&w);
         let len = nrm.norm();
@@ -114,7 +120,7 @@ pub fn vector_area(p: &[V3]) -> V3 {
     let c = centroid(p);
     let n = p.len();
     (0..n)
-        .map(|k| 0.5 * (p[k] - c).cross(&(p[(k + 1) % n] - c)))
+        .map(|k| 0.5 * (p[k] - c).cross(&(p[next(k, n)] - c)))
         .sum()
 }
 
@@ -124,7 +130,7 @@ fn face_volume(p: &[V3]) -> f64 {
     let c = centroid(p);
     let n = p.len();
     (0..n)
-        .map(|k| c.dot(&p[k].cross(&p[(k + 1) % n])))
+        .map(|k| c.dot(&p[k].cross(&p[next(k, n)])))
         .sum::<f64>()
         / 6.0
 }
@@ -137,7 +143,7 @@ fn face_volume_grad(p: &[V3], sign: f64, mut slot: impl FnMut(usize, V3)) -> f64
     let mut v = 0.0;
     let mut dc = V3::zeros();
     for k in 0..n {
-        let k1 = (k + 1) % n;
+        let k1 = next(k, n);
         let cross = p[k].cross(&p[k1]);
         v += c.dot(&cross);
         dc += cross;
@@ -159,7 +165,7 @@ pub fn cell_volume(a: &[V3], b: &[V3]) -> f64 {
     let rev: Vec<V3> = b.iter().rev().copied().collect();
     v += face_volume(&rev);
     for k in 0..n {
-        let k1 = (k + 1) % n;
+        let k1 = next(k, n);
         v += face_volume(&[a[k], b[k], b[k1], a[k1]]);
     }
     v
@@ -172,7 +178,7 @@ pub fn cell_volume_grad(a: &[V3], b: &[V3], ga: &mut [V3], gb: &mut [V3]) -> f64
     // The basal face seen from outside is the reversed ring: −(forward volume).
     v -= face_volume_grad(b, -1.0, |k, g| gb[k] += g);
     for k in 0..n {
-        let k1 = (k + 1) % n;
+        let k1 = next(k, n);
         let quad = [a[k], b[k], b[k1], a[k1]];
         v += face_volume_grad(&quad, 1.0, |q, g| match q {
             0 => ga[k] += g,

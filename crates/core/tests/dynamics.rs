@@ -1,0 +1,174 @@
+//! Strained runs: volumes, buckling, pinned basal plane, save → load → continue.
+
+mod common;
+
+use epimorph_core::geometry::cell_volumes;
+use epimorph_core::observe::{apical_height_field, delta_z_apical};
+use epimorph_core::state::SimState;
+use epimorph_core::{SimParams, Simulation, Strain, V3, honeycomb};
+
+fn max_volume_error(sim: &Simulation) -> f64 {
+    cell_volumes(&sim.tissue)
+        .iter()
+        .map(|v| (v - 1.0).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn volumes_stay_fixed_during_a_strained_noisy_run() {
+    for strain in [
+        Strain::Isotropic {
+            eps: 0.15,
+            duration: 20.0,
+        },
+        Strain::UniaxialY {
+            eps: 0.2775,
+            duration: 20.0,
+        },
+    ] {
+        let mut params = SimParams::new(2.0, 0.8);
+        params.dt = 0.01;
+        params.strain = strain.clone();
+        let mut sim = Simulation::new(honeycomb(8, 8, 2.0).unwrap(), params, 3).unwrap();
+        assert!(max_volume_error(&sim) <= 1e-6);
+        while sim.time() < 25.0 {
+            sim.step().unwrap();
+            let err = max_volume_error(&sim);
+            assert!(
+                err <= 1e-6,
+                "{strain:?}: |V − 1| = {err:e} at t = {}",
+                sim.time()
+            );
+        }
+        sim.tissue.validate().unwrap();
+    }
+}
+
+/// Power of the apical height field in the Fourier mode (m, n) of the box.
+fn mode_power(sim: &Simulation, m: i32, n: i32) -> f64 {
+    let b = sim.tissue.bbox;
+    let (qx, qy) = (
+        std::f64::consts::TAU * m as f64 / b.lx,
+        std::f64::consts::TAU * n as f64 / b.ly,
+    );
+    let (mut re, mut im) = (0.0, 0.0);
+    for p in apical_height_field(&sim.tissue) {
+        let phase = qx * p.x + qy * p.y;
+        re += p.z * phase.cos();
+        im += p.z * phase.sin();
+    }
+    re * re + im * im
+}
+
+#[test]
+fn uniaxial_compression_buckles_into_folds_across_the_axis() {
+    let mut params = SimParams::new(2.0, 0.0);
+    params.dt = 0.01;
+    params.strain = Strain::UniaxialX {
+        eps: 0.2775,
+        duration: 200.0,
+    };
+    let mut sim = Simulation::new(honeycomb(16, 16, 2.0).unwrap(), params, 1).unwrap();
+    let dz0 = delta_z_apical(&sim.tissue);
+    sim.run_until(60.0).unwrap();
+    let dz_early = delta_z_apical(&sim.tissue);
+    // A delay: the initial roughness first decays rather than grows.
+    assert!(dz_early < dz0, "δz_a grew right away: {dz0} → {dz_early}");
+    sim.run_until(260.0).unwrap();
+    let dz_end = delta_z_apical(&sim.tissue);
+    assert!(
+        dz_end > 100.0 * dz_early,
+        "no buckling: δz_a {dz_early} → {dz_end}"
+    );
+    sim.tissue.validate().unwrap();
+    // Folds perpendicular to the x axis: the height varies along x only, so the
+    // dominant Fourier modes have n = 0.
+    let mut along_x = 0.0;
+    let mut total = 0.0;
+    let mut best = (0, 0, 0.0);
+    for m in -4i32..=4 {
+        for n in -4i32..=4 {
+            if (m, n) == (0, 0) {
+                continue;
+            }
+            let p = mode_power(&sim, m, n);
+            total += p;
+            if n == 0 {
+                along_x += p;
+            }
+            if p > best.2 {
+                best = (m, n, p);
+            }
+        }
+    }
+    assert_eq!(best.1, 0, "dominant mode {best:?} is not a fold across x");
+    assert!(
+        along_x > 0.8 * total,
+        "only {:.2} of the power in folds across x",
+        along_x / total
+    );
+}
+
+#[test]
+fn pinned_basal_plane_stays_flat() {
+    let mut params = SimParams::new(2.0, 0.0);
+    params.pinned_basal = true;
+    params.dt = 0.01;
+    params.strain = Strain::Isotropic {
+        eps: 0.1,
+        duration: 10.0,
+    };
+    let mut sim = Simulation::new(honeycomb(6, 6, 2.0).unwrap(), params, 4).unwrap();
+    sim.run_until(12.0).unwrap();
+    assert!(sim.tissue.basal.iter().all(|p| p.z == 0.0));
+    assert!(delta_z_apical(&sim.tissue) > 0.0);
+    assert!(max_volume_error(&sim) <= 1e-6);
+}
+
+#[test]
+fn save_load_continue_is_bit_identical() {
+    let mut params = SimParams::new(2.0, 0.4);
+    params.dt = 0.01;
+    params.strain = Strain::UniaxialX {
+        eps: 0.2,
+        duration: 5.0,
+    };
+    params.basal_penalty = true;
+    let start = honeycomb(6, 6, 2.0).unwrap();
+    let mut straight = Simulation::new(start.clone(), params.clone(), 9).unwrap();
+    straight.run_until(6.0).unwrap();
+
+    let mut first = Simulation::new(start, params, 9).unwrap();
+    first.run_until(2.5).unwrap();
+    let dir = std::env::temp_dir().join(format!("epimorph-state-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("mid.state.json");
+    SimState::of(&first).save(&path).unwrap();
+    drop(first);
+    let mut second = SimState::load(&path).unwrap().into_simulation().unwrap();
+    second.run_until(6.0).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    assert_eq!(second.step, straight.step);
+    assert_eq!(second.tissue.bbox, straight.tissue.bbox);
+    let bits = |v: &[V3]| -> Vec<u64> {
+        v.iter()
+            .flat_map(|p| p.iter().map(|x| x.to_bits()))
+            .collect()
+    };
+    assert_eq!(bits(&second.tissue.apical), bits(&straight.tissue.apical));
+    assert_eq!(bits(&second.tissue.basal), bits(&straight.tissue.basal));
+}
+
+#[test]
+fn same_seed_same_run_other_seed_other_run() {
+    let run = |seed| {
+        let mut p = SimParams::new(2.0, 0.0);
+        p.dt = 0.01;
+        let mut sim = Simulation::new(honeycomb(4, 4, 2.0).unwrap(), p, seed).unwrap();
+        sim.run_until(0.5).unwrap();
+        sim.tissue
+    };
+    assert_eq!(run(5), run(5));
+    assert_ne!(run(5), run(6));
+}
