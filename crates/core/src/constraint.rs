@@ -120,8 +120,7 @@ impl VolumeJacobian {
         for g in out.iter_mut() {
             *g = V3::zeros();
         }
-        for c in 0..self.n_cells() {
-            let m = mu[c];
+        for (c, &m) in mu.iter().enumerate() {
             for k in self.offsets[c]..self.offsets[c + 1] {
                 let v = self.vertices[k] as usize;
                 out.apical[v] += m * self.apical[k];
@@ -188,7 +187,9 @@ impl VolumeJacobian {
             }
             mult(&p, &mut gp, &mut work);
             let pap: f64 = p.iter().zip(&gp).map(|(a, b)| a * b).sum();
-            if !(pap > 0.0) {
+            // J Jᵀ is positive definite; a non-positive curvature means round-off
+            // has taken over (or NaN): stop with the best iterate.
+            if pap.is_nan() || pap <= 0.0 {
                 return it;
             }
             let a = rz / pap;

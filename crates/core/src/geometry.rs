@@ -224,6 +224,19 @@ pub fn cell_geometry(t: &Tissue) -> Vec<CellGeometry> {
         .collect()
 }
 
+/// Cells whose apical face normal points into the cell, i.e. whose apical and
+/// basal faces have passed through each other.
+pub fn inverted_cells(t: &Tissue) -> Vec<usize> {
+    let mut pts = CellPoints::new();
+    (0..t.n_cells())
+        .filter(|&c| {
+            pts.load(t, c);
+            let axis = centroid(&pts.apical) - centroid(&pts.basal);
+            vector_area(&pts.apical).dot(&axis) <= 0.0
+        })
+        .collect()
+}
+
 /// Volume of every cell.
 pub fn cell_volumes(t: &Tissue) -> Vec<f64> {
     let mut pts = CellPoints::new();
@@ -253,7 +266,7 @@ pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3]) -> bool {
         .collect();
     let normal = vector_area(&p);
     let len = normal.norm();
-    if !(len > 0.0) {
+    if len.is_nan() || len <= 0.0 {
         return false;
     }
     let nz = normal / len;

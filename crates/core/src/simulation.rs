@@ -125,6 +125,27 @@ pub enum SimError {
     },
     #[error("t = {time}: non-finite position at vertex {vertex}")]
     NonFinite { time: f64, vertex: usize },
+    #[error("t = {time}: cell {cell} is inverted (apical face turned into the cell)")]
+    InvertedCell { time: f64, cell: usize },
+    #[error("t = {time}: invalid mesh: {source}")]
+    Mesh {
+        time: f64,
+        #[source]
+        source: crate::tissue::MeshError,
+    },
+}
+
+impl SimError {
+    /// Simulated time of the failure, if the failure happened during a run.
+    pub fn time(&self) -> Option<f64> {
+        match *self {
+            SimError::Params(_) => None,
+            SimError::Constraint { time, .. }
+            | SimError::NonFinite { time, .. }
+            | SimError::InvertedCell { time, .. }
+            | SimError::Mesh { time, .. } => Some(time),
+        }
+    }
 }
 
 /// A running simulation: the tissue plus the clock and the scratch memory.
@@ -241,6 +262,19 @@ impl Simulation {
             self.step()?;
         }
         Ok(())
+    }
+
+    /// The full health check, run at the observation cadence: a valid mesh and no
+    /// inverted cell (non-finite positions and volumes are caught every step).
+    pub fn check_health(&self) -> Result<(), SimError> {
+        let time = self.time();
+        self.tissue
+            .validate()
+            .map_err(|source| SimError::Mesh { time, source })?;
+        match crate::geometry::inverted_cells(&self.tissue).first() {
+            Some(&cell) => Err(SimError::InvertedCell { time, cell }),
+            None => Ok(()),
+        }
     }
 
     fn check_finite(&self) -> Result<(), SimError> {

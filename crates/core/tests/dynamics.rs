@@ -172,3 +172,23 @@ fn same_seed_same_run_other_seed_other_run() {
     assert_eq!(run(5), run(5));
     assert_ne!(run(5), run(6));
 }
+
+#[test]
+fn health_check_catches_an_inverted_cell() {
+    let mut p = SimParams::new(2.0, 0.0);
+    p.initial_noise = 0.0;
+    let mut sim = Simulation::new(honeycomb(4, 4, 2.0).unwrap(), p, 1).unwrap();
+    sim.check_health().unwrap();
+    // Push one cell's apical face below its basal face.
+    for &v in &sim.tissue.cells[5].clone() {
+        sim.tissue.apical[v as usize].z = -1.0;
+    }
+    let err = sim.check_health().unwrap_err();
+    let epimorph_core::SimError::InvertedCell { cell, .. } = err else {
+        panic!("expected an inverted cell, got {err}");
+    };
+    // The cell itself (all of its apical vertices moved) is the first one found
+    // or one of its neighbours, which share some of those vertices.
+    let ring = &sim.tissue.cells[5];
+    assert!(cell == 5 || sim.tissue.cells[cell].iter().any(|v| ring.contains(v)));
+}

@@ -1,0 +1,33 @@
+# epimorph: common tasks. `make test` is what CI runs.
+CARGO ?= cargo
+
+.PHONY: all build test lint demo doc clean
+
+all: build
+
+build:
+	$(CARGO) build --release
+
+# The README's test command.
+test:
+	$(CARGO) test --workspace
+
+lint:
+	$(CARGO) fmt --all --check
+	$(CARGO) clippy --all-targets -- -D warnings
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --workspace
+
+# The README's main command.
+demo:
+	$(CARGO) run --release --bin sweep -- demo
+
+doc:
+	$(CARGO) doc --no-deps --workspace
+
+clean:
+	$(CARGO) clean
+
+# Step-cost benchmark (see README, Performance).
+.PHONY: bench
+bench:
+	$(CARGO) bench -p epimorph-core --bench step

@@ -1,0 +1,50 @@
+//! Step cost of the model: `cargo bench -p epimorph-core --bench step [-- SIZES…]`.
+//!
+//! For each patch size (rows = cols) it runs a uniaxially compressed, noisy tissue
+//! for a fixed number of steps and reports the cost of a whole step and of its
+//! energy-gradient stage in ns per vertex per step (a vertex = one network vertex,
+//! which carries an apical and a basal position). The rest of a step is the
+//! volume projection (Newton + conjugate gradients) and the box update.
+
+use std::time::Instant;
+
+use epimorph_core::energy::Gradient;
+use epimorph_core::{SimParams, Simulation, Strain, honeycomb};
+
+fn main() {
+    let sizes: Vec<usize> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let sizes = if sizes.is_empty() { vec![16, 32, 64] } else { sizes };
+    println!("cells\tvertices\tsteps\tstep_ns_per_vertex\tenergy_ns_per_vertex\tnewton_per_step\tcg_per_step");
+    for n in sizes {
+        let mut params = SimParams::new(2.0, 0.0);
+        params.dt = 0.01;
+        params.strain = Strain::UniaxialX { eps: 0.2775, duration: 1000.0 };
+        let mut sim = Simulation::new(honeycomb(n, n, 2.0).unwrap(), params, 1).unwrap();
+        let nv = sim.tissue.n_vertices();
+        // Enough steps for ~2 s of work per size, at least 20.
+        let steps = (4_000_000 / nv).clamp(20, 20_000);
+        let (mut newton, mut cg) = (0, 0);
+        let start = Instant::now();
+        for _ in 0..steps {
+            let s = sim.step().unwrap();
+            newton += s.newton_iterations;
+            cg += s.cg_iterations;
+        }
+        let step_ns = start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64;
+        let mut g = Gradient::zeros(nv);
+        let start = Instant::now();
+        for _ in 0..steps {
+            sim.energy().gradient(&sim.tissue, &mut g);
+        }
+        let energy_ns = start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64;
+        println!(
+            "{}\t{nv}\t{steps}\t{step_ns:.0}\t{energy_ns:.0}\t{:.2}\t{:.2}",
+            n * n,
+            newton as f64 / steps as f64,
+            cg as f64 / steps as f64
+        );
+    }
+}

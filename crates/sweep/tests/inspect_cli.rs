@@ -1,0 +1,69 @@
+//! `sweep inspect` from outside, as a user runs it.
+
+use std::process::Command;
+
+use epimorph_core::state::SimState;
+use epimorph_core::{SimParams, Simulation, honeycomb};
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("epimorph-inspect-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn inspect_reports_the_flat_honeycomb() {
+    let apb: f64 = 2.0;
+    let mut params = SimParams::new(apb, 0.0);
+    params.initial_noise = 0.0;
+    let sim = Simulation::new(honeycomb(8, 8, apb).unwrap(), params, 0).unwrap();
+    let dir = tmp("flat");
+    let path = dir.join("flat.state.json");
+    SimState::of(&sim).save(&path).unwrap();
+
+    let out = Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .arg("inspect")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["n_cells"], 64);
+    assert!((j["min_volume"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert!((j["max_volume"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert!(j["max_force"].as_f64().unwrap() < 1e-10);
+    // At the flat equilibrium the lateral energy is twice the apical + basal one,
+    // so w per cell = 3 (α+β) a0 = 3 (√3/2)^(1/3) (α+β)^(1/3).
+    let per_cell = j["energy"]["total"].as_f64().unwrap() / 64.0;
+    let closed = 3.0 * (3f64.sqrt() / 2.0).powf(1.0 / 3.0) * apb.powf(1.0 / 3.0);
+    assert!(
+        (per_cell / closed - 1.0).abs() < 1e-12,
+        "{per_cell} vs {closed}"
+    );
+    let h0 = epimorph_core::flat_height(apb);
+    assert!((j["mean_height"].as_f64().unwrap() - h0).abs() < 1e-12);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn inspect_names_a_bad_file() {
+    let dir = tmp("bad");
+    let path = dir.join("broken.state.json");
+    std::fs::write(&path, "{ not json").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .arg("inspect")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("broken.state.json") && err.contains("not a valid state file"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
