@@ -16,12 +16,21 @@ fn main() {
         .skip(1)
         .filter_map(|a| a.parse().ok())
         .collect();
-    let sizes = if sizes.is_empty() { vec![16, 32, 64] } else { sizes };
-    println!("cells\tvertices\tsteps\tstep_ns_per_vertex\tenergy_ns_per_vertex\tnewton_per_step\tcg_per_step");
+    let sizes = if sizes.is_empty() {
+        vec![16, 32, 64]
+    } else {
+        sizes
+    };
+    println!(
+        "cells\tvertices\tsteps\tstep_ns_per_vertex\tenergy_ns_per_vertex\tnewton_per_step\tcg_per_step"
+    );
     for n in sizes {
         let mut params = SimParams::new(2.0, 0.0);
         params.dt = 0.01;
-        params.strain = Strain::UniaxialX { eps: 0.2775, duration: 1000.0 };
+        params.strain = Strain::UniaxialX {
+            eps: 0.2775,
+            duration: 1000.0,
+        };
         let mut sim = Simulation::new(honeycomb(n, n, 2.0).unwrap(), params, 1).unwrap();
         let nv = sim.tissue.n_vertices();
         // Enough steps for ~2 s of work per size, at least 20.

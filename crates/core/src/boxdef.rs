@@ -184,7 +184,7 @@ mod tests {
         assert!((d - V3::new(-0.1, 0.1, 5.0)).norm() < 1e-12);
         // Far-away separations still map to the nearest image.
         let far = b.min_image(V3::new(7.9, -10.4, 0.0));
-        assert!((far - V3::new(-0.1, 1.6, 0.0)).norm() < 1e-12);
+        assert!((far - V3::new(-0.1, -1.4, 0.0)).norm() < 1e-12);
         assert_eq!(
             b.min_image(V3::new(0.3, -1.2, 0.0)),
             V3::new(0.3, -1.2, 0.0)
