@@ -86,6 +86,7 @@ pub fn honeycomb_with_area(rows: usize, cols: usize, area: f64) -> Result<Tissue
         basal,
         cells,
         junctions,
+        rosettes: Vec::new(),
     })
 }
 

@@ -248,10 +248,18 @@ pub fn cell_volumes(t: &Tissue) -> Vec<f64> {
         .collect()
 }
 
-/// Area of every junction's lateral quad.
+/// Area of every junction's lateral quad (0 for junctions collapsed in rosettes).
 pub fn lateral_areas(t: &Tissue) -> Vec<f64> {
-    (0..t.junctions.len())
-        .map(|j| polygon_area(&lateral_quad(t, j).1))
+    t.junctions
+        .iter()
+        .enumerate()
+        .map(|(j, junction)| {
+            if junction.is_collapsed() {
+                0.0
+            } else {
+                polygon_area(&lateral_quad(t, j).1)
+            }
+        })
         .collect()
 }
 

@@ -7,6 +7,7 @@
 //! volumes are a hard constraint enforced by [`constraint`]; [`simulation`] advances
 //! the overdamped dynamics in a strained periodic box ([`boxdef`]).
 
+pub mod active;
 pub mod boxdef;
 pub mod constraint;
 pub mod energy;
@@ -17,6 +18,7 @@ pub mod rng;
 pub mod simulation;
 pub mod state;
 pub mod tissue;
+pub mod topology;
 
 /// A 3D vector of the model's positions and forces.
 pub type V3 = nalgebra::Vector3<f64>;

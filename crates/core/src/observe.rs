@@ -8,14 +8,12 @@ use crate::geometry::cell_geometry;
 use crate::{Energy, Tissue, V3};
 
 /// δz_a: the standard deviation of the apical vertex heights.
+/// Rosettes' spare vertices are not part of the mesh and are left out.
 pub fn delta_z_apical(t: &Tissue) -> f64 {
-    std_dev(t.apical.iter().map(|p| p.z))
-}
-
-fn std_dev(xs: impl Iterator<Item = f64> + Clone) -> f64 {
-    let n = xs.clone().count() as f64;
-    let mean = xs.clone().sum::<f64>() / n;
-    (xs.map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt()
+    let z: Vec<f64> = t.live_vertices().map(|v| t.apical[v].z).collect();
+    let n = z.len() as f64;
+    let mean = z.iter().sum::<f64>() / n;
+    (z.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
 
 /// Apical face centroids (wrapped in-plane) with z relative to their mean.
@@ -43,6 +41,58 @@ pub fn neighbour_histogram(t: &Tissue) -> BTreeMap<usize, usize> {
         *h.entry(n).or_insert(0) += 1;
     }
     h
+}
+
+/// Mean-square displacement of the in-plane basal face centres, unwrapped across
+/// the periodic boundary: MSD(t) = (1/N_c) Σ_i |r_b^(i)(t) − r_b^(i)(0)|².
+///
+/// Unwrapping adds the minimum-image change of each centre since the last update,
+/// so updates must come often enough that no centre moves half a box in between
+/// (the simulation updates it every half time unit).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MsdTracker {
+    /// Time at which tracking started.
+    pub t0: f64,
+    /// Wrapped centres at the last update.
+    pub last: Vec<V3>,
+    /// Unwrapped displacement since `t0`.
+    pub displacement: Vec<V3>,
+}
+
+fn basal_centres(t: &Tissue) -> Vec<V3> {
+    cell_geometry(t)
+        .iter()
+        .map(|g| V3::new(g.basal_centroid.x, g.basal_centroid.y, 0.0))
+        .collect()
+}
+
+impl MsdTracker {
+    pub fn start(t: &Tissue, time: f64) -> Self {
+        let last = basal_centres(t);
+        Self {
+            t0: time,
+            displacement: vec![V3::zeros(); last.len()],
+            last,
+        }
+    }
+
+    /// Adds the motion since the last update.
+    pub fn update(&mut self, t: &Tissue) {
+        for ((now, last), d) in basal_centres(t)
+            .into_iter()
+            .zip(self.last.iter_mut())
+            .zip(self.displacement.iter_mut())
+        {
+            *d += t.bbox.min_image(now - *last);
+            *last = now;
+        }
+    }
+
+    /// The mean-square displacement as of the last update.
+    pub fn msd(&self) -> f64 {
+        self.displacement.iter().map(|d| d.norm_squared()).sum::<f64>() / self.displacement.len() as f64
+    }
 }
 
 /// A snapshot of the scalar observables.

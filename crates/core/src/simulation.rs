@@ -4,9 +4,15 @@
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use rand_pcg::Pcg64;
+
+use crate::active::{OrnsteinUhlenbeck, add_line_gradient};
 use crate::constraint::{ConstraintError, ProjectionStats, Projector, VolumeConstraint};
 use crate::energy::{BasalAreaPenalty, Energy, Gradient};
+use crate::geometry::junction_lengths;
+use crate::observe::MsdTracker;
 use crate::rng::{Purpose, stream};
+use crate::topology::{T1Counts, T1Params, merge_junction, split_rosette};
 use crate::{PeriodicBox, Strain, Tissue, V3};
 
 /// Everything that defines a run besides its initial tissue and seed.
@@ -30,6 +36,11 @@ pub struct SimParams {
     pub volume_tolerance: f64,
     /// Time at step 0 (negative for an unmeasured warm-up; strain starts at t = 0).
     pub t_start: f64,
+    /// Stationary standard deviation σ of the junction tensions (0: no activity).
+    pub sigma: f64,
+    /// Myosin turnover time τ_m of the tension fluctuations.
+    pub tau_m: f64,
+    pub t1: T1Params,
 }
 
 impl SimParams {
@@ -51,6 +62,9 @@ impl SimParams {
             basal_penalty: false,
             volume_tolerance: 1e-10,
             t_start: 0.0,
+            sigma: 0.0,
+            tau_m: 1.0,
+            t1: T1Params::default(),
         }
     }
 
@@ -67,6 +81,8 @@ impl SimParams {
             ("initial_noise", self.initial_noise),
             ("volume_tolerance", self.volume_tolerance),
             ("t_start", self.t_start),
+            ("sigma", self.sigma),
+            ("tau_m", self.tau_m),
         ];
         if let Some((k, v)) = finite.iter().find(|(_, v)| !v.is_finite()) {
             return Err(format!("{k} must be finite, got {v}"));
@@ -80,6 +96,13 @@ impl SimParams {
                 self.alpha_plus_beta()
             ));
         }
+        if self.sigma < 0.0 {
+            return Err(format!("sigma must be ≥ 0, got {}", self.sigma));
+        }
+        if self.tau_m <= 0.0 {
+            return Err(format!("tau_m must be positive, got {}", self.tau_m));
+        }
+        self.t1.validate()?;
         if self.initial_noise < 0.0 {
             return Err(format!(
                 "initial_noise must be ≥ 0, got {}",
@@ -157,19 +180,76 @@ pub struct Simulation {
     /// Steps taken since t_start.
     pub step: u64,
     pub seed: u64,
+    /// Junction tensions γ_k (0 in collapsed slots).
+    pub tensions: Vec<f64>,
+    /// Junction lengths at the previous step, for the "shrinking" test of T1s.
+    pub previous_lengths: Vec<f64>,
+    /// The Ornstein–Uhlenbeck noise stream.
+    pub tension_rng: Pcg64,
+    /// The stream of tensions of junctions created by T1s.
+    pub t1_rng: Pcg64,
+    pub t1_counts: T1Counts,
+    /// Mean-square displacement tracking, once started.
+    pub msd: Option<MsdTracker>,
     energy: Energy,
     projector: Projector,
     grad: Gradient,
+    ou: OrnsteinUhlenbeck,
+}
+
+/// The state beyond the tissue that a resumed run needs.
+pub struct Dynamics {
+    pub tensions: Vec<f64>,
+    pub previous_lengths: Vec<f64>,
+    pub tension_rng: Pcg64,
+    pub t1_rng: Pcg64,
+    pub t1_counts: T1Counts,
+    pub msd: Option<MsdTracker>,
+}
+
+/// Mean of a junction's apical and basal lengths: the length the T1 rule tests.
+fn junction_length(t: &Tissue, k: usize) -> f64 {
+    let (la, lb) = junction_lengths(t, k);
+    0.5 * (la + lb)
+}
+
+fn all_lengths(t: &Tissue) -> Vec<f64> {
+    t.junctions
+        .iter()
+        .enumerate()
+        .map(|(k, j)| if j.is_collapsed() { f64::INFINITY } else { junction_length(t, k) })
+        .collect()
 }
 
 impl Simulation {
     /// Starts a run: displaces every vertex by the initial noise drawn from the
-    /// run's own stream, then restores the volumes.
+    /// run's own stream, restores the volumes, and draws the junction tensions from
+    /// their stationary distribution N(0, σ²).
     pub fn new(tissue: Tissue, params: SimParams, seed: u64) -> Result<Self, SimError> {
         let box0 = tissue.bbox;
-        let mut sim = Self::from_parts(tissue, params, seed, 0, box0)?;
+        let mut tension_rng = stream(seed, Purpose::Tension);
+        let tensions = if params.sigma > 0.0 {
+            (0..tissue.junctions.len())
+                .map(|_| {
+                    let x: f64 = StandardNormal.sample(&mut tension_rng);
+                    params.sigma * x
+                })
+                .collect()
+        } else {
+            vec![0.0; tissue.junctions.len()]
+        };
+        let dynamics = Dynamics {
+            tensions,
+            previous_lengths: Vec::new(),
+            tension_rng,
+            t1_rng: stream(seed, Purpose::T1),
+            t1_counts: T1Counts::default(),
+            msd: None,
+        };
+        let mut sim = Self::from_parts(tissue, params, seed, 0, box0, dynamics)?;
         sim.apply_initial_noise();
         sim.project()?;
+        sim.previous_lengths = all_lengths(&sim.tissue);
         Ok(sim)
     }
 
@@ -180,16 +260,39 @@ impl Simulation {
         seed: u64,
         step: u64,
         box0: PeriodicBox,
+        dynamics: Dynamics,
     ) -> Result<Self, SimError> {
         params.validate().map_err(SimError::Params)?;
         let nv = tissue.n_vertices();
+        let nj = tissue.junctions.len();
+        if dynamics.tensions.len() != nj
+            || !(dynamics.previous_lengths.is_empty() || dynamics.previous_lengths.len() == nj)
+        {
+            return Err(SimError::Params(format!(
+                "{} tensions and {} previous lengths for {nj} junctions",
+                dynamics.tensions.len(),
+                dynamics.previous_lengths.len()
+            )));
+        }
+        let previous_lengths = if dynamics.previous_lengths.is_empty() {
+            all_lengths(&tissue)
+        } else {
+            dynamics.previous_lengths
+        };
         Ok(Self {
             energy: params.energy(),
+            ou: OrnsteinUhlenbeck::new(params.sigma, params.tau_m, params.dt),
             tissue,
             params,
             box0,
             step,
             seed,
+            tensions: dynamics.tensions,
+            previous_lengths,
+            tension_rng: dynamics.tension_rng,
+            t1_rng: dynamics.t1_rng,
+            t1_counts: dynamics.t1_counts,
+            msd: dynamics.msd,
             projector: Projector::default(),
             grad: Gradient::zeros(nv),
         })
@@ -231,9 +334,14 @@ impl Simulation {
             .map_err(|source| SimError::Constraint { time, source })
     }
 
-    /// One explicit Euler step: forces, move, box update, volume projection.
+    /// One explicit Euler step: forces (passive and, for σ > 0, active), move, box
+    /// update, T1 transitions, volume projection, tension update.
     pub fn step(&mut self) -> Result<ProjectionStats, SimError> {
         self.energy.gradient(&self.tissue, &mut self.grad);
+        let active = self.params.sigma > 0.0;
+        if active {
+            add_line_gradient(&self.tissue, &self.tensions, &mut self.grad);
+        }
         if self.params.pinned_basal {
             self.grad.pin_basal_z();
         }
@@ -253,7 +361,73 @@ impl Simulation {
             self.tissue.rescale_box(new_box);
         }
         self.check_finite()?;
-        self.project()
+        self.transitions();
+        let stats = self.project()?;
+        if active {
+            self.ou.advance(&self.tissue, &mut self.tensions, &mut self.tension_rng);
+        }
+        if let Some(m) = &mut self.msd {
+            let stride = ((0.5 / dt).round() as u64).max(1);
+            if self.step % stride == 0 {
+                m.update(&self.tissue);
+            }
+        }
+        Ok(stats)
+    }
+
+    /// Resolves the rosettes that are due, then merges every junction that is
+    /// shorter than l0 and shrinking, in junction order.
+    fn transitions(&mut self) {
+        let t1 = self.params.t1;
+        let mut i = 0;
+        while i < self.tissue.rosettes.len() {
+            if self.tissue.rosettes[i].resolve_step > self.step {
+                i += 1;
+                continue;
+            }
+            let k = split_rosette(&mut self.tissue, i, t1.displacement);
+            self.tensions[k] = if self.params.sigma > 0.0 {
+                let x: f64 = StandardNormal.sample(&mut self.t1_rng);
+                self.params.sigma * x
+            } else {
+                0.0
+            };
+            self.previous_lengths[k] = junction_length(&self.tissue, k);
+            self.t1_counts.resolved += 1;
+        }
+        let resolve_step = self.step + t1.hold_steps(self.params.dt);
+        for k in 0..self.tissue.junctions.len() {
+            if self.tissue.junctions[k].is_collapsed() {
+                continue;
+            }
+            let now = junction_length(&self.tissue, k);
+            if t1.is_candidate(now, self.previous_lengths[k]) {
+                match merge_junction(&mut self.tissue, k, resolve_step) {
+                    Ok(_) => {
+                        self.t1_counts.merged += 1;
+                        self.tensions[k] = 0.0;
+                        self.previous_lengths[k] = f64::INFINITY;
+                        continue;
+                    }
+                    Err(why) => self.t1_counts.refuse(why),
+                }
+            }
+            self.previous_lengths[k] = now;
+        }
+    }
+
+    /// Starts tracking the mean-square displacement of the basal centres from now.
+    pub fn start_msd(&mut self) {
+        self.msd = Some(MsdTracker::start(&self.tissue, self.time()));
+    }
+
+    /// The mean-square displacement since [`Simulation::start_msd`], brought up to
+    /// date, with the elapsed time.
+    pub fn msd(&mut self) -> Option<(f64, f64)> {
+        let now = self.time();
+        let m = self.msd.as_mut()?;
+        m.update(&self.tissue);
+        Some((now - m.t0, m.msd()))
     }
 
     /// Steps until the clock reaches `t_end` (to within half a step).
@@ -297,6 +471,9 @@ impl Simulation {
     pub fn constrained_force(&mut self) -> (Gradient, Vec<f64>) {
         let mut force = Gradient::zeros(self.tissue.n_vertices());
         self.energy.gradient(&self.tissue, &mut force);
+        if self.params.sigma > 0.0 {
+            add_line_gradient(&self.tissue, &self.tensions, &mut force);
+        }
         for f in force.iter_mut() {
             *f = -*f;
         }

@@ -10,14 +10,43 @@ use serde::{Deserialize, Serialize};
 
 use crate::{PeriodicBox, V3};
 
+/// Marks the vertices of a junction collapsed into a rosette.
+pub const NONE: u32 = u32::MAX;
+
 /// A cell–cell junction between network vertices `vertices[0]` and `vertices[1]`.
 ///
 /// `cells[0]` meets the junction as `vertices[0] → vertices[1]` in its
-/// counter-clockwise ring, `cells[1]` as `vertices[1] → vertices[0]`.
+/// counter-clockwise ring, `cells[1]` as `vertices[1] → vertices[0]`. A junction
+/// collapsed into a rosette has `vertices == [NONE, NONE]`; its slot is reused
+/// when the rosette resolves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Junction {
     pub vertices: [u32; 2],
     pub cells: [u32; 2],
+}
+
+impl Junction {
+    #[inline]
+    pub fn is_collapsed(&self) -> bool {
+        self.vertices[0] == NONE
+    }
+}
+
+/// A T1 transition in progress: a junction merged into a 4-fold vertex, held until
+/// `resolve_step`, then split so that `cells[2]` and `cells[3]` become neighbours.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Rosette {
+    /// The 4-fold vertex.
+    pub vertex: u32,
+    /// The vertex merged into it; unused until the rosette resolves.
+    pub spare_vertex: u32,
+    /// The collapsed junction's slot.
+    pub junction: u32,
+    /// `[c0, c1, cu, cv]`: c0 and c1 shared the collapsed junction (c0 traversing
+    /// it forward), cu and cv met its tail and head.
+    pub cells: [u32; 4],
+    /// The step at which the rosette resolves.
+    pub resolve_step: u64,
 }
 
 /// The tissue: periodic box, topology and apical/basal vertex positions.
@@ -29,6 +58,9 @@ pub struct Tissue {
     /// Each cell's vertex ring, counter-clockwise seen from the apical side.
     pub cells: Vec<Vec<u32>>,
     pub junctions: Vec<Junction>,
+    /// T1 transitions in progress.
+    #[serde(default)]
+    pub rosettes: Vec<Rosette>,
 }
 
 /// A violated topological or geometric invariant.
@@ -63,6 +95,8 @@ pub enum MeshError {
     NonFinite { vertex: usize },
     #[error("cell {cell} is not a simple polygon on the {layer} side")]
     NotSimple { cell: usize, layer: &'static str },
+    #[error("rosette at vertex {vertex} is inconsistent: {why}")]
+    Rosette { vertex: u32, why: &'static str },
 }
 
 impl Tissue {
@@ -82,11 +116,27 @@ impl Tissue {
     /// Number of junctions meeting at each vertex.
     pub fn vertex_degrees(&self) -> Vec<usize> {
         let mut deg = vec![0; self.n_vertices()];
-        for j in &self.junctions {
+        for j in self.junctions.iter().filter(|j| !j.is_collapsed()) {
             deg[j.vertices[0] as usize] += 1;
             deg[j.vertices[1] as usize] += 1;
         }
         deg
+    }
+
+    /// Whether vertex `v` is a rosette's spare (not part of the mesh for now).
+    pub fn is_spare(&self, v: usize) -> bool {
+        self.rosettes.iter().any(|r| r.spare_vertex as usize == v)
+    }
+
+    /// Vertices that belong to the mesh (all but the rosettes' spares).
+    pub fn live_vertices(&self) -> impl Iterator<Item = usize> + '_ {
+        let none = self.rosettes.is_empty();
+        (0..self.n_vertices()).filter(move |&v| none || !self.is_spare(v))
+    }
+
+    /// Junctions that are not collapsed into rosettes.
+    pub fn live_junctions(&self) -> impl Iterator<Item = (usize, &Junction)> + '_ {
+        self.junctions.iter().enumerate().filter(|(_, j)| !j.is_collapsed())
     }
 
     /// Translates every position by `d` and wraps it back into the box.
@@ -117,9 +167,12 @@ impl Tissue {
         self.wrap_positions();
     }
 
-    /// Checks every invariant of the mesh; `allowed_rosettes` lists vertices that
-    /// may be 4-fold (rosettes held during a T1).
-    pub fn validate_with(&self, allowed_rosettes: &[u32]) -> Result<(), MeshError> {
+    /// Checks every invariant of the mesh: cells are simple polygons of ≥ 3 sides on
+    /// both layers (one topology serves both), every edge of every ring is exactly
+    /// one junction with the right orientation and cells, every live vertex is
+    /// 3-fold except rosette vertices (4-fold), V − E + F = 0 on the torus, and
+    /// Σ(6 − n) = 2 Σ_v (d_v − 3) (zero without rosettes).
+    pub fn validate(&self) -> Result<(), MeshError> {
         let nv = self.n_vertices();
         if self.basal.len() != nv {
             return Err(MeshError::LayerMismatch {
@@ -132,8 +185,31 @@ impl Tissue {
                 return Err(MeshError::NonFinite { vertex: v });
             }
         }
+        let spare: Vec<bool> = {
+            let mut s = vec![false; nv];
+            for r in &self.rosettes {
+                s[r.spare_vertex as usize] = true;
+            }
+            s
+        };
+        for r in &self.rosettes {
+            let j = self.junctions.get(r.junction as usize);
+            if !j.is_some_and(|j| j.is_collapsed()) {
+                return Err(MeshError::Rosette {
+                    vertex: r.vertex,
+                    why: "its junction slot is not collapsed",
+                });
+            }
+        }
+        let collapsed = self.junctions.iter().filter(|j| j.is_collapsed()).count();
+        if collapsed != self.rosettes.len() {
+            return Err(MeshError::Rosette {
+                vertex: NONE,
+                why: "collapsed junctions and rosettes differ in number",
+            });
+        }
         let mut edges: HashMap<(u32, u32), usize> = HashMap::new();
-        for (j, junction) in self.junctions.iter().enumerate() {
+        for (j, junction) in self.live_junctions() {
             let [a, b] = junction.vertices;
             for key in [(a, b), (b, a)] {
                 if edges.insert(key, j).is_some() {
@@ -154,7 +230,7 @@ impl Tissue {
                 });
             }
             for (k, &v) in ring.iter().enumerate() {
-                if v as usize >= nv {
+                if v as usize >= nv || spare[v as usize] {
                     return Err(MeshError::VertexOutOfRange { cell: c, vertex: v });
                 }
                 if ring[k + 1..].contains(&v) {
@@ -162,11 +238,7 @@ impl Tissue {
                 }
                 let w = ring[(k + 1) % ring.len()];
                 let Some(&j) = edges.get(&(v, w)) else {
-                    return Err(MeshError::EdgeWithoutJunction {
-                        cell: c,
-                        a: v,
-                        b: w,
-                    });
+                    return Err(MeshError::EdgeWithoutJunction { cell: c, a: v, b: w });
                 };
                 let junction = self.junctions[j];
                 let side = if junction.vertices == [v, w] { 0 } else { 1 };
@@ -181,33 +253,39 @@ impl Tissue {
                 used[j] += 1;
             }
         }
-        if let Some(j) = used.iter().position(|&u| u != 2) {
-            let [a, b] = self.junctions[j].vertices;
+        if let Some((j, junction)) = self.live_junctions().find(|(j, _)| used[*j] != 2) {
+            let [a, b] = junction.vertices;
             return Err(MeshError::JunctionMismatch {
                 junction: j,
-                cell: self.junctions[j].cells[0],
+                cell: junction.cells[0],
                 a,
                 b,
             });
         }
-        for (v, &d) in self.vertex_degrees().iter().enumerate() {
-            let rosette = allowed_rosettes.contains(&(v as u32));
-            if !(d == 3 || (rosette && d == 4)) {
-                return Err(MeshError::VertexDegree {
-                    vertex: v,
-                    degree: d,
-                });
+        let degrees = self.vertex_degrees();
+        let mut excess = 0i64;
+        for (v, &d) in degrees.iter().enumerate() {
+            if spare[v] {
+                if d != 0 {
+                    return Err(MeshError::VertexDegree { vertex: v, degree: d });
+                }
+                continue;
             }
+            let rosette = self.rosettes.iter().any(|r| r.vertex as usize == v);
+            if !(d == 3 || (rosette && d == 4)) {
+                return Err(MeshError::VertexDegree { vertex: v, degree: d });
+            }
+            excess += d as i64 - 3;
         }
-        let chi = nv as i64 - self.junctions.len() as i64 + self.cells.len() as i64;
+        let live_v = nv - self.rosettes.len();
+        let live_e = self.junctions.len() - collapsed;
+        let chi = live_v as i64 - live_e as i64 + self.cells.len() as i64;
         if chi != 0 {
             return Err(MeshError::EulerCharacteristic { chi });
         }
-        if allowed_rosettes.is_empty() {
-            let sum: i64 = self.cells.iter().map(|r| 6 - r.len() as i64).sum();
-            if sum != 0 {
-                return Err(MeshError::ShapeSum { sum });
-            }
+        let sum: i64 = self.cells.iter().map(|r| 6 - r.len() as i64).sum();
+        if sum != 2 * excess {
+            return Err(MeshError::ShapeSum { sum });
         }
         for c in 0..self.n_cells() {
             for (layer, pos) in [("apical", &self.apical), ("basal", &self.basal)] {
@@ -217,10 +295,5 @@ impl Tissue {
             }
         }
         Ok(())
-    }
-
-    /// [`Tissue::validate_with`] for a mesh with no rosettes.
-    pub fn validate(&self) -> Result<(), MeshError> {
-        self.validate_with(&[])
     }
 }

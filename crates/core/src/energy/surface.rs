@@ -53,13 +53,13 @@ impl EnergyTerm for LateralTension {
         "lateral"
     }
     fn energy(&self, t: &Tissue) -> f64 {
-        (0..t.junctions.len())
-            .map(|j| polygon_area(&lateral_quad(t, j).1))
+        t.live_junctions()
+            .map(|(j, _)| polygon_area(&lateral_quad(t, j).1))
             .sum()
     }
     fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
         let mut energy = 0.0;
-        for (j, junction) in t.junctions.iter().enumerate() {
+        for (j, junction) in t.live_junctions() {
             let (_, quad) = lateral_quad(t, j);
             let mut g = [V3::zeros(); 4];
             energy += polygon_area_grad(&quad, 1.0, &mut g);

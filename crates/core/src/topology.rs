@@ -1,0 +1,327 @@
+//! T1 transitions (paper §2, "Implementation"), built from two primitives:
+//! [`merge_junction`] collapses a short junction into a 4-fold rosette on both
+//! layers, and [`split_rosette`] resolves it into two 3-fold vertices joined by a new
+//! junction between the two cells that were not neighbours before.
+//!
+//! Finding candidates ([`T1Params::is_candidate`]) is kept apart from acting on them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::centroid;
+use crate::tissue::{NONE, Rosette};
+use crate::{Tissue, V3};
+
+/// Parameters of T1 transitions (paper values by default).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct T1Params {
+    /// Junctions shorter than this (mean of apical and basal length) and shrinking
+    /// collapse into rosettes.
+    pub l0: f64,
+    /// How long a rosette is held before it resolves.
+    pub hold: f64,
+    /// Each new vertex is placed this far from the rosette.
+    pub displacement: f64,
+}
+
+impl Default for T1Params {
+    fn default() -> Self {
+        Self {
+            l0: 0.01,
+            hold: 0.02,
+            displacement: 0.0005,
+        }
+    }
+}
+
+impl T1Params {
+    /// A junction of length `now` that was `before` one step ago starts a T1.
+    #[inline]
+    pub fn is_candidate(&self, now: f64, before: f64) -> bool {
+        now < self.l0 && now < before
+    }
+
+    /// The hold in whole steps of `dt` (at least one).
+    pub fn hold_steps(&self, dt: f64) -> u64 {
+        ((self.hold / dt).round() as u64).max(1)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.l0 > 0.0 && self.l0.is_finite()) {
+            return Err(format!("t1.l0 must be positive, got {}", self.l0));
+        }
+        if !(self.hold >= 0.0 && self.hold.is_finite()) {
+            return Err(format!("t1.hold must be ≥ 0, got {}", self.hold));
+        }
+        if !(self.displacement > 0.0 && self.displacement < self.l0) {
+            return Err(format!(
+                "t1.displacement must be in (0, l0), got {}",
+                self.displacement
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why a candidate junction was not merged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum Refusal {
+    #[error("a cell would be left with fewer than 3 sides")]
+    TooFewSides,
+    #[error("the junction touches a rosette in progress")]
+    TouchesRosette,
+    #[error("the cells that would become neighbours are already neighbours, or the same")]
+    Degenerate,
+}
+
+/// Counts of T1 events, cumulative over a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct T1Counts {
+    /// Rosettes formed.
+    pub merged: u64,
+    /// Rosettes resolved (completed T1 transitions).
+    pub resolved: u64,
+    pub refused_too_few_sides: u64,
+    pub refused_touches_rosette: u64,
+    pub refused_degenerate: u64,
+}
+
+impl T1Counts {
+    pub fn refuse(&mut self, why: Refusal) {
+        match why {
+            Refusal::TooFewSides => self.refused_too_few_sides += 1,
+            Refusal::TouchesRosette => self.refused_touches_rosette += 1,
+            Refusal::Degenerate => self.refused_degenerate += 1,
+        }
+    }
+
+    pub fn refused(&self) -> u64 {
+        self.refused_too_few_sides + self.refused_touches_rosette + self.refused_degenerate
+    }
+}
+
+/// Live junctions that have `v` as an endpoint.
+fn incident(t: &Tissue, v: u32) -> Vec<usize> {
+    t.live_junctions()
+        .filter(|(_, j)| j.vertices.contains(&v))
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// The cell at vertex `v` other than `a` and `b`, found from `v`'s junctions.
+fn third_cell(t: &Tissue, junctions: &[usize], a: u32, b: u32) -> Option<u32> {
+    junctions
+        .iter()
+        .flat_map(|&k| t.junctions[k].cells)
+        .find(|&c| c != a && c != b)
+}
+
+fn midpoint(t: &Tissue, p: V3, q: V3) -> V3 {
+    t.bbox.wrap(p + 0.5 * t.bbox.min_image(q - p))
+}
+
+/// Collapses junction `k` into a 4-fold vertex on both layers, at the midpoint of
+/// its two vertices. The tail vertex is kept, the head becomes the rosette's spare,
+/// and the junction's slot is marked collapsed. The rosette resolves at
+/// `resolve_step`.
+pub fn merge_junction(t: &mut Tissue, k: usize, resolve_step: u64) -> Result<Rosette, Refusal> {
+    let junction = t.junctions[k];
+    let [u, v] = junction.vertices;
+    let [c0, c1] = junction.cells;
+    if junction.is_collapsed() || t.rosettes.iter().any(|r| r.vertex == u || r.vertex == v) {
+        return Err(Refusal::TouchesRosette);
+    }
+    if t.cells[c0 as usize].len() < 4 || t.cells[c1 as usize].len() < 4 {
+        return Err(Refusal::TooFewSides);
+    }
+    let at_u: Vec<usize> = incident(t, u).into_iter().filter(|&j| j != k).collect();
+    let at_v: Vec<usize> = incident(t, v).into_iter().filter(|&j| j != k).collect();
+    let (Some(cu), Some(cv)) = (third_cell(t, &at_u, c0, c1), third_cell(t, &at_v, c0, c1)) else {
+        return Err(Refusal::Degenerate);
+    };
+    let shares_vertex = t.cells[cu as usize]
+        .iter()
+        .any(|w| t.cells[cv as usize].contains(w));
+    if cu == cv || shares_vertex {
+        return Err(Refusal::Degenerate);
+    }
+
+    let (ui, vi) = (u as usize, v as usize);
+    t.apical[ui] = midpoint(t, t.apical[ui], t.apical[vi]);
+    t.basal[ui] = midpoint(t, t.basal[ui], t.basal[vi]);
+    for c in [c0, c1] {
+        t.cells[c as usize].retain(|&w| w != v);
+    }
+    for w in t.cells[cv as usize].iter_mut().filter(|w| **w == v) {
+        *w = u;
+    }
+    for &j in &at_v {
+        for w in t.junctions[j].vertices.iter_mut().filter(|w| **w == v) {
+            *w = u;
+        }
+    }
+    t.junctions[k].vertices = [NONE, NONE];
+    let rosette = Rosette {
+        vertex: u,
+        spare_vertex: v,
+        junction: k as u32,
+        cells: [c0, c1, cu, cv],
+        resolve_step,
+    };
+    t.rosettes.push(rosette);
+    Ok(rosette)
+}
+
+/// Unwrapped vertex centroid of cell `c` on one layer, relative to point `o`.
+fn centroid_near(t: &Tissue, c: u32, pos: &[V3], o: V3) -> V3 {
+    let pts: Vec<V3> = t.cells[c as usize]
+        .iter()
+        .map(|&w| t.bbox.min_image(pos[w as usize] - o))
+        .collect();
+    centroid(&pts)
+}
+
+/// Resolves rosette number `index` of `t.rosettes`: the 4-fold vertex splits into
+/// two 3-fold vertices, each `displacement` from it along the line from c0's face
+/// centroid towards c1's (on each layer), and the junction slot is re-created
+/// between cu and cv. Returns the new junction's index.
+pub fn split_rosette(t: &mut Tissue, index: usize, displacement: f64) -> usize {
+    let r = t.rosettes.swap_remove(index);
+    let [c0, c1, cu, cv] = r.cells;
+    let (a, b) = (r.vertex, r.spare_vertex);
+    let (ai, bi) = (a as usize, b as usize);
+    for layer in 0..2 {
+        let pos = if layer == 0 { &t.apical } else { &t.basal };
+        let o = pos[ai];
+        let d = centroid_near(t, c1, pos, o) - centroid_near(t, c0, pos, o);
+        let e = d.normalize() * displacement;
+        let (pa, pb) = (t.bbox.wrap(o - e), t.bbox.wrap(o + e));
+        let pos = if layer == 0 { &mut t.apical } else { &mut t.basal };
+        pos[ai] = pa;
+        pos[bi] = pb;
+    }
+    let at_a = incident(t, a);
+    // c0 keeps the vertex (now a); c1's corner becomes b.
+    for w in t.cells[c1 as usize].iter_mut().filter(|w| **w == a) {
+        *w = b;
+    }
+    // cu and cv gain a corner: a on the side of c0, b on the side of c1.
+    let mut forward_in_cu = true;
+    for (cell, first) in [(cu, true), (cv, false)] {
+        let to_c0 = at_a
+            .iter()
+            .map(|&j| t.junctions[j])
+            .find(|j| j.cells.contains(&cell) && j.cells.contains(&c0))
+            .expect("a rosette's cells meet c0 at the rosette");
+        let other = if to_c0.vertices[0] == a {
+            to_c0.vertices[1]
+        } else {
+            to_c0.vertices[0]
+        };
+        let ring = &mut t.cells[cell as usize];
+        let i = ring.iter().position(|&w| w == a).expect("the rosette is on the ring");
+        let n = ring.len();
+        let prev = ring[(i + n - 1) % n];
+        if prev == other {
+            ring.insert(i + 1, b);
+            if first {
+                forward_in_cu = true;
+            }
+        } else {
+            ring.insert(i, b);
+            if first {
+                forward_in_cu = false;
+            }
+        }
+    }
+    for &j in &at_a {
+        if t.junctions[j].cells.contains(&c1) {
+            for w in t.junctions[j].vertices.iter_mut().filter(|w| **w == a) {
+                *w = b;
+            }
+        }
+    }
+    let k = r.junction as usize;
+    t.junctions[k].vertices = if forward_in_cu { [a, b] } else { [b, a] };
+    t.junctions[k].cells = [cu, cv];
+    k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::junction_lengths;
+
+    fn shared_junction(t: &Tissue, a: u32, b: u32) -> Option<usize> {
+        t.live_junctions()
+            .find(|(_, j)| j.cells.contains(&a) && j.cells.contains(&b))
+            .map(|(k, _)| k)
+    }
+
+    #[test]
+    fn merge_then_split_exchanges_neighbours() {
+        let mut t = crate::honeycomb(6, 6, 2.0).unwrap();
+        let k = 40;
+        let [c0, c1] = t.junctions[k].cells;
+        let r = merge_junction(&mut t, k, 10).unwrap();
+        assert_eq!(r.cells[..2], [c0, c1]);
+        t.validate().unwrap();
+        assert_eq!(t.vertex_degrees()[r.vertex as usize], 4);
+        assert_eq!(t.cells[c0 as usize].len(), 5);
+        let [_, _, cu, cv] = r.cells;
+        assert!(shared_junction(&t, cu, cv).is_none());
+
+        let new = split_rosette(&mut t, 0, 0.0005);
+        assert_eq!(new, k);
+        t.validate().unwrap();
+        assert!(shared_junction(&t, c0, c1).is_none(), "c0 and c1 still neighbours");
+        assert_eq!(shared_junction(&t, cu, cv), Some(k));
+        let n = t.neighbour_counts();
+        assert_eq!((n[c0 as usize], n[c1 as usize]), (5, 5));
+        assert_eq!((n[cu as usize], n[cv as usize]), (7, 7));
+        let (la, lb) = junction_lengths(&t, k);
+        assert!((la - 0.001).abs() < 1e-12 && (lb - 0.001).abs() < 1e-12);
+    }
+
+    #[test]
+    fn refusals() {
+        let mut t = crate::honeycomb(6, 6, 2.0).unwrap();
+        merge_junction(&mut t, 40, 10).unwrap();
+        // Any other junction at the rosette vertex is refused.
+        let v = t.rosettes[0].vertex;
+        let k = incident(&t, v)[0];
+        assert_eq!(merge_junction(&mut t, k, 10), Err(Refusal::TouchesRosette));
+        assert_eq!(merge_junction(&mut t, 40, 10), Err(Refusal::TouchesRosette));
+        t.validate().unwrap();
+    }
+
+    #[test]
+    fn no_cell_drops_below_three_sides() {
+        // T1s on a hexagon's junctions take away a side each, down to a triangle;
+        // the next one, which would leave two sides, is refused.
+        let mut t = crate::honeycomb(6, 6, 2.0).unwrap();
+        let cell = 14u32;
+        let mut refused = false;
+        for _ in 0..6 {
+            let k = t
+                .live_junctions()
+                .find(|(_, j)| j.cells.contains(&cell))
+                .map(|(k, _)| k)
+                .unwrap();
+            match merge_junction(&mut t, k, 0) {
+                Ok(_) => {
+                    split_rosette(&mut t, 0, 0.0005);
+                    t.validate().unwrap();
+                }
+                Err(why) => {
+                    assert_eq!(why, Refusal::TooFewSides);
+                    refused = true;
+                    break;
+                }
+            }
+        }
+        assert!(refused);
+        assert_eq!(t.cells[cell as usize].len(), 3);
+    }
+}
