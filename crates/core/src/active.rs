@@ -100,7 +100,11 @@ mod tests {
         let n_eff = n * dt / (2.0 * tau);
         // Four standard errors of a variance estimate, σ² √(2/N_eff).
         let tol_var = 4.0 * sigma * sigma * (2.0 / n_eff).sqrt();
-        assert!((var - sigma * sigma).abs() < tol_var, "variance {var} vs {}", sigma * sigma);
+        assert!(
+            (var - sigma * sigma).abs() < tol_var,
+            "variance {var} vs {}",
+            sigma * sigma
+        );
         for &lag in &lags {
             let mut c = 0.0;
             let mut m = 0usize;
@@ -114,7 +118,10 @@ mod tests {
             let expect = (-(lag as f64) * dt / tau).exp();
             // Four standard errors of a lag correlation, √((1 + ρ²)/N_eff).
             let tol = 4.0 * ((1.0 + expect * expect) / n_eff).sqrt();
-            assert!((rho - expect).abs() < tol, "lag {lag}: ρ = {rho}, expected {expect} ± {tol}");
+            assert!(
+                (rho - expect).abs() < tol,
+                "lag {lag}: ρ = {rho}, expected {expect} ± {tol}"
+            );
         }
     }
 

@@ -1,18 +1,21 @@
 //! Fixed cell volumes as a hard constraint.
 //!
-//! Method: after every unconstrained step the positions are projected back onto the
-//! constraint manifold {V_i = 1} by Newton's method along the constraint normals,
-//! r ← r + Jᵀμ with (J Jᵀ) μ = 1 − V, where J = ∂V/∂r is the sparse volume
-//! Jacobian. J Jᵀ is symmetric positive definite and couples only neighbouring
-//! cells; it is solved matrix-free by conjugate gradients with a Jacobi
-//! preconditioner. To first order in dt this is the constrained gradient flow
-//! ṙ = F − Jᵀλ with the Lagrange multipliers λ (cell pressures) that keep J ṙ = 0.
-//! Per step one or two Newton iterations of a few CG iterations each suffice, every
-//! CG iteration costing two sweeps over the cells; a step whose volumes are already
-//! within tolerance costs one volume evaluation and nothing more.
+//! Method, per step: (1) the force is made tangent to the constraint manifold
+//! {V_i = 1}, F ← F − Jᵀλ with (J Jᵀ) λ = J F, where J = ∂V/∂r is the sparse volume
+//! Jacobian and λ are the Lagrange multipliers (cell pressures) — this is the
+//! constrained gradient flow ṙ = F − Jᵀλ; (2) after the explicit step, which leaves
+//! a volume error of O(dt²), the positions are projected back onto the manifold by
+//! Newton's method along the constraint normals, r ← r + Jᵀμ with (J Jᵀ) μ = 1 − V.
+//! J Jᵀ is symmetric positive definite and couples only neighbouring cells; both
+//! systems are solved matrix-free by Jacobi-preconditioned conjugate gradients,
+//! every CG iteration costing two sweeps over the cells. A step whose volumes are
+//! already within tolerance costs one volume evaluation in (2).
 //!
-//! The same machinery gives the constrained force (the force with the pressure
-//! forces included), which is what "force-free" means for a tissue of fixed volumes.
+//! Projection alone (without (1)) is also first-order consistent, but it lets every
+//! step shrink each cell by dt·λ|∇V|² (≈ 1 % at dt = 0.005) and then re-inflates
+//! it: those O(dt) normal excursions are non-uniform on the scale of a fresh T1
+//! junction (0.001 long) and were seen to invert it. With (1) the excursion is
+//! O(dt²).
 
 use crate::energy::Gradient;
 use crate::geometry::{CellPoints, cell_volume_grad};
@@ -266,31 +269,35 @@ impl Projector {
     }
 
     /// Replaces `force` by its component tangent to the constraint manifold,
-    /// F − Jᵀλ with (J Jᵀ) λ = J F, and returns the multipliers λ (one per cell;
-    /// −λ is the cell's pressure force coefficient).
+    /// F − Jᵀλ with (J Jᵀ) λ = J F, solved to a relative residual `rel_tol`
+    /// starting from the given `lambda` (the Lagrange multipliers, one per cell;
+    /// −λ_c ∇V_c is cell c's pressure force). Returns the CG iterations.
     pub fn constrain_force(
         &mut self,
         t: &Tissue,
         force: &mut Gradient,
         pinned_basal: bool,
+        lambda: &mut Vec<f64>,
         rel_tol: f64,
-    ) -> Vec<f64> {
+    ) -> usize {
         let nv = t.n_vertices();
         if pinned_basal {
             force.pin_basal_z();
         }
         self.jacobian.compute(t, pinned_basal);
         let n = t.n_cells();
-        let mut rhs = vec![0.0; n];
-        self.jacobian.apply(force, &mut rhs);
-        let mut lambda = vec![0.0; n];
-        self.jacobian.solve(&rhs, &mut lambda, rel_tol, 10_000, nv);
-        let mut jt = Gradient::zeros(nv);
-        self.jacobian.transpose_into(&lambda, &mut jt);
-        for (f, d) in force.iter_mut().zip(jt.iter()) {
+        lambda.resize(n, 0.0);
+        self.rhs.clear();
+        self.rhs.resize(n, 0.0);
+        self.jacobian.apply(force, &mut self.rhs);
+        let iterations = self.jacobian.solve(&self.rhs, lambda, rel_tol, 10_000, nv);
+        let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
+        shift.reset(nv);
+        self.jacobian.transpose_into(lambda, shift);
+        for (f, d) in force.iter_mut().zip(shift.iter()) {
             *f -= d;
         }
-        lambda
+        iterations
     }
 }
 

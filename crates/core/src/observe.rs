@@ -91,7 +91,11 @@ impl MsdTracker {
 
     /// The mean-square displacement as of the last update.
     pub fn msd(&self) -> f64 {
-        self.displacement.iter().map(|d| d.norm_squared()).sum::<f64>() / self.displacement.len() as f64
+        self.displacement
+            .iter()
+            .map(|d| d.norm_squared())
+            .sum::<f64>()
+            / self.displacement.len() as f64
     }
 }
 

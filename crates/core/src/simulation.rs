@@ -191,6 +191,9 @@ pub struct Simulation {
     pub t1_counts: T1Counts,
     /// Mean-square displacement tracking, once started.
     pub msd: Option<MsdTracker>,
+    /// Lagrange multipliers of the volume constraint at the last step (the cell
+    /// pressures); they warm-start the next step's solve.
+    pub pressures: Vec<f64>,
     energy: Energy,
     projector: Projector,
     grad: Gradient,
@@ -205,7 +208,12 @@ pub struct Dynamics {
     pub t1_rng: Pcg64,
     pub t1_counts: T1Counts,
     pub msd: Option<MsdTracker>,
+    pub pressures: Vec<f64>,
 }
+
+/// The previous length of a collapsed junction: never "shrinking from" anything.
+/// Finite, so that states stay valid JSON.
+const NO_LENGTH: f64 = f64::MAX;
 
 /// Mean of a junction's apical and basal lengths: the length the T1 rule tests.
 fn junction_length(t: &Tissue, k: usize) -> f64 {
@@ -217,7 +225,13 @@ fn all_lengths(t: &Tissue) -> Vec<f64> {
     t.junctions
         .iter()
         .enumerate()
-        .map(|(k, j)| if j.is_collapsed() { f64::INFINITY } else { junction_length(t, k) })
+        .map(|(k, j)| {
+            if j.is_collapsed() {
+                NO_LENGTH
+            } else {
+                junction_length(t, k)
+            }
+        })
         .collect()
 }
 
@@ -245,6 +259,7 @@ impl Simulation {
             t1_rng: stream(seed, Purpose::T1),
             t1_counts: T1Counts::default(),
             msd: None,
+            pressures: Vec::new(),
         };
         let mut sim = Self::from_parts(tissue, params, seed, 0, box0, dynamics)?;
         sim.apply_initial_noise();
@@ -293,6 +308,7 @@ impl Simulation {
             t1_rng: dynamics.t1_rng,
             t1_counts: dynamics.t1_counts,
             msd: dynamics.msd,
+            pressures: dynamics.pressures,
             projector: Projector::default(),
             grad: Gradient::zeros(nv),
         })
@@ -334,24 +350,32 @@ impl Simulation {
             .map_err(|source| SimError::Constraint { time, source })
     }
 
-    /// One explicit Euler step: forces (passive and, for σ > 0, active), move, box
-    /// update, T1 transitions, volume projection, tension update.
+    /// One explicit Euler step: forces (passive and, for σ > 0, active) made tangent
+    /// to the fixed-volume manifold, move, box update, T1 transitions, volume
+    /// projection, tension update.
     pub fn step(&mut self) -> Result<ProjectionStats, SimError> {
         self.energy.gradient(&self.tissue, &mut self.grad);
         let active = self.params.sigma > 0.0;
         if active {
             add_line_gradient(&self.tissue, &self.tensions, &mut self.grad);
         }
-        if self.params.pinned_basal {
-            self.grad.pin_basal_z();
+        for g in self.grad.iter_mut() {
+            *g = -*g;
         }
+        self.projector.constrain_force(
+            &self.tissue,
+            &mut self.grad,
+            self.params.pinned_basal,
+            &mut self.pressures,
+            1e-8,
+        );
         let dt = self.params.dt;
         let t = &mut self.tissue;
-        for (p, g) in t.apical.iter_mut().zip(&self.grad.apical) {
-            *p -= dt * g;
+        for (p, f) in t.apical.iter_mut().zip(&self.grad.apical) {
+            *p += dt * f;
         }
-        for (p, g) in t.basal.iter_mut().zip(&self.grad.basal) {
-            *p -= dt * g;
+        for (p, f) in t.basal.iter_mut().zip(&self.grad.basal) {
+            *p += dt * f;
         }
         self.step += 1;
         if self.params.strain.is_static() {
@@ -364,7 +388,8 @@ impl Simulation {
         self.transitions();
         let stats = self.project()?;
         if active {
-            self.ou.advance(&self.tissue, &mut self.tensions, &mut self.tension_rng);
+            self.ou
+                .advance(&self.tissue, &mut self.tensions, &mut self.tension_rng);
         }
         if let Some(m) = &mut self.msd {
             let stride = ((0.5 / dt).round() as u64).max(1);
@@ -406,7 +431,7 @@ impl Simulation {
                     Ok(_) => {
                         self.t1_counts.merged += 1;
                         self.tensions[k] = 0.0;
-                        self.previous_lengths[k] = f64::INFINITY;
+                        self.previous_lengths[k] = NO_LENGTH;
                         continue;
                     }
                     Err(why) => self.t1_counts.refuse(why),
@@ -467,7 +492,7 @@ impl Simulation {
 
     /// The force on every vertex with the pressure forces that hold the volumes
     /// fixed included (tangent to the constraint manifold), and the Lagrange
-    /// multipliers of the cells.
+    /// multipliers of the cells (solved afresh to a relative residual of 1e-13).
     pub fn constrained_force(&mut self) -> (Gradient, Vec<f64>) {
         let mut force = Gradient::zeros(self.tissue.n_vertices());
         self.energy.gradient(&self.tissue, &mut force);
@@ -477,10 +502,12 @@ impl Simulation {
         for f in force.iter_mut() {
             *f = -*f;
         }
-        let lambda = self.projector.constrain_force(
+        let mut lambda = Vec::new();
+        self.projector.constrain_force(
             &self.tissue,
             &mut force,
             self.params.pinned_basal,
+            &mut lambda,
             1e-13,
         );
         (force, lambda)

@@ -38,6 +38,8 @@ pub struct SimState {
     pub t1_rng: Pcg64,
     pub t1_counts: T1Counts,
     pub msd: Option<MsdTracker>,
+    /// Lagrange multipliers of the volume constraint (cell pressures).
+    pub pressures: Vec<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -85,6 +87,7 @@ impl SimState {
             t1_rng: sim.t1_rng.clone(),
             t1_counts: sim.t1_counts,
             msd: sim.msd.clone(),
+            pressures: sim.pressures.clone(),
         }
     }
 
@@ -97,8 +100,16 @@ impl SimState {
             t1_rng: self.t1_rng,
             t1_counts: self.t1_counts,
             msd: self.msd,
+            pressures: self.pressures,
         };
-        Simulation::from_parts(self.tissue, self.params, self.seed, self.step, self.box0, dynamics)
+        Simulation::from_parts(
+            self.tissue,
+            self.params,
+            self.seed,
+            self.step,
+            self.box0,
+            dynamics,
+        )
     }
 
     /// Writes the state as JSON, atomically: a crash leaves the old file or the new.

@@ -136,7 +136,10 @@ impl Tissue {
 
     /// Junctions that are not collapsed into rosettes.
     pub fn live_junctions(&self) -> impl Iterator<Item = (usize, &Junction)> + '_ {
-        self.junctions.iter().enumerate().filter(|(_, j)| !j.is_collapsed())
+        self.junctions
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| !j.is_collapsed())
     }
 
     /// Translates every position by `d` and wraps it back into the box.
@@ -238,7 +241,11 @@ impl Tissue {
                 }
                 let w = ring[(k + 1) % ring.len()];
                 let Some(&j) = edges.get(&(v, w)) else {
-                    return Err(MeshError::EdgeWithoutJunction { cell: c, a: v, b: w });
+                    return Err(MeshError::EdgeWithoutJunction {
+                        cell: c,
+                        a: v,
+                        b: w,
+                    });
                 };
                 let junction = self.junctions[j];
                 let side = if junction.vertices == [v, w] { 0 } else { 1 };
@@ -267,13 +274,19 @@ impl Tissue {
         for (v, &d) in degrees.iter().enumerate() {
             if spare[v] {
                 if d != 0 {
-                    return Err(MeshError::VertexDegree { vertex: v, degree: d });
+                    return Err(MeshError::VertexDegree {
+                        vertex: v,
+                        degree: d,
+                    });
                 }
                 continue;
             }
             let rosette = self.rosettes.iter().any(|r| r.vertex as usize == v);
             if !(d == 3 || (rosette && d == 4)) {
-                return Err(MeshError::VertexDegree { vertex: v, degree: d });
+                return Err(MeshError::VertexDegree {
+                    vertex: v,
+                    degree: d,
+                });
             }
             excess += d as i64 - 3;
         }

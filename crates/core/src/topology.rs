@@ -197,7 +197,11 @@ pub fn split_rosette(t: &mut Tissue, index: usize, displacement: f64) -> usize {
         let d = centroid_near(t, c1, pos, o) - centroid_near(t, c0, pos, o);
         let e = d.normalize() * displacement;
         let (pa, pb) = (t.bbox.wrap(o - e), t.bbox.wrap(o + e));
-        let pos = if layer == 0 { &mut t.apical } else { &mut t.basal };
+        let pos = if layer == 0 {
+            &mut t.apical
+        } else {
+            &mut t.basal
+        };
         pos[ai] = pa;
         pos[bi] = pb;
     }
@@ -220,7 +224,10 @@ pub fn split_rosette(t: &mut Tissue, index: usize, displacement: f64) -> usize {
             to_c0.vertices[0]
         };
         let ring = &mut t.cells[cell as usize];
-        let i = ring.iter().position(|&w| w == a).expect("the rosette is on the ring");
+        let i = ring
+            .iter()
+            .position(|&w| w == a)
+            .expect("the rosette is on the ring");
         let n = ring.len();
         let prev = ring[(i + n - 1) % n];
         if prev == other {
@@ -275,13 +282,43 @@ mod tests {
         let new = split_rosette(&mut t, 0, 0.0005);
         assert_eq!(new, k);
         t.validate().unwrap();
-        assert!(shared_junction(&t, c0, c1).is_none(), "c0 and c1 still neighbours");
+        // The vertex kept by c0 lies on c0's side, the other on c1's.
+        let o = t.apical[r.vertex as usize];
+        let to_c0 = centroid_near(&t, c0, &t.apical, o);
+        let to_c1 = centroid_near(&t, c1, &t.apical, o);
+        let pb = t.bbox.min_image(t.apical[r.spare_vertex as usize] - o);
+        assert!(pb.dot(&(to_c1 - to_c0)) > 0.0);
+        assert!(
+            shared_junction(&t, c0, c1).is_none(),
+            "c0 and c1 still neighbours"
+        );
         assert_eq!(shared_junction(&t, cu, cv), Some(k));
         let n = t.neighbour_counts();
         assert_eq!((n[c0 as usize], n[c1 as usize]), (5, 5));
         assert_eq!((n[cu as usize], n[cv as usize]), (7, 7));
         let (la, lb) = junction_lengths(&t, k);
         assert!((la - 0.001).abs() < 1e-12 && (lb - 0.001).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_junction_of_a_patch_can_go_through_a_t1() {
+        // Including those across the periodic boundary.
+        let base = crate::honeycomb(6, 6, 2.0).unwrap();
+        for k in 0..base.junctions.len() {
+            let mut t = base.clone();
+            let [c0, c1] = t.junctions[k].cells;
+            let r = merge_junction(&mut t, k, 0).unwrap();
+            t.validate().unwrap();
+            split_rosette(&mut t, 0, 0.0005);
+            t.validate().unwrap_or_else(|e| panic!("junction {k}: {e}"));
+            let o = t.apical[r.vertex as usize];
+            let d = centroid_near(&t, c1, &t.apical, o) - centroid_near(&t, c0, &t.apical, o);
+            let pb = t.bbox.min_image(t.apical[r.spare_vertex as usize] - o);
+            assert!(
+                pb.dot(&d) > 0.0,
+                "junction {k}: new vertex on the wrong side"
+            );
+        }
     }
 
     #[test]
