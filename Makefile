@@ -31,3 +31,9 @@ clean:
 .PHONY: bench
 bench:
 	$(CARGO) bench -p epimorph-core --bench step
+
+# Long stability runs (issue: activity), release mode, output kept in results/stability.log.
+.PHONY: stability
+stability:
+	mkdir -p results
+	$(CARGO) test --release -p epimorph-core --test stability -- --ignored --nocapture 2>&1 | tee results/stability.log

@@ -109,8 +109,8 @@ mod tests {
             let mut c = 0.0;
             let mut m = 0usize;
             for s in 0..steps - lag {
-                for k in 0..nj {
-                    c += history[s][k] * history[s + lag][k];
+                for (a, b) in history[s].iter().zip(&history[s + lag]) {
+                    c += a * b;
                     m += 1;
                 }
             }

@@ -84,6 +84,13 @@ pub struct VolumeJacobian {
 impl VolumeJacobian {
     /// Recomputes volumes and gradients for the tissue's current positions.
     pub fn compute(&mut self, t: &Tissue, pinned_basal: bool) {
+        self.compute_weighted(t, pinned_basal, &[]);
+    }
+
+    /// As [`VolumeJacobian::compute`], with every vertex's gradient entries scaled
+    /// by √m_v for a per-vertex mobility m (empty: all 1), so that J Jᵀ becomes
+    /// J M Jᵀ.
+    pub fn compute_weighted(&mut self, t: &Tissue, pinned_basal: bool, mobility: &[f64]) {
         self.volumes.clear();
         self.offsets.clear();
         self.vertices.clear();
@@ -106,6 +113,13 @@ impl VolumeJacobian {
             if pinned_basal {
                 for g in &mut self.basal[start..] {
                     g.z = 0.0;
+                }
+            }
+            if !mobility.is_empty() {
+                for (k, &v) in t.cells[c].iter().enumerate() {
+                    let s = mobility[v as usize].sqrt();
+                    self.apical[start + k] *= s;
+                    self.basal[start + k] *= s;
                 }
             }
             self.volumes.push(v);
@@ -231,12 +245,26 @@ impl Projector {
         t: &mut Tissue,
         settings: &VolumeConstraint,
     ) -> Result<ProjectionStats, ConstraintError> {
+        self.project_weighted(t, settings, &[])
+    }
+
+    /// [`Projector::project`] in the metric of a per-vertex mobility m (empty: all
+    /// 1): r ← r + M Jᵀμ with (J M Jᵀ) μ = 1 − V. Vertices of low mobility take
+    /// little part in restoring the volumes; the simulation uses this to keep the
+    /// projection from scrambling the 0.001-long edges that T1s have just made.
+    pub fn project_weighted(
+        &mut self,
+        t: &mut Tissue,
+        settings: &VolumeConstraint,
+        mobility: &[f64],
+    ) -> Result<ProjectionStats, ConstraintError> {
         let mut stats = ProjectionStats::default();
         let nv = t.n_vertices();
         let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
         shift.reset(nv);
         loop {
-            self.jacobian.compute(t, settings.pinned_basal);
+            self.jacobian
+                .compute_weighted(t, settings.pinned_basal, mobility);
             let (worst, err) = max_error(&self.jacobian.volumes, settings.target)?;
             stats.max_error = err;
             if err <= settings.tolerance {
@@ -258,6 +286,13 @@ impl Projector {
                 self.jacobian
                     .solve(&self.rhs, &mut self.mu, 1e-3, settings.max_cg, nv);
             self.jacobian.transpose_into(&self.mu, shift);
+            if !mobility.is_empty() {
+                for (v, &m) in mobility.iter().enumerate() {
+                    let s = m.sqrt();
+                    shift.apical[v] *= s;
+                    shift.basal[v] *= s;
+                }
+            }
             for (p, d) in t.apical.iter_mut().zip(&shift.apical) {
                 *p = t.bbox.wrap(*p + d);
             }

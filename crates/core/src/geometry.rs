@@ -58,12 +58,19 @@ pub fn lateral_quad(t: &Tissue, j: usize) -> (V3, [V3; 4]) {
     )
 }
 
+/// Apical and basal edge vectors of junction `j` (minimum image, tail to head).
+pub fn junction_edges(t: &Tissue, j: usize) -> (V3, V3) {
+    let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
+    (
+        t.bbox.min_image(t.apical[v1] - t.apical[v0]),
+        t.bbox.min_image(t.basal[v1] - t.basal[v0]),
+    )
+}
+
 /// Apical and basal edge lengths of junction `j` (minimum image).
 pub fn junction_lengths(t: &Tissue, j: usize) -> (f64, f64) {
-    let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
-    let la = t.bbox.min_image(t.apical[v1] - t.apical[v0]).norm();
-    let lb = t.bbox.min_image(t.basal[v1] - t.basal[v0]).norm();
-    (la, lb)
+    let (a, b) = junction_edges(t, j);
+    (a.norm(), b.norm())
 }
 
 /// Index of the next vertex around a ring of `n`.

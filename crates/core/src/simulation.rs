@@ -12,7 +12,7 @@ use crate::energy::{BasalAreaPenalty, Energy, Gradient};
 use crate::geometry::junction_lengths;
 use crate::observe::MsdTracker;
 use crate::rng::{Purpose, stream};
-use crate::topology::{T1Counts, T1Params, merge_junction, split_rosette};
+use crate::topology::{Refusal, T1Counts, T1Params, Trigger, merge_junction, split_rosette};
 use crate::{PeriodicBox, Strain, Tissue, V3};
 
 /// Everything that defines a run besides its initial tissue and seed.
@@ -198,6 +198,11 @@ pub struct Simulation {
     projector: Projector,
     grad: Gradient,
     ou: OrnsteinUhlenbeck,
+    /// Per-vertex mobility of the projection after T1s (scratch, all 1 between
+    /// steps): the vertices T1s just moved get [`T1_MOBILITY`].
+    mobility: Vec<f64>,
+    /// The vertices whose mobility was lowered in this step.
+    touched: Vec<u32>,
 }
 
 /// The state beyond the tissue that a resumed run needs.
@@ -210,6 +215,15 @@ pub struct Dynamics {
     pub msd: Option<MsdTracker>,
     pub pressures: Vec<f64>,
 }
+
+/// Mobility, in the projection after T1s, of the vertices the T1s just placed: a
+/// fresh junction is 0.001 long, and restoring the volumes of the cells around a
+/// T1 moves ordinary vertices by up to ~0.01; at this mobility the fresh vertices
+/// move a thousandth of that and the fresh junction keeps its shape.
+const T1_MOBILITY: f64 = 1e-3;
+
+/// Rounds of twist tests and projections after a step's T1s.
+const MAX_T1_ROUNDS: usize = 16;
 
 /// The previous length of a collapsed junction: never "shrinking from" anything.
 /// Finite, so that states stay valid JSON.
@@ -311,6 +325,8 @@ impl Simulation {
             pressures: dynamics.pressures,
             projector: Projector::default(),
             grad: Gradient::zeros(nv),
+            mobility: vec![1.0; nv],
+            touched: Vec::new(),
         })
     }
 
@@ -342,6 +358,23 @@ impl Simulation {
         }
     }
 
+    /// The projection after T1s, in which the vertices they placed hardly move.
+    fn project_after_transitions(&mut self) -> Result<ProjectionStats, SimError> {
+        for &v in &self.touched {
+            self.mobility[v as usize] = T1_MOBILITY;
+        }
+        let settings = self.params.constraint();
+        let time = self.time();
+        let result = self
+            .projector
+            .project_weighted(&mut self.tissue, &settings, &self.mobility)
+            .map_err(|source| SimError::Constraint { time, source });
+        for &v in &self.touched {
+            self.mobility[v as usize] = 1.0;
+        }
+        result
+    }
+
     fn project(&mut self) -> Result<ProjectionStats, SimError> {
         let settings = self.params.constraint();
         let time = self.time();
@@ -351,8 +384,9 @@ impl Simulation {
     }
 
     /// One explicit Euler step: forces (passive and, for σ > 0, active) made tangent
-    /// to the fixed-volume manifold, move, box update, T1 transitions, volume
-    /// projection, tension update.
+    /// to the fixed-volume manifold, move, box update, volume projection, T1
+    /// transitions (and a second projection if they changed the topology), tension
+    /// update.
     pub fn step(&mut self) -> Result<ProjectionStats, SimError> {
         self.energy.gradient(&self.tissue, &mut self.grad);
         let active = self.params.sigma > 0.0;
@@ -385,8 +419,24 @@ impl Simulation {
             self.tissue.rescale_box(new_box);
         }
         self.check_finite()?;
-        self.transitions();
-        let stats = self.project()?;
+        let mut stats = self.project()?;
+        // T1s act on the projected positions, so that what they test is the
+        // geometry the next step starts from. They move vertices, so the volumes
+        // are projected again, but only in the steps that had topology changes;
+        // that projection can twist another short edge, so the twist test is
+        // repeated until a round changes nothing (a few rounds at most).
+        self.touched.clear();
+        let mut changed = self.transitions(true);
+        for _ in 0..MAX_T1_ROUNDS {
+            if !changed {
+                break;
+            }
+            let again = self.project_after_transitions()?;
+            stats.newton_iterations += again.newton_iterations;
+            stats.cg_iterations += again.cg_iterations;
+            stats.max_error = again.max_error;
+            changed = self.transitions(false);
+        }
         if active {
             self.ou
                 .advance(&self.tissue, &mut self.tensions, &mut self.tension_rng);
@@ -400,25 +450,20 @@ impl Simulation {
         Ok(stats)
     }
 
-    /// Resolves the rosettes that are due, then merges every junction that is
-    /// shorter than l0 and shrinking, in junction order.
-    fn transitions(&mut self) {
+    /// In the step's first round, resolves the rosettes that are due and merges
+    /// every junction that triggers a T1 (in junction order), recording every
+    /// junction's length for the next step's "shrinking" test. Later rounds only
+    /// merge inverted and twisted junctions. Returns whether the topology changed.
+    fn transitions(&mut self, first_round: bool) -> bool {
         let t1 = self.params.t1;
+        let before = (self.t1_counts.merged, self.t1_counts.resolved);
         let mut i = 0;
-        while i < self.tissue.rosettes.len() {
+        while first_round && i < self.tissue.rosettes.len() {
             if self.tissue.rosettes[i].resolve_step > self.step {
                 i += 1;
                 continue;
             }
-            let k = split_rosette(&mut self.tissue, i, t1.displacement);
-            self.tensions[k] = if self.params.sigma > 0.0 {
-                let x: f64 = StandardNormal.sample(&mut self.t1_rng);
-                self.params.sigma * x
-            } else {
-                0.0
-            };
-            self.previous_lengths[k] = junction_length(&self.tissue, k);
-            self.t1_counts.resolved += 1;
+            self.resolve(i);
         }
         let resolve_step = self.step + t1.hold_steps(self.params.dt);
         for k in 0..self.tissue.junctions.len() {
@@ -426,19 +471,62 @@ impl Simulation {
                 continue;
             }
             let now = junction_length(&self.tissue, k);
-            if t1.is_candidate(now, self.previous_lengths[k]) {
+            let before = first_round.then_some(self.previous_lengths[k]);
+            let trigger = t1.trigger(&self.tissue, k, before);
+            if let Some(trigger) = trigger {
                 match merge_junction(&mut self.tissue, k, resolve_step) {
-                    Ok(_) => {
+                    Ok(r) => {
+                        self.touched.push(r.vertex);
                         self.t1_counts.merged += 1;
+                        match trigger {
+                            Trigger::Short => {}
+                            Trigger::Inverted => self.t1_counts.merged_inverted += 1,
+                            Trigger::Twisted => self.t1_counts.merged_twisted += 1,
+                        }
                         self.tensions[k] = 0.0;
                         self.previous_lengths[k] = NO_LENGTH;
                         continue;
                     }
-                    Err(why) => self.t1_counts.refuse(why),
+                    Err(why) => {
+                        self.t1_counts.refuse(why);
+                        // An inverted or twisted edge cannot wait for a rosette at
+                        // its end to finish: that rosette resolves now, and the
+                        // junction is tested again in the next round.
+                        if why == Refusal::TouchesRosette && trigger != Trigger::Short {
+                            let ends = self.tissue.junctions[k].vertices;
+                            if let Some(i) = self
+                                .tissue
+                                .rosettes
+                                .iter()
+                                .position(|r| ends.contains(&r.vertex))
+                            {
+                                self.resolve(i);
+                                self.t1_counts.resolved_early += 1;
+                            }
+                        }
+                    }
                 }
             }
-            self.previous_lengths[k] = now;
+            if first_round {
+                self.previous_lengths[k] = now;
+            }
         }
+        before != (self.t1_counts.merged, self.t1_counts.resolved)
+    }
+
+    /// Resolves rosette `i`; the new junction draws its tension from N(0, σ²).
+    fn resolve(&mut self, i: usize) {
+        let r = self.tissue.rosettes[i];
+        self.touched.extend([r.vertex, r.spare_vertex]);
+        let k = split_rosette(&mut self.tissue, i, self.params.t1.displacement);
+        self.tensions[k] = if self.params.sigma > 0.0 {
+            let x: f64 = StandardNormal.sample(&mut self.t1_rng);
+            self.params.sigma * x
+        } else {
+            0.0
+        };
+        self.previous_lengths[k] = junction_length(&self.tissue, k);
+        self.t1_counts.resolved += 1;
     }
 
     /// Starts tracking the mean-square displacement of the basal centres from now.
