@@ -271,7 +271,15 @@ pub fn lateral_areas(t: &Tissue) -> Vec<f64> {
 }
 
 /// Whether cell `c`'s ring on one layer (`pos` = apical or basal positions) is a
-/// simple polygon, judged in the plane normal to its vector area.
+/// simple polygon: no two non-adjacent edges cross in the plane normal to its
+/// vector area, where a crossing counts only if the two edges actually meet there,
+/// i.e. pass within a quarter of the face's size of each other along the normal.
+///
+/// Faces are skew polygons. Strongly active tissues grow spikes (paper §3,
+/// "Villi"): a vertex pulled out of the face, whose edges then fold over their
+/// neighbours in the projection while passing far above or below them. That is a
+/// shape, not a fault; the faults this check is for — rings whose vertices are
+/// out of order, e.g. after a broken T1 — cross within the face.
 pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3]) -> bool {
     let ring = &t.cells[c];
     let o = pos[ring[0] as usize];
@@ -289,6 +297,7 @@ pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3]) -> bool {
     let e1 = nz.cross(&helper).normalize();
     let e2 = nz.cross(&e1);
     let q: Vec<(f64, f64)> = p.iter().map(|x| (x.dot(&e1), x.dot(&e2))).collect();
+    let reach = 0.25 * len.sqrt();
     let n = q.len();
     for i in 0..n {
         for j in i + 1..n {
@@ -296,21 +305,31 @@ pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3]) -> bool {
             if j == i + 1 || (i == 0 && j == n - 1) {
                 continue;
             }
-            if segments_cross(q[i], q[(i + 1) % n], q[j], q[(j + 1) % n]) {
-                return false;
+            let (i1, j1) = (next(i, n), next(j, n));
+            if let Some((s, u)) = crossing(q[i], q[i1], q[j], q[j1]) {
+                let pi = p[i] + s * (p[i1] - p[i]);
+                let pj = p[j] + u * (p[j1] - p[j]);
+                if (pi - pj).dot(&nz).abs() < reach {
+                    return false;
+                }
             }
         }
     }
     true
 }
 
-fn segments_cross(a: (f64, f64), b: (f64, f64), c: (f64, f64), d: (f64, f64)) -> bool {
+/// Where segments a–b and c–d cross properly: the parameters along each.
+fn crossing(a: (f64, f64), b: (f64, f64), c: (f64, f64), d: (f64, f64)) -> Option<(f64, f64)> {
     let orient = |p: (f64, f64), q: (f64, f64), r: (f64, f64)| {
         (q.0 - p.0) * (r.1 - p.1) - (q.1 - p.1) * (r.0 - p.0)
     };
     let (d1, d2) = (orient(c, d, a), orient(c, d, b));
     let (d3, d4) = (orient(a, b, c), orient(a, b, d));
-    d1 * d2 < 0.0 && d3 * d4 < 0.0
+    if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+        Some((d1 / (d1 - d2), d3 / (d3 - d4)))
+    } else {
+        None
+    }
 }
 
 #[cfg(test)]
@@ -400,14 +419,29 @@ mod tests {
     }
 
     #[test]
-    fn self_crossing_polygon_is_not_simple() {
-        let bow = [(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)];
-        assert!(segments_cross(bow[0], bow[1], bow[2], bow[3]));
-        assert!(!segments_cross(
-            (0.0, 0.0),
-            (1.0, 0.0),
-            (0.0, 1.0),
-            (1.0, 1.0)
-        ));
+    fn simplicity_of_cells() {
+        let mut t = crate::honeycomb(4, 4, 2.0).unwrap();
+        let c = 5;
+        assert!(is_simple_in_plane(&t, c, &t.apical));
+        // Swap two neighbouring corners in the plane: a bow-tie.
+        let ring = t.cells[c].clone();
+        let (u, v) = (ring[1] as usize, ring[2] as usize);
+        t.apical.swap(u, v);
+        assert!(!is_simple_in_plane(&t, c, &t.apical));
+        // The same swap with one corner lifted far out of the face: the edges
+        // cross in projection but pass far apart, a spike rather than a fault.
+        let mut s = crate::honeycomb(4, 4, 2.0).unwrap();
+        s.apical.swap(u, v);
+        s.apical[u].z += 3.0;
+        assert!(is_simple_in_plane(&s, c, &s.apical));
+    }
+
+    #[test]
+    fn segment_crossings() {
+        let (s, u) = crossing((0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)).unwrap();
+        assert!((s - 0.5).abs() < 1e-15 && (u - 0.5).abs() < 1e-15);
+        assert!(crossing((0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)).is_none());
+        let (s, u) = crossing((0.0, 0.0), (4.0, 0.0), (1.0, -1.0), (1.0, 3.0)).unwrap();
+        assert!((s - 0.25).abs() < 1e-15 && (u - 0.25).abs() < 1e-15);
     }
 }
