@@ -1,6 +1,11 @@
-//! epimorph-sweep: runs scenes of the vertex model and writes their outputs.
+//! epimorph-sweep: parameter sweeps of the vertex model — plan files, their
+//! expansion into runs with stable ids and seeds, resumable execution across a
+//! thread pool, and tidy outputs.
 //!
 //! The `sweep` binary is a thin layer over this library.
 
+pub mod executor;
+pub mod expand;
 pub mod inspect;
-pub mod scene;
+pub mod plan;
+pub mod runner;

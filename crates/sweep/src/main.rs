@@ -1,20 +1,46 @@
-//! `sweep`: run epimorph scenes and inspect their states.
+//! `sweep`: run a plan of epimorph simulations, resumably; inspect states.
+//!
+//! Exit codes: 0 all runs done; 1 some runs failed, or an error while running;
+//! 2 bad input (plan, arguments); 130 interrupted (checkpoints written).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use epimorph_core::state::SimState;
-use epimorph_core::{SimParams, Strain, honeycomb};
+use epimorph_sweep::executor::{Options, sweep};
+use epimorph_sweep::expand::{Run, expand, fnv1a};
 use epimorph_sweep::inspect::Inspection;
-use epimorph_sweep::scene::{Scene, run_scene};
+use epimorph_sweep::plan::{Plan, PlanError};
 
 #[derive(Parser)]
-#[command(version, about = "Simulate compressed active epithelial monolayers")]
+#[command(
+    version,
+    about = "Simulate compressed active epithelial monolayers",
+    args_conflicts_with_subcommands = true
+)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// The plan to run (TOML).
+    plan: Option<PathBuf>,
+    /// List the runs and their estimated cost; run nothing.
+    #[arg(long)]
+    dry_run: bool,
+    /// Runs in parallel (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Results folder (default: results/<plan name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue in a folder whose stored plan differs from this one.
+    #[arg(long)]
+    force: bool,
+    /// Run only shard I of N (`I/N`, I from 0); Slurm's array variables set it.
+    #[arg(long)]
+    shard: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -24,55 +50,142 @@ enum Command {
         /// A state file written by a run (e.g. final.state.json).
         state: PathBuf,
     },
-    /// Run the built-in demonstration scene: a 16 × 16 patch buckling under
-    /// uniaxial compression (about half a minute on one core).
-    Demo {
-        /// Output folder.
-        #[arg(long, default_value = "results/demo")]
-        out: PathBuf,
-    },
 }
+
+/// Measured cost of a step per network vertex (README, Performance), for the
+/// dry-run estimate.
+const NS_PER_VERTEX_STEP: f64 = 1900.0;
+
+static STOP: AtomicBool = AtomicBool::new(false);
 
 fn main() -> ExitCode {
     match run() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(1)
+            if e.downcast_ref::<PlanError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
         }
     }
 }
 
-fn run() -> anyhow::Result<()> {
-    match Cli::parse().command {
-        Command::Inspect { state } => {
-            let loaded = SimState::load(&state)?;
-            let inspection =
-                Inspection::of(loaded).with_context(|| format!("{}", state.display()))?;
-            println!("{}", serde_json::to_string_pretty(&inspection)?);
+fn shard_of(arg: Option<&str>) -> anyhow::Result<Option<(u64, u64)>> {
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<u64>().ok());
+    let parsed = match arg {
+        Some(s) => {
+            let (i, n) = s.split_once('/').context("--shard takes I/N, e.g. 0/4")?;
+            Some((i.trim().parse()?, n.trim().parse()?))
         }
-        Command::Demo { out } => {
-            let mut params = SimParams::new(2.0, 0.0);
-            params.dt = 0.01;
-            params.strain = Strain::UniaxialX {
-                eps: 0.2775,
-                duration: 200.0,
-            };
-            let scene = Scene {
-                tissue: honeycomb(16, 16, 2.0)?,
-                params,
-                seed: 1,
-                t_end: 260.0,
-                cadence: 20.0,
-            };
-            let outcome = run_scene(&scene, &out, |s| {
-                eprintln!(
-                    "t = {:6.1}  δz_a = {:.3e}  energy = {:.4}  max|V−1| = {:.1e}  L = {:.3} × {:.3}",
-                    s.time, s.delta_z_apical, s.energy, s.max_volume_error, s.lx, s.ly
-                );
-            })?;
-            eprintln!("{} steps; outputs in {}", outcome.steps, out.display());
-        }
+        None => match (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
+            (Some(i), Some(n)) => Some((i, n)),
+            _ => None,
+        },
+    };
+    if let Some((i, n)) = parsed {
+        anyhow::ensure!(n > 0 && i < n, "shard {i}/{n}: need 0 ≤ I < N");
     }
-    Ok(())
+    Ok(parsed)
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    let cli = Cli::parse();
+    if let Some(Command::Inspect { state }) = cli.command {
+        let loaded = SimState::load(&state)?;
+        let inspection = Inspection::of(loaded).with_context(|| format!("{}", state.display()))?;
+        println!("{}", serde_json::to_string_pretty(&inspection)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let Some(plan_path) = cli.plan else {
+        anyhow::bail!(
+            "give a plan file (e.g. `sweep sweeps/quickstart.toml`), or a subcommand; see --help"
+        );
+    };
+    let plan = Plan::load(&plan_path)?;
+    let all = expand(&plan).map_err(|message| PlanError {
+        path: plan_path.clone(),
+        line: None,
+        key: String::new(),
+        message,
+    })?;
+    let shard = shard_of(cli.shard.as_deref())?;
+    let runs: Vec<Run> = match shard {
+        None => all,
+        Some((i, n)) => all
+            .into_iter()
+            .filter(|r| fnv1a(r.id.as_bytes()) % n == i)
+            .collect(),
+    };
+    if cli.dry_run {
+        print_dry_run(&plan, &runs);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let out = cli
+        .out
+        .unwrap_or_else(|| Path::new("results").join(&plan.name));
+    let threads = cli
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            eprintln!("second interrupt: exiting without waiting for checkpoints");
+            std::process::exit(130);
+        }
+        eprintln!("interrupt: writing checkpoints of the active runs, then exiting");
+    })
+    .context("installing the interrupt handler")?;
+    let tally = sweep(&plan, &runs, &out, &Options::new(threads, cli.force), &STOP)?;
+    eprintln!(
+        "{}: {} done, {} failed, {} interrupted; results in {}",
+        plan.name,
+        tally.done,
+        tally.failed,
+        tally.interrupted,
+        out.display()
+    );
+    Ok(if tally.interrupted > 0 {
+        ExitCode::from(130)
+    } else if tally.failed > 0 {
+        eprintln!(
+            "error: {} of {} runs failed (see summary.csv)",
+            tally.failed,
+            runs.len()
+        );
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn print_dry_run(plan: &Plan, runs: &[Run]) {
+    println!("plan {}: {} runs", plan.name, runs.len());
+    println!(
+        "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s"
+    );
+    let mut total = 0.0;
+    for r in runs {
+        let cost = r.steps() as f64 * r.vertices() as f64 * NS_PER_VERTEX_STEP * 1e-9;
+        total += cost;
+        println!(
+            "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}",
+            r.id,
+            r.replica,
+            r.seed,
+            r.alpha_plus_beta,
+            r.beta_minus_alpha,
+            r.params.sigma,
+            r.strain_mode,
+            r.duration.map(|d| d.to_string()).unwrap_or_default(),
+            r.t_end,
+            r.steps(),
+            cost
+        );
+    }
+    println!(
+        "estimated total: {:.0} CPU s ({:.1} CPU h)",
+        total,
+        total / 3600.0
+    );
 }

@@ -1,0 +1,357 @@
+//! Runs a plan's runs across a thread pool into one results folder: a lock, the
+//! resolved plan and manifest, progress, and `summary.csv` rewritten atomically
+//! after every finished run.
+
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::AtomicBool;
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use epimorph_core::state::write_atomic;
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::expand::{RUN_FORMAT, Run};
+use crate::plan::Plan;
+use crate::runner::{Ended, RunError, Status, execute_run, finished_status};
+
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error(
+        "{0} is being written by another sweep (process {1}); wait for it or remove the stale lock file"
+    )]
+    Locked(PathBuf, String),
+    #[error(
+        "{0} holds results of a different plan (its plan.toml differs from this one); use another --out, or --force to continue anyway"
+    )]
+    PlanMismatch(PathBuf),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Run(#[from] RunError),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Io {
+        path: path.into(),
+        source,
+    }
+}
+
+/// Holds `DIR/.lock` while alive.
+pub struct Lock(PathBuf);
+
+impl Lock {
+    pub fn acquire(dir: &Path) -> Result<Lock, SweepError> {
+        let path = dir.join(".lock");
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    writeln!(f, "{}", std::process::id()).map_err(io(&path))?;
+                    return Ok(Lock(path));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path)
+                        .unwrap_or_default()
+                        .trim()
+                        .to_string();
+                    let alive = holder
+                        .parse::<u32>()
+                        .is_ok_and(|pid| Path::new(&format!("/proc/{pid}")).exists());
+                    if alive {
+                        return Err(SweepError::Locked(dir.into(), holder));
+                    }
+                    // The holder is gone (killed): the lock is stale.
+                    std::fs::remove_file(&path).map_err(io(&path))?;
+                }
+                Err(e) => return Err(io(&path)(e)),
+            }
+        }
+        Err(SweepError::Locked(dir.into(), "unknown".into()))
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+#[derive(Serialize)]
+struct Manifest<'a> {
+    epimorph_version: &'a str,
+    run_format: u32,
+    plan: &'a str,
+    git_commit: Option<String>,
+    host: Option<String>,
+    started_unix_s: u64,
+    finished_unix_s: Option<u64>,
+    threads: usize,
+    runs: usize,
+}
+
+fn unix_now() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+fn git_commit() -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+/// The counts a sweep ends with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Tally {
+    pub done: usize,
+    pub failed: usize,
+    pub interrupted: usize,
+}
+
+/// Options of one sweep invocation.
+pub struct Options {
+    pub threads: usize,
+    pub force: bool,
+    /// Draw indicatif bars (when stderr is a terminal) rather than log lines.
+    pub bars: bool,
+}
+
+impl Options {
+    pub fn new(threads: usize, force: bool) -> Self {
+        Self {
+            threads,
+            force,
+            bars: std::io::stderr().is_terminal(),
+        }
+    }
+}
+
+/// Runs `runs` (all of `plan`'s, or a shard of them) into `out`.
+pub fn sweep(
+    plan: &Plan,
+    runs: &[Run],
+    out: &Path,
+    opts: &Options,
+    stop: &AtomicBool,
+) -> Result<Tally, SweepError> {
+    std::fs::create_dir_all(out.join("runs")).map_err(io(out))?;
+    let _lock = Lock::acquire(out)?;
+    let plan_path = out.join("plan.toml");
+    let text = plan.to_toml();
+    match std::fs::read_to_string(&plan_path) {
+        Ok(old) if old != text && !opts.force => return Err(SweepError::PlanMismatch(out.into())),
+        Ok(old) if old == text => {}
+        _ => write_atomic(&plan_path, text.as_bytes()).map_err(io(&plan_path))?,
+    }
+    let host = std::fs::read_to_string("/etc/hostname")
+        .ok()
+        .map(|h| h.trim().to_string());
+    let mut manifest = Manifest {
+        epimorph_version: env!("CARGO_PKG_VERSION"),
+        run_format: RUN_FORMAT,
+        plan: &plan.name,
+        git_commit: git_commit(),
+        host,
+        started_unix_s: unix_now(),
+        finished_unix_s: None,
+        threads: opts.threads,
+        runs: runs.len(),
+    };
+    let manifest_path = out.join("manifest.json");
+    let write_manifest = |m: &Manifest| {
+        write_atomic(
+            &manifest_path,
+            serde_json::to_string_pretty(m).unwrap().as_bytes(),
+        )
+        .map_err(io(&manifest_path))
+    };
+    write_manifest(&manifest)?;
+
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.max(1))
+        .build()
+        .expect("a thread pool");
+    let bars = MultiProgress::new();
+    let overall = if opts.bars {
+        let b = bars.add(ProgressBar::new(runs.len() as u64));
+        b.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} runs  elapsed {elapsed}  eta {eta}")
+                .unwrap(),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let summary_lock = Mutex::new(());
+    let tally = Mutex::new(Tally::default());
+    let begun = Instant::now();
+    let results: Vec<Result<(), SweepError>> = pool.install(|| {
+        runs.par_iter()
+            .map(|run| {
+                let dir = out.join("runs").join(&run.id);
+                let line = overall.as_ref().map(|_| {
+                    let b = bars.add(ProgressBar::new_spinner());
+                    b.set_style(ProgressStyle::with_template("  {prefix} {msg}").unwrap());
+                    b.set_prefix(run.id.clone());
+                    b
+                });
+                let started = Instant::now();
+                let mut last_log = Instant::now();
+                let t_start = run.params.t_start;
+                let ended = execute_run(run, &dir, stop, |t| {
+                    let rate =
+                        (t - t_start) / run.params.dt / started.elapsed().as_secs_f64().max(1e-9);
+                    match &line {
+                        Some(b) => b.set_message(format!(
+                            "t = {t:.1} / {:.0}  {rate:.0} steps/s",
+                            run.t_end
+                        )),
+                        None if last_log.elapsed().as_secs() >= 30 => {
+                            eprintln!(
+                                "[{:6.0} s] run {}: t = {t:.1} / {:.0}, {rate:.0} steps/s",
+                                begun.elapsed().as_secs_f64(),
+                                run.id,
+                                run.t_end
+                            );
+                            last_log = Instant::now();
+                        }
+                        None => {}
+                    }
+                })?;
+                if let Some(b) = line {
+                    b.finish_and_clear();
+                }
+                {
+                    let mut t = tally.lock().unwrap();
+                    match &ended {
+                        Ended::Finished(s) if s.status == "done" => t.done += 1,
+                        Ended::Finished(_) => t.failed += 1,
+                        Ended::Interrupted => t.interrupted += 1,
+                    }
+                }
+                match &ended {
+                    Ended::Finished(s) => {
+                        let what = s
+                            .reason
+                            .as_deref()
+                            .map_or(String::from("done"), |r| format!("FAILED: {r}"));
+                        let msg = format!(
+                            "run {} (σ = {}, β−α = {:.3}, {}): {what}",
+                            run.id, run.params.sigma, run.beta_minus_alpha, run.strain_mode
+                        );
+                        match &overall {
+                            Some(b) => b.println(msg),
+                            None => eprintln!("[{:6.0} s] {msg}", begun.elapsed().as_secs_f64()),
+                        }
+                    }
+                    Ended::Interrupted => {}
+                }
+                if let Some(b) = &overall {
+                    b.inc(1);
+                }
+                let _guard = summary_lock.lock().unwrap();
+                write_summary(plan, out)
+            })
+            .collect()
+    });
+    if let Some(b) = overall {
+        b.finish_and_clear();
+    }
+    results.into_iter().collect::<Result<Vec<()>, _>>()?;
+    manifest.finished_unix_s = Some(unix_now());
+    write_manifest(&manifest)?;
+    Ok(*tally.lock().unwrap())
+}
+
+/// Columns of `summary.csv`.
+pub const SUMMARY_HEADER: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,msd,d_eff";
+
+/// Rewrites `summary.csv` from the runs' folders: one row per run of the plan,
+/// `pending` for runs without a status yet.
+pub fn write_summary(plan: &Plan, out: &Path) -> Result<(), SweepError> {
+    let runs = crate::expand::expand(plan).expect("a checked plan expands");
+    let mut csv = String::from(SUMMARY_HEADER);
+    csv.push('\n');
+    for run in &runs {
+        let status = finished_status(&out.join("runs").join(&run.id))?;
+        csv.push_str(&summary_row(run, status.as_ref()));
+        csv.push('\n');
+    }
+    let path = out.join("summary.csv");
+    write_atomic(&path, csv.as_bytes()).map_err(io(&path))
+}
+
+fn opt<T: std::fmt::Display>(x: Option<T>) -> String {
+    x.map(|v| v.to_string()).unwrap_or_default()
+}
+
+fn quote(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\"\""))
+}
+
+fn summary_row(run: &Run, status: Option<&Status>) -> String {
+    let p = &run.params;
+    let mut row = String::new();
+    write!(
+        row,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        run.id,
+        run.replica,
+        run.seed,
+        run.rows,
+        run.cols,
+        run.alpha_plus_beta,
+        run.beta_minus_alpha,
+        p.sigma,
+        run.strain_mode,
+        run.eps.0,
+        run.eps.1,
+        opt(run.duration),
+        p.dt,
+        run.t_end
+    )
+    .unwrap();
+    match status {
+        None => row.push_str(",pending,,,,,,,,,,,,,"),
+        Some(s) => {
+            write!(
+                row,
+                ",{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                s.status,
+                s.reason.as_deref().map(quote).unwrap_or_default(),
+                opt(s.failed_at),
+                s.wall_s,
+                s.steps,
+                s.t,
+                opt(s.delta_z_apical),
+                opt(s.energy),
+                opt(s.max_volume_error),
+                opt(s.mean_height),
+                s.t1_merged,
+                s.t1_refused,
+                opt(s.msd),
+                opt(s.d_eff)
+            )
+            .unwrap();
+        }
+    }
+    row
+}

@@ -1,0 +1,124 @@
+//! From a plan to its runs: each with a stable id and a seed of its own.
+//!
+//! A run's seed is derived from the base seed, the run's resolved parameters and
+//! its replica index, never from its position in the grid, so adding an axis value
+//! leaves the seeds (and ids) of existing runs unchanged. The id hashes the same
+//! together with the seed and [`RUN_FORMAT`].
+
+use epimorph_core::SimParams;
+use epimorph_core::rng::mix64;
+use serde::Serialize;
+
+use crate::plan::{Plan, Point};
+
+/// Bumped whenever the meaning of a run's outputs changes.
+pub const RUN_FORMAT: u32 = 1;
+
+/// One run of a plan, fully resolved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Run {
+    pub id: String,
+    pub seed: u64,
+    pub replica: u32,
+    pub rows: usize,
+    pub cols: usize,
+    pub params: SimParams,
+    pub t_end: f64,
+    pub cadence: f64,
+    pub checkpoint_every: f64,
+    pub msd_from: Option<f64>,
+    /// The grid point's tensions as written in the plan (α, β are derived).
+    pub alpha_plus_beta: f64,
+    pub beta_minus_alpha: f64,
+    /// The strain mode's name, for tables.
+    pub strain_mode: String,
+    /// Compression time T, if the strain has one.
+    pub duration: Option<f64>,
+    /// The strain ε_x, ε_y reached at the end of the protocol.
+    pub eps: (f64, f64),
+}
+
+/// What a run's results depend on, hashed for its seed and id.
+#[derive(Serialize)]
+struct Key<'a> {
+    format: u32,
+    rows: usize,
+    cols: usize,
+    params: &'a SimParams,
+    t_end: f64,
+    cadence: f64,
+    msd_from: Option<f64>,
+}
+
+/// 64-bit FNV-1a: stable across platforms and Rust versions, unlike `std`'s hasher.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// Every run of the plan in a fixed order: grid points in [`Plan::points`] order,
+/// replicas innermost.
+pub fn expand(plan: &Plan) -> Result<Vec<Run>, String> {
+    let mut runs = Vec::new();
+    for point in plan.points() {
+        let params = plan.params(&point)?;
+        let t_end = plan.t_end(&point)?;
+        for replica in 0..plan.replicas {
+            runs.push(resolve(plan, &point, params.clone(), t_end, replica));
+        }
+    }
+    Ok(runs)
+}
+
+fn resolve(plan: &Plan, point: &Point, params: SimParams, t_end: f64, replica: u32) -> Run {
+    let s = &plan.scene;
+    let key = Key {
+        format: RUN_FORMAT,
+        rows: s.rows,
+        cols: s.cols,
+        params: &params,
+        t_end,
+        cadence: s.cadence,
+        msd_from: s.msd_from,
+    };
+    let key_json = serde_json::to_vec(&key).expect("a run key serialises");
+    let h = fnv1a(&key_json);
+    let seed = mix64(plan.seed ^ mix64(h) ^ mix64(0x5EED_0000 + replica as u64));
+    let id = format!(
+        "{:016x}",
+        fnv1a(&[key_json.as_slice(), &seed.to_le_bytes()].concat())
+    );
+    let eps = params.strain.strain_at(f64::INFINITY);
+    Run {
+        id,
+        seed,
+        replica,
+        rows: s.rows,
+        cols: s.cols,
+        t_end,
+        cadence: s.cadence,
+        checkpoint_every: s.checkpoint_every,
+        msd_from: s.msd_from,
+        alpha_plus_beta: point.alpha_plus_beta,
+        beta_minus_alpha: point.beta_minus_alpha,
+        strain_mode: point.strain.mode.name().to_string(),
+        duration: point.duration.filter(|_| !params.strain.is_static()),
+        eps,
+        params,
+    }
+}
+
+impl Run {
+    /// Steps the run takes from t_start to t_end.
+    pub fn steps(&self) -> u64 {
+        ((self.t_end - self.params.t_start) / self.params.dt)
+            .round()
+            .max(0.0) as u64
+    }
+
+    /// Network vertices of the run's tissue (two per cell).
+    pub fn vertices(&self) -> usize {
+        2 * self.rows * self.cols
+    }
+}

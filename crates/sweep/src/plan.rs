@@ -1,0 +1,466 @@
+//! Plan files: a named base scene, grid axes over it, replicas and a base seed.
+//!
+//! ```toml
+//! version = 1
+//! name = "quickstart"
+//! seed = 1
+//! replicas = 2
+//!
+//! [scene]
+//! rows = 12
+//! cols = 12
+//! alpha_plus_beta = 2.0
+//! beta_minus_alpha = 0.0
+//! sigma = 0.0
+//! duration = 200.0          # compression time T
+//! strain = { mode = "uniaxial-x", eps = 0.2775 }
+//!
+//! [grid]
+//! sigma = [0.0, 0.25]
+//! strain = [{ mode = "uniaxial-x", eps = 0.2775 }, { mode = "isotropic", eps = 0.15 }]
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use epimorph_core::{SimParams, Strain, StrainStage};
+use serde::{Deserialize, Serialize};
+
+/// The plan format this build reads.
+pub const PLAN_VERSION: u32 = 1;
+
+/// A bad plan: the file, the line (when known), the key and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{}: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct PlanError {
+    pub path: PathBuf,
+    pub line: Option<usize>,
+    /// The offending key (dotted, e.g. `scene.dt`), empty for syntax errors.
+    pub key: String,
+    pub message: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plan {
+    pub version: u32,
+    pub name: String,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default = "one")]
+    pub replicas: u32,
+    pub scene: SceneSpec,
+    #[serde(default, skip_serializing_if = "Grid::is_empty")]
+    pub grid: Grid,
+}
+
+fn one() -> u32 {
+    1
+}
+
+/// The base scene every run starts from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSpec {
+    pub rows: usize,
+    pub cols: usize,
+    pub alpha_plus_beta: f64,
+    #[serde(default)]
+    pub beta_minus_alpha: f64,
+    #[serde(default)]
+    pub sigma: f64,
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    #[serde(default = "default_noise")]
+    pub initial_noise: f64,
+    #[serde(default)]
+    pub strain: StrainSpec,
+    /// Compression time T of a uniaxial or isotropic strain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
+    /// End of the run (default: the end of the strain protocol).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_end: Option<f64>,
+    /// Time at step 0; negative for an unmeasured warm-up.
+    #[serde(default)]
+    pub t_start: f64,
+    /// Observables are recorded every `cadence` time units.
+    #[serde(default = "default_cadence")]
+    pub cadence: f64,
+    /// A checkpoint is written every `checkpoint_every` time units of simulation.
+    #[serde(default = "default_checkpoint")]
+    pub checkpoint_every: f64,
+    #[serde(default)]
+    pub basal_penalty: bool,
+    #[serde(default)]
+    pub pinned_basal: bool,
+    /// Start tracking the mean-square displacement at this time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub msd_from: Option<f64>,
+}
+
+fn default_dt() -> f64 {
+    SimParams::new(2.0, 0.0).dt
+}
+fn default_noise() -> f64 {
+    0.03
+}
+fn default_cadence() -> f64 {
+    10.0
+}
+fn default_checkpoint() -> f64 {
+    100.0
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StrainMode {
+    #[default]
+    None,
+    UniaxialX,
+    UniaxialY,
+    Isotropic,
+    Sequential,
+}
+
+impl StrainMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            StrainMode::None => "none",
+            StrainMode::UniaxialX => "uniaxial-x",
+            StrainMode::UniaxialY => "uniaxial-y",
+            StrainMode::Isotropic => "isotropic",
+            StrainMode::Sequential => "sequential",
+        }
+    }
+}
+
+/// A strain protocol as written in a plan; its duration comes from T.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrainSpec {
+    pub mode: StrainMode,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eps: Option<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<StrainStage>,
+}
+
+/// Grid axes: each given axis replaces the scene's value by each of its values.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grid {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta_minus_alpha: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_plus_beta: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain: Option<Vec<StrainSpec>>,
+    /// Compression time T.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eps: Option<Vec<f64>>,
+}
+
+impl Grid {
+    fn is_empty(&self) -> bool {
+        *self == Grid::default()
+    }
+}
+
+/// One point of the grid: the scene with the axes' values put in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    pub sigma: f64,
+    pub beta_minus_alpha: f64,
+    pub alpha_plus_beta: f64,
+    pub strain: StrainSpec,
+    pub duration: Option<f64>,
+}
+
+impl Point {
+    /// The strain protocol of this point.
+    pub fn strain(&self) -> Result<Strain, String> {
+        let eps = || {
+            self.strain
+                .eps
+                .ok_or_else(|| format!("strain mode `{}` needs `eps`", self.strain.mode.name()))
+        };
+        let duration = || {
+            self.duration.ok_or_else(|| {
+                format!(
+                    "strain mode `{}` needs `duration` (T)",
+                    self.strain.mode.name()
+                )
+            })
+        };
+        Ok(match self.strain.mode {
+            StrainMode::None => Strain::None,
+            StrainMode::UniaxialX => Strain::UniaxialX {
+                eps: eps()?,
+                duration: duration()?,
+            },
+            StrainMode::UniaxialY => Strain::UniaxialY {
+                eps: eps()?,
+                duration: duration()?,
+            },
+            StrainMode::Isotropic => Strain::Isotropic {
+                eps: eps()?,
+                duration: duration()?,
+            },
+            StrainMode::Sequential => {
+                if self.strain.stages.is_empty() {
+                    return Err("strain mode `sequential` needs `stages`".into());
+                }
+                Strain::Sequential {
+                    stages: self.strain.stages.clone(),
+                }
+            }
+        })
+    }
+}
+
+impl Plan {
+    /// Reads and checks a plan file.
+    pub fn load(path: &Path) -> Result<Plan, PlanError> {
+        let text = std::fs::read_to_string(path).map_err(|e| PlanError {
+            path: path.into(),
+            line: None,
+            key: String::new(),
+            message: format!("cannot read the plan: {e}"),
+        })?;
+        Plan::parse(&text, path)
+    }
+
+    /// Parses and checks plan text; `path` names it in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Plan, PlanError> {
+        let plan: Plan = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
+            PlanError {
+                path: path.into(),
+                line,
+                key: String::new(),
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        plan.check().map_err(|(key, message)| PlanError {
+            path: path.into(),
+            line: find_key(text, &key),
+            key: key.clone(),
+            message: format!("`{key}`: {message}"),
+        })?;
+        Ok(plan)
+    }
+
+    /// The resolved plan as TOML (what is stored beside the results).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a plan always serialises")
+    }
+
+    /// Every grid point, axes varying in a fixed order (later axes faster).
+    pub fn points(&self) -> Vec<Point> {
+        let s = &self.scene;
+        let g = &self.grid;
+        let mut points = vec![Point {
+            sigma: s.sigma,
+            beta_minus_alpha: s.beta_minus_alpha,
+            alpha_plus_beta: s.alpha_plus_beta,
+            strain: s.strain.clone(),
+            duration: s.duration,
+        }];
+        fn expand<T>(
+            points: Vec<Point>,
+            axis: &Option<Vec<T>>,
+            set: impl Fn(&mut Point, &T),
+        ) -> Vec<Point> {
+            let Some(values) = axis else {
+                return points;
+            };
+            let mut out = Vec::with_capacity(points.len() * values.len());
+            for p in points {
+                for v in values {
+                    let mut q = p.clone();
+                    set(&mut q, v);
+                    out.push(q);
+                }
+            }
+            out
+        }
+        points = expand(points, &g.alpha_plus_beta, |p, v| p.alpha_plus_beta = *v);
+        points = expand(points, &g.strain, |p, v| p.strain = v.clone());
+        points = expand(points, &g.eps, |p, v| p.strain.eps = Some(*v));
+        points = expand(points, &g.duration, |p, v| p.duration = Some(*v));
+        points = expand(points, &g.beta_minus_alpha, |p, v| p.beta_minus_alpha = *v);
+        points = expand(points, &g.sigma, |p, v| p.sigma = *v);
+        points
+    }
+
+    /// The simulation parameters of a grid point.
+    pub fn params(&self, p: &Point) -> Result<SimParams, String> {
+        let s = &self.scene;
+        let mut params = SimParams::new(p.alpha_plus_beta, p.beta_minus_alpha);
+        params.sigma = p.sigma;
+        params.dt = s.dt;
+        params.initial_noise = s.initial_noise;
+        params.strain = p.strain()?;
+        params.t_start = s.t_start;
+        params.basal_penalty = s.basal_penalty;
+        params.pinned_basal = s.pinned_basal;
+        Ok(params)
+    }
+
+    /// End time of a point's runs.
+    pub fn t_end(&self, p: &Point) -> Result<f64, String> {
+        match self.scene.t_end {
+            Some(t) => Ok(t),
+            None => {
+                let strain = p.strain()?;
+                if strain.is_static() {
+                    Err("`scene.t_end` is required when there is no strain".into())
+                } else {
+                    Ok(strain.end_time())
+                }
+            }
+        }
+    }
+
+    /// Semantic checks, as (key, message).
+    fn check(&self) -> Result<(), (String, String)> {
+        let err = |k: &str, m: String| Err((k.to_string(), m));
+        if self.version != PLAN_VERSION {
+            return err(
+                "version",
+                format!(
+                    "this build reads plan version {PLAN_VERSION}, got {}",
+                    self.version
+                ),
+            );
+        }
+        if self.name.is_empty()
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        {
+            return err(
+                "name",
+                format!(
+                    "must be a non-empty folder name of letters, digits, `-`, `_`, `.`; got {:?}",
+                    self.name
+                ),
+            );
+        }
+        if self.replicas == 0 {
+            return err("replicas", "must be at least 1".into());
+        }
+        let s = &self.scene;
+        if s.rows < 4 || s.rows % 2 != 0 {
+            return err(
+                "scene.rows",
+                format!("must be even and at least 4, got {}", s.rows),
+            );
+        }
+        if s.cols < 4 {
+            return err("scene.cols", format!("must be at least 4, got {}", s.cols));
+        }
+        let positive = [
+            ("scene.dt", s.dt),
+            ("scene.cadence", s.cadence),
+            ("scene.checkpoint_every", s.checkpoint_every),
+        ];
+        for (k, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return err(k, format!("must be positive, got {v}"));
+            }
+        }
+        if !(s.initial_noise >= 0.0 && s.initial_noise.is_finite()) {
+            return err(
+                "scene.initial_noise",
+                format!("must be ≥ 0, got {}", s.initial_noise),
+            );
+        }
+        let g = &self.grid;
+        let axes: [(&str, Option<usize>); 6] = [
+            ("grid.sigma", g.sigma.as_ref().map(Vec::len)),
+            (
+                "grid.beta_minus_alpha",
+                g.beta_minus_alpha.as_ref().map(Vec::len),
+            ),
+            (
+                "grid.alpha_plus_beta",
+                g.alpha_plus_beta.as_ref().map(Vec::len),
+            ),
+            ("grid.strain", g.strain.as_ref().map(Vec::len)),
+            ("grid.duration", g.duration.as_ref().map(Vec::len)),
+            ("grid.eps", g.eps.as_ref().map(Vec::len)),
+        ];
+        for (k, n) in axes {
+            if n == Some(0) {
+                return err(
+                    k,
+                    "empty axis: give at least one value or leave the axis out".into(),
+                );
+            }
+        }
+        for p in self.points() {
+            let key_of = |what: &str| {
+                let on_grid = match what {
+                    "sigma" => g.sigma.is_some(),
+                    "alpha_plus_beta" => g.alpha_plus_beta.is_some(),
+                    "strain" => g.strain.is_some() || g.eps.is_some(),
+                    "duration" => g.duration.is_some(),
+                    _ => false,
+                };
+                format!("{}.{what}", if on_grid { "grid" } else { "scene" })
+            };
+            if !(p.sigma >= 0.0 && p.sigma.is_finite()) {
+                return err(&key_of("sigma"), format!("must be ≥ 0, got {}", p.sigma));
+            }
+            if !(p.alpha_plus_beta > 0.0 && p.alpha_plus_beta.is_finite()) {
+                return err(
+                    &key_of("alpha_plus_beta"),
+                    format!("must be positive, got {}", p.alpha_plus_beta),
+                );
+            }
+            if let Some(d) = p.duration
+                && !(d > 0.0 && d.is_finite())
+            {
+                return err(&key_of("duration"), format!("must be positive, got {d}"));
+            }
+            let params = self.params(&p).map_err(|m| (key_of("strain"), m))?;
+            params.validate().map_err(|m| {
+                let k = if m.contains("strain") {
+                    key_of("strain")
+                } else {
+                    "scene".into()
+                };
+                (k, m)
+            })?;
+            self.t_end(&p).map_err(|m| ("scene.t_end".to_string(), m))?;
+        }
+        Ok(())
+    }
+}
+
+/// The line of `key` (dotted: `scene.dt`, `grid.sigma`) in plan text, found by
+/// its table header and its `name =` line.
+fn find_key(text: &str, key: &str) -> Option<usize> {
+    let (table, name) = match key.rsplit_once('.') {
+        Some((t, n)) => (t, n),
+        None => ("", key),
+    };
+    let mut current = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if let Some(h) = l.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
+            current = h.trim().to_string();
+            continue;
+        }
+        if current == table && l.split('=').next().is_some_and(|k| k.trim() == name) {
+            return Some(i + 1);
+        }
+    }
+    None
+}

@@ -1,0 +1,385 @@
+//! One run of a plan, resumable: observables at their cadence, checkpoints at
+//! theirs, outputs written atomically, failures recorded rather than raised.
+//!
+//! Files in the run's folder: `params.json`, `timeseries.csv`, `checkpoint.state.json`
+//! (while unfinished), `progress.json` (wall time so far), and at the end
+//! `final.state.json`, `height_field.csv`, `cells.csv` and `status.json`, written
+//! last: its presence marks the run finished.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use epimorph_core::geometry::cell_geometry;
+use epimorph_core::observe::{Snapshot, apical_height_field};
+use epimorph_core::state::{SimState, StateError, write_atomic};
+use epimorph_core::{SimError, Simulation, Tissue, flat_height, honeycomb};
+use serde::{Deserialize, Serialize};
+
+use crate::expand::Run;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    State(#[from] StateError),
+    #[error("{path}: {message}")]
+    Corrupt { path: PathBuf, message: String },
+}
+
+/// How a finished run ended, with its final observables.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Status {
+    /// `done` or `failed`.
+    pub status: String,
+    pub reason: Option<String>,
+    pub failed_at: Option<f64>,
+    pub wall_s: f64,
+    pub steps: u64,
+    /// Time reached; at a failure, the observables below are those of the last
+    /// good observation.
+    pub t: f64,
+    pub delta_z_apical: Option<f64>,
+    pub energy: Option<f64>,
+    pub max_volume_error: Option<f64>,
+    pub mean_height: Option<f64>,
+    pub t1_merged: u64,
+    pub t1_refused: u64,
+    pub msd: Option<f64>,
+    pub d_eff: Option<f64>,
+}
+
+/// What [`execute_run`] came to.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Ended {
+    Finished(Status),
+    /// Stopped on request, after writing a checkpoint.
+    Interrupted,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Progress {
+    wall_s: f64,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io {
+        path: path.into(),
+        source,
+    }
+}
+
+fn write(path: &Path, text: &str) -> Result<(), RunError> {
+    write_atomic(path, text.as_bytes()).map_err(io(path))
+}
+
+/// The finished status of the run in `dir`, if it has one.
+pub fn finished_status(dir: &Path) -> Result<Option<Status>, RunError> {
+    let path = dir.join("status.json");
+    match std::fs::read(&path) {
+        Ok(bytes) => serde_json::from_slice(&bytes)
+            .map(Some)
+            .map_err(|e| RunError::Corrupt {
+                path,
+                message: e.to_string(),
+            }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(io(&path)(e)),
+    }
+}
+
+const HEADER_TAIL: &str = "max_volume_error,min_volume,max_volume,mean_height,lx,ly,t1_merged,t1_resolved,t1_refused,rosettes,msd";
+
+fn header(sim: &Simulation) -> String {
+    let mut h = String::from("t,delta_z_apical,energy");
+    for term in &sim.energy().terms {
+        write!(h, ",energy_{}", term.name()).unwrap();
+    }
+    write!(h, ",{HEADER_TAIL}").unwrap();
+    h
+}
+
+/// One time-series line; also checks the mesh (a failed check fails the run).
+fn observe(sim: &mut Simulation) -> Result<(String, Snapshot, Option<f64>), SimError> {
+    sim.check_health()?;
+    let s = Snapshot::of(&sim.tissue, sim.energy(), sim.time());
+    let msd = sim.msd().map(|(_, m)| m);
+    let c = sim.t1_counts;
+    let mut line = format!("{},{},{}", s.time, s.delta_z_apical, s.energy);
+    for (_, v) in &s.energy_terms {
+        write!(line, ",{v}").unwrap();
+    }
+    write!(
+        line,
+        ",{},{},{},{},{},{},{},{},{},{},{}",
+        s.max_volume_error,
+        s.min_volume,
+        s.max_volume,
+        s.mean_height,
+        s.lx,
+        s.ly,
+        c.merged,
+        c.resolved,
+        c.refused(),
+        sim.tissue.rosettes.len(),
+        msd.map(|m| m.to_string()).unwrap_or_default()
+    )
+    .unwrap();
+    Ok((line, s, msd))
+}
+
+fn timeseries(header: &str, rows: &[String]) -> String {
+    let mut out = String::with_capacity(rows.len() * 200);
+    out.push_str(header);
+    out.push('\n');
+    for r in rows {
+        out.push_str(r);
+        out.push('\n');
+    }
+    out
+}
+
+/// Runs (or resumes, or skips) `run` in `dir`. `stop` requests a checkpoint and
+/// an early return; `on_observe` is told the simulated time at each observation.
+pub fn execute_run(
+    run: &Run,
+    dir: &Path,
+    stop: &AtomicBool,
+    mut on_observe: impl FnMut(f64),
+) -> Result<Ended, RunError> {
+    if let Some(status) = finished_status(dir)? {
+        return Ok(Ended::Finished(status));
+    }
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    write(
+        &dir.join("params.json"),
+        &serde_json::to_string_pretty(run).expect("a run serialises"),
+    )?;
+    let started = Instant::now();
+    let checkpoint = dir.join("checkpoint.state.json");
+    let series = dir.join("timeseries.csv");
+    let (mut sim, mut rows, wall_before) = if checkpoint.exists() {
+        let state = SimState::load(&checkpoint)?;
+        let time = state.time;
+        let sim = state.into_simulation().map_err(|e| RunError::Corrupt {
+            path: checkpoint.clone(),
+            message: e.to_string(),
+        })?;
+        let text = std::fs::read_to_string(&series).map_err(io(&series))?;
+        let rows: Vec<String> = text
+            .lines()
+            .skip(1)
+            .filter(|l| {
+                l.split(',')
+                    .next()
+                    .and_then(|t| t.parse::<f64>().ok())
+                    .is_some_and(|t| t <= time)
+            })
+            .map(str::to_string)
+            .collect();
+        let wall = std::fs::read(dir.join("progress.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<Progress>(&b).ok())
+            .map_or(0.0, |p| p.wall_s);
+        (sim, rows, wall)
+    } else {
+        let tissue = honeycomb(run.rows, run.cols, run.params.alpha_plus_beta()).map_err(|e| {
+            RunError::Corrupt {
+                path: dir.into(),
+                message: e.to_string(),
+            }
+        })?;
+        match Simulation::new(tissue, run.params.clone(), run.seed) {
+            Ok(sim) => (sim, Vec::new(), 0.0),
+            Err(e) => {
+                let status = failed(&e, 0, 0.0, None);
+                write(
+                    &dir.join("status.json"),
+                    &serde_json::to_string_pretty(&status).unwrap(),
+                )?;
+                return Ok(Ended::Finished(status));
+            }
+        }
+    };
+    let head = header(&sim);
+    let wall = |wall_before: f64| wall_before + started.elapsed().as_secs_f64();
+    let save_checkpoint =
+        |sim: &Simulation, rows: &[String], wall_s: f64| -> Result<(), RunError> {
+            write(&series, &timeseries(&head, rows))?;
+            write(
+                &dir.join("progress.json"),
+                &serde_json::to_string(&Progress { wall_s }).unwrap(),
+            )?;
+            SimState::of(sim).save(&checkpoint)?;
+            Ok(())
+        };
+
+    let dt = run.params.dt;
+    let t0 = run.params.t_start;
+    // Observations fall on t_start + k·cadence; the first is the initial state.
+    let index_of = |t: f64| ((t - t0) / run.cadence + 1e-9).floor() as i64;
+    let time_of = |k: i64| t0 + k as f64 * run.cadence;
+    let mut last_checkpoint = sim.time();
+    if rows.is_empty() {
+        match observe(&mut sim) {
+            Ok((line, _, _)) => rows.push(line),
+            Err(e) => {
+                return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
+            }
+        }
+    }
+    let mut next_obs = index_of(sim.time()) + 1;
+    let (snapshot, msd) = loop {
+        let target = time_of(next_obs).min(run.t_end);
+        let mut msd_target = run.msd_from.filter(|_| sim.msd.is_none());
+        while sim.time() < target - 0.5 * dt {
+            if stop.load(Ordering::Relaxed) {
+                save_checkpoint(&sim, &rows, wall(wall_before))?;
+                return Ok(Ended::Interrupted);
+            }
+            if let Some(m) = msd_target
+                && sim.time() >= m - 0.5 * dt
+            {
+                sim.start_msd();
+                msd_target = None;
+            }
+            if let Err(e) = sim.step() {
+                return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
+            }
+        }
+        if msd_target.is_some_and(|m| sim.time() >= m - 0.5 * dt) {
+            sim.start_msd();
+        }
+        let (snapshot, msd) = match observe(&mut sim) {
+            Ok((line, s, m)) => {
+                rows.push(line);
+                (s, m)
+            }
+            Err(e) => {
+                return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
+            }
+        };
+        on_observe(sim.time());
+        if sim.time() >= run.t_end - 0.5 * dt {
+            break (snapshot, msd);
+        }
+        if sim.time() - last_checkpoint >= run.checkpoint_every - 0.5 * dt {
+            save_checkpoint(&sim, &rows, wall(wall_before))?;
+            last_checkpoint = sim.time();
+        }
+        next_obs += 1;
+    };
+    write(&series, &timeseries(&head, &rows))?;
+    SimState::of(&sim).save(&dir.join("final.state.json"))?;
+    write(
+        &dir.join("height_field.csv"),
+        &height_field_csv(&sim.tissue),
+    )?;
+    write(
+        &dir.join("cells.csv"),
+        &cells_csv(&sim.tissue, flat_height(run.params.alpha_plus_beta())),
+    )?;
+    let msd_time = sim.msd.as_ref().map(|m| sim.time() - m.t0);
+    let status = Status {
+        status: "done".into(),
+        reason: None,
+        failed_at: None,
+        wall_s: wall(wall_before),
+        steps: sim.step,
+        t: sim.time(),
+        delta_z_apical: Some(snapshot.delta_z_apical),
+        energy: Some(snapshot.energy),
+        max_volume_error: Some(snapshot.max_volume_error),
+        mean_height: Some(snapshot.mean_height),
+        t1_merged: sim.t1_counts.merged,
+        t1_refused: sim.t1_counts.refused(),
+        msd,
+        d_eff: msd
+            .zip(msd_time)
+            .filter(|(_, t)| *t > 0.0)
+            .map(|(m, t)| m / (4.0 * t)),
+    };
+    write(
+        &dir.join("status.json"),
+        &serde_json::to_string_pretty(&status).unwrap(),
+    )?;
+    let _ = std::fs::remove_file(&checkpoint);
+    let _ = std::fs::remove_file(dir.join("progress.json"));
+    Ok(Ended::Finished(status))
+}
+
+fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> Status {
+    Status {
+        status: "failed".into(),
+        reason: Some(e.to_string()),
+        failed_at: e.time(),
+        wall_s,
+        steps,
+        t: sim.map_or(0.0, |s| s.time()),
+        delta_z_apical: None,
+        energy: None,
+        max_volume_error: None,
+        mean_height: None,
+        t1_merged: sim.map_or(0, |s| s.t1_counts.merged),
+        t1_refused: sim.map_or(0, |s| s.t1_counts.refused()),
+        msd: None,
+        d_eff: None,
+    }
+}
+
+/// Records a failed run: its time series so far and a `failed` status; the last
+/// checkpoint (the last good state) stays.
+fn finish_failed(
+    dir: &Path,
+    series: &Path,
+    head: &str,
+    rows: &[String],
+    e: &SimError,
+    sim: &Simulation,
+    wall_s: f64,
+) -> Result<Ended, RunError> {
+    write(series, &timeseries(head, rows))?;
+    let status = failed(e, sim.step, wall_s, Some(sim));
+    write(
+        &dir.join("status.json"),
+        &serde_json::to_string_pretty(&status).unwrap(),
+    )?;
+    Ok(Ended::Finished(status))
+}
+
+fn height_field_csv(t: &Tissue) -> String {
+    let mut out = String::from("cell,x,y,z\n");
+    for (c, p) in apical_height_field(t).iter().enumerate() {
+        writeln!(out, "{c},{},{},{}", p.x, p.y, p.z).unwrap();
+    }
+    out
+}
+
+fn cells_csv(t: &Tissue, h0: f64) -> String {
+    let mut out = String::from("cell,x,y,z,height,thickness_modulation,neighbours\n");
+    for (c, (g, n)) in cell_geometry(t)
+        .iter()
+        .zip(t.neighbour_counts())
+        .enumerate()
+    {
+        let p = g.apical_centroid;
+        writeln!(
+            out,
+            "{c},{},{},{},{},{},{n}",
+            p.x,
+            p.y,
+            p.z,
+            g.height,
+            (g.height - h0) / h0
+        )
+        .unwrap();
+    }
+    out
+}
