@@ -271,16 +271,21 @@ pub fn lateral_areas(t: &Tissue) -> Vec<f64> {
 }
 
 /// Whether cell `c`'s ring on one layer (`pos` = apical or basal positions) is a
-/// simple polygon: no two non-adjacent edges cross in the plane normal to its
-/// vector area, where a crossing counts only if the two edges actually meet there,
-/// i.e. pass within a quarter of the face's size of each other along the normal.
+/// simple polygon at the given `resolution`: no two non-adjacent edges cross in
+/// the plane normal to its vector area, where
+/// - a crossing counts only if the two edges actually meet there, i.e. pass within
+///   a quarter of the face's size of each other along the normal. Faces are skew
+///   polygons, and strongly active tissues grow spikes (paper §3, "Villi"): a
+///   vertex pulled out of the face, whose edges then fold over their neighbours in
+///   the projection while passing far above or below them — a shape, not a fault;
+/// - the crossing of the two edges beside an edge shorter than `resolution` does
+///   not count: such an edge has passed through zero length, which the model does
+///   not resolve (its T1 rule acts on junctions below l0, by their mean length,
+///   so one layer's edge may hover about zero while the other's is long).
 ///
-/// Faces are skew polygons. Strongly active tissues grow spikes (paper §3,
-/// "Villi"): a vertex pulled out of the face, whose edges then fold over their
-/// neighbours in the projection while passing far above or below them. That is a
-/// shape, not a fault; the faults this check is for — rings whose vertices are
-/// out of order, e.g. after a broken T1 — cross within the face.
-pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3]) -> bool {
+/// The faults this check is for — rings whose vertices are out of order, e.g.
+/// after a broken T1 — cross within the face and at the scale of the cell.
+pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3], resolution: f64) -> bool {
     let ring = &t.cells[c];
     let o = pos[ring[0] as usize];
     let p: Vec<V3> = ring
@@ -306,6 +311,10 @@ pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3]) -> bool {
                 continue;
             }
             let (i1, j1) = (next(i, n), next(j, n));
+            let short = |k: usize| (p[next(k, n)] - p[k]).norm() < resolution;
+            if (j == i + 2 && short(i1)) || (next(j1, n) == i && short(j1)) {
+                continue;
+            }
             if let Some((s, u)) = crossing(q[i], q[i1], q[j], q[j1]) {
                 let pi = p[i] + s * (p[i1] - p[i]);
                 let pj = p[j] + u * (p[j1] - p[j]);
@@ -316,6 +325,19 @@ pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3]) -> bool {
         }
     }
     true
+}
+
+/// Number of faces (apical and basal counted apart) that are not simple polygons
+/// at `resolution` ([`is_simple_in_plane`]).
+pub fn non_simple_faces(t: &Tissue, resolution: f64) -> usize {
+    (0..t.n_cells())
+        .map(|c| {
+            [&t.apical, &t.basal]
+                .iter()
+                .filter(|pos| !is_simple_in_plane(t, c, pos, resolution))
+                .count()
+        })
+        .sum()
 }
 
 /// Where segments a–b and c–d cross properly: the parameters along each.
@@ -422,18 +444,34 @@ mod tests {
     fn simplicity_of_cells() {
         let mut t = crate::honeycomb(4, 4, 2.0).unwrap();
         let c = 5;
-        assert!(is_simple_in_plane(&t, c, &t.apical));
+        let l0 = 0.01;
+        assert!(is_simple_in_plane(&t, c, &t.apical, l0));
         // Swap two neighbouring corners in the plane: a bow-tie.
         let ring = t.cells[c].clone();
         let (u, v) = (ring[1] as usize, ring[2] as usize);
+        let pristine = t.clone();
         t.apical.swap(u, v);
-        assert!(!is_simple_in_plane(&t, c, &t.apical));
+        assert!(!is_simple_in_plane(&t, c, &t.apical, l0));
         // The same swap with one corner lifted far out of the face: the edges
         // cross in projection but pass far apart, a spike rather than a fault.
-        let mut s = crate::honeycomb(4, 4, 2.0).unwrap();
+        let mut s = pristine.clone();
         s.apical.swap(u, v);
         s.apical[u].z += 3.0;
-        assert!(is_simple_in_plane(&s, c, &s.apical));
+        assert!(is_simple_in_plane(&s, c, &s.apical, l0));
+        // An edge flipped at a length below the resolution is tolerated; the same
+        // flip at a length above it is not.
+        for (len, simple) in [(0.004, true), (0.05, false)] {
+            let mut f = pristine.clone();
+            let d = f.bbox.min_image(f.apical[v] - f.apical[u]);
+            let mid = f.apical[u] + 0.5 * d;
+            f.apical[u] = f.bbox.wrap(mid + d.normalize() * (0.5 * len));
+            f.apical[v] = f.bbox.wrap(mid - d.normalize() * (0.5 * len));
+            assert_eq!(
+                is_simple_in_plane(&f, c, &f.apical, l0),
+                simple,
+                "flipped edge of {len}"
+            );
+        }
     }
 
     #[test]

@@ -12,7 +12,7 @@ use crate::energy::{BasalAreaPenalty, Energy, Gradient};
 use crate::geometry::junction_lengths;
 use crate::observe::MsdTracker;
 use crate::rng::{Purpose, stream};
-use crate::topology::{Refusal, T1Counts, T1Params, Trigger, merge_junction, split_rosette};
+use crate::topology::{T1Counts, T1Params, merge_junction, split_rosette};
 use crate::{PeriodicBox, Strain, Tissue, V3};
 
 /// Everything that defines a run besides its initial tissue and seed.
@@ -222,9 +222,6 @@ pub struct Dynamics {
 /// move a thousandth of that and the fresh junction keeps its shape.
 const T1_MOBILITY: f64 = 1e-3;
 
-/// Rounds of twist tests and projections after a step's T1s.
-const MAX_T1_ROUNDS: usize = 16;
-
 /// The previous length of a collapsed junction: never "shrinking from" anything.
 /// Finite, so that states stay valid JSON.
 const NO_LENGTH: f64 = f64::MAX;
@@ -422,20 +419,13 @@ impl Simulation {
         let mut stats = self.project()?;
         // T1s act on the projected positions, so that what they test is the
         // geometry the next step starts from. They move vertices, so the volumes
-        // are projected again, but only in the steps that had topology changes;
-        // that projection can twist another short edge, so the twist test is
-        // repeated until a round changes nothing (a few rounds at most).
+        // are projected again, but only in the steps that had topology changes.
         self.touched.clear();
-        let mut changed = self.transitions(true);
-        for _ in 0..MAX_T1_ROUNDS {
-            if !changed {
-                break;
-            }
+        if self.transitions() {
             let again = self.project_after_transitions()?;
             stats.newton_iterations += again.newton_iterations;
             stats.cg_iterations += again.cg_iterations;
             stats.max_error = again.max_error;
-            changed = self.transitions(false);
         }
         if active {
             self.ou
@@ -450,15 +440,14 @@ impl Simulation {
         Ok(stats)
     }
 
-    /// In the step's first round, resolves the rosettes that are due and merges
-    /// every junction that triggers a T1 (in junction order), recording every
-    /// junction's length for the next step's "shrinking" test. Later rounds only
-    /// merge inverted and twisted junctions. Returns whether the topology changed.
-    fn transitions(&mut self, first_round: bool) -> bool {
+    /// Resolves the rosettes that are due, then merges every junction that is
+    /// shorter than l0 and shrinking, in junction order, recording every
+    /// junction's length for the next step. Returns whether the topology changed.
+    fn transitions(&mut self) -> bool {
         let t1 = self.params.t1;
         let before = (self.t1_counts.merged, self.t1_counts.resolved);
         let mut i = 0;
-        while first_round && i < self.tissue.rosettes.len() {
+        while i < self.tissue.rosettes.len() {
             if self.tissue.rosettes[i].resolve_step > self.step {
                 i += 1;
                 continue;
@@ -471,45 +460,19 @@ impl Simulation {
                 continue;
             }
             let now = junction_length(&self.tissue, k);
-            let before = first_round.then_some(self.previous_lengths[k]);
-            let trigger = t1.trigger(&self.tissue, k, before);
-            if let Some(trigger) = trigger {
+            if t1.is_candidate(now, self.previous_lengths[k]) {
                 match merge_junction(&mut self.tissue, k, resolve_step) {
                     Ok(r) => {
                         self.touched.push(r.vertex);
                         self.t1_counts.merged += 1;
-                        match trigger {
-                            Trigger::Short => {}
-                            Trigger::Inverted => self.t1_counts.merged_inverted += 1,
-                            Trigger::Twisted => self.t1_counts.merged_twisted += 1,
-                        }
                         self.tensions[k] = 0.0;
                         self.previous_lengths[k] = NO_LENGTH;
                         continue;
                     }
-                    Err(why) => {
-                        self.t1_counts.refuse(why);
-                        // An inverted or twisted edge cannot wait for a rosette at
-                        // its end to finish: that rosette resolves now, and the
-                        // junction is tested again in the next round.
-                        if why == Refusal::TouchesRosette && trigger != Trigger::Short {
-                            let ends = self.tissue.junctions[k].vertices;
-                            if let Some(i) = self
-                                .tissue
-                                .rosettes
-                                .iter()
-                                .position(|r| ends.contains(&r.vertex))
-                            {
-                                self.resolve(i);
-                                self.t1_counts.resolved_early += 1;
-                            }
-                        }
-                    }
+                    Err(why) => self.t1_counts.refuse(why),
                 }
             }
-            if first_round {
-                self.previous_lengths[k] = now;
-            }
+            self.previous_lengths[k] = now;
         }
         before != (self.t1_counts.merged, self.t1_counts.resolved)
     }
@@ -551,12 +514,19 @@ impl Simulation {
         Ok(())
     }
 
-    /// The full health check, run at the observation cadence: a valid mesh and no
-    /// inverted cell (non-finite positions and volumes are caught every step).
+    /// The health check of a running simulation, run at the observation cadence:
+    /// a topologically valid mesh and no inverted cell (non-finite positions and
+    /// volumes are caught every step).
+    ///
+    /// The shapes of the faces are not part of it: at strong activity the model
+    /// grows spikes and crumpled faces (paper §3, "Villi", for the basal side)
+    /// that can fold over themselves in projection; they are an artifact of the
+    /// model, not a numerical failure, and are counted
+    /// ([`crate::geometry::non_simple_faces`]) rather than fatal.
     pub fn check_health(&self) -> Result<(), SimError> {
         let time = self.time();
         self.tissue
-            .validate()
+            .validate_topology()
             .map_err(|source| SimError::Mesh { time, source })?;
         match crate::geometry::inverted_cells(&self.tissue).first() {
             Some(&cell) => Err(SimError::InvertedCell { time, cell }),

@@ -175,7 +175,30 @@ impl Tissue {
     /// one junction with the right orientation and cells, every live vertex is
     /// 3-fold except rosette vertices (4-fold), V − E + F = 0 on the torus, and
     /// Σ(6 − n) = 2 Σ_v (d_v − 3) (zero without rosettes).
+    ///
+    /// Geometry is judged at the resolution of the T1 rule, l0 = 0.01 (see
+    /// [`crate::geometry::is_simple_in_plane`]); [`Tissue::validate_at`] takes
+    /// another.
     pub fn validate(&self) -> Result<(), MeshError> {
+        self.validate_at(crate::topology::T1Params::default().l0)
+    }
+
+    /// [`Tissue::validate`] with geometric defects below `resolution` tolerated.
+    pub fn validate_at(&self, resolution: f64) -> Result<(), MeshError> {
+        self.validate_topology()?;
+        for c in 0..self.n_cells() {
+            for (layer, pos) in [("apical", &self.apical), ("basal", &self.basal)] {
+                if !crate::geometry::is_simple_in_plane(self, c, pos, resolution) {
+                    return Err(MeshError::NotSimple { cell: c, layer });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The topological part of [`Tissue::validate`] and finite positions: every
+    /// invariant but the simplicity of the faces' shapes.
+    pub fn validate_topology(&self) -> Result<(), MeshError> {
         let nv = self.n_vertices();
         if self.basal.len() != nv {
             return Err(MeshError::LayerMismatch {
@@ -299,13 +322,6 @@ impl Tissue {
         let sum: i64 = self.cells.iter().map(|r| 6 - r.len() as i64).sum();
         if sum != 2 * excess {
             return Err(MeshError::ShapeSum { sum });
-        }
-        for c in 0..self.n_cells() {
-            for (layer, pos) in [("apical", &self.apical), ("basal", &self.basal)] {
-                if !crate::geometry::is_simple_in_plane(self, c, pos) {
-                    return Err(MeshError::NotSimple { cell: c, layer });
-                }
-            }
         }
         Ok(())
     }

@@ -3,7 +3,7 @@
 //! layers, and [`split_rosette`] resolves it into two 3-fold vertices joined by a new
 //! junction between the two cells that were not neighbours before.
 //!
-//! Finding candidates ([`T1Params::trigger`]) is kept apart from acting on them.
+//! Finding candidates ([`T1Params::is_candidate`]) is kept apart from acting on them.
 
 use serde::{Deserialize, Serialize};
 
@@ -34,64 +34,12 @@ impl Default for T1Params {
     }
 }
 
-/// Why a junction starts a T1.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Trigger {
-    /// The paper's rule: mean length below l0 and shrinking.
-    Short,
-    /// On one layer a short edge leaves one of its cells self-intersecting: it has
-    /// shrunk through zero length (or swung round) within one step. With an
-    /// infinitesimal dt the paper's rule would have caught it on the way; with a
-    /// finite dt this is how the same event shows (typically a fresh 0.001-long
-    /// junction driven back).
-    Inverted,
-    /// The apical and basal edges point in opposite directions: one layer's edge
-    /// has passed through zero while the mean length stayed above l0. The model
-    /// has one topology for both layers, so the twisted lateral face goes through
-    /// the T1 on both layers at once.
-    Twisted,
-}
-
-/// Whether junction `k`'s edge on one layer (`pos`: apical or basal positions)
-/// leaves one of its two cells a self-intersecting polygon: a short edge that has
-/// passed through zero length (or swung round) within one step does.
-pub fn edge_inverted(t: &Tissue, k: usize, pos: &[V3]) -> bool {
-    t.junctions[k]
-        .cells
-        .iter()
-        .any(|&c| !crate::geometry::is_simple_in_plane(t, c as usize, pos))
-}
-
-/// Edges up to this many l0 long are tested for inversion. An edge that went
-/// through zero within one step is at most a step's relative displacement long
-/// (≈ 0.01 at dt = 0.005); strongly active tissues also grow spikes, where a
-/// vertex is pulled out along a long edge and the short edge beside it folds back
-/// into a hairpin that is still several l0 long in 3D (0.07 seen at σ = 0.3): the
-/// gate takes those in too, so that they go through the T1 they stand for.
-pub const INVERSION_GATE: f64 = 10.0;
-
 impl T1Params {
-    /// Whether junction `k` starts a T1 now. `before` is its mean length one step
-    /// ago, for the paper's rule; without it only the inverted and twisted tests
-    /// run. The inversion test runs only on edges shorter than
-    /// [`INVERSION_GATE`] · l0.
-    pub fn trigger(&self, t: &Tissue, k: usize, before: Option<f64>) -> Option<Trigger> {
-        let (apical, basal) = crate::geometry::junction_edges(t, k);
-        let (la, lb) = (apical.norm(), basal.norm());
-        let now = 0.5 * (la + lb);
-        if before.is_some_and(|before| now < self.l0 && now < before) {
-            return Some(Trigger::Short);
-        }
-        if apical.dot(&basal) < 0.0 {
-            return Some(Trigger::Twisted);
-        }
-        let short = INVERSION_GATE * self.l0;
-        if (la < short && edge_inverted(t, k, &t.apical))
-            || (lb < short && edge_inverted(t, k, &t.basal))
-        {
-            return Some(Trigger::Inverted);
-        }
-        None
+    /// The paper's rule: a junction whose mean length (of its apical and basal
+    /// edges) is `now`, and was `before` one step ago, starts a T1.
+    #[inline]
+    pub fn is_candidate(&self, now: f64, before: f64) -> bool {
+        now < self.l0 && now < before
     }
 
     /// The hold in whole steps of `dt` (at least one).
@@ -133,18 +81,8 @@ pub enum Refusal {
 pub struct T1Counts {
     /// Rosettes formed.
     pub merged: u64,
-    /// Of those, rosettes formed because an edge was inverted or a lateral face
-    /// twisted (see [`Trigger`]) rather than by the paper's short-junction rule.
-    #[serde(default)]
-    pub merged_inverted: u64,
-    #[serde(default)]
-    pub merged_twisted: u64,
     /// Rosettes resolved (completed T1 transitions).
     pub resolved: u64,
-    /// Of those, rosettes resolved before their hold was over, because an
-    /// inverted or twisted edge at the rosette had to go through a T1.
-    #[serde(default)]
-    pub resolved_early: u64,
     pub refused_too_few_sides: u64,
     pub refused_touches_rosette: u64,
     pub refused_degenerate: u64,
@@ -390,55 +328,13 @@ mod tests {
     }
 
     #[test]
-    fn trigger_rules() {
+    fn candidate_rule() {
         let p = T1Params::default();
-        let base = crate::honeycomb(4, 4, 2.0).unwrap();
-        let k = 5;
-        let [u, v] = base.junctions[k].vertices.map(|x| x as usize);
-        // Place the head at `fa`, `fb` times the original edge from the tail.
-        let with = |fa: f64, fb: f64| -> Tissue {
-            let mut t = base.clone();
-            for (pos, f) in [(&mut t.apical, fa), (&mut t.basal, fb)] {
-                let d = t.bbox.min_image(pos[v] - pos[u]);
-                pos[v] = t.bbox.wrap(pos[u] + f * d);
-            }
-            t
-        };
-        let l = crate::geometry::junction_lengths(&base, k).0;
-        let (short, long) = (0.004 / l, 0.04 / l);
-        assert_eq!(
-            p.trigger(&with(short, short), k, Some(0.005)),
-            Some(Trigger::Short)
-        );
-        assert_eq!(
-            p.trigger(&with(short, short), k, Some(0.003)),
-            None,
-            "growing"
-        );
-        assert_eq!(
-            p.trigger(&with(short, short), k, None),
-            None,
-            "short rule off"
-        );
-        assert_eq!(p.trigger(&with(long, long), k, Some(1.0)), None, "long");
-        assert_eq!(
-            p.trigger(&with(-short, long), k, Some(1.0)),
-            Some(Trigger::Twisted)
-        );
-        assert_eq!(
-            p.trigger(&with(-short, -short), k, Some(0.001)),
-            Some(Trigger::Inverted)
-        );
-        assert_eq!(
-            p.trigger(&with(-short, -short), k, None),
-            Some(Trigger::Inverted)
-        );
-        let too_long = 1.5 * INVERSION_GATE * p.l0 / l;
-        assert_eq!(
-            p.trigger(&with(-too_long, -too_long), k, Some(0.001)),
-            None,
-            "too long to have flipped"
-        );
+        assert!(p.is_candidate(0.004, 0.005));
+        assert!(!p.is_candidate(0.004, 0.003), "growing");
+        assert!(!p.is_candidate(0.02, 0.5), "long");
+        assert_eq!(p.hold_steps(0.005), 4);
+        assert_eq!(p.hold_steps(0.05), 1);
     }
 
     #[test]

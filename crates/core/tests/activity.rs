@@ -80,6 +80,7 @@ fn a_contracting_junction_goes_through_a_t1_in_the_dynamics() {
     while sim.t1_counts.resolved == 0 {
         sim.step().unwrap();
         sim.check_health().unwrap();
+        sim.tissue.validate().unwrap();
         saw_rosette |= !sim.tissue.rosettes.is_empty();
         let err = cell_volumes(&sim.tissue)
             .iter()
@@ -173,6 +174,7 @@ fn pinned_run(sigma: f64, seed: u64) -> (f64, f64, u64) {
     sim.run_until(100.0).unwrap();
     let (t, full) = sim.msd().unwrap();
     sim.check_health().unwrap();
+    sim.tissue.validate().unwrap();
     (
         full / (4.0 * t),
         full / half,

@@ -1,12 +1,14 @@
 //! Long runs, behind `#[ignore]`: `make stability` runs them in release mode.
 
-use epimorph_core::geometry::cell_volumes;
+use epimorph_core::geometry::{cell_volumes, non_simple_faces};
 use epimorph_core::observe::delta_z_apical;
 use epimorph_core::{SimParams, Simulation, Strain, honeycomb};
 
 /// 16 × 16 cells at σ = 0.3, α+β = 2, β−α = 0.8, compressed uniaxially by 27.75 %
-/// over T = 1000 and held to t = 3000: the mesh is valid at every check (every
-/// 0.5 time units) and every cell volume within 1e-6 of 1 after every step.
+/// over T = 1000 and held to t = 3000: the mesh is topologically valid and no cell
+/// inverted at every check (every 0.5 time units), and every cell volume within
+/// 1e-6 of 1 after every step. Faces that fold over themselves (spikes) are
+/// counted and reported.
 #[test]
 #[ignore = "long: about ten minutes in release mode; run with `make stability`"]
 fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
@@ -20,6 +22,7 @@ fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
     let t_end = 3000.0;
     let mut worst: f64 = 0.0;
     let mut checks = 0u64;
+    let mut most_non_simple = 0usize;
     let start = std::time::Instant::now();
     while sim.time() < t_end {
         sim.step().unwrap_or_else(|e| panic!("step failed: {e}"));
@@ -32,22 +35,24 @@ fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
         if sim.step % 100 == 0 {
             sim.check_health()
                 .unwrap_or_else(|e| panic!("health check failed: {e}"));
+            most_non_simple = most_non_simple.max(non_simple_faces(&sim.tissue, sim.params.t1.l0));
             checks += 1;
         }
         if sim.step % 20_000 == 0 {
             eprintln!(
-                "t = {:7.1}  δz_a = {:.3}  T1 merged {}  refused {}  rosettes now {}  max|V−1| so far {worst:.1e}  wall {:.0} s",
+                "t = {:7.1}  δz_a = {:.3}  T1 merged {}  refused {}  rosettes now {}  non-simple faces now {} (most {most_non_simple})  max|V−1| so far {worst:.1e}  wall {:.0} s",
                 sim.time(),
                 delta_z_apical(&sim.tissue),
                 sim.t1_counts.merged,
                 sim.t1_counts.refused(),
                 sim.tissue.rosettes.len(),
+                non_simple_faces(&sim.tissue, sim.params.t1.l0),
                 start.elapsed().as_secs_f64()
             );
         }
     }
     eprintln!(
-        "done: t = {t_end}, {} steps, {checks} health checks passed, max |V − 1| = {worst:.1e}, T1s: {:?}",
+        "done: t = {t_end}, {} steps, {checks} health checks passed, max |V − 1| = {worst:.1e}, at most {most_non_simple} non-simple faces at a check, T1s: {:?}",
         sim.step, sim.t1_counts
     );
 }

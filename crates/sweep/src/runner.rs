@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use epimorph_core::geometry::cell_geometry;
+use epimorph_core::geometry::{cell_geometry, non_simple_faces};
 use epimorph_core::observe::{Snapshot, apical_height_field};
 use epimorph_core::state::{SimState, StateError, write_atomic};
 use epimorph_core::{SimError, Simulation, Tissue, flat_height, honeycomb};
@@ -95,7 +95,7 @@ pub fn finished_status(dir: &Path) -> Result<Option<Status>, RunError> {
     }
 }
 
-const HEADER_TAIL: &str = "max_volume_error,min_volume,max_volume,mean_height,lx,ly,t1_merged,t1_resolved,t1_refused,rosettes,msd";
+const HEADER_TAIL: &str = "max_volume_error,min_volume,max_volume,mean_height,lx,ly,t1_merged,t1_resolved,t1_refused,rosettes,non_simple_faces,msd";
 
 fn header(sim: &Simulation) -> String {
     let mut h = String::from("t,delta_z_apical,energy");
@@ -118,7 +118,7 @@ fn observe(sim: &mut Simulation) -> Result<(String, Snapshot, Option<f64>), SimE
     }
     write!(
         line,
-        ",{},{},{},{},{},{},{},{},{},{},{}",
+        ",{},{},{},{},{},{},{},{},{},{},{},{}",
         s.max_volume_error,
         s.min_volume,
         s.max_volume,
@@ -129,6 +129,7 @@ fn observe(sim: &mut Simulation) -> Result<(String, Snapshot, Option<f64>), SimE
         c.resolved,
         c.refused(),
         sim.tissue.rosettes.len(),
+        non_simple_faces(&sim.tissue, sim.params.t1.l0),
         msd.map(|m| m.to_string()).unwrap_or_default()
     )
     .unwrap();
