@@ -1,7 +1,7 @@
 # epimorph: common tasks. `make test` is what CI runs.
 CARGO ?= cargo
 
-.PHONY: all build test lint demo doc clean
+.PHONY: all build test lint quickstart doc clean
 
 all: build
 
@@ -18,8 +18,8 @@ lint:
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --workspace
 
 # The README's main command.
-demo:
-	$(CARGO) run --release --bin sweep -- demo
+quickstart:
+	$(CARGO) run --release --bin sweep -- sweeps/quickstart.toml
 
 doc:
 	$(CARGO) doc --no-deps --workspace

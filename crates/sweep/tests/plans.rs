@@ -1,0 +1,78 @@
+//! The plan corpus under `tests/plans/`: every good plan expands, every bad plan
+//! fails with exit code 2, the error it declares in its first line, the file's
+//! name, and nothing written.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn corpus(kind: &str) -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/plans")
+        .join(kind);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "no plans in {}", dir.display());
+    files
+}
+
+#[test]
+fn good_plans_expand() {
+    for plan in corpus("good") {
+        let out = Command::new(env!("CARGO_BIN_EXE_sweep"))
+            .arg(&plan)
+            .arg("--dry-run")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            plan.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("estimated total"), "{text}");
+    }
+}
+
+#[test]
+fn bad_plans_fail_with_their_declared_error() {
+    let scratch = std::env::temp_dir().join(format!("epimorph-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).unwrap();
+    for plan in corpus("bad") {
+        let text = std::fs::read_to_string(&plan).unwrap();
+        let expected = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# error: "))
+            .unwrap_or_else(|| panic!("{}: first line must be `# error: …`", plan.display()));
+        let out_dir = scratch.join("results");
+        let out = Command::new(env!("CARGO_BIN_EXE_sweep"))
+            .arg(&plan)
+            .arg("--out")
+            .arg(&out_dir)
+            .current_dir(&scratch)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let name = plan.file_name().unwrap().to_string_lossy();
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{name}: exit code; stderr: {err}"
+        );
+        assert!(
+            err.contains(expected),
+            "{name}: expected `{expected}` in: {err}"
+        );
+        assert!(
+            err.contains(name.as_ref()),
+            "{name}: the file is not named in: {err}"
+        );
+        assert!(!out_dir.exists(), "{name}: something was written");
+    }
+    std::fs::remove_dir_all(&scratch).unwrap();
+}

@@ -1,0 +1,269 @@
+//! End-to-end runs of tiny plans: expansion, ids and seeds, summaries,
+//! determinism across thread counts, kill-and-resume, lock and plan checks.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use epimorph_sweep::expand::expand;
+use epimorph_sweep::plan::Plan;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("epimorph-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn write_plan(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("plan.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const TINY: &str = r#"
+version = 1
+name = "tiny"
+seed = 3
+replicas = 2
+
+[scene]
+rows = 4
+cols = 4
+alpha_plus_beta = 2.0
+dt = 0.01
+duration = 4.0
+t_end = 5.0
+cadence = 1.0
+checkpoint_every = 2.0
+strain = { mode = "uniaxial-x", eps = 0.2 }
+
+[grid]
+sigma = [0.0, 0.3]
+"#;
+
+fn sweep(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// summary.csv as rows keyed by run id, without the wall-time column.
+fn summary(dir: &Path) -> BTreeMap<String, Vec<String>> {
+    let text = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let wall = header.iter().position(|h| *h == "wall_s").unwrap();
+    lines
+        .map(|l| {
+            let cells: Vec<String> = l.split(',').map(str::to_string).collect();
+            let mut kept = cells.clone();
+            kept.remove(wall);
+            (cells[0].clone(), kept)
+        })
+        .collect()
+}
+
+/// Every run's final state and time series, by run id.
+fn outputs(dir: &Path) -> BTreeMap<String, (Vec<u8>, Vec<u8>)> {
+    std::fs::read_dir(dir.join("runs"))
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            let id = p.file_name().unwrap().to_string_lossy().into_owned();
+            let state = std::fs::read(p.join("final.state.json")).unwrap();
+            let series = std::fs::read(p.join("timeseries.csv")).unwrap();
+            (id, (state, series))
+        })
+        .collect()
+}
+
+#[test]
+fn expansion_ids_and_seeds_are_stable() {
+    let dir = scratch("expand");
+    let path = write_plan(&dir, TINY);
+    let plan = Plan::load(&path).unwrap();
+    let runs = expand(&plan).unwrap();
+    assert_eq!(runs.len(), 4);
+    let ids: std::collections::BTreeSet<_> = runs.iter().map(|r| r.id.clone()).collect();
+    let seeds: std::collections::BTreeSet<_> = runs.iter().map(|r| r.seed).collect();
+    assert_eq!(
+        (ids.len(), seeds.len()),
+        (4, 4),
+        "ids and seeds are distinct"
+    );
+    // Same plan, same runs.
+    assert_eq!(expand(&Plan::load(&path).unwrap()).unwrap(), runs);
+    // A new axis value and a new axis leave the existing runs' ids and seeds be.
+    let grown = TINY.replace("sigma = [0.0, 0.3]", "sigma = [0.0, 0.1, 0.3]");
+    let more = expand(&Plan::parse(&grown, &path).unwrap()).unwrap();
+    assert_eq!(more.len(), 6);
+    for r in &runs {
+        assert!(
+            more.iter().any(|m| m.id == r.id && m.seed == r.seed),
+            "run {} changed",
+            r.id
+        );
+    }
+    let other_seed =
+        expand(&Plan::parse(&TINY.replace("seed = 3", "seed = 4"), &path).unwrap()).unwrap();
+    assert!(other_seed.iter().all(|r| !ids.contains(&r.id)));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_sweep_writes_its_outputs_and_summary_and_is_the_same_on_any_thread_count() {
+    let dir = scratch("threads");
+    let plan = write_plan(&dir, TINY);
+    let one = dir.join("one");
+    let two = dir.join("two");
+    for (out, threads) in [(&one, "1"), (&two, "2")] {
+        let o = sweep(&[
+            plan.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--threads".as_ref(),
+            threads.as_ref(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let s = summary(&one);
+    assert_eq!(s.len(), 4);
+    let header = std::fs::read_to_string(one.join("summary.csv")).unwrap();
+    let cols: Vec<&str> = header.lines().next().unwrap().split(',').collect();
+    // Columns after wall_s moved one to the left in `summary`.
+    let status = cols.iter().position(|c| *c == "status").unwrap();
+    let steps = cols.iter().position(|c| *c == "steps").unwrap() - 1;
+    for row in s.values() {
+        assert_eq!(row[status], "done");
+        assert_eq!(row[steps], "500");
+    }
+    for f in ["plan.toml", "manifest.json"] {
+        assert!(one.join(f).exists(), "{f}");
+    }
+    let run = std::fs::read_dir(one.join("runs"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    for f in [
+        "params.json",
+        "timeseries.csv",
+        "final.state.json",
+        "height_field.csv",
+        "cells.csv",
+        "status.json",
+    ] {
+        assert!(run.join(f).exists(), "{f}");
+    }
+    assert!(!run.join("checkpoint.state.json").exists());
+    let series = std::fs::read_to_string(run.join("timeseries.csv")).unwrap();
+    assert_eq!(series.lines().count(), 1 + 6, "t = 0, 1, …, 5");
+    assert_eq!(summary(&one), summary(&two));
+    assert_eq!(outputs(&one), outputs(&two));
+    // Running again does nothing and changes nothing.
+    let before = outputs(&one);
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), one.as_os_str()]);
+    assert!(o.status.success());
+    assert_eq!(outputs(&one), before);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
+    let dir = scratch("kill");
+    let text = TINY
+        .replace("rows = 4\ncols = 4", "rows = 8\ncols = 8")
+        .replace("dt = 0.01", "dt = 0.005")
+        .replace("t_end = 5.0", "t_end = 20.0")
+        .replace("duration = 4.0", "duration = 15.0");
+    let plan = write_plan(&dir, &text);
+    let straight = dir.join("straight");
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), straight.as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let resumed = dir.join("resumed");
+    let mut kills = 0;
+    for delay_ms in [400u64, 700, 300, 900, 500, 1100, 600, 800] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_sweep"))
+            .arg(&plan)
+            .arg("--out")
+            .arg(&resumed)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(
+        kills >= 3,
+        "the sweep finished too soon to be killed ({kills} kills)"
+    );
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), resumed.as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&resumed), summary(&straight));
+    assert_eq!(outputs(&resumed), outputs(&straight));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_locked_folder_and_a_changed_plan_are_refused() {
+    let dir = scratch("lock");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // A lock held by a live process (this test).
+    std::fs::write(out.join(".lock"), format!("{}\n", std::process::id())).unwrap();
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("being written by another sweep"));
+    // A stale lock (no such process) is taken over.
+    std::fs::write(out.join(".lock"), "4294967\n").unwrap();
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.join(".lock").exists());
+    // The same folder with another plan.
+    let changed = write_plan(
+        &dir,
+        &TINY.replace("sigma = [0.0, 0.3]", "sigma = [0.0, 0.2]"),
+    );
+    let o = sweep(&[changed.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different plan"));
+    let o = sweep(&[
+        changed.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--force".as_ref(),
+    ]);
+    assert!(o.status.success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
+    let dir = scratch("fail");
+    // dt far beyond stability makes the explicit step blow up at σ = 0.3.
+    let text = TINY
+        .replace("dt = 0.01", "dt = 0.5")
+        .replace("t_end = 5.0", "t_end = 50.0");
+    let plan = write_plan(&dir, &text);
+    let out = dir.join("out");
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let s = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let failed = s.lines().filter(|l| l.contains(",failed,")).count();
+    assert!(failed > 0, "no failure to test; stderr: {err}");
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains(&format!("{failed} of 4 runs failed")), "{err}");
+    assert_eq!(s.lines().count(), 5, "every run has its row");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
