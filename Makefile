@@ -37,3 +37,8 @@ bench:
 stability:
 	mkdir -p results
 	$(CARGO) test --release -p epimorph-core --test stability -- --ignored --nocapture 2>&1 | tee results/stability.log
+
+# A 4-task Slurm job array on a local single-node Slurm (root; installs slurm-wlm).
+.PHONY: slurm-test
+slurm-test: build
+	bash tests/slurm/local-array.sh target/release/sweep

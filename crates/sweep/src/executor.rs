@@ -49,8 +49,13 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
 pub struct Lock(PathBuf);
 
 impl Lock {
-    pub fn acquire(dir: &Path) -> Result<Lock, SweepError> {
-        let path = dir.join(".lock");
+    /// Takes the folder's lock (`.lock`, or `.lock.shard-I` for shard I, so that
+    /// the shards of a Slurm array can share one folder).
+    pub fn acquire(dir: &Path, shard: Option<(u64, u64)>) -> Result<Lock, SweepError> {
+        let path = dir.join(match shard {
+            None => ".lock".to_string(),
+            Some((i, _)) => format!(".lock.shard-{i}"),
+        });
         for _ in 0..2 {
             match std::fs::OpenOptions::new()
                 .write(true)
@@ -118,7 +123,8 @@ fn git_commit() -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
-/// The counts a sweep ends with.
+/// The counts a sweep ends with (for a summary, `interrupted` counts the runs
+/// still pending).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Tally {
     pub done: usize,
@@ -132,14 +138,17 @@ pub struct Options {
     pub force: bool,
     /// Draw indicatif bars (when stderr is a terminal) rather than log lines.
     pub bars: bool,
+    /// This invocation runs shard I of N.
+    pub shard: Option<(u64, u64)>,
 }
 
 impl Options {
-    pub fn new(threads: usize, force: bool) -> Self {
+    pub fn new(threads: usize, force: bool, shard: Option<(u64, u64)>) -> Self {
         Self {
             threads,
             force,
             bars: std::io::stderr().is_terminal(),
+            shard,
         }
     }
 }
@@ -153,7 +162,7 @@ pub fn sweep(
     stop: &AtomicBool,
 ) -> Result<Tally, SweepError> {
     std::fs::create_dir_all(out.join("runs")).map_err(io(out))?;
-    let _lock = Lock::acquire(out)?;
+    let _lock = Lock::acquire(out, opts.shard)?;
     let plan_path = out.join("plan.toml");
     let text = plan.to_toml();
     match std::fs::read_to_string(&plan_path) {
@@ -175,7 +184,10 @@ pub fn sweep(
         threads: opts.threads,
         runs: runs.len(),
     };
-    let manifest_path = out.join("manifest.json");
+    let manifest_path = out.join(match opts.shard {
+        None => "manifest.json".to_string(),
+        Some((i, n)) => format!("manifest.shard-{i}-of-{n}.json"),
+    });
     let write_manifest = |m: &Manifest| {
         write_atomic(
             &manifest_path,
@@ -268,7 +280,7 @@ pub fn sweep(
                     b.inc(1);
                 }
                 let _guard = summary_lock.lock().unwrap();
-                write_summary(plan, out)
+                write_summary(plan, out).map(|_| ())
             })
             .collect()
     });
@@ -285,18 +297,26 @@ pub fn sweep(
 pub const SUMMARY_HEADER: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,msd,d_eff";
 
 /// Rewrites `summary.csv` from the runs' folders: one row per run of the plan,
-/// `pending` for runs without a status yet.
-pub fn write_summary(plan: &Plan, out: &Path) -> Result<(), SweepError> {
+/// `pending` for runs without a status yet. Shards sharing a folder each rewrite
+/// it whole (atomically); `sweep merge` writes the final one once all are done.
+pub fn write_summary(plan: &Plan, out: &Path) -> Result<Tally, SweepError> {
     let runs = crate::expand::expand(plan).expect("a checked plan expands");
     let mut csv = String::from(SUMMARY_HEADER);
     csv.push('\n');
+    let mut tally = Tally::default();
     for run in &runs {
         let status = finished_status(&out.join("runs").join(&run.id))?;
+        match status.as_ref().map(|s| s.status.as_str()) {
+            Some("done") => tally.done += 1,
+            Some(_) => tally.failed += 1,
+            None => tally.interrupted += 1,
+        }
         csv.push_str(&summary_row(run, status.as_ref()));
         csv.push('\n');
     }
     let path = out.join("summary.csv");
-    write_atomic(&path, csv.as_bytes()).map_err(io(&path))
+    write_atomic(&path, csv.as_bytes()).map_err(io(&path))?;
+    Ok(tally)
 }
 
 fn opt<T: std::fmt::Display>(x: Option<T>) -> String {

@@ -9,3 +9,4 @@ pub mod expand;
 pub mod inspect;
 pub mod plan;
 pub mod runner;
+pub mod slurm;

@@ -10,10 +10,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use epimorph_core::state::SimState;
-use epimorph_sweep::executor::{Options, sweep};
+use epimorph_sweep::executor::{Options, sweep, write_summary};
 use epimorph_sweep::expand::{Run, expand, fnv1a};
 use epimorph_sweep::inspect::Inspection;
 use epimorph_sweep::plan::{Plan, PlanError};
+use epimorph_sweep::slurm;
 
 #[derive(Parser)]
 #[command(
@@ -49,6 +50,30 @@ enum Command {
     Inspect {
         /// A state file written by a run (e.g. final.state.json).
         state: PathBuf,
+    },
+    /// Rewrite a results folder's summary.csv from its runs (after the shards of
+    /// a Slurm array); exit 1 if runs failed or are still pending.
+    Merge {
+        /// The results folder (holding plan.toml and runs/).
+        dir: PathBuf,
+    },
+    /// Write Slurm batch scripts that run a plan as a job array and merge it.
+    Slurm {
+        plan: PathBuf,
+        /// Array tasks (shards).
+        #[arg(long, default_value_t = 4)]
+        tasks: u64,
+        /// CPUs per task (runs in parallel within a task).
+        #[arg(long, default_value_t = 1)]
+        cpus_per_task: u64,
+        #[arg(long)]
+        partition: Option<String>,
+        /// Wall-time limit per task, as Slurm takes it (e.g. 1-00:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// Results folder (default: results/<plan name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -92,11 +117,54 @@ fn shard_of(arg: Option<&str>) -> anyhow::Result<Option<(u64, u64)>> {
 
 fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
-    if let Some(Command::Inspect { state }) = cli.command {
-        let loaded = SimState::load(&state)?;
-        let inspection = Inspection::of(loaded).with_context(|| format!("{}", state.display()))?;
-        println!("{}", serde_json::to_string_pretty(&inspection)?);
-        return Ok(ExitCode::SUCCESS);
+    match cli.command {
+        Some(Command::Inspect { state }) => {
+            let loaded = SimState::load(&state)?;
+            let inspection =
+                Inspection::of(loaded).with_context(|| format!("{}", state.display()))?;
+            println!("{}", serde_json::to_string_pretty(&inspection)?);
+            return Ok(ExitCode::SUCCESS);
+        }
+        Some(Command::Merge { dir }) => {
+            let plan = Plan::load(&dir.join("plan.toml"))?;
+            let t = write_summary(&plan, &dir)?;
+            eprintln!(
+                "{}: {} done, {} failed, {} pending; wrote {}",
+                plan.name,
+                t.done,
+                t.failed,
+                t.interrupted,
+                dir.join("summary.csv").display()
+            );
+            return Ok(if t.failed + t.interrupted > 0 {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            });
+        }
+        Some(Command::Slurm {
+            plan,
+            tasks,
+            cpus_per_task,
+            partition,
+            time,
+            out,
+        }) => {
+            let loaded = Plan::load(&plan)?;
+            anyhow::ensure!(tasks > 0, "--tasks must be at least 1");
+            let out = out.unwrap_or_else(|| Path::new("results").join(&loaded.name));
+            let scripts = slurm::write_scripts(
+                &plan,
+                &out,
+                tasks,
+                cpus_per_task,
+                partition.as_deref(),
+                time.as_deref(),
+            )?;
+            println!("{}", scripts.submit);
+            return Ok(ExitCode::SUCCESS);
+        }
+        None => {}
     }
     let Some(plan_path) = cli.plan else {
         anyhow::bail!(
@@ -136,7 +204,13 @@ fn run() -> anyhow::Result<ExitCode> {
         eprintln!("interrupt: writing checkpoints of the active runs, then exiting");
     })
     .context("installing the interrupt handler")?;
-    let tally = sweep(&plan, &runs, &out, &Options::new(threads, cli.force), &STOP)?;
+    let tally = sweep(
+        &plan,
+        &runs,
+        &out,
+        &Options::new(threads, cli.force, shard),
+        &STOP,
+    )?;
     eprintln!(
         "{}: {} done, {} failed, {} interrupted; results in {}",
         plan.name,
