@@ -267,3 +267,69 @@ fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
     assert_eq!(s.lines().count(), 5, "every run has its row");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
+    let dir = scratch("sigint");
+    let text = TINY
+        .replace("rows = 4\ncols = 4", "rows = 8\ncols = 8")
+        .replace("dt = 0.01", "dt = 0.005")
+        .replace("t_end = 5.0", "t_end = 20.0")
+        .replace("duration = 4.0", "duration = 15.0")
+        .replace("checkpoint_every = 2.0", "checkpoint_every = 1000.0");
+    let plan = write_plan(&dir, &text);
+    let straight = dir.join("straight");
+    assert!(
+        sweep(&[plan.as_os_str(), "--out".as_ref(), straight.as_os_str()])
+            .status
+            .success()
+    );
+
+    let out = dir.join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .arg(&plan)
+        .arg("--out")
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(600));
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // With checkpoints only every 1000 time units, any checkpoint here was
+    // written by the interrupt.
+    let checkpoints = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .join("checkpoint.state.json")
+                .exists()
+        })
+        .count();
+    assert!(checkpoints > 0, "no checkpoint written on interrupt");
+    assert!(!out.join(".lock").exists(), "the lock outlived the sweep");
+    assert!(
+        sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()])
+            .status
+            .success()
+    );
+    assert_eq!(summary(&out), summary(&straight));
+    assert_eq!(outputs(&out), outputs(&straight));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
