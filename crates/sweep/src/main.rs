@@ -33,7 +33,7 @@ struct Cli {
     /// Runs in parallel (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// Results folder (default: results/<plan name>).
+    /// Results folder (default: results/PLAN_NAME).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Continue in a folder whose stored plan differs from this one.
@@ -71,7 +71,7 @@ enum Command {
         /// Wall-time limit per task, as Slurm takes it (e.g. 1-00:00:00).
         #[arg(long)]
         time: Option<String>,
-        /// Results folder (default: results/<plan name>).
+        /// Results folder (default: results/PLAN_NAME).
         #[arg(long)]
         out: Option<PathBuf>,
     },
