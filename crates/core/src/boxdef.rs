@@ -59,9 +59,22 @@ fn image1(d: f64, l: f64) -> f64 {
 
 #[inline]
 fn wrap1(x: f64, l: f64) -> f64 {
-    let w = x.rem_euclid(l);
-    // rem_euclid can return l itself for tiny negative x.
-    if w >= l { 0.0 } else { w }
+    // Positions move by far less than a box length per step: one shift is the
+    // common case, and avoids `fmod`.
+    let w = if x < 0.0 {
+        x + l
+    } else if x >= l {
+        x - l
+    } else {
+        return x;
+    };
+    if (0.0..l).contains(&w) {
+        w
+    } else {
+        let w = x.rem_euclid(l);
+        // rem_euclid can return l itself for tiny negative x.
+        if w >= l { 0.0 } else { w }
+    }
 }
 
 /// One stage of compression: over `duration`, the box lengths fall linearly by

@@ -232,9 +232,25 @@ impl VolumeJacobian {
 #[derive(Clone, Debug, Default)]
 pub struct Projector {
     jacobian: VolumeJacobian,
+    /// Fingerprint of the positions (and pinning) the unweighted Jacobian was
+    /// computed for: a projection ends with the Jacobian at the final positions,
+    /// which the next step's force projection reuses instead of recomputing.
+    jacobian_for: Option<u64>,
     mu: Vec<f64>,
     rhs: Vec<f64>,
     shift: Option<Gradient>,
+}
+
+/// A hash of every position's bits, the rosette count and the pinning: equal
+/// fingerprints mean the same geometry (T1 primitives always move vertices).
+fn fingerprint(t: &Tissue, pinned_basal: bool) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ (pinned_basal as u64) ^ ((t.rosettes.len() as u64) << 1);
+    for p in t.apical.iter().chain(&t.basal) {
+        for x in p.iter() {
+            h = (h ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
 }
 
 impl Projector {
@@ -265,9 +281,13 @@ impl Projector {
         loop {
             self.jacobian
                 .compute_weighted(t, settings.pinned_basal, mobility);
+            self.jacobian_for = None;
             let (worst, err) = max_error(&self.jacobian.volumes, settings.target)?;
             stats.max_error = err;
             if err <= settings.tolerance {
+                if mobility.is_empty() {
+                    self.jacobian_for = Some(fingerprint(t, settings.pinned_basal));
+                }
                 return Ok(stats);
             }
             if stats.newton_iterations == settings.max_newton {
@@ -284,7 +304,7 @@ impl Projector {
             self.mu.resize(self.rhs.len(), 0.0);
             stats.cg_iterations +=
                 self.jacobian
-                    .solve(&self.rhs, &mut self.mu, 1e-3, settings.max_cg, nv);
+                    .solve(&self.rhs, &mut self.mu, 1e-6, settings.max_cg, nv);
             self.jacobian.transpose_into(&self.mu, shift);
             if !mobility.is_empty() {
                 for (v, &m) in mobility.iter().enumerate() {
@@ -319,7 +339,11 @@ impl Projector {
         if pinned_basal {
             force.pin_basal_z();
         }
-        self.jacobian.compute(t, pinned_basal);
+        let key = fingerprint(t, pinned_basal);
+        if self.jacobian_for != Some(key) {
+            self.jacobian.compute(t, pinned_basal);
+            self.jacobian_for = Some(key);
+        }
         let n = t.n_cells();
         lambda.resize(n, 0.0);
         self.rhs.clear();

@@ -110,10 +110,13 @@ pub fn polygon_area_grad(p: &[V3], weight: f64, grad: &mut [V3]) -> f64 {
             continue;
         }
         let nh = nrm * (0.5 * weight / len);
-        // ∂A/∂p = ½ n̂ × (edge opposite p, taken counter-clockwise).
-        grad[k] += nh.cross(&(c - p[k1]));
-        grad[k1] += nh.cross(&(p[k] - c));
-        dc += nh.cross(&(p[k1] - p[k]));
+        // ∂A/∂p = ½ n̂ × (edge opposite p, taken counter-clockwise); the three
+        // gradients of a triangle sum to zero, which gives the centroid's.
+        let gk = w.cross(&nh);
+        let gk1 = nh.cross(&u);
+        grad[k] += gk;
+        grad[k1] += gk1;
+        dc -= gk + gk1;
     }
     let dc = dc / n as f64;
     for g in grad.iter_mut() {
@@ -143,25 +146,23 @@ fn face_volume(p: &[V3]) -> f64 {
 }
 
 /// [`face_volume`], adding `sign · ∂V/∂p_k` through `slot` (centroid included).
+///
+/// With S = Σ_k p_k × p_{k+1}, the face's share is (1/6) c·S and
+/// ∂/∂p_j = (1/6) [S/n + c × (p_{j−1} − p_{j+1})]: two cross products a vertex.
 fn face_volume_grad(p: &[V3], sign: f64, mut slot: impl FnMut(usize, V3)) -> f64 {
     let n = p.len();
     let c = centroid(p);
     let s = sign / 6.0;
-    let mut v = 0.0;
-    let mut dc = V3::zeros();
+    let mut sum = V3::zeros();
     for k in 0..n {
-        let k1 = next(k, n);
-        let cross = p[k].cross(&p[k1]);
-        v += c.dot(&cross);
-        dc += cross;
-        slot(k, p[k1].cross(&c) * s);
-        slot(k1, c.cross(&p[k]) * s);
+        sum += p[k].cross(&p[next(k, n)]);
     }
-    let dc = dc * (s / n as f64);
-    for k in 0..n {
-        slot(k, dc);
+    let common = sum * (s / n as f64);
+    for j in 0..n {
+        let prev = p[if j == 0 { n - 1 } else { j - 1 }];
+        slot(j, common + c.cross(&(prev - p[next(j, n)])) * s);
     }
-    v / 6.0
+    c.dot(&sum) / 6.0
 }
 
 /// Volume of a cell from its unwrapped apical and basal rings (apical ring
