@@ -4,3 +4,4 @@
 //! starts with the height statistics every label needs.
 
 pub mod moments;
+pub mod spectrum;

@@ -244,7 +244,8 @@ pub struct Projector {
 /// A hash of every position's bits, the rosette count and the pinning: equal
 /// fingerprints mean the same geometry (T1 primitives always move vertices).
 fn fingerprint(t: &Tissue, pinned_basal: bool) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ (pinned_basal as u64) ^ ((t.rosettes.len() as u64) << 1);
+    let mut h: u64 =
+        0xcbf2_9ce4_8422_2325 ^ (pinned_basal as u64) ^ ((t.rosettes.len() as u64) << 1);
     for p in t.apical.iter().chain(&t.basal) {
         for x in p.iter() {
             h = (h ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
