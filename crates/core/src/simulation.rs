@@ -180,6 +180,23 @@ pub struct Simulation {
     /// Steps taken since t_start.
     pub step: u64,
     pub seed: u64,
+    pub dynamics: Dynamics,
+    energy: Energy,
+    projector: Projector,
+    grad: Gradient,
+    ou: OrnsteinUhlenbeck,
+    /// Per-vertex mobility of the projection after T1s (scratch, all 1 between
+    /// steps): the vertices T1s just moved get [`T1_MOBILITY`].
+    mobility: Vec<f64>,
+    /// The vertices whose mobility was lowered in this step.
+    touched: Vec<u32>,
+}
+
+/// The state of a run beyond its tissue and clock: what a resumed run needs to
+/// continue bit-identically.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dynamics {
     /// Junction tensions γ_k (0 in collapsed slots).
     pub tensions: Vec<f64>,
     /// Junction lengths at the previous step, for the "shrinking" test of T1s.
@@ -193,26 +210,6 @@ pub struct Simulation {
     pub msd: Option<MsdTracker>,
     /// Lagrange multipliers of the volume constraint at the last step (the cell
     /// pressures); they warm-start the next step's solve.
-    pub pressures: Vec<f64>,
-    energy: Energy,
-    projector: Projector,
-    grad: Gradient,
-    ou: OrnsteinUhlenbeck,
-    /// Per-vertex mobility of the projection after T1s (scratch, all 1 between
-    /// steps): the vertices T1s just moved get [`T1_MOBILITY`].
-    mobility: Vec<f64>,
-    /// The vertices whose mobility was lowered in this step.
-    touched: Vec<u32>,
-}
-
-/// The state beyond the tissue that a resumed run needs.
-pub struct Dynamics {
-    pub tensions: Vec<f64>,
-    pub previous_lengths: Vec<f64>,
-    pub tension_rng: Pcg64,
-    pub t1_rng: Pcg64,
-    pub t1_counts: T1Counts,
-    pub msd: Option<MsdTracker>,
     pub pressures: Vec<f64>,
 }
 
@@ -275,7 +272,7 @@ impl Simulation {
         let mut sim = Self::from_parts(tissue, params, seed, 0, box0, dynamics)?;
         sim.apply_initial_noise();
         sim.project()?;
-        sim.previous_lengths = all_lengths(&sim.tissue);
+        sim.dynamics.previous_lengths = all_lengths(&sim.tissue);
         Ok(sim)
     }
 
@@ -300,11 +297,10 @@ impl Simulation {
                 dynamics.previous_lengths.len()
             )));
         }
-        let previous_lengths = if dynamics.previous_lengths.is_empty() {
-            all_lengths(&tissue)
-        } else {
-            dynamics.previous_lengths
-        };
+        let mut dynamics = dynamics;
+        if dynamics.previous_lengths.is_empty() {
+            dynamics.previous_lengths = all_lengths(&tissue);
+        }
         Ok(Self {
             energy: params.energy(),
             ou: OrnsteinUhlenbeck::new(params.sigma, params.tau_m, params.dt),
@@ -313,13 +309,7 @@ impl Simulation {
             box0,
             step,
             seed,
-            tensions: dynamics.tensions,
-            previous_lengths,
-            tension_rng: dynamics.tension_rng,
-            t1_rng: dynamics.t1_rng,
-            t1_counts: dynamics.t1_counts,
-            msd: dynamics.msd,
-            pressures: dynamics.pressures,
+            dynamics,
             projector: Projector::default(),
             grad: Gradient::zeros(nv),
             mobility: vec![1.0; nv],
@@ -388,7 +378,7 @@ impl Simulation {
         self.energy.gradient(&self.tissue, &mut self.grad);
         let active = self.params.sigma > 0.0;
         if active {
-            add_line_gradient(&self.tissue, &self.tensions, &mut self.grad);
+            add_line_gradient(&self.tissue, &self.dynamics.tensions, &mut self.grad);
         }
         for g in self.grad.iter_mut() {
             *g = -*g;
@@ -397,7 +387,7 @@ impl Simulation {
             &self.tissue,
             &mut self.grad,
             self.params.pinned_basal,
-            &mut self.pressures,
+            &mut self.dynamics.pressures,
             1e-8,
         );
         let dt = self.params.dt;
@@ -428,10 +418,13 @@ impl Simulation {
             stats.max_error = again.max_error;
         }
         if active {
-            self.ou
-                .advance(&self.tissue, &mut self.tensions, &mut self.tension_rng);
+            self.ou.advance(
+                &self.tissue,
+                &mut self.dynamics.tensions,
+                &mut self.dynamics.tension_rng,
+            );
         }
-        if let Some(m) = &mut self.msd {
+        if let Some(m) = &mut self.dynamics.msd {
             let stride = ((0.5 / dt).round() as u64).max(1);
             if self.step % stride == 0 {
                 m.update(&self.tissue);
@@ -445,7 +438,10 @@ impl Simulation {
     /// junction's length for the next step. Returns whether the topology changed.
     fn transitions(&mut self) -> bool {
         let t1 = self.params.t1;
-        let before = (self.t1_counts.merged, self.t1_counts.resolved);
+        let before = (
+            self.dynamics.t1_counts.merged,
+            self.dynamics.t1_counts.resolved,
+        );
         let mut i = 0;
         while i < self.tissue.rosettes.len() {
             if self.tissue.rosettes[i].resolve_step > self.step {
@@ -460,21 +456,25 @@ impl Simulation {
                 continue;
             }
             let now = junction_length(&self.tissue, k);
-            if t1.is_candidate(now, self.previous_lengths[k]) {
+            if t1.is_candidate(now, self.dynamics.previous_lengths[k]) {
                 match merge_junction(&mut self.tissue, k, resolve_step) {
                     Ok(r) => {
                         self.touched.push(r.vertex);
-                        self.t1_counts.merged += 1;
-                        self.tensions[k] = 0.0;
-                        self.previous_lengths[k] = NO_LENGTH;
+                        self.dynamics.t1_counts.merged += 1;
+                        self.dynamics.tensions[k] = 0.0;
+                        self.dynamics.previous_lengths[k] = NO_LENGTH;
                         continue;
                     }
-                    Err(why) => self.t1_counts.refuse(why),
+                    Err(why) => self.dynamics.t1_counts.refuse(why),
                 }
             }
-            self.previous_lengths[k] = now;
+            self.dynamics.previous_lengths[k] = now;
         }
-        before != (self.t1_counts.merged, self.t1_counts.resolved)
+        before
+            != (
+                self.dynamics.t1_counts.merged,
+                self.dynamics.t1_counts.resolved,
+            )
     }
 
     /// Resolves rosette `i`; the new junction draws its tension from N(0, σ²).
@@ -482,26 +482,26 @@ impl Simulation {
         let r = self.tissue.rosettes[i];
         self.touched.extend([r.vertex, r.spare_vertex]);
         let k = split_rosette(&mut self.tissue, i, self.params.t1.displacement);
-        self.tensions[k] = if self.params.sigma > 0.0 {
-            let x: f64 = StandardNormal.sample(&mut self.t1_rng);
+        self.dynamics.tensions[k] = if self.params.sigma > 0.0 {
+            let x: f64 = StandardNormal.sample(&mut self.dynamics.t1_rng);
             self.params.sigma * x
         } else {
             0.0
         };
-        self.previous_lengths[k] = junction_length(&self.tissue, k);
-        self.t1_counts.resolved += 1;
+        self.dynamics.previous_lengths[k] = junction_length(&self.tissue, k);
+        self.dynamics.t1_counts.resolved += 1;
     }
 
     /// Starts tracking the mean-square displacement of the basal centres from now.
     pub fn start_msd(&mut self) {
-        self.msd = Some(MsdTracker::start(&self.tissue, self.time()));
+        self.dynamics.msd = Some(MsdTracker::start(&self.tissue, self.time()));
     }
 
     /// The mean-square displacement since [`Simulation::start_msd`], brought up to
     /// date, with the elapsed time.
     pub fn msd(&mut self) -> Option<(f64, f64)> {
         let now = self.time();
-        let m = self.msd.as_mut()?;
+        let m = self.dynamics.msd.as_mut()?;
         m.update(&self.tissue);
         Some((now - m.t0, m.msd()))
     }
@@ -555,7 +555,7 @@ impl Simulation {
         let mut force = Gradient::zeros(self.tissue.n_vertices());
         self.energy.gradient(&self.tissue, &mut force);
         if self.params.sigma > 0.0 {
-            add_line_gradient(&self.tissue, &self.tensions, &mut force);
+            add_line_gradient(&self.tissue, &self.dynamics.tensions, &mut force);
         }
         for f in force.iter_mut() {
             *f = -*f;

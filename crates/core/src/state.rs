@@ -6,16 +6,12 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use rand_pcg::Pcg64;
-
-use crate::observe::MsdTracker;
 use crate::simulation::Dynamics;
-use crate::topology::T1Counts;
 use crate::{PeriodicBox, SimError, SimParams, Simulation, Tissue};
 
 /// The format tag and version written into every state file.
 pub const FORMAT: &str = "epimorph-state";
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// Everything needed to continue a run bit-identically.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -30,16 +26,8 @@ pub struct SimState {
     pub time: f64,
     pub box0: PeriodicBox,
     pub tissue: Tissue,
-    /// Junction tensions γ_k.
-    pub tensions: Vec<f64>,
-    /// Junction lengths at the previous step (for the T1 "shrinking" test).
-    pub previous_lengths: Vec<f64>,
-    pub tension_rng: Pcg64,
-    pub t1_rng: Pcg64,
-    pub t1_counts: T1Counts,
-    pub msd: Option<MsdTracker>,
-    /// Lagrange multipliers of the volume constraint (cell pressures).
-    pub pressures: Vec<f64>,
+    /// Tensions, T1 bookkeeping, random streams, MSD tracking, pressures.
+    pub dynamics: Dynamics,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -81,34 +69,19 @@ impl SimState {
             time: sim.time(),
             box0: sim.box0,
             tissue: sim.tissue.clone(),
-            tensions: sim.tensions.clone(),
-            previous_lengths: sim.previous_lengths.clone(),
-            tension_rng: sim.tension_rng.clone(),
-            t1_rng: sim.t1_rng.clone(),
-            t1_counts: sim.t1_counts,
-            msd: sim.msd.clone(),
-            pressures: sim.pressures.clone(),
+            dynamics: sim.dynamics.clone(),
         }
     }
 
     /// A simulation that continues from this state.
     pub fn into_simulation(self) -> Result<Simulation, SimError> {
-        let dynamics = Dynamics {
-            tensions: self.tensions,
-            previous_lengths: self.previous_lengths,
-            tension_rng: self.tension_rng,
-            t1_rng: self.t1_rng,
-            t1_counts: self.t1_counts,
-            msd: self.msd,
-            pressures: self.pressures,
-        };
         Simulation::from_parts(
             self.tissue,
             self.params,
             self.seed,
             self.step,
             self.box0,
-            dynamics,
+            self.dynamics,
         )
     }
 

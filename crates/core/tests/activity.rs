@@ -75,9 +75,9 @@ fn a_contracting_junction_goes_through_a_t1_in_the_dynamics() {
     let [c0, c1] = sim.tissue.junctions[k].cells;
     // About 2σ at σ = 0.3: slow enough per step that the junction cannot jump
     // past l0 in one step.
-    sim.tensions[k] = 0.6;
+    sim.dynamics.tensions[k] = 0.6;
     let mut saw_rosette = false;
-    while sim.t1_counts.resolved == 0 {
+    while sim.dynamics.t1_counts.resolved == 0 {
         sim.step().unwrap();
         sim.check_health().unwrap();
         sim.tissue.validate().unwrap();
@@ -90,10 +90,10 @@ fn a_contracting_junction_goes_through_a_t1_in_the_dynamics() {
         assert!(sim.time() < 20.0, "no T1 by t = 20");
     }
     assert!(saw_rosette);
-    assert_eq!(sim.t1_counts.merged, 1);
+    assert_eq!(sim.dynamics.t1_counts.merged, 1);
     assert!(!neighbours(&sim.tissue, c0, c1));
     // The new junction draws a fresh tension from N(0, σ).
-    assert!(sim.tensions[k].abs() < 1e-7);
+    assert!(sim.dynamics.tensions[k].abs() < 1e-7);
 }
 
 #[test]
@@ -120,7 +120,10 @@ fn active_run_with_t1s_resumes_bit_identically() {
     let mut straight = Simulation::new(start.clone(), params.clone(), 5).unwrap();
     straight.start_msd();
     straight.run_until(8.0).unwrap();
-    assert!(straight.t1_counts.merged > 0, "the run must exercise T1s");
+    assert!(
+        straight.dynamics.t1_counts.merged > 0,
+        "the run must exercise T1s"
+    );
 
     let mut first = Simulation::new(start, params, 5).unwrap();
     first.start_msd();
@@ -147,14 +150,20 @@ fn active_run_with_t1s_resumes_bit_identically() {
 fn zero_sigma_draws_nothing_and_applies_no_active_force() {
     let params = SimParams::new(2.0, 0.0);
     let mut sim = Simulation::new(honeycomb(4, 4, 2.0).unwrap(), params, 3).unwrap();
-    let (rng_a, rng_b) = (sim.tension_rng.clone(), sim.t1_rng.clone());
-    sim.tensions[3] = 5.0; // would dominate the motion if it were applied
+    let (rng_a, rng_b) = (
+        sim.dynamics.tension_rng.clone(),
+        sim.dynamics.t1_rng.clone(),
+    );
+    sim.dynamics.tensions[3] = 5.0; // would dominate the motion if it were applied
     let mut reference =
         Simulation::new(honeycomb(4, 4, 2.0).unwrap(), SimParams::new(2.0, 0.0), 3).unwrap();
     sim.run_until(1.0).unwrap();
     reference.run_until(1.0).unwrap();
     assert_eq!(sim.tissue, reference.tissue);
-    assert_eq!((sim.tension_rng, sim.t1_rng), (rng_a, rng_b));
+    assert_eq!(
+        (sim.dynamics.tension_rng, sim.dynamics.t1_rng),
+        (rng_a, rng_b)
+    );
 }
 
 /// D_eff = MSD/(4t) of the pinned-basal protocol at α = β, 8 × 8 cells (warm-up
@@ -168,7 +177,7 @@ fn pinned_run(sigma: f64, seed: u64) -> (f64, f64, u64) {
     let mut sim = Simulation::new(honeycomb(8, 8, 2.0).unwrap(), params, seed).unwrap();
     sim.run_until(0.0).unwrap();
     sim.start_msd();
-    let merged0 = sim.t1_counts.merged;
+    let merged0 = sim.dynamics.t1_counts.merged;
     sim.run_until(50.0).unwrap();
     let (_, half) = sim.msd().unwrap();
     sim.run_until(100.0).unwrap();
@@ -178,7 +187,7 @@ fn pinned_run(sigma: f64, seed: u64) -> (f64, f64, u64) {
     (
         full / (4.0 * t),
         full / half,
-        sim.t1_counts.merged - merged0,
+        sim.dynamics.t1_counts.merged - merged0,
     )
 }
 

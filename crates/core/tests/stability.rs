@@ -43,8 +43,8 @@ fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
                 "t = {:7.1}  δz_a = {:.3}  T1 merged {}  refused {}  rosettes now {}  non-simple faces now {} (most {most_non_simple})  max|V−1| so far {worst:.1e}  wall {:.0} s",
                 sim.time(),
                 delta_z_apical(&sim.tissue),
-                sim.t1_counts.merged,
-                sim.t1_counts.refused(),
+                sim.dynamics.t1_counts.merged,
+                sim.dynamics.t1_counts.refused(),
                 sim.tissue.rosettes.len(),
                 non_simple_faces(&sim.tissue, sim.params.t1.l0),
                 start.elapsed().as_secs_f64()
@@ -53,6 +53,6 @@ fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
     }
     eprintln!(
         "done: t = {t_end}, {} steps, {checks} health checks passed, max |V − 1| = {worst:.1e}, at most {most_non_simple} non-simple faces at a check, T1s: {:?}",
-        sim.step, sim.t1_counts
+        sim.step, sim.dynamics.t1_counts
     );
 }

@@ -111,7 +111,7 @@ fn observe(sim: &mut Simulation) -> Result<(String, Snapshot, Option<f64>), SimE
     sim.check_health()?;
     let s = Snapshot::of(&sim.tissue, sim.energy(), sim.time());
     let msd = sim.msd().map(|(_, m)| m);
-    let c = sim.t1_counts;
+    let c = sim.dynamics.t1_counts;
     let mut line = format!("{},{},{}", s.time, s.delta_z_apical, s.energy);
     for (_, v) in &s.energy_terms {
         write!(line, ",{v}").unwrap();
@@ -239,7 +239,7 @@ pub fn execute_run(
     let mut next_obs = index_of(sim.time()) + 1;
     let (snapshot, msd) = loop {
         let target = time_of(next_obs).min(run.t_end);
-        let mut msd_target = run.msd_from.filter(|_| sim.msd.is_none());
+        let mut msd_target = run.msd_from.filter(|_| sim.dynamics.msd.is_none());
         while sim.time() < target - 0.5 * dt {
             if stop.load(Ordering::Relaxed) {
                 save_checkpoint(&sim, &rows, wall(wall_before))?;
@@ -287,7 +287,7 @@ pub fn execute_run(
         &dir.join("cells.csv"),
         &cells_csv(&sim.tissue, flat_height(run.params.alpha_plus_beta())),
     )?;
-    let msd_time = sim.msd.as_ref().map(|m| sim.time() - m.t0);
+    let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
     let status = Status {
         status: "done".into(),
         reason: None,
@@ -299,8 +299,8 @@ pub fn execute_run(
         energy: Some(snapshot.energy),
         max_volume_error: Some(snapshot.max_volume_error),
         mean_height: Some(snapshot.mean_height),
-        t1_merged: sim.t1_counts.merged,
-        t1_refused: sim.t1_counts.refused(),
+        t1_merged: sim.dynamics.t1_counts.merged,
+        t1_refused: sim.dynamics.t1_counts.refused(),
         msd,
         d_eff: msd
             .zip(msd_time)
@@ -328,8 +328,8 @@ fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> St
         energy: None,
         max_volume_error: None,
         mean_height: None,
-        t1_merged: sim.map_or(0, |s| s.t1_counts.merged),
-        t1_refused: sim.map_or(0, |s| s.t1_counts.refused()),
+        t1_merged: sim.map_or(0, |s| s.dynamics.t1_counts.merged),
+        t1_refused: sim.map_or(0, |s| s.dynamics.t1_counts.refused()),
         msd: None,
         d_eff: None,
     }
