@@ -3,5 +3,6 @@
 //! This crate grows into the morphology classifier, state diagram and σ* fit; it
 //! starts with the height statistics every label needs.
 
+pub mod features;
 pub mod moments;
 pub mod spectrum;

@@ -294,7 +294,7 @@ pub fn sweep(
 }
 
 /// Columns of `summary.csv`.
-pub const SUMMARY_HEADER: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,msd,d_eff";
+pub const SUMMARY_HEADER: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,msd,d_eff,roughness,skewness,excess_kurtosis,dominant_wavelength,folds_x,folds_y,anisotropy,orientation";
 
 /// Rewrites `summary.csv` from the runs' folders: one row per run of the plan,
 /// `pending` for runs without a status yet. Shards sharing a folder each rewrite
@@ -350,7 +350,7 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
     )
     .unwrap();
     match status {
-        None => row.push_str(",pending,,,,,,,,,,,,,"),
+        None => row.push_str(",pending,,,,,,,,,,,,,,,,,,,,,"),
         Some(s) => {
             write!(
                 row,
@@ -371,6 +371,22 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
                 opt(s.d_eff)
             )
             .unwrap();
+            match &s.features {
+                Some(f) => write!(
+                    row,
+                    ",{},{},{},{},{},{},{},{}",
+                    f.roughness,
+                    f.skewness,
+                    f.excess_kurtosis,
+                    f.dominant_wavelength,
+                    f.folds_x,
+                    f.folds_y,
+                    f.anisotropy,
+                    f.orientation
+                )
+                .unwrap(),
+                None => row.push_str(",,,,,,,,"),
+            }
         }
     }
     row

@@ -18,6 +18,7 @@ use epimorph_core::{SimError, Simulation, Tissue, flat_height, honeycomb};
 use serde::{Deserialize, Serialize};
 
 use crate::expand::Run;
+use epimorph_classify::features::Features;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -54,12 +55,14 @@ pub struct Status {
     pub t1_refused: u64,
     pub msd: Option<f64>,
     pub d_eff: Option<f64>,
+    /// Morphology features of the final apical height field (done runs).
+    pub features: Option<Features>,
 }
 
 /// What [`execute_run`] came to.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Ended {
-    Finished(Status),
+    Finished(Box<Status>),
     /// Stopped on request, after writing a checkpoint.
     Interrupted,
 }
@@ -156,7 +159,7 @@ pub fn execute_run(
     mut on_observe: impl FnMut(f64),
 ) -> Result<Ended, RunError> {
     if let Some(status) = finished_status(dir)? {
-        return Ok(Ended::Finished(status));
+        return Ok(Ended::Finished(Box::new(status)));
     }
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     write(
@@ -205,7 +208,7 @@ pub fn execute_run(
                     &dir.join("status.json"),
                     &serde_json::to_string_pretty(&status).unwrap(),
                 )?;
-                return Ok(Ended::Finished(status));
+                return Ok(Ended::Finished(Box::new(status)));
             }
         }
     };
@@ -306,6 +309,7 @@ pub fn execute_run(
             .zip(msd_time)
             .filter(|(_, t)| *t > 0.0)
             .map(|(m, t)| m / (4.0 * t)),
+        features: Some(features_of(&sim.tissue)),
     };
     write(
         &dir.join("status.json"),
@@ -313,7 +317,7 @@ pub fn execute_run(
     )?;
     let _ = std::fs::remove_file(&checkpoint);
     let _ = std::fs::remove_file(dir.join("progress.json"));
-    Ok(Ended::Finished(status))
+    Ok(Ended::Finished(Box::new(status)))
 }
 
 fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> Status {
@@ -332,7 +336,16 @@ fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> St
         t1_refused: sim.map_or(0, |s| s.dynamics.t1_counts.refused()),
         msd: None,
         d_eff: None,
+        features: None,
     }
+}
+
+/// Features of the apical height field (apical face centroids).
+fn features_of(t: &Tissue) -> Features {
+    let field = apical_height_field(t);
+    let points: Vec<(f64, f64)> = field.iter().map(|p| (p.x, p.y)).collect();
+    let z: Vec<f64> = field.iter().map(|p| p.z).collect();
+    Features::of(&points, &z, t.bbox.lx, t.bbox.ly)
 }
 
 /// Records a failed run: its time series so far and a `failed` status; the last
@@ -352,7 +365,7 @@ fn finish_failed(
         &dir.join("status.json"),
         &serde_json::to_string_pretty(&status).unwrap(),
     )?;
-    Ok(Ended::Finished(status))
+    Ok(Ended::Finished(Box::new(status)))
 }
 
 fn height_field_csv(t: &Tissue) -> String {
