@@ -79,7 +79,7 @@ enum Command {
 
 /// Measured cost of a step per network vertex (README, Performance), for the
 /// dry-run estimate.
-const NS_PER_VERTEX_STEP: f64 = 1900.0;
+const NS_PER_VERTEX_STEP: f64 = 1200.0;
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
