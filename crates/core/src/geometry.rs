@@ -256,21 +256,6 @@ pub fn cell_volumes(t: &Tissue) -> Vec<f64> {
         .collect()
 }
 
-/// Area of every junction's lateral quad (0 for junctions collapsed in rosettes).
-pub fn lateral_areas(t: &Tissue) -> Vec<f64> {
-    t.junctions
-        .iter()
-        .enumerate()
-        .map(|(j, junction)| {
-            if junction.is_collapsed() {
-                0.0
-            } else {
-                polygon_area(&lateral_quad(t, j).1)
-            }
-        })
-        .collect()
-}
-
 /// Whether cell `c`'s ring on one layer (`pos` = apical or basal positions) is a
 /// simple polygon at the given `resolution`: no two non-adjacent edges cross in
 /// the plane normal to its vector area, where

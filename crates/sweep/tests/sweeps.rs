@@ -43,6 +43,15 @@ strain = { mode = "uniaxial-x", eps = 0.2 }
 sigma = [0.0, 0.3]
 "#;
 
+/// [`TINY`] grown so that a sweep of it lasts a few seconds: long enough to be
+/// killed or interrupted in the middle of its runs.
+fn long_enough_to_interrupt() -> String {
+    TINY.replace("rows = 4\ncols = 4", "rows = 8\ncols = 8")
+        .replace("dt = 0.01", "dt = 0.005")
+        .replace("t_end = 5.0", "t_end = 20.0")
+        .replace("duration = 4.0", "duration = 15.0")
+}
+
 fn sweep(args: &[&std::ffi::OsStr]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_sweep"))
         .args(args)
@@ -175,12 +184,7 @@ fn a_sweep_writes_its_outputs_and_summary_and_is_the_same_on_any_thread_count() 
 #[test]
 fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
     let dir = scratch("kill");
-    let text = TINY
-        .replace("rows = 4\ncols = 4", "rows = 8\ncols = 8")
-        .replace("dt = 0.01", "dt = 0.005")
-        .replace("t_end = 5.0", "t_end = 20.0")
-        .replace("duration = 4.0", "duration = 15.0");
-    let plan = write_plan(&dir, &text);
+    let plan = write_plan(&dir, &long_enough_to_interrupt());
     let straight = dir.join("straight");
     let o = sweep(&[plan.as_os_str(), "--out".as_ref(), straight.as_os_str()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -271,12 +275,8 @@ fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
 #[test]
 fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
     let dir = scratch("sigint");
-    let text = TINY
-        .replace("rows = 4\ncols = 4", "rows = 8\ncols = 8")
-        .replace("dt = 0.01", "dt = 0.005")
-        .replace("t_end = 5.0", "t_end = 20.0")
-        .replace("duration = 4.0", "duration = 15.0")
-        .replace("checkpoint_every = 2.0", "checkpoint_every = 1000.0");
+    let text =
+        long_enough_to_interrupt().replace("checkpoint_every = 2.0", "checkpoint_every = 1000.0");
     let plan = write_plan(&dir, &text);
     let straight = dir.join("straight");
     assert!(

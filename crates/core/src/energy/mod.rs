@@ -42,10 +42,6 @@ impl Gradient {
         self.apical.iter_mut().chain(self.basal.iter_mut())
     }
 
-    pub fn dot(&self, other: &Gradient) -> f64 {
-        self.iter().zip(other.iter()).map(|(a, b)| a.dot(b)).sum()
-    }
-
     /// Largest vertex-vector norm.
     pub fn max_norm(&self) -> f64 {
         self.iter().map(|g| g.norm()).fold(0.0, f64::max)
