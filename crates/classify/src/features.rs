@@ -1,32 +1,115 @@
-//! The scalar features of one tissue state that the sweep records per run.
+//! The scalar features of one tissue state: what the labels are decided from and
+//! what the sweep records per run (one column each in `summary.csv`).
 
 use serde::{Deserialize, Serialize};
 
+use crate::excursion::excursion_sets;
+use crate::field::{Grid, Scene};
 use crate::moments::HeightMoments;
+use crate::orientation::orientation;
 use crate::spectrum::spectrum;
 
 /// Highest Fourier mode index examined along each axis.
 pub const MAX_MODE: i32 = 8;
 
-/// Features of an apical height field.
+/// Features of one state. Heights are apical face centres; "bumps" and "pits"
+/// are the excursion sets above +δz and below −δz of the resampled field.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Features {
+    /// δz_a, skewness and excess kurtosis of the apical heights.
     pub roughness: f64,
     pub skewness: f64,
     pub excess_kurtosis: f64,
+    /// Structure factor: wavelength and fold counts of the dominant mode, the
+    /// spectral anisotropy (1 parallel folds, 0 isotropic) and the dominant wave
+    /// direction (radians; 0 for folds along y).
     pub dominant_wavelength: f64,
     pub folds_x: u32,
     pub folds_y: u32,
     pub anisotropy: f64,
     pub orientation: f64,
+    /// Structure tensor: mean local coherence, nematic order of the local wave
+    /// directions, zig-zag angle (degrees) and zig-zag order.
+    pub coherence: f64,
+    pub nematic_order: f64,
+    pub zigzag_angle: f64,
+    pub zigzag_order: f64,
+    /// Excursion sets: count, mean area (cells), elongation, spanning fraction.
+    pub bumps: usize,
+    pub bump_area: f64,
+    pub bump_elongation: f64,
+    pub bump_spanning: f64,
+    pub pits: usize,
+    pub pit_area: f64,
+    pub pit_elongation: f64,
+    pub pit_spanning: f64,
+    /// Fractions of 4-, 5-, 6-, 7- and 8-sided cells.
+    pub sides4: f64,
+    pub sides5: f64,
+    pub sides6: f64,
+    pub sides7: f64,
+    pub sides8: f64,
+    /// Pearson correlation of the topological charge 6 − n with the height:
+    /// positive when pentagons sit on tips and heptagons at bases (paper Fig. 1h).
+    pub defect_height_correlation: f64,
+    /// Amplitude √2·std(ρ) of the thickness modulation, and its correlation with
+    /// the height (positive: thick crests, thin grooves; paper Fig. 3b).
+    pub thickness_amplitude: f64,
+    pub thickness_height_correlation: f64,
 }
 
+/// Column names, in the order of [`Features::values`].
+pub const COLUMNS: [&str; 28] = [
+    "roughness",
+    "skewness",
+    "excess_kurtosis",
+    "dominant_wavelength",
+    "folds_x",
+    "folds_y",
+    "anisotropy",
+    "orientation",
+    "coherence",
+    "nematic_order",
+    "zigzag_angle",
+    "zigzag_order",
+    "bumps",
+    "bump_area",
+    "bump_elongation",
+    "bump_spanning",
+    "pits",
+    "pit_area",
+    "pit_elongation",
+    "pit_spanning",
+    "sides4",
+    "sides5",
+    "sides6",
+    "sides7",
+    "sides8",
+    "defect_height_correlation",
+    "thickness_amplitude",
+    "thickness_height_correlation",
+];
+
 impl Features {
-    /// Features of heights `z` at in-plane points `(x, y)` in an `lx × ly` box.
-    pub fn of(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64) -> Self {
-        let m = HeightMoments::of(z);
-        let s = spectrum(points, z, lx, ly, MAX_MODE);
+    /// Features of a scene.
+    pub fn of(scene: &Scene) -> Self {
+        let z = scene.heights();
+        let m = HeightMoments::of(&z);
+        let s = spectrum(&scene.points(), &z, scene.lx, scene.ly, MAX_MODE);
+        let grid = Grid::of_heights(scene);
+        let ell = scene.spacing();
+        let window = (0.25 * s.dominant_wavelength).max(ell);
+        let o = orientation(&grid, window);
+        let (up, down) = excursion_sets(&grid, ell * ell);
+        let n = scene.cells.len() as f64;
+        let sides = |k: u32| scene.cells.iter().filter(|c| c.neighbours == k).count() as f64 / n;
+        let charge: Vec<f64> = scene
+            .cells
+            .iter()
+            .map(|c| 6.0 - c.neighbours as f64)
+            .collect();
+        let rho: Vec<f64> = scene.cells.iter().map(|c| c.rho).collect();
         Self {
             roughness: m.roughness,
             skewness: m.skewness,
@@ -36,6 +119,80 @@ impl Features {
             folds_y: s.folds_y,
             anisotropy: s.anisotropy,
             orientation: s.orientation,
+            coherence: o.coherence,
+            nematic_order: o.nematic_order,
+            zigzag_angle: o.zigzag_angle,
+            zigzag_order: o.zigzag_order,
+            bumps: up.count,
+            bump_area: up.mean_area,
+            bump_elongation: up.elongation,
+            bump_spanning: up.spanning_fraction,
+            pits: down.count,
+            pit_area: down.mean_area,
+            pit_elongation: down.elongation,
+            pit_spanning: down.spanning_fraction,
+            sides4: sides(4),
+            sides5: sides(5),
+            sides6: sides(6),
+            sides7: sides(7),
+            sides8: sides(8),
+            defect_height_correlation: correlation(&charge, &z),
+            thickness_amplitude: 2f64.sqrt() * HeightMoments::of(&rho).roughness,
+            thickness_height_correlation: correlation(&rho, &z),
         }
+    }
+}
+
+impl Features {
+    /// The values as text, in the order of [`COLUMNS`].
+    pub fn values(&self) -> [String; 28] {
+        let f = |x: f64| x.to_string();
+        [
+            f(self.roughness),
+            f(self.skewness),
+            f(self.excess_kurtosis),
+            f(self.dominant_wavelength),
+            self.folds_x.to_string(),
+            self.folds_y.to_string(),
+            f(self.anisotropy),
+            f(self.orientation),
+            f(self.coherence),
+            f(self.nematic_order),
+            f(self.zigzag_angle),
+            f(self.zigzag_order),
+            self.bumps.to_string(),
+            f(self.bump_area),
+            f(self.bump_elongation),
+            f(self.bump_spanning),
+            self.pits.to_string(),
+            f(self.pit_area),
+            f(self.pit_elongation),
+            f(self.pit_spanning),
+            f(self.sides4),
+            f(self.sides5),
+            f(self.sides6),
+            f(self.sides7),
+            f(self.sides8),
+            f(self.defect_height_correlation),
+            f(self.thickness_amplitude),
+            f(self.thickness_height_correlation),
+        ]
+    }
+}
+
+/// Pearson correlation; 0 when either sample is constant.
+pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    if saa <= 0.0 || sbb <= 0.0 {
+        0.0
+    } else {
+        sab / (saa * sbb).sqrt()
     }
 }

@@ -1,8 +1,18 @@
-//! epimorph-classify: features of tissue states from which morphologies are labelled.
+//! epimorph-classify: morphology features and labels of tissue states, the
+//! state diagram over a sweep, and the σ*(α+β) fit.
 //!
-//! This crate grows into the morphology classifier, state diagram and σ* fit; it
-//! starts with the height statistics every label needs.
+//! The library has no heavy dependencies, so the sweep labels every run as it
+//! finishes; the `classify` binary aggregates finished sweeps.
 
+pub mod diagram;
+pub mod excursion;
 pub mod features;
+pub mod field;
+pub mod labels;
 pub mod moments;
+pub mod orientation;
+pub mod plot;
+pub mod report;
+pub mod sigma_star;
 pub mod spectrum;
+pub mod vtk;

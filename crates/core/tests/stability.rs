@@ -2,7 +2,25 @@
 
 use epimorph_core::geometry::{cell_volumes, non_simple_faces};
 use epimorph_core::observe::delta_z_apical;
+use epimorph_core::state::SimState;
 use epimorph_core::{SimParams, Simulation, Strain, honeycomb};
+
+/// Where a failing long run leaves its last state that passed a health check, so
+/// the failure can be replayed (`SimState::load(..).into_simulation()`).
+const FAILURE_STATE: &str = "../../target/stability-last-good.state.json";
+
+/// Panics with `what`, first saving `last_good` for replay.
+fn fail(last_good: &SimState, what: String) -> ! {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(FAILURE_STATE);
+    match last_good.save(&path) {
+        Ok(()) => panic!(
+            "{what}; last good state (t = {}) saved to {}",
+            last_good.time,
+            path.display()
+        ),
+        Err(e) => panic!("{what}; saving the last good state failed: {e}"),
+    }
+}
 
 /// 16 × 16 cells at σ = 0.3, α+β = 2, β−α = 0.8, compressed uniaxially by 27.75 %
 /// over T = 1000 and held to t = 3000: the mesh is topologically valid and no cell
@@ -24,17 +42,24 @@ fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
     let mut checks = 0u64;
     let mut most_non_simple = 0usize;
     let start = std::time::Instant::now();
+    let mut last_good = SimState::of(&sim);
     while sim.time() < t_end {
-        sim.step().unwrap_or_else(|e| panic!("step failed: {e}"));
+        if let Err(e) = sim.step() {
+            fail(&last_good, format!("step failed: {e}"));
+        }
         let err = cell_volumes(&sim.tissue)
             .iter()
             .map(|v| (v - 1.0).abs())
             .fold(0.0, f64::max);
         worst = worst.max(err);
-        assert!(err <= 1e-6, "t = {}: |V − 1| = {err:e}", sim.time());
+        if err > 1e-6 {
+            fail(&last_good, format!("t = {}: |V − 1| = {err:e}", sim.time()));
+        }
         if sim.step % 100 == 0 {
-            sim.check_health()
-                .unwrap_or_else(|e| panic!("health check failed: {e}"));
+            if let Err(e) = sim.check_health() {
+                fail(&last_good, format!("health check failed: {e}"));
+            }
+            last_good = SimState::of(&sim);
             most_non_simple = most_non_simple.max(non_simple_faces(&sim.tissue, sim.params.t1.l0));
             checks += 1;
         }

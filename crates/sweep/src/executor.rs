@@ -9,6 +9,7 @@ use std::sync::Mutex;
 use std::sync::atomic::AtomicBool;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
+use epimorph_classify::features::COLUMNS;
 use epimorph_core::state::write_atomic;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -294,14 +295,27 @@ pub fn sweep(
 }
 
 /// Columns of `summary.csv`.
-pub const SUMMARY_HEADER: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,msd,d_eff,roughness,skewness,excess_kurtosis,dominant_wavelength,folds_x,folds_y,anisotropy,orientation";
+/// Columns of `summary.csv` before the run's features, which follow (their
+/// names are [`epimorph_classify::features::COLUMNS`]), then its label.
+const SUMMARY_RUN_COLUMNS: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,msd,d_eff";
+
+/// Columns of `summary.csv` after the features.
+const SUMMARY_LABEL_COLUMNS: &str = "label,confidence,rules_version";
+
+/// The header line of `summary.csv`.
+pub fn summary_header() -> String {
+    format!(
+        "{SUMMARY_RUN_COLUMNS},{},{SUMMARY_LABEL_COLUMNS}",
+        COLUMNS.join(",")
+    )
+}
 
 /// Rewrites `summary.csv` from the runs' folders: one row per run of the plan,
 /// `pending` for runs without a status yet. Shards sharing a folder each rewrite
 /// it whole (atomically); `sweep merge` writes the final one once all are done.
 pub fn write_summary(plan: &Plan, out: &Path) -> Result<Tally, SweepError> {
     let runs = crate::expand::expand(plan).expect("a checked plan expands");
-    let mut csv = String::from(SUMMARY_HEADER);
+    let mut csv = summary_header();
     csv.push('\n');
     let mut tally = Tally::default();
     for run in &runs {
@@ -350,7 +364,13 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
     )
     .unwrap();
     match status {
-        None => row.push_str(",pending,,,,,,,,,,,,,,,,,,,,,"),
+        None => {
+            let empty = SUMMARY_RUN_COLUMNS.split(',').count() - 15
+                + COLUMNS.len()
+                + SUMMARY_LABEL_COLUMNS.split(',').count();
+            row.push_str(",pending");
+            row.push_str(&",".repeat(empty));
+        }
         Some(s) => {
             write!(
                 row,
@@ -372,20 +392,21 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
             )
             .unwrap();
             match &s.features {
-                Some(f) => write!(
+                Some(f) => {
+                    for v in f.values() {
+                        write!(row, ",{v}").unwrap();
+                    }
+                }
+                None => row.push_str(&",".repeat(COLUMNS.len())),
+            }
+            match &s.label {
+                Some(l) => write!(
                     row,
-                    ",{},{},{},{},{},{},{},{}",
-                    f.roughness,
-                    f.skewness,
-                    f.excess_kurtosis,
-                    f.dominant_wavelength,
-                    f.folds_x,
-                    f.folds_y,
-                    f.anisotropy,
-                    f.orientation
+                    ",{},{},{}",
+                    l.morphology, l.confidence, l.rules_version
                 )
                 .unwrap(),
-                None => row.push_str(",,,,,,,,"),
+                None => row.push_str(",,,"),
             }
         }
     }

@@ -115,6 +115,18 @@ fn shard_of(arg: Option<&str>) -> anyhow::Result<Option<(u64, u64)>> {
     Ok(parsed)
 }
 
+/// Writes the labelled state diagram of the results in `dir` and prints it.
+fn report_diagram(dir: &Path) -> anyhow::Result<()> {
+    let (_, text) = epimorph_classify::report::write_diagram(dir, None)?;
+    println!("\nState diagram (majority label per grid point):\n\n{text}");
+    println!(
+        "wrote {} and {}",
+        dir.join("diagram.csv").display(),
+        dir.join("diagram.png").display()
+    );
+    Ok(())
+}
+
 fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
@@ -128,6 +140,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Some(Command::Merge { dir }) => {
             let plan = Plan::load(&dir.join("plan.toml"))?;
             let t = write_summary(&plan, &dir)?;
+            report_diagram(&dir)?;
             eprintln!(
                 "{}: {} done, {} failed, {} pending; wrote {}",
                 plan.name,
@@ -211,6 +224,9 @@ fn run() -> anyhow::Result<ExitCode> {
         &Options::new(threads, cli.force, shard),
         &STOP,
     )?;
+    if tally.interrupted == 0 {
+        report_diagram(&out)?;
+    }
     eprintln!(
         "{}: {} done, {} failed, {} interrupted; results in {}",
         plan.name,

@@ -19,6 +19,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::expand::Run;
 use epimorph_classify::features::Features;
+use epimorph_classify::field::Scene;
+use epimorph_classify::labels::{Label, label};
+use epimorph_classify::report::{ReportError, write_height_map};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -32,6 +35,8 @@ pub enum RunError {
     State(#[from] StateError),
     #[error("{path}: {message}")]
     Corrupt { path: PathBuf, message: String },
+    #[error(transparent)]
+    Report(#[from] ReportError),
 }
 
 /// How a finished run ended, with its final observables.
@@ -55,8 +60,9 @@ pub struct Status {
     pub t1_refused: u64,
     pub msd: Option<f64>,
     pub d_eff: Option<f64>,
-    /// Morphology features of the final apical height field (done runs).
+    /// Morphology features of the final state, and its label (done runs).
     pub features: Option<Features>,
+    pub label: Option<Label>,
 }
 
 /// What [`execute_run`] came to.
@@ -291,6 +297,21 @@ pub fn execute_run(
         &cells_csv(&sim.tissue, flat_height(run.params.alpha_plus_beta())),
     )?;
     let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
+    let features = Features::of(&Scene::of(&sim.tissue, run.params.alpha_plus_beta()));
+    let label = label(&features);
+    write_height_map(
+        &sim.tissue,
+        &format!(
+            "σ = {}, β−α = {}, {}, t = {:.0}: {} ({:.2})",
+            run.params.sigma,
+            run.beta_minus_alpha,
+            run.strain_mode,
+            sim.time(),
+            label.morphology,
+            label.confidence
+        ),
+        &dir.join("height.png"),
+    )?;
     let status = Status {
         status: "done".into(),
         reason: None,
@@ -309,7 +330,8 @@ pub fn execute_run(
             .zip(msd_time)
             .filter(|(_, t)| *t > 0.0)
             .map(|(m, t)| m / (4.0 * t)),
-        features: Some(features_of(&sim.tissue)),
+        features: Some(features),
+        label: Some(label),
     };
     write(
         &dir.join("status.json"),
@@ -337,15 +359,8 @@ fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> St
         msd: None,
         d_eff: None,
         features: None,
+        label: None,
     }
-}
-
-/// Features of the apical height field (apical face centroids).
-fn features_of(t: &Tissue) -> Features {
-    let field = apical_height_field(t);
-    let points: Vec<(f64, f64)> = field.iter().map(|p| (p.x, p.y)).collect();
-    let z: Vec<f64> = field.iter().map(|p| p.z).collect();
-    Features::of(&points, &z, t.bbox.lx, t.bbox.ly)
 }
 
 /// Records a failed run: its time series so far and a `failed` status; the last

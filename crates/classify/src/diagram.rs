@@ -1,0 +1,399 @@
+//! The state diagram of a sweep: its runs grouped by grid point (every
+//! parameter but the replica and seed), with the majority label, the fraction of
+//! each label, and mean ± standard deviation of the continuous order parameters.
+//!
+//! It reads the sweep's tidy `summary.csv` (one row per run) by column name, so
+//! it works on any plan's axes.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::labels::Morphology;
+
+/// Columns that identify a grid point.
+pub const KEY_COLUMNS: [&str; 11] = [
+    "strain_mode",
+    "alpha_plus_beta",
+    "beta_minus_alpha",
+    "sigma",
+    "rows",
+    "cols",
+    "eps_x",
+    "eps_y",
+    "duration",
+    "dt",
+    "t_end",
+];
+
+/// Order parameters averaged over replicas: the features the labels are decided
+/// from, and the activity observables.
+pub const ORDER_COLUMNS: [&str; 11] = [
+    "confidence",
+    "roughness",
+    "skewness",
+    "excess_kurtosis",
+    "anisotropy",
+    "nematic_order",
+    "zigzag_angle",
+    "bumps",
+    "pits",
+    "d_eff",
+    "t1_merged",
+];
+
+#[derive(Debug, thiserror::Error)]
+pub enum DiagramError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: not a summary table: {source}")]
+    Csv {
+        path: PathBuf,
+        #[source]
+        source: csv::Error,
+    },
+    #[error("{path}: column `{column}` is missing; expected a sweep's summary.csv")]
+    Column { path: PathBuf, column: String },
+    #[error("{path}, row {row}: `{column}` = `{value}` is not a {expected}")]
+    Value {
+        path: PathBuf,
+        row: usize,
+        column: String,
+        value: String,
+        expected: &'static str,
+    },
+}
+
+/// One run's row of `summary.csv`, by column.
+pub type Row = BTreeMap<String, String>;
+
+/// Reads `summary.csv`, checking that the columns the diagram needs are there.
+pub fn read_summary(path: &Path) -> Result<Vec<Row>, DiagramError> {
+    let mut required: Vec<&str> = KEY_COLUMNS.to_vec();
+    required.extend(["status", "label"]);
+    read_table(path, &required)
+}
+
+/// Reads a CSV table with a header, checking that `required` columns are there.
+pub fn read_table(path: &Path, required: &[&str]) -> Result<Vec<Row>, DiagramError> {
+    let csv_err = |source| DiagramError::Csv {
+        path: path.into(),
+        source,
+    };
+    let mut reader = csv::Reader::from_path(path).map_err(csv_err)?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(csv_err)?
+        .iter()
+        .map(String::from)
+        .collect();
+    for column in required {
+        if !header.iter().any(|h| h == column) {
+            return Err(DiagramError::Column {
+                path: path.into(),
+                column: column.to_string(),
+            });
+        }
+    }
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(csv_err)?;
+        rows.push(
+            header
+                .iter()
+                .cloned()
+                .zip(record.iter().map(String::from))
+                .collect(),
+        );
+    }
+    Ok(rows)
+}
+
+/// Mean and standard deviation (population) of the values present.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeanStd {
+    pub mean: f64,
+    pub std: f64,
+    pub n: usize,
+}
+
+impl MeanStd {
+    pub fn of(xs: &[f64]) -> Option<Self> {
+        if xs.is_empty() {
+            return None;
+        }
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        Some(Self {
+            mean,
+            std: var.sqrt(),
+            n: xs.len(),
+        })
+    }
+}
+
+/// One grid point of the diagram.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    /// Values of [`KEY_COLUMNS`], as written in the summary.
+    pub key: Vec<String>,
+    pub runs: usize,
+    pub done: usize,
+    pub failed: usize,
+    /// Most frequent label among done runs (ties: the higher mean confidence);
+    /// `None` when no run is done.
+    pub majority: Option<Morphology>,
+    /// Fraction of done runs with each label, in [`Morphology::ALL`] order.
+    pub fractions: [f64; 6],
+    /// Mean ± std of each of [`ORDER_COLUMNS`] over done runs.
+    pub order: Vec<Option<MeanStd>>,
+}
+
+impl Point {
+    /// The value of a key column, as a number.
+    pub fn number(&self, column: &str) -> Option<f64> {
+        let i = KEY_COLUMNS.iter().position(|c| *c == column)?;
+        self.key[i].parse().ok()
+    }
+
+    pub fn text(&self, column: &str) -> Option<&str> {
+        let i = KEY_COLUMNS.iter().position(|c| *c == column)?;
+        Some(&self.key[i])
+    }
+}
+
+/// Groups the runs of a summary into grid points, in order of first appearance.
+pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> {
+    let mut groups: Vec<(Vec<String>, Vec<usize>)> = Vec::new();
+    for (i, row) in rows.iter().enumerate() {
+        let key: Vec<String> = KEY_COLUMNS.iter().map(|c| row[*c].clone()).collect();
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, members)) => members.push(i),
+            None => groups.push((key, vec![i])),
+        }
+    }
+    let mut points = Vec::new();
+    for (key, members) in groups {
+        let done: Vec<(usize, &Row)> = members
+            .iter()
+            .map(|&i| (i, &rows[i]))
+            .filter(|(_, r)| r["status"] == "done")
+            .collect();
+        let mut counts = [0usize; 6];
+        let mut confidence = [0.0f64; 6];
+        for &(i, r) in &done {
+            let m: Morphology = r["label"].parse().map_err(|_| DiagramError::Value {
+                path: path.into(),
+                row: i + 2,
+                column: "label".into(),
+                value: r["label"].clone(),
+                expected: "morphology label",
+            })?;
+            let k = m as usize;
+            counts[k] += 1;
+            confidence[k] += r
+                .get("confidence")
+                .and_then(|c| c.parse::<f64>().ok())
+                .unwrap_or(0.0);
+        }
+        let majority = (0..6)
+            .filter(|&k| counts[k] > 0)
+            .max_by(|&a, &b| {
+                counts[a].cmp(&counts[b]).then(
+                    (confidence[a] / counts[a] as f64)
+                        .total_cmp(&(confidence[b] / counts[b] as f64)),
+                )
+            })
+            .map(|k| Morphology::ALL[k]);
+        let n_done = done.len().max(1) as f64;
+        let mut order = Vec::new();
+        for column in ORDER_COLUMNS {
+            let mut xs = Vec::new();
+            for &(i, r) in &done {
+                match r.get(column).map(String::as_str) {
+                    None | Some("") => {}
+                    Some(v) => xs.push(v.parse::<f64>().map_err(|_| DiagramError::Value {
+                        path: path.into(),
+                        row: i + 2,
+                        column: column.into(),
+                        value: v.into(),
+                        expected: "number",
+                    })?),
+                }
+            }
+            order.push(MeanStd::of(&xs));
+        }
+        points.push(Point {
+            key,
+            runs: members.len(),
+            done: done.len(),
+            failed: members
+                .iter()
+                .filter(|&&i| rows[i]["status"] == "failed")
+                .count(),
+            majority,
+            fractions: counts.map(|c| c as f64 / n_done),
+            order,
+        });
+    }
+    Ok(points)
+}
+
+/// `diagram.csv`: one tidy row per grid point.
+pub fn diagram_csv(points: &[Point]) -> String {
+    let mut out = KEY_COLUMNS.join(",");
+    out.push_str(",runs,done,failed,label");
+    for m in Morphology::ALL {
+        write!(out, ",fraction_{m}").unwrap();
+    }
+    for c in ORDER_COLUMNS {
+        write!(out, ",{c}_mean,{c}_std").unwrap();
+    }
+    out.push('\n');
+    for p in points {
+        out.push_str(&p.key.join(","));
+        write!(
+            out,
+            ",{},{},{},{}",
+            p.runs,
+            p.done,
+            p.failed,
+            p.majority.map(|m| m.name()).unwrap_or("")
+        )
+        .unwrap();
+        for f in p.fractions {
+            write!(out, ",{f}").unwrap();
+        }
+        for o in &p.order {
+            match o {
+                Some(ms) => write!(out, ",{},{}", ms.mean, ms.std).unwrap(),
+                None => out.push_str(",,"),
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// A text state diagram per strain mode and α+β: β−α down (largest first), σ
+/// across, the majority label of each grid point (`-` none done yet).
+pub fn diagram_text(points: &[Point]) -> String {
+    let mut panels: BTreeMap<(String, String), Vec<&Point>> = BTreeMap::new();
+    for p in points {
+        let key = (
+            p.text("strain_mode").unwrap_or("").to_string(),
+            p.text("alpha_plus_beta").unwrap_or("").to_string(),
+        );
+        panels.entry(key).or_default().push(p);
+    }
+    let mut out = String::new();
+    for ((mode, apb), ps) in panels {
+        let mut sigmas: Vec<f64> = ps.iter().filter_map(|p| p.number("sigma")).collect();
+        let mut dbetas: Vec<f64> = ps
+            .iter()
+            .filter_map(|p| p.number("beta_minus_alpha"))
+            .collect();
+        sigmas.sort_by(f64::total_cmp);
+        sigmas.dedup();
+        dbetas.sort_by(|a, b| b.total_cmp(a));
+        dbetas.dedup();
+        writeln!(out, "{mode}, α+β = {apb}  (rows β−α, columns σ)").unwrap();
+        write!(out, "{:>8}", "β−α \\ σ").unwrap();
+        for s in &sigmas {
+            write!(out, " {s:>13}").unwrap();
+        }
+        out.push('\n');
+        for db in &dbetas {
+            write!(out, "{db:>8}").unwrap();
+            for s in &sigmas {
+                let cell: Vec<String> = ps
+                    .iter()
+                    .filter(|p| {
+                        p.number("sigma") == Some(*s) && p.number("beta_minus_alpha") == Some(*db)
+                    })
+                    .map(|p| {
+                        p.majority
+                            .map(|m| m.name().to_string())
+                            .unwrap_or_else(|| "-".into())
+                    })
+                    .collect();
+                let cell = if cell.is_empty() {
+                    "-".to_string()
+                } else {
+                    cell.join("/")
+                };
+                write!(out, " {cell:>13}").unwrap();
+            }
+            out.push('\n');
+        }
+        out.push('\n');
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(sigma: &str, db: &str, status: &str, label: &str, skew: &str) -> Row {
+        let mut r: Row = KEY_COLUMNS
+            .iter()
+            .map(|c| (c.to_string(), "1".to_string()))
+            .collect();
+        r.insert("strain_mode".into(), "uniaxial-x".into());
+        r.insert("sigma".into(), sigma.into());
+        r.insert("beta_minus_alpha".into(), db.into());
+        r.insert("status".into(), status.into());
+        r.insert("label".into(), label.into());
+        r.insert("confidence".into(), "0.9".into());
+        r.insert("skewness".into(), skew.into());
+        r
+    }
+
+    #[test]
+    fn replicas_aggregate_to_one_point_with_majority_and_fractions() {
+        let rows = vec![
+            row("0.2", "0.8", "done", "villi", "1.0"),
+            row("0", "0", "done", "longitudinal", "0.0"),
+            row("0.2", "0.8", "done", "villi", "2.0"),
+            row("0.2", "0.8", "done", "previlli", "0.0"),
+            row("0.2", "0.8", "failed", "", ""),
+        ];
+        let pts = aggregate(Path::new("summary.csv"), &rows).unwrap();
+        assert_eq!(pts.len(), 2);
+        let p = &pts[0];
+        assert_eq!((p.runs, p.done, p.failed), (4, 3, 1));
+        assert_eq!(p.majority, Some(Morphology::Villi));
+        assert!((p.fractions[Morphology::Villi as usize] - 2.0 / 3.0).abs() < 1e-12);
+        assert!((p.fractions[Morphology::Previlli as usize] - 1.0 / 3.0).abs() < 1e-12);
+        let skew = p.order[ORDER_COLUMNS.iter().position(|c| *c == "skewness").unwrap()].unwrap();
+        assert!((skew.mean - 1.0).abs() < 1e-12);
+        assert!((skew.std - (2.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(skew.n, 3);
+        let csv = diagram_csv(&pts);
+        assert_eq!(csv.lines().count(), 3);
+        assert!(csv.lines().nth(1).unwrap().contains(",4,3,1,villi,"));
+        let text = diagram_text(&pts);
+        assert!(
+            text.contains("villi") && text.contains("longitudinal"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_bad_label_names_the_row_and_column() {
+        let rows = vec![row("0", "0", "done", "villus", "0")];
+        let e = aggregate(Path::new("s.csv"), &rows)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "s.csv, row 2: `label` = `villus` is not a morphology label"
+        );
+    }
+}

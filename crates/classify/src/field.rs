@@ -1,0 +1,293 @@
+//! Per-cell samples of a tissue state, and their height field resampled onto a
+//! regular periodic grid, where gradients and excursion sets are well defined.
+//!
+//! The grid value at node g is the Gaussian-weighted mean of the cell heights,
+//! z(g) = Σ_i w_i z_i / Σ_i w_i with w_i = exp(−|r_i − g|²/(2s²)) over minimum
+//! images, s = ¾ of the mean cell spacing ℓ = √(L_x L_y / N): it removes the
+//! cell-scale graininess and keeps every feature at least two cells wide.
+
+use epimorph_core::geometry::cell_geometry;
+use epimorph_core::{Tissue, flat_height};
+
+/// What the classifier knows of one cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellSample {
+    /// In-plane position of the apical face centre.
+    pub x: f64,
+    pub y: f64,
+    /// Apical height (the mean over cells removed).
+    pub z: f64,
+    /// Number of neighbours.
+    pub neighbours: u32,
+    /// Thickness modulation ρ = (h − h0)/h0 (paper Eq. 10).
+    pub rho: f64,
+}
+
+/// The cells of one state in their periodic box.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    pub lx: f64,
+    pub ly: f64,
+    pub cells: Vec<CellSample>,
+}
+
+impl Scene {
+    /// Samples of a tissue at tissue tension α+β (h0 is the flat honeycomb height).
+    pub fn of(t: &Tissue, alpha_plus_beta: f64) -> Self {
+        let h0 = flat_height(alpha_plus_beta);
+        let geometry = cell_geometry(t);
+        let mean =
+            geometry.iter().map(|g| g.apical_centroid.z).sum::<f64>() / geometry.len() as f64;
+        let cells = geometry
+            .iter()
+            .zip(t.neighbour_counts())
+            .map(|(g, n)| CellSample {
+                x: g.apical_centroid.x.rem_euclid(t.bbox.lx),
+                y: g.apical_centroid.y.rem_euclid(t.bbox.ly),
+                z: g.apical_centroid.z - mean,
+                neighbours: n as u32,
+                rho: (g.height - h0) / h0,
+            })
+            .collect();
+        Self {
+            lx: t.bbox.lx,
+            ly: t.bbox.ly,
+            cells,
+        }
+    }
+
+    /// A scene of heights only (every cell hexagonal, ρ = 0): synthetic fields.
+    pub fn of_heights(lx: f64, ly: f64, points: &[(f64, f64)], z: &[f64]) -> Self {
+        assert_eq!(points.len(), z.len());
+        let mean = z.iter().sum::<f64>() / z.len() as f64;
+        Self {
+            lx,
+            ly,
+            cells: points
+                .iter()
+                .zip(z)
+                .map(|(&(x, y), &z)| CellSample {
+                    x,
+                    y,
+                    z: z - mean,
+                    neighbours: 6,
+                    rho: 0.0,
+                })
+                .collect(),
+        }
+    }
+
+    /// Mean distance between cell centres, √(L_x L_y / N).
+    pub fn spacing(&self) -> f64 {
+        (self.lx * self.ly / self.cells.len() as f64).sqrt()
+    }
+
+    pub fn points(&self) -> Vec<(f64, f64)> {
+        self.cells.iter().map(|c| (c.x, c.y)).collect()
+    }
+
+    pub fn heights(&self) -> Vec<f64> {
+        self.cells.iter().map(|c| c.z).collect()
+    }
+}
+
+/// A periodic scalar field on an `nx × ny` grid of spacing `dx × dy`, row-major
+/// in y (index `j * nx + i` is the node at (i dx, j dy)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid {
+    pub nx: usize,
+    pub ny: usize,
+    pub dx: f64,
+    pub dy: f64,
+    pub values: Vec<f64>,
+}
+
+impl Grid {
+    /// The scene's heights resampled with nodes about half a cell spacing apart.
+    pub fn of_heights(scene: &Scene) -> Self {
+        let ell = scene.spacing();
+        let nx = ((2.0 * scene.lx / ell).ceil() as usize).max(4);
+        let ny = ((2.0 * scene.ly / ell).ceil() as usize).max(4);
+        let (dx, dy) = (scene.lx / nx as f64, scene.ly / ny as f64);
+        let s = 0.75 * ell;
+        let cutoff = 4.0 * s;
+        let (reach_x, reach_y) = ((cutoff / dx).ceil() as i64, (cutoff / dy).ceil() as i64);
+        let mut sum = vec![0.0; nx * ny];
+        let mut weight = vec![0.0; nx * ny];
+        for c in &scene.cells {
+            let (ci, cj) = ((c.x / dx).round() as i64, (c.y / dy).round() as i64);
+            for dj in -reach_y..=reach_y {
+                for di in -reach_x..=reach_x {
+                    let (gi, gj) = (ci + di, cj + dj);
+                    let (rx, ry) = (gi as f64 * dx - c.x, gj as f64 * dy - c.y);
+                    let r2 = rx * rx + ry * ry;
+                    if r2 > cutoff * cutoff {
+                        continue;
+                    }
+                    let w = (-r2 / (2.0 * s * s)).exp();
+                    let k =
+                        gj.rem_euclid(ny as i64) as usize * nx + gi.rem_euclid(nx as i64) as usize;
+                    sum[k] += w * c.z;
+                    weight[k] += w;
+                }
+            }
+        }
+        let values = sum
+            .iter()
+            .zip(&weight)
+            .map(|(s, w)| if *w > 0.0 { s / w } else { 0.0 })
+            .collect();
+        Self {
+            nx,
+            ny,
+            dx,
+            dy,
+            values,
+        }
+    }
+
+    /// Value at node (i, j), indices taken periodically.
+    pub fn at(&self, i: i64, j: i64) -> f64 {
+        self.values[self.index(i, j)]
+    }
+
+    pub fn index(&self, i: i64, j: i64) -> usize {
+        j.rem_euclid(self.ny as i64) as usize * self.nx + i.rem_euclid(self.nx as i64) as usize
+    }
+
+    /// Central-difference gradient (∂x z, ∂y z) at every node.
+    pub fn gradient(&self) -> Vec<(f64, f64)> {
+        let mut g = Vec::with_capacity(self.values.len());
+        for j in 0..self.ny as i64 {
+            for i in 0..self.nx as i64 {
+                g.push((
+                    (self.at(i + 1, j) - self.at(i - 1, j)) / (2.0 * self.dx),
+                    (self.at(i, j + 1) - self.at(i, j - 1)) / (2.0 * self.dy),
+                ));
+            }
+        }
+        g
+    }
+
+    /// The field smoothed by a periodic Gaussian of standard deviation `s`
+    /// (separable: along x, then along y).
+    pub fn smoothed(&self, s: f64) -> Self {
+        let kernel = |d: f64| -> Vec<f64> {
+            let reach = (3.0 * s / d).ceil() as i64;
+            let w: Vec<f64> = (-reach..=reach)
+                .map(|k| (-(k as f64 * d).powi(2) / (2.0 * s * s)).exp())
+                .collect();
+            let total: f64 = w.iter().sum();
+            w.into_iter().map(|x| x / total).collect()
+        };
+        let (kx, ky) = (kernel(self.dx), kernel(self.dy));
+        let (rx, ry) = ((kx.len() / 2) as i64, (ky.len() / 2) as i64);
+        let mut along_x = self.clone();
+        for j in 0..self.ny as i64 {
+            for i in 0..self.nx as i64 {
+                along_x.values[self.index(i, j)] = kx
+                    .iter()
+                    .enumerate()
+                    .map(|(k, w)| w * self.at(i + k as i64 - rx, j))
+                    .sum();
+            }
+        }
+        let mut out = along_x.clone();
+        for j in 0..self.ny as i64 {
+            for i in 0..self.nx as i64 {
+                out.values[self.index(i, j)] = ky
+                    .iter()
+                    .enumerate()
+                    .map(|(k, w)| w * along_x.at(i, j + k as i64 - ry))
+                    .sum();
+            }
+        }
+        out
+    }
+
+    /// Standard deviation of the values about their mean.
+    pub fn std(&self) -> f64 {
+        let n = self.values.len() as f64;
+        let mean = self.values.iter().sum::<f64>() / n;
+        (self.values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
+    }
+}
+
+/// Synthetic samples for tests: cell-like points and fields of known shape.
+#[cfg(test)]
+pub(crate) mod synthetic {
+    /// Points of an `n × n` jittered grid in the box, like cell centres.
+    pub fn points(lx: f64, ly: f64, n: usize) -> Vec<(f64, f64)> {
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut p = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                p.push((
+                    (i as f64 + 0.3 * rnd()) * lx / n as f64,
+                    (j as f64 + 0.3 * rnd()) * ly / n as f64,
+                ));
+            }
+        }
+        p
+    }
+
+    /// Minimum-image distance squared in an `lx × ly` box.
+    pub fn dist2(a: (f64, f64), b: (f64, f64), lx: f64, ly: f64) -> f64 {
+        let mut dx = (a.0 - b.0).rem_euclid(lx);
+        let mut dy = (a.1 - b.1).rem_euclid(ly);
+        dx = dx.min(lx - dx);
+        dy = dy.min(ly - dy);
+        dx * dx + dy * dy
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::synthetic::points;
+    use super::*;
+    use std::f64::consts::TAU;
+
+    #[test]
+    fn resampling_keeps_a_smooth_field_and_its_gradient() {
+        let (lx, ly) = (20.0, 16.0);
+        let p = points(lx, ly, 40);
+        let z: Vec<f64> = p.iter().map(|&(x, _)| (TAU * 2.0 * x / lx).sin()).collect();
+        let g = Grid::of_heights(&Scene::of_heights(lx, ly, &p, &z));
+        // Gaussian smoothing of width s damps a mode of wave number q by e^{−q²s²/2}.
+        let s = 0.75 * (lx * ly / p.len() as f64).sqrt();
+        let q = TAU * 2.0 / lx;
+        let damp = (-q * q * s * s / 2.0).exp();
+        let grad = g.gradient();
+        let (mut worst, mut sq) = (0.0f64, 0.0);
+        for j in 0..g.ny {
+            for i in 0..g.nx {
+                let x = i as f64 * g.dx;
+                let k = j * g.nx + i;
+                worst = worst.max((g.values[k] - damp * (q * x).sin()).abs());
+                sq += (grad[k].0 - damp * q * (q * x).cos()).powi(2) + grad[k].1.powi(2);
+            }
+        }
+        // Values to 5 % of the amplitude; gradients to 8 % of q in RMS (the
+        // jitter of the sample points roughens the field on the node scale).
+        assert!(worst < 0.05, "{worst}");
+        let rms = (sq / g.values.len() as f64).sqrt();
+        assert!(rms < 0.08 * q, "{rms}");
+    }
+
+    #[test]
+    fn smoothing_conserves_the_mean_and_damps_the_variance() {
+        let p = points(10.0, 10.0, 20);
+        let z: Vec<f64> = (0..p.len()).map(|i| ((i * 7919) % 13) as f64).collect();
+        let g = Grid::of_heights(&Scene::of_heights(10.0, 10.0, &p, &z));
+        let s = g.smoothed(1.0);
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        assert!((mean(&g.values) - mean(&s.values)).abs() < 1e-9);
+        assert!(s.std() < g.std());
+    }
+}

@@ -1,0 +1,156 @@
+//! `classify`: labels, state diagrams, the σ* fit and pictures of epimorph results.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use epimorph_classify::features::Features;
+use epimorph_classify::field::Scene;
+use epimorph_classify::labels::label;
+use epimorph_classify::report::{write_diagram, write_height_map, write_sigma_star};
+use epimorph_classify::vtk::vtp;
+use epimorph_core::state::{SimState, write_atomic};
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Morphology labels, state diagrams and the σ* fit of epimorph results"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// State diagram of a sweep: RESULTS_DIR/diagram.csv and diagram.png.
+    Diagram {
+        results_dir: PathBuf,
+        /// σ* to draw; default: the law of a σ* analysis's fit.json at α+β = 2,
+        /// if `--fit` names one, else none.
+        #[arg(long)]
+        sigma_star: Option<f64>,
+        /// A fit.json written by `classify sigma-star`.
+        #[arg(long)]
+        fit: Option<PathBuf>,
+    },
+    /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png.
+    SigmaStar { results_dir: PathBuf },
+    /// Features and label of one state file, as JSON on standard output.
+    Label { state: PathBuf },
+    /// Apical height map of one state file.
+    Picture {
+        state: PathBuf,
+        #[arg(short, long, default_value = "height.png")]
+        output: PathBuf,
+    },
+    /// ParaView export (.vtp) of one state file.
+    Vtk {
+        state: PathBuf,
+        #[arg(short, long, default_value = "tissue.vtp")]
+        output: PathBuf,
+    },
+}
+
+fn load(path: &Path) -> Result<SimState> {
+    Ok(SimState::load(path)?)
+}
+
+fn sigma_star_from(fit: &Path) -> Result<f64> {
+    let text = std::fs::read_to_string(fit).with_context(|| format!("{}", fit.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", fit.display()))?;
+    match v["law"]["sigma_star_at_2"].as_f64() {
+        Some(s) => Ok(s),
+        None => bail!(
+            "{}: key `law.sigma_star_at_2` missing; expected a fit.json of `classify sigma-star`",
+            fit.display()
+        ),
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Diagram {
+            results_dir,
+            sigma_star,
+            fit,
+        } => {
+            let sigma_star = match (sigma_star, fit) {
+                (Some(s), _) => Some(s),
+                (None, Some(f)) => Some(sigma_star_from(&f)?),
+                (None, None) => None,
+            };
+            let (points, text) = write_diagram(&results_dir, sigma_star)?;
+            print!("{text}");
+            println!(
+                "{} grid points → {}, {}",
+                points.len(),
+                results_dir.join("diagram.csv").display(),
+                results_dir.join("diagram.png").display()
+            );
+        }
+        Command::SigmaStar { results_dir } => {
+            let a = write_sigma_star(&results_dir)?;
+            for t in &a.transitions {
+                match (t.sigma_star, t.ci_low, t.ci_high) {
+                    (Some(s), Some(lo), Some(hi)) => {
+                        println!(
+                            "α+β = {}: σ* = {s:.4} [{lo:.4}, {hi:.4}]",
+                            t.alpha_plus_beta
+                        )
+                    }
+                    _ => println!("α+β = {}: no transition in the σ range", t.alpha_plus_beta),
+                }
+            }
+            if let Some(f) = &a.fit {
+                println!(
+                    "σ* = {:.4} (α+β)^{:.3}; A ∈ [{:.4}, {:.4}], b ∈ [{:.3}, {:.3}]; σ*(2) = {:.4} [{:.4}, {:.4}]  (paper: 0.123 (α+β)^0.42, σ*(2) ≈ 0.165)",
+                    f.prefactor,
+                    f.exponent,
+                    f.prefactor_ci.0,
+                    f.prefactor_ci.1,
+                    f.exponent_ci.0,
+                    f.exponent_ci.1,
+                    f.sigma_star_at_2,
+                    f.sigma_star_at_2_ci.0,
+                    f.sigma_star_at_2_ci.1
+                );
+            }
+        }
+        Command::Label { state } => {
+            let s = load(&state)?;
+            let f = Features::of(&Scene::of(&s.tissue, s.params.alpha_plus_beta()));
+            let out = serde_json::json!({ "label": label(&f), "features": f });
+            println!("{}", serde_json::to_string_pretty(&out)?);
+        }
+        Command::Picture { state, output } => {
+            let s = load(&state)?;
+            let title = format!(
+                "σ = {}, β−α = {}, t = {:.0}",
+                s.params.sigma,
+                s.params.beta - s.params.alpha,
+                s.time
+            );
+            write_height_map(&s.tissue, &title, &output)?;
+        }
+        Command::Vtk { state, output } => {
+            let s = load(&state)?;
+            let doc = vtp(&s.tissue, s.params.alpha_plus_beta());
+            write_atomic(&output, doc.as_bytes())
+                .with_context(|| format!("{}", output.display()))?;
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("classify: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,378 @@
+//! Pictures: the state diagram (paper Fig. 5a), the apical height map of one
+//! state (Fig. 2a) and D_eff(σ, α+β) of the σ* protocol (Fig. 1b), as PNG.
+//!
+//! Text is drawn with the bundled DejaVu Sans (`assets/`, Bitstream Vera
+//! licence), so no system font or library is needed.
+
+use std::path::Path;
+use std::sync::Once;
+
+use epimorph_core::Tissue;
+use epimorph_core::geometry::{CellPoints, cell_geometry};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::diagram::Point;
+use crate::labels::Morphology;
+
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: drawing failed: {message}")]
+pub struct PlotError {
+    pub path: String,
+    pub message: String,
+}
+
+const FONT: &str = "sans-serif";
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font(
+            FONT,
+            FontStyle::Normal,
+            include_bytes!("../assets/DejaVuSans.ttf"),
+        )
+        .unwrap_or_else(|_| panic!("the bundled font is a valid TTF"));
+    });
+}
+
+fn fail(path: &Path) -> impl Fn(String) -> PlotError + '_ {
+    move |message| PlotError {
+        path: path.display().to_string(),
+        message,
+    }
+}
+
+/// Colour of each morphology (the paper's palette is not given; these are
+/// distinguishable in print and for common colour blindness).
+pub fn colour(m: Morphology) -> RGBColor {
+    match m {
+        Morphology::Flat => RGBColor(170, 170, 170),
+        Morphology::Longitudinal => RGBColor(0, 114, 178),
+        Morphology::Herringbone => RGBColor(86, 180, 233),
+        Morphology::Labyrinth => RGBColor(0, 158, 115),
+        Morphology::Previlli => RGBColor(230, 159, 0),
+        Morphology::Villi => RGBColor(213, 94, 0),
+    }
+}
+
+/// The paper's villi boundary in the (σ, β−α) plane, read from §3's text: at
+/// β−α ≈ 1 just above σ* ≈ 0.17, down to ≈ 0.4 quickly, ≈ 0.2 by σ = 0.3.
+pub const PAPER_VILLI_BOUNDARY: [(f64, f64); 4] =
+    [(0.17, 1.0), (0.2, 0.4), (0.25, 0.3), (0.3, 0.2)];
+
+/// Draws the marker of a strain mode at `at` (circle uniaxial, triangle
+/// isotropic, cross sequential, square none) on any drawing area.
+fn draw_marker<DB: DrawingBackend, C: CoordTranslate>(
+    area: &DrawingArea<DB, C>,
+    mode: &str,
+    at: C::From,
+    c: RGBColor,
+) -> Result<(), String>
+where
+    C::From: Clone,
+{
+    let r = match mode {
+        "uniaxial-x" | "uniaxial-y" => area.draw(&Circle::new(at, 7, c.filled())),
+        "isotropic" => area.draw(&TriangleMarker::new(at, 9, c.filled())),
+        "sequential" => area.draw(&Cross::new(at, 7, c.stroke_width(3))),
+        _ => area.draw(&(EmptyElement::at(at) + Rectangle::new([(-6, -6), (6, 6)], c.filled()))),
+    };
+    r.map_err(|e| e.to_string())
+}
+
+/// Writes the state diagram: σ across, β−α up, colour = majority label,
+/// marker = strain mode (circle uniaxial, triangle isotropic, cross sequential,
+/// square none); `sigma_star` is drawn as a dashed vertical line, the paper's
+/// villi boundary as a dotted line.
+pub fn diagram_png(
+    points: &[Point],
+    sigma_star: Option<f64>,
+    path: &Path,
+) -> Result<(), PlotError> {
+    register_font();
+    let err = fail(path);
+    let root = BitMapBackend::new(path, (900, 640)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (plot, legend) = root.split_horizontally(700);
+    let sigmas: Vec<f64> = points.iter().filter_map(|p| p.number("sigma")).collect();
+    let dbetas: Vec<f64> = points
+        .iter()
+        .filter_map(|p| p.number("beta_minus_alpha"))
+        .collect();
+    let xmax = sigmas.iter().cloned().fold(0.3, f64::max) * 1.08;
+    let ymax = dbetas.iter().cloned().fold(1.0, f64::max) * 1.08;
+    let mut chart = ChartBuilder::on(&plot)
+        .caption("State diagram", (FONT, 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .build_cartesian_2d(-0.02 * xmax..xmax, -0.05 * ymax..ymax)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("σ (tension fluctuations)")
+        .y_desc("β − α (differential tension)")
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series(DashedLineSeries::new(
+            PAPER_VILLI_BOUNDARY.iter().cloned(),
+            4,
+            4,
+            BLACK.mix(0.6).stroke_width(2),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+    if let Some(s) = sigma_star {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(s, -0.05 * ymax), (s, ymax)],
+                10,
+                6,
+                RGBColor(120, 0, 120).stroke_width(2),
+            ))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    // Modes side by side at a grid point.
+    let mut modes: Vec<&str> = points
+        .iter()
+        .filter_map(|p| p.text("strain_mode"))
+        .collect();
+    modes.sort();
+    modes.dedup();
+    let shift = 0.012 * xmax;
+    for p in points {
+        let (Some(s), Some(db), Some(m)) =
+            (p.number("sigma"), p.number("beta_minus_alpha"), p.majority)
+        else {
+            continue;
+        };
+        let mode = p.text("strain_mode").unwrap_or("");
+        let k = modes.iter().position(|x| *x == mode).unwrap_or(0) as f64;
+        let x = s + shift * (k - (modes.len() as f64 - 1.0) / 2.0);
+        draw_marker(chart.plotting_area(), mode, (x, db), colour(m)).map_err(&err)?;
+    }
+    let text = |s: &str, at: (i32, i32)| Text::new(s.to_string(), at, (FONT, 15).into_font());
+    let mut y = 60;
+    for m in Morphology::ALL {
+        legend
+            .draw(&Circle::new((20, y), 7, colour(m).filled()))
+            .and_then(|_| legend.draw(&text(m.name(), (35, y - 9))))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    y += 20;
+    for (name, mode) in [
+        ("uniaxial", "uniaxial-x"),
+        ("isotropic", "isotropic"),
+        ("sequential", "sequential"),
+        ("none", "none"),
+    ] {
+        if !modes.contains(&mode) {
+            continue;
+        }
+        draw_marker(&legend, mode, (20, y), BLACK).map_err(&err)?;
+        legend
+            .draw(&text(name, (35, y - 9)))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    y += 20;
+    if let Some(s) = sigma_star {
+        legend
+            .draw(&text(&format!("σ* = {s:.3}"), (10, y)))
+            .map_err(|e| err(e.to_string()))?;
+        y += 24;
+    }
+    legend
+        .draw(&text("paper villi", (10, y)))
+        .and_then(|_| legend.draw(&text("boundary: dotted", (10, y + 18))))
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))
+}
+
+/// A colour map from dark blue (low) through white to dark red (high), like
+/// the paper's height maps.
+pub fn height_colour(u: f64) -> RGBColor {
+    let stops = [
+        (0.0, (20.0, 40.0, 120.0)),
+        (0.5, (245.0, 245.0, 245.0)),
+        (1.0, (140.0, 20.0, 20.0)),
+    ];
+    let u = u.clamp(0.0, 1.0);
+    let (a, b) = if u <= 0.5 {
+        (stops[0], stops[1])
+    } else {
+        (stops[1], stops[2])
+    };
+    let t = (u - a.0) / (b.0 - a.0);
+    let mix = |x: f64, y: f64| (x + t * (y - x)).round() as u8;
+    RGBColor(mix(a.1.0, b.1.0), mix(a.1.1, b.1.1), mix(a.1.2, b.1.2))
+}
+
+/// Writes the apical height map of a tissue: every cell's apical polygon seen
+/// from above, coloured by its apical height, with a colour bar.
+pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError> {
+    register_font();
+    let err = fail(path);
+    let (lx, ly) = (t.bbox.lx, t.bbox.ly);
+    let heights: Vec<f64> = cell_geometry(t)
+        .iter()
+        .map(|g| g.apical_centroid.z)
+        .collect();
+    let mean = heights.iter().sum::<f64>() / heights.len() as f64;
+    let range = heights
+        .iter()
+        .map(|z| (z - mean).abs())
+        .fold(1e-9, f64::max);
+    let side = 640u32;
+    let w = (side as f64 * (lx / ly).clamp(0.5, 2.0)) as u32 + 140;
+    let root = BitMapBackend::new(path, (w, side + 60)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (plot, bar) = root.split_horizontally(w - 120);
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(title, (FONT, 20))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(0.0..lx, 0.0..ly)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .label_style((FONT, 13))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    let mut pts = CellPoints::new();
+    for (c, z) in heights.iter().enumerate() {
+        pts.load(t, c);
+        let fill = height_colour(0.5 + 0.5 * (z - mean) / range);
+        let o = pts.origin;
+        let ring: Vec<(f64, f64)> = pts.apical.iter().map(|p| (o.x + p.x, o.y + p.y)).collect();
+        let centre = ring.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+        let (cx, cy) = (centre.0 / ring.len() as f64, centre.1 / ring.len() as f64);
+        // Wrap the cell into the box; draw its images across the edges it crosses.
+        let (ox, oy) = ((cx.rem_euclid(lx)) - cx, (cy.rem_euclid(ly)) - cy);
+        for sx in [-lx, 0.0, lx] {
+            for sy in [-ly, 0.0, ly] {
+                let shifted: Vec<(f64, f64)> = ring
+                    .iter()
+                    .map(|p| (p.0 + ox + sx, p.1 + oy + sy))
+                    .collect();
+                if shifted
+                    .iter()
+                    .all(|p| p.0 < 0.0 || p.0 > lx || p.1 < 0.0 || p.1 > ly)
+                {
+                    continue;
+                }
+                let mut closed = shifted.clone();
+                closed.push(shifted[0]);
+                let area = chart.plotting_area();
+                area.draw(&Polygon::new(shifted, fill.filled()))
+                    .and_then(|_| area.draw(&PathElement::new(closed, BLACK.mix(0.35))))
+                    .map_err(|e| err(e.to_string()))?;
+            }
+        }
+    }
+    // Colour bar.
+    let (top, bottom) = (40, side as i32 - 20);
+    for k in top..bottom {
+        let u = 1.0 - (k - top) as f64 / (bottom - top) as f64;
+        bar.draw(&Rectangle::new(
+            [(20, k), (45, k + 1)],
+            height_colour(u).filled(),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+    }
+    for (u, v) in [(1.0, range), (0.5, 0.0), (0.0, -range)] {
+        let k = top + ((1.0 - u) * (bottom - top) as f64) as i32;
+        bar.draw(&Text::new(
+            format!("{v:+.2}"),
+            (52, k - 8),
+            (FONT, 14).into_font(),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+    }
+    bar.draw(&Text::new("z − ⟨z⟩", (10, 12), (FONT, 15).into_font()))
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))
+}
+
+/// One curve of D_eff(σ) at a tissue tension: (σ, mean, standard error).
+pub struct DeffCurve {
+    pub alpha_plus_beta: f64,
+    pub points: Vec<(f64, f64, f64)>,
+    pub sigma_star: Option<f64>,
+}
+
+/// Writes D_eff against σ, one curve per α+β with error bars, σ* marked.
+pub fn deff_png(curves: &[DeffCurve], path: &Path) -> Result<(), PlotError> {
+    register_font();
+    let err = fail(path);
+    let root = BitMapBackend::new(path, (820, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let all = curves.iter().flat_map(|c| c.points.iter());
+    let xmax = all.clone().map(|p| p.0).fold(0.0, f64::max) * 1.05;
+    let ymax = all.map(|p| p.1 + p.2).fold(1e-9, f64::max) * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Effective diffusion coefficient (σ* protocol)", (FONT, 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..xmax, 0.0..ymax)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("σ")
+        .y_desc("D_eff = MSD / 4t")
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    for (k, c) in curves.iter().enumerate() {
+        let colour = Palette99::pick(k).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                c.points.iter().map(|p| (p.0, p.1)),
+                colour.stroke_width(2),
+            ))
+            .map_err(|e| err(e.to_string()))?
+            .label(format!("α+β = {}", c.alpha_plus_beta))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        chart
+            .draw_series(c.points.iter().map(|p| {
+                ErrorBar::new_vertical(
+                    p.0,
+                    (p.1 - p.2).max(0.0),
+                    p.1,
+                    p.1 + p.2,
+                    colour.filled(),
+                    6,
+                )
+            }))
+            .map_err(|e| err(e.to_string()))?;
+        if let Some(s) = c.sigma_star {
+            chart
+                .draw_series(std::iter::once(TriangleMarker::new(
+                    (s, 0.0),
+                    8,
+                    colour.filled(),
+                )))
+                .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))
+}

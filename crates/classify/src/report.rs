@@ -1,0 +1,113 @@
+//! The files `classify` writes into a results folder, each atomically (written
+//! beside its destination, then renamed): a crash leaves the old file or the new.
+
+use std::path::{Path, PathBuf};
+
+use epimorph_core::Tissue;
+use epimorph_core::state::write_atomic;
+
+use crate::diagram::{
+    DiagramError, Point, aggregate, diagram_csv, diagram_text, read_summary, read_table,
+};
+use crate::plot::{DeffCurve, PlotError, deff_png, diagram_png, height_png};
+use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, read_series, sigma_star_csv};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Table(#[from] DiagramError),
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn write(path: &Path, text: &str) -> Result<(), ReportError> {
+    write_atomic(path, text.as_bytes()).map_err(|source| ReportError::Io {
+        path: path.into(),
+        source,
+    })
+}
+
+/// Draws a PNG with `draw` into a temporary file beside `path`, then renames it.
+fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<(), PlotError>) -> Result<(), ReportError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp.png", std::process::id()));
+    draw(&tmp)?;
+    std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
+        path: path.into(),
+        source,
+    })
+}
+
+/// The state diagram of the sweep in `dir`: `diagram.csv` and `diagram.png`
+/// (with `sigma_star` drawn, if given) from its `summary.csv`. Returns the
+/// grid points and the text diagram.
+pub fn write_diagram(
+    dir: &Path,
+    sigma_star: Option<f64>,
+) -> Result<(Vec<Point>, String), ReportError> {
+    let summary = dir.join("summary.csv");
+    let rows = read_summary(&summary)?;
+    let points = aggregate(&summary, &rows)?;
+    write(&dir.join("diagram.csv"), &diagram_csv(&points))?;
+    png(&dir.join("diagram.png"), |p| {
+        diagram_png(&points, sigma_star, p)
+    })?;
+    let text = diagram_text(&points);
+    Ok((points, text))
+}
+
+/// The σ* analysis of the σ*-protocol sweep in `dir`: `d_eff.csv`,
+/// `sigma_star.csv`, `fit.json` and `d_eff.png`.
+pub fn write_sigma_star(dir: &Path) -> Result<Analysis, ReportError> {
+    let summary = dir.join("summary.csv");
+    let rows = read_table(&summary, &["status", "alpha_plus_beta", "sigma", "d_eff"])?;
+    let series = read_series(&summary, &rows)?;
+    let analysis = analyse(&series);
+    write(&dir.join("d_eff.csv"), &d_eff_csv(&series))?;
+    write(&dir.join("sigma_star.csv"), &sigma_star_csv(&analysis))?;
+    let fit = serde_json::json!({
+        "estimator": "zero of the least-squares line through mean D_eff of the first \
+            4 fluid σ values (D_eff > 1e-4); 95 % bootstrap intervals over replicas \
+            (residuals for one replica), 2000 resamples; law σ* = A (α+β)^b by least \
+            squares in log–log",
+        "transitions": analysis.transitions,
+        "law": analysis.fit,
+        "paper": { "prefactor": 0.123, "exponent": 0.42, "sigma_star_at_2": 0.165 },
+    });
+    write(
+        &dir.join("fit.json"),
+        &serde_json::to_string_pretty(&fit).expect("serialisable"),
+    )?;
+    let curves: Vec<DeffCurve> = series
+        .iter()
+        .zip(&analysis.transitions)
+        .map(|(s, t)| DeffCurve {
+            alpha_plus_beta: s.alpha_plus_beta,
+            points: s
+                .runs
+                .iter()
+                .map(|(sigma, v)| {
+                    let (m, se) = mean_se(v);
+                    (sigma.0, m, se)
+                })
+                .collect(),
+            sigma_star: t.sigma_star,
+        })
+        .collect();
+    png(&dir.join("d_eff.png"), |p| deff_png(&curves, p))?;
+    Ok(analysis)
+}
+
+/// `height.png` of one state.
+pub fn write_height_map(t: &Tissue, title: &str, path: &Path) -> Result<(), ReportError> {
+    png(path, |p| height_png(t, title, p))
+}
