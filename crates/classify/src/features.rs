@@ -57,10 +57,13 @@ pub struct Features {
     /// the height (positive: thick crests, thin grooves; paper Fig. 3b).
     pub thickness_amplitude: f64,
     pub thickness_height_correlation: f64,
+    /// T1 transitions per cell per unit time over the run (fluid vs solid), if
+    /// the state came with its run.
+    pub t1_rate: Option<f64>,
 }
 
 /// Column names, in the order of [`Features::values`].
-pub const COLUMNS: [&str; 28] = [
+pub const COLUMNS: [&str; 29] = [
     "roughness",
     "skewness",
     "excess_kurtosis",
@@ -89,6 +92,7 @@ pub const COLUMNS: [&str; 28] = [
     "defect_height_correlation",
     "thickness_amplitude",
     "thickness_height_correlation",
+    "t1_rate",
 ];
 
 impl Features {
@@ -139,13 +143,14 @@ impl Features {
             defect_height_correlation: correlation(&charge, &z),
             thickness_amplitude: 2f64.sqrt() * HeightMoments::of(&rho).roughness,
             thickness_height_correlation: correlation(&rho, &z),
+            t1_rate: scene.t1_rate,
         }
     }
 }
 
 impl Features {
     /// The values as text, in the order of [`COLUMNS`].
-    pub fn values(&self) -> [String; 28] {
+    pub fn values(&self) -> [String; 29] {
         let f = |x: f64| x.to_string();
         [
             f(self.roughness),
@@ -176,6 +181,7 @@ impl Features {
             f(self.defect_height_correlation),
             f(self.thickness_amplitude),
             f(self.thickness_height_correlation),
+            self.t1_rate.map(f).unwrap_or_default(),
         ]
     }
 }

@@ -7,7 +7,7 @@
 //! cell-scale graininess and keeps every feature at least two cells wide.
 
 use epimorph_core::geometry::cell_geometry;
-use epimorph_core::{Tissue, flat_height};
+use epimorph_core::{Simulation, Tissue, flat_height};
 
 /// What the classifier knows of one cell.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,6 +29,8 @@ pub struct Scene {
     pub lx: f64,
     pub ly: f64,
     pub cells: Vec<CellSample>,
+    /// T1 transitions per cell per unit time over the run so far, if known.
+    pub t1_rate: Option<f64>,
 }
 
 impl Scene {
@@ -53,6 +55,17 @@ impl Scene {
             lx: t.bbox.lx,
             ly: t.bbox.ly,
             cells,
+            t1_rate: None,
+        }
+    }
+
+    /// The scene of a simulation state, with the T1 rate of its run so far.
+    pub fn of_simulation(sim: &Simulation) -> Self {
+        let elapsed = sim.time() - sim.params.t_start;
+        let merged = sim.dynamics.t1_counts.merged as f64;
+        Self {
+            t1_rate: (elapsed > 0.0).then(|| merged / (sim.tissue.n_cells() as f64 * elapsed)),
+            ..Self::of(&sim.tissue, sim.params.alpha_plus_beta())
         }
     }
 
@@ -74,6 +87,7 @@ impl Scene {
                     rho: 0.0,
                 })
                 .collect(),
+            t1_rate: None,
         }
     }
 

@@ -2,9 +2,12 @@
 //!
 //! The rules (version [`RULES_VERSION`]) are a short decision list:
 //! 1. `flat` if the apical roughness δz_a is below `flat_roughness`;
-//! 2. otherwise the tissue has *ridges* (folds) if its crests or grooves span the
-//!    box or are elongated (`ridge_spanning`, `ridge_elongation`), else *bumps*;
-//! 3. ridges are `herringbone` if they zig-zag (deviation angle in
+//! 2. otherwise it is *folded* if its crests or grooves span the box or are
+//!    elongated (`ridge_spanning`, `ridge_elongation`), or if it is solid (T1
+//!    rate below `solid_t1_rate`, when known): the paper's fold morphologies are
+//!    those of the solid tissue (§3, Fig. 5a: σ ≲ σ*), whose buckling pattern on
+//!    a small patch may show only a couple of crests; else it has *bumps*;
+//! 3. folds are `herringbone` if they zig-zag (deviation angle in
 //!    `zigzag_angle_min..max`, zig-zag order ≥ `zigzag_order`, coherence ≥
 //!    `zigzag_coherence`), else `longitudinal` if their local directions are
 //!    aligned (nematic order ≥ `aligned_order`), else `labyrinth`;
@@ -98,6 +101,8 @@ pub struct Thresholds {
     pub flat_roughness: Threshold,
     pub ridge_spanning: Threshold,
     pub ridge_elongation: Threshold,
+    /// log₁₀ of T1s per cell per unit time.
+    pub solid_log_t1_rate: Threshold,
     pub aligned_order: Threshold,
     /// Zig-zag angle window, degrees.
     pub zigzag_angle_min: Threshold,
@@ -114,8 +119,11 @@ impl Thresholds {
     /// - ridges: stripes span the box (spanning fraction 1), bumps never (0), so
     ///   one half; elongation 2.5 separates the rounded bumps (≲ 1.8 in the
     ///   synthetic and simulated bump fields) from ridges;
-    /// - aligned: nematic order 0.7, between straight folds (≳ 0.85) and
-    ///   labyrinths (≲ 0.5);
+    /// - solid: 0.01 T1s per cell per unit time. In the σ* pilot
+    ///   (`results/sigma_star_pilot`) solid runs (D_eff < 10⁻⁵) have ≤ 0.006
+    ///   and fluid ones ≥ 0.013; σ = 0 runs have none;
+    /// - aligned: 0.7, between straight folds (≳ 0.95 in the calibration runs)
+    ///   and labyrinths (≲ 0.55);
     /// - zig-zag: arms 15°–60° off the mean axis, ordered (≥ 0.4) and coherent
     ///   (≥ 0.5), as in the synthetic zig-zag (φ = 27°, order ≈ 0.8);
     /// - villi: skewness 0.6; previllous bumps and pits are near symmetric
@@ -131,6 +139,10 @@ impl Thresholds {
         },
         ridge_elongation: Threshold {
             value: 2.5,
+            scale: 0.5,
+        },
+        solid_log_t1_rate: Threshold {
+            value: -2.0,
             scale: 0.5,
         },
         aligned_order: Threshold {
@@ -190,9 +202,12 @@ fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
     }
     let spanning = above(f.bump_spanning.max(f.pit_spanning), th.ridge_spanning);
     let elongated = above(f.bump_elongation.max(f.pit_elongation), th.ridge_elongation);
-    let ridges = spanning.max(elongated);
-    margins.push(ridges);
-    if ridges < 0.0 {
+    let solid = f.t1_rate.map_or(f64::NEG_INFINITY, |r| {
+        -above(r.log10(), th.solid_log_t1_rate)
+    });
+    let folded = spanning.max(elongated).max(solid);
+    margins.push(folded);
+    if folded < 0.0 {
         let skewed = above(f.skewness, th.villi_skewness);
         margins.push(skewed);
         return if skewed >= 0.0 {

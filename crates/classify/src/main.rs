@@ -120,8 +120,10 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Label { state } => {
-            let s = load(&state)?;
-            let f = Features::of(&Scene::of(&s.tissue, s.params.alpha_plus_beta()));
+            let sim = load(&state)?
+                .into_simulation()
+                .with_context(|| format!("{}", state.display()))?;
+            let f = Features::of(&Scene::of_simulation(&sim));
             let out = serde_json::json!({ "label": label(&f), "features": f });
             println!("{}", serde_json::to_string_pretty(&out)?);
         }

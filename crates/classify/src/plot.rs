@@ -247,7 +247,11 @@ pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError>
         .draw()
         .map_err(|e| err(e.to_string()))?;
     let mut pts = CellPoints::new();
-    for (c, z) in heights.iter().enumerate() {
+    // Lowest first, so the view is from above where steep sides overlap.
+    let mut order: Vec<usize> = (0..heights.len()).collect();
+    order.sort_by(|&a, &b| heights[a].total_cmp(&heights[b]));
+    for c in order {
+        let z = heights[c];
         pts.load(t, c);
         let fill = height_colour(0.5 + 0.5 * (z - mean) / range);
         let o = pts.origin;

@@ -297,7 +297,7 @@ pub fn execute_run(
         &cells_csv(&sim.tissue, flat_height(run.params.alpha_plus_beta())),
     )?;
     let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
-    let features = Features::of(&Scene::of(&sim.tissue, run.params.alpha_plus_beta()));
+    let features = Features::of(&Scene::of_simulation(&sim));
     let label = label(&features);
     write_height_map(
         &sim.tissue,

@@ -1,0 +1,55 @@
+//! Labels of simulated states: the solid tissue's buckling patterns under the
+//! paper's strains (CI-sized patches and compression times; the full-size runs
+//! are the reproduction plans').
+
+use epimorph_classify::features::Features;
+use epimorph_classify::field::Scene;
+use epimorph_classify::labels::{Morphology, label};
+use epimorph_core::{SimParams, Simulation, Strain, honeycomb};
+
+fn final_label(
+    rows: usize,
+    beta_minus_alpha: f64,
+    strain: Strain,
+    seed: u64,
+) -> (Morphology, Features) {
+    let mut params = SimParams::new(2.0, beta_minus_alpha);
+    params.strain = strain;
+    let mut sim = Simulation::new(honeycomb(rows, rows, 2.0).unwrap(), params, seed).unwrap();
+    sim.run_until(240.0).unwrap();
+    let f = Features::of(&Scene::of_simulation(&sim));
+    (label(&f).morphology, f)
+}
+
+#[test]
+fn a_solid_tissue_compressed_uniaxially_folds_longitudinally() {
+    for beta_minus_alpha in [0.0, 0.8] {
+        let strain = Strain::UniaxialX {
+            eps: 0.2775,
+            duration: 200.0,
+        };
+        let (m, f) = final_label(12, beta_minus_alpha, strain, 1);
+        assert_eq!(
+            m,
+            Morphology::Longitudinal,
+            "β−α = {beta_minus_alpha}: {f:?}"
+        );
+        // Folds run along y: the wave vector is along the compression.
+        assert!(f.orientation.abs() < 0.3, "{f:?}");
+        assert_eq!(f.t1_rate, Some(0.0));
+    }
+}
+
+#[test]
+fn a_solid_tissue_compressed_isotropically_forms_a_labyrinth() {
+    // 24 × 24 cells: on smaller patches (and at β−α = 0 on this one) the
+    // buckling pattern can lock into a few straight diagonal folds fitting the
+    // box, which are labelled longitudinal, as they look.
+    let strain = Strain::Isotropic {
+        eps: 0.15,
+        duration: 200.0,
+    };
+    let (m, f) = final_label(24, 0.8, strain, 3);
+    assert_eq!(m, Morphology::Labyrinth, "{f:?}");
+    assert!(f.nematic_order < 0.5, "{f:?}");
+}

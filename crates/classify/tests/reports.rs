@@ -1,0 +1,87 @@
+//! The report files from small committed results folders (`tests/data/`): the
+//! quickstart sweep's state diagram and the σ* pilot's analysis.
+
+use std::path::{Path, PathBuf};
+
+use epimorph_classify::diagram::read_table;
+use epimorph_classify::labels::Morphology;
+use epimorph_classify::report::{write_diagram, write_sigma_star};
+
+/// A fresh copy of `tests/data/<name>` in a temporary folder.
+fn copy_of(name: &str) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name);
+    let dst = std::env::temp_dir().join(format!("epimorph-classify-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dst);
+    std::fs::create_dir_all(&dst).unwrap();
+    std::fs::copy(src.join("summary.csv"), dst.join("summary.csv")).unwrap();
+    dst
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path).is_ok_and(|b| b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n"))
+}
+
+#[test]
+fn the_quickstart_diagram_has_one_labelled_point_per_grid_point() {
+    let dir = copy_of("quickstart");
+    let (points, text) = write_diagram(&dir, Some(0.165)).unwrap();
+    assert_eq!(points.len(), 4);
+    let label_at = |sigma: f64, db: f64| {
+        points
+            .iter()
+            .find(|p| p.number("sigma") == Some(sigma) && p.number("beta_minus_alpha") == Some(db))
+            .and_then(|p| p.majority)
+            .unwrap()
+    };
+    // Paper Fig. 2a: folds for σ = 0; previlli (β−α = 0) and villi (0.8) above σ*.
+    assert_eq!(label_at(0.0, 0.0), Morphology::Longitudinal);
+    assert_eq!(label_at(0.0, 0.8), Morphology::Longitudinal);
+    assert_eq!(label_at(0.25, 0.0), Morphology::Previlli);
+    assert_eq!(label_at(0.25, 0.8), Morphology::Villi);
+    assert!(text.contains("villi"), "{text}");
+    let rows = read_table(
+        &dir.join("diagram.csv"),
+        &["sigma", "label", "fraction_villi", "skewness_mean"],
+    )
+    .unwrap();
+    assert_eq!(rows.len(), 4);
+    assert!(rows.iter().all(|r| r["runs"] == "1" && r["done"] == "1"));
+    assert!(is_png(&dir.join("diagram.png")));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_sigma_star_pilot_gives_the_transition_and_its_law() {
+    let dir = copy_of("sigma_star_pilot");
+    let a = write_sigma_star(&dir).unwrap();
+    assert_eq!(a.transitions.len(), 5);
+    for t in &a.transitions {
+        let s = t.sigma_star.unwrap();
+        // Every estimate inside its interval, near the bracket of solid and fluid runs.
+        assert!(t.ci_low.unwrap() <= s && s <= t.ci_high.unwrap(), "{t:?}");
+        assert!(
+            s > t.last_solid.unwrap() - 0.025 && s < t.first_fluid.unwrap(),
+            "{t:?}"
+        );
+    }
+    // σ* grows with the tissue tension.
+    let stars: Vec<f64> = a
+        .transitions
+        .iter()
+        .map(|t| t.sigma_star.unwrap())
+        .collect();
+    assert!(stars.windows(2).all(|w| w[1] > w[0]), "{stars:?}");
+    let law = a.fit.unwrap();
+    assert!(law.exponent > 0.0 && law.prefactor > 0.0);
+    for name in ["d_eff.csv", "sigma_star.csv"] {
+        let rows = read_table(&dir.join(name), &["alpha_plus_beta"]).unwrap();
+        assert_eq!(rows.len(), if name == "d_eff.csv" { 55 } else { 5 });
+    }
+    let fit: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("fit.json")).unwrap()).unwrap();
+    assert!(fit["law"]["exponent"].as_f64().is_some());
+    assert!(is_png(&dir.join("d_eff.png")));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
