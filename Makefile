@@ -42,3 +42,19 @@ stability:
 .PHONY: slurm-test
 slurm-test: build
 	bash tests/slurm/local-array.sh target/release/sweep
+
+# The σ* measurement (issue: activity): 8 × 8 and 12 × 12, 2 replicas, 1000 + 1000
+# time units; resumable (run it again to continue). Results in results/sigma_star*/.
+.PHONY: sigma-star
+sigma-star: build
+	./target/release/sweep sweeps/sigma_star_8.toml
+	./target/release/classify sigma-star results/sigma_star_8
+	./target/release/sweep sweeps/sigma_star.toml
+	./target/release/classify sigma-star results/sigma_star
+
+# Calibration states of the morphology labels (24 × 24): the paper's Fig. 2a/4a
+# corners and the Fig. 4b herringbone.
+.PHONY: calibration
+calibration: build
+	./target/release/sweep sweeps/calibration.toml
+	./target/release/sweep sweeps/herringbone_small.toml
