@@ -6,10 +6,12 @@
 //! constrained gradient flow ṙ = F − Jᵀλ; (2) after the explicit step, which leaves
 //! a volume error of O(dt²), the positions are projected back onto the manifold by
 //! Newton's method along the constraint normals, r ← r + Jᵀμ with (J Jᵀ) μ = 1 − V.
-//! J Jᵀ is symmetric positive definite and couples only neighbouring cells; both
-//! systems are solved matrix-free by Jacobi-preconditioned conjugate gradients,
-//! every CG iteration costing two sweeps over the cells. A step whose volumes are
-//! already within tolerance costs one volume evaluation in (2).
+//! J Jᵀ is symmetric positive definite and couples only cells that share a
+//! vertex (about 7 per row); it is assembled once per Jacobian as a sparse
+//! cell-by-cell matrix, and both systems are solved by Jacobi-preconditioned
+//! conjugate gradients on it (a matrix-free product J(Jᵀx) costs about ten times
+//! more per iteration). A step whose volumes are already within tolerance costs
+//! one volume evaluation in (2).
 //!
 //! Projection alone (without (1)) is also first-order consistent, but it lets every
 //! step shrink each cell by dt·λ|∇V|² (≈ 1 % at dt = 0.005) and then re-inflates
@@ -79,6 +81,31 @@ pub struct VolumeJacobian {
     vertices: Vec<u32>,
     apical: Vec<V3>,
     basal: Vec<V3>,
+    /// J Jᵀ, assembled on the first solve after a compute.
+    normal: std::cell::OnceCell<CellMatrix>,
+}
+
+/// A sparse cell-by-cell matrix in compressed rows.
+#[derive(Clone, Debug, Default)]
+struct CellMatrix {
+    start: Vec<usize>,
+    cols: Vec<u32>,
+    vals: Vec<f64>,
+    diagonal: Vec<f64>,
+}
+
+impl CellMatrix {
+    /// out = A x.
+    fn apply(&self, x: &[f64], out: &mut [f64]) {
+        for (c, o) in out.iter_mut().enumerate() {
+            let range = self.start[c]..self.start[c + 1];
+            *o = self.cols[range.clone()]
+                .iter()
+                .zip(&self.vals[range])
+                .map(|(&d, a)| a * x[d as usize])
+                .sum();
+        }
+    }
 }
 
 impl VolumeJacobian {
@@ -91,6 +118,7 @@ impl VolumeJacobian {
     /// by √m_v for a per-vertex mobility m (empty: all 1), so that J Jᵀ becomes
     /// J M Jᵀ.
     pub fn compute_weighted(&mut self, t: &Tissue, pinned_basal: bool, mobility: &[f64]) {
+        self.normal = std::cell::OnceCell::new();
         self.volumes.clear();
         self.offsets.clear();
         self.vertices.clear();
@@ -158,15 +186,53 @@ impl VolumeJacobian {
         }
     }
 
-    /// Diagonal of J Jᵀ: |∇V_c|².
-    fn diagonal(&self) -> Vec<f64> {
-        (0..self.n_cells())
-            .map(|c| {
-                (self.offsets[c]..self.offsets[c + 1])
-                    .map(|k| self.apical[k].norm_squared() + self.basal[k].norm_squared())
-                    .sum()
-            })
-            .collect()
+    /// J Jᵀ: entry (c, d) = Σ_v ∇_v V_c · ∇_v V_d over the vertices v that cells c
+    /// and d share (both layers).
+    fn assemble(&self, nv: usize) -> CellMatrix {
+        // Ring entries of every vertex (CSR by vertex), and the cell of each entry.
+        let mut inc_start = vec![0usize; nv + 1];
+        for &v in &self.vertices {
+            inc_start[v as usize + 1] += 1;
+        }
+        for v in 0..nv {
+            inc_start[v + 1] += inc_start[v];
+        }
+        let mut fill = inc_start.clone();
+        let mut inc = vec![0u32; self.vertices.len()];
+        let mut cell_of = vec![0u32; self.vertices.len()];
+        for c in 0..self.n_cells() {
+            cell_of[self.offsets[c]..self.offsets[c + 1]].fill(c as u32);
+        }
+        for (k, &v) in self.vertices.iter().enumerate() {
+            let v = v as usize;
+            inc[fill[v]] = k as u32;
+            fill[v] += 1;
+        }
+        let mut m = CellMatrix::default();
+        m.start.push(0);
+        let mut row: Vec<(u32, f64)> = Vec::with_capacity(16);
+        for c in 0..self.n_cells() {
+            row.clear();
+            for k in self.offsets[c]..self.offsets[c + 1] {
+                let v = self.vertices[k] as usize;
+                for &k2 in &inc[inc_start[v]..inc_start[v + 1]] {
+                    let k2 = k2 as usize;
+                    let d = cell_of[k2];
+                    let dot =
+                        self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
+                    match row.iter_mut().find(|e| e.0 == d) {
+                        Some(e) => e.1 += dot,
+                        None => row.push((d, dot)),
+                    }
+                }
+            }
+            m.diagonal
+                .push(row.iter().find(|e| e.0 == c as u32).map_or(0.0, |e| e.1));
+            m.cols.extend(row.iter().map(|e| e.0));
+            m.vals.extend(row.iter().map(|e| e.1));
+            m.start.push(m.cols.len());
+        }
+        m
     }
 
     /// Solves (J Jᵀ) μ = rhs by preconditioned conjugate gradients to a relative
@@ -180,21 +246,17 @@ impl VolumeJacobian {
         nv: usize,
     ) -> usize {
         let n = self.n_cells();
-        let diag = self.diagonal();
-        let mut work = Gradient::zeros(nv);
+        let a = self.normal.get_or_init(|| self.assemble(nv));
+        let diag = &a.diagonal;
         let mut gp = vec![0.0; n];
-        let mult = |x: &[f64], out: &mut [f64], work: &mut Gradient| {
-            self.transpose_into(x, work);
-            self.apply(work, out);
-        };
-        mult(mu, &mut gp, &mut work);
+        a.apply(mu, &mut gp);
         let mut r: Vec<f64> = rhs.iter().zip(&gp).map(|(b, a)| b - a).collect();
         let bnorm = rhs.iter().map(|x| x * x).sum::<f64>().sqrt();
         if bnorm == 0.0 {
             mu.iter_mut().for_each(|m| *m = 0.0);
             return 0;
         }
-        let mut z: Vec<f64> = r.iter().zip(&diag).map(|(r, d)| r / d).collect();
+        let mut z: Vec<f64> = r.iter().zip(diag).map(|(r, d)| r / d).collect();
         let mut p = z.clone();
         let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
         for it in 0..max_iter {
@@ -202,7 +264,7 @@ impl VolumeJacobian {
             if rnorm <= rel_tol * bnorm {
                 return it;
             }
-            mult(&p, &mut gp, &mut work);
+            a.apply(&p, &mut gp);
             let pap: f64 = p.iter().zip(&gp).map(|(a, b)| a * b).sum();
             // J Jᵀ is positive definite; a non-positive curvature means round-off
             // has taken over (or NaN): stop with the best iterate.
