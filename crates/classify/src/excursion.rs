@@ -127,16 +127,11 @@ fn regions(grid: &Grid, inside: impl Fn(f64) -> bool) -> Vec<Region> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::field::{
-        Scene,
-        synthetic::{dist2, points},
-    };
+    use crate::field::synthetic::{dist2, grid_of};
     use std::f64::consts::TAU;
 
     fn grid(lx: f64, ly: f64, f: impl Fn(f64, f64) -> f64) -> Grid {
-        let p = points(lx, ly, 48);
-        let z: Vec<f64> = p.iter().map(|&(x, y)| f(x, y)).collect();
-        Grid::of_heights(&Scene::of_heights(lx, ly, &p, &z))
+        grid_of(lx, ly, 48, f)
     }
 
     #[test]

@@ -251,6 +251,13 @@ pub(crate) mod synthetic {
         p
     }
 
+    /// `f` sampled at `n × n` cell-like points, resampled onto the grid.
+    pub fn grid_of(lx: f64, ly: f64, n: usize, f: impl Fn(f64, f64) -> f64) -> super::Grid {
+        let p = points(lx, ly, n);
+        let z: Vec<f64> = p.iter().map(|&(x, y)| f(x, y)).collect();
+        super::Grid::of_heights(&super::Scene::of_heights(lx, ly, &p, &z))
+    }
+
     /// Minimum-image distance squared in an `lx × ly` box.
     pub fn dist2(a: (f64, f64), b: (f64, f64), lx: f64, ly: f64) -> f64 {
         let mut dx = (a.0 - b.0).rem_euclid(lx);

@@ -106,13 +106,11 @@ pub fn orientation(grid: &Grid, window: f64) -> Orientation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::field::{Scene, synthetic::points};
+    use crate::field::synthetic::grid_of;
     use std::f64::consts::TAU;
 
     fn grid(lx: f64, ly: f64, f: impl Fn(f64, f64) -> f64) -> Grid {
-        let p = points(lx, ly, 60);
-        let z: Vec<f64> = p.iter().map(|&(x, y)| f(x, y)).collect();
-        Grid::of_heights(&Scene::of_heights(lx, ly, &p, &z))
+        grid_of(lx, ly, 60, f)
     }
 
     #[test]

@@ -98,27 +98,7 @@ pub fn spectrum(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64, max_mode: i3
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Points of a jittered grid in the box, like cell centres.
-    fn points(lx: f64, ly: f64, n: usize) -> Vec<(f64, f64)> {
-        let mut s = 12345u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut p = Vec::new();
-        for i in 0..n {
-            for j in 0..n {
-                p.push((
-                    (i as f64 + 0.3 * rnd()) * lx / n as f64,
-                    (j as f64 + 0.3 * rnd()) * ly / n as f64,
-                ));
-            }
-        }
-        p
-    }
+    use crate::field::synthetic::points;
 
     #[test]
     fn a_sinusoid_of_n_folds_gives_n_folds_and_full_anisotropy() {
