@@ -226,12 +226,13 @@ pub fn sweep(
                     b.set_prefix(run.id.clone());
                     b
                 });
-                let started = Instant::now();
                 let mut last_log = Instant::now();
-                let t_start = run.params.t_start;
+                // Rate since the first report, so that a resumed run counts only
+                // the steps of this process.
+                let mut first: Option<(f64, Instant)> = None;
                 let ended = execute_run(run, &dir, stop, |t| {
-                    let rate =
-                        (t - t_start) / run.params.dt / started.elapsed().as_secs_f64().max(1e-9);
+                    let (t0, since) = *first.get_or_insert((t, Instant::now()));
+                    let rate = (t - t0) / run.params.dt / since.elapsed().as_secs_f64().max(1e-9);
                     match &line {
                         Some(b) => b.set_message(format!(
                             "t = {t:.1} / {:.0}  {rate:.0} steps/s",
