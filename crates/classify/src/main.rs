@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 use epimorph_classify::features::Features;
 use epimorph_classify::field::Scene;
 use epimorph_classify::labels::label;
+use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{write_diagram, write_height_map, write_sigma_star};
 use epimorph_classify::vtk::vtp;
 use epimorph_core::state::{SimState, write_atomic};
@@ -28,7 +29,7 @@ enum Command {
     Diagram {
         results_dir: PathBuf,
         /// σ* to draw; default: the law of a σ* analysis's fit.json at α+β = 2,
-        /// if `--fit` names one, else none.
+        /// if `--fit` names one, else the paper's 0.165.
         #[arg(long)]
         sigma_star: Option<f64>,
         /// A fit.json written by `classify sigma-star`.
@@ -77,12 +78,18 @@ fn run(cli: Cli) -> Result<()> {
             sigma_star,
             fit,
         } => {
-            let sigma_star = match (sigma_star, fit) {
-                (Some(s), _) => Some(s),
-                (None, Some(f)) => Some(sigma_star_from(&f)?),
-                (None, None) => None,
+            let line = match (sigma_star, fit) {
+                (Some(value), _) => SigmaStarLine {
+                    value,
+                    source: "--sigma-star".into(),
+                },
+                (None, Some(f)) => SigmaStarLine {
+                    value: sigma_star_from(&f)?,
+                    source: f.display().to_string(),
+                },
+                (None, None) => SigmaStarLine::paper(),
             };
-            let (points, text) = write_diagram(&results_dir, sigma_star)?;
+            let (points, text) = write_diagram(&results_dir, Some(&line))?;
             print!("{text}");
             println!(
                 "{} grid points → {}, {}",

@@ -61,6 +61,25 @@ pub fn colour(m: Morphology) -> RGBColor {
 pub const PAPER_VILLI_BOUNDARY: [(f64, f64); 4] =
     [(0.17, 1.0), (0.2, 0.4), (0.25, 0.3), (0.3, 0.2)];
 
+/// The paper's σ* at α+β = 2 (§2).
+pub const PAPER_SIGMA_STAR: f64 = 0.165;
+
+/// The σ* line of a diagram and where its value comes from (shown in the legend).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SigmaStarLine {
+    pub value: f64,
+    pub source: String,
+}
+
+impl SigmaStarLine {
+    pub fn paper() -> Self {
+        Self {
+            value: PAPER_SIGMA_STAR,
+            source: "paper".into(),
+        }
+    }
+}
+
 /// Draws the marker of a strain mode at `at` (circle uniaxial, triangle
 /// isotropic, cross sequential, square none) on any drawing area.
 fn draw_marker<DB: DrawingBackend, C: CoordTranslate>(
@@ -87,7 +106,7 @@ where
 /// villi boundary as a dotted line.
 pub fn diagram_png(
     points: &[Point],
-    sigma_star: Option<f64>,
+    sigma_star: Option<&SigmaStarLine>,
     path: &Path,
 ) -> Result<(), PlotError> {
     register_font();
@@ -126,7 +145,7 @@ pub fn diagram_png(
             BLACK.mix(0.6).stroke_width(2),
         ))
         .map_err(|e| err(e.to_string()))?;
-    if let Some(s) = sigma_star {
+    if let Some(s) = sigma_star.map(|l| l.value) {
         chart
             .draw_series(DashedLineSeries::new(
                 [(s, -0.05 * ymax), (s, ymax)],
@@ -181,11 +200,12 @@ pub fn diagram_png(
         y += 28;
     }
     y += 20;
-    if let Some(s) = sigma_star {
+    if let Some(l) = sigma_star {
         legend
-            .draw(&text(&format!("σ* = {s:.3}"), (10, y)))
+            .draw(&text(&format!("σ* = {:.3} (dashed)", l.value), (10, y)))
+            .and_then(|_| legend.draw(&text(&format!("from {}", l.source), (10, y + 18))))
             .map_err(|e| err(e.to_string()))?;
-        y += 24;
+        y += 44;
     }
     legend
         .draw(&text("paper villi", (10, y)))

@@ -9,7 +9,7 @@ use epimorph_core::state::write_atomic;
 use crate::diagram::{
     DiagramError, Point, aggregate, diagram_csv, diagram_text, read_summary, read_table,
 };
-use crate::plot::{DeffCurve, PlotError, deff_png, diagram_png, height_png};
+use crate::plot::{DeffCurve, PlotError, SigmaStarLine, deff_png, diagram_png, height_png};
 use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, read_series, sigma_star_csv};
 
 #[derive(Debug, thiserror::Error)]
@@ -52,7 +52,7 @@ fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<(), PlotError>) -> Result
 /// grid points and the text diagram.
 pub fn write_diagram(
     dir: &Path,
-    sigma_star: Option<f64>,
+    sigma_star: Option<&SigmaStarLine>,
 ) -> Result<(Vec<Point>, String), ReportError> {
     let summary = dir.join("summary.csv");
     let rows = read_summary(&summary)?;

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use epimorph_classify::diagram::read_table;
 use epimorph_classify::labels::Morphology;
+use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{write_diagram, write_sigma_star};
 
 /// A fresh copy of `tests/data/<name>` in a temporary folder.
@@ -26,7 +27,7 @@ fn is_png(path: &Path) -> bool {
 #[test]
 fn the_quickstart_diagram_has_one_labelled_point_per_grid_point() {
     let dir = copy_of("quickstart");
-    let (points, text) = write_diagram(&dir, Some(0.165)).unwrap();
+    let (points, text) = write_diagram(&dir, Some(&SigmaStarLine::paper())).unwrap();
     assert_eq!(points.len(), 4);
     let label_at = |sigma: f64, db: f64| {
         points

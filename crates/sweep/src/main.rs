@@ -117,7 +117,8 @@ fn shard_of(arg: Option<&str>) -> anyhow::Result<Option<(u64, u64)>> {
 
 /// Writes the labelled state diagram of the results in `dir` and prints it.
 fn report_diagram(dir: &Path) -> anyhow::Result<()> {
-    let (_, text) = epimorph_classify::report::write_diagram(dir, None)?;
+    let paper = epimorph_classify::plot::SigmaStarLine::paper();
+    let (_, text) = epimorph_classify::report::write_diagram(dir, Some(&paper))?;
     println!("\nState diagram (majority label per grid point):\n\n{text}");
     println!(
         "wrote {} and {}",
