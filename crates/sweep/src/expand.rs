@@ -83,7 +83,19 @@ fn resolve(plan: &Plan, point: &Point, params: SimParams, t_end: f64, replica: u
         msd_from: s.msd_from,
     };
     let key_json = serde_json::to_vec(&key).expect("a run key serialises");
-    let h = fnv1a(&key_json);
+    // The seed is that of the scene's time step whatever the grid's `dt`: the
+    // runs of a dt axis are one physical run (same initial noise, same streams)
+    // at several resolutions. Their ids differ, as their parameters do.
+    let seed_params = SimParams {
+        dt: s.dt,
+        ..params.clone()
+    };
+    let seed_json = serde_json::to_vec(&Key {
+        params: &seed_params,
+        ..key
+    })
+    .expect("a run key serialises");
+    let h = fnv1a(&seed_json);
     let seed = mix64(plan.seed ^ mix64(h) ^ mix64(0x5EED_0000 + replica as u64));
     let id = format!(
         "{:016x}",

@@ -162,6 +162,9 @@ pub struct Grid {
     pub duration: Option<Vec<f64>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eps: Option<Vec<f64>>,
+    /// Time step (run time against error).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<Vec<f64>>,
 }
 
 impl Grid {
@@ -178,6 +181,7 @@ pub struct Point {
     pub alpha_plus_beta: f64,
     pub strain: StrainSpec,
     pub duration: Option<f64>,
+    pub dt: f64,
 }
 
 impl Point {
@@ -269,6 +273,7 @@ impl Plan {
             alpha_plus_beta: s.alpha_plus_beta,
             strain: s.strain.clone(),
             duration: s.duration,
+            dt: s.dt,
         }];
         fn expand<T>(
             points: Vec<Point>,
@@ -294,6 +299,7 @@ impl Plan {
         points = expand(points, &g.duration, |p, v| p.duration = Some(*v));
         points = expand(points, &g.beta_minus_alpha, |p, v| p.beta_minus_alpha = *v);
         points = expand(points, &g.sigma, |p, v| p.sigma = *v);
+        points = expand(points, &g.dt, |p, v| p.dt = *v);
         points
     }
 
@@ -302,7 +308,7 @@ impl Plan {
         let s = &self.scene;
         let mut params = SimParams::new(p.alpha_plus_beta, p.beta_minus_alpha);
         params.sigma = p.sigma;
-        params.dt = s.dt;
+        params.dt = p.dt;
         params.initial_noise = s.initial_noise;
         params.strain = p.strain()?;
         params.t_start = s.t_start;
@@ -382,7 +388,7 @@ impl Plan {
             );
         }
         let g = &self.grid;
-        let axes: [(&str, Option<usize>); 6] = [
+        let axes: [(&str, Option<usize>); 7] = [
             ("grid.sigma", g.sigma.as_ref().map(Vec::len)),
             (
                 "grid.beta_minus_alpha",
@@ -395,6 +401,7 @@ impl Plan {
             ("grid.strain", g.strain.as_ref().map(Vec::len)),
             ("grid.duration", g.duration.as_ref().map(Vec::len)),
             ("grid.eps", g.eps.as_ref().map(Vec::len)),
+            ("grid.dt", g.dt.as_ref().map(Vec::len)),
         ];
         for (k, n) in axes {
             if n == Some(0) {
@@ -411,10 +418,14 @@ impl Plan {
                     "alpha_plus_beta" => g.alpha_plus_beta.is_some(),
                     "strain" => g.strain.is_some() || g.eps.is_some(),
                     "duration" => g.duration.is_some(),
+                    "dt" => g.dt.is_some(),
                     _ => false,
                 };
                 format!("{}.{what}", if on_grid { "grid" } else { "scene" })
             };
+            if !(p.dt > 0.0 && p.dt.is_finite()) {
+                return err(&key_of("dt"), format!("must be positive, got {}", p.dt));
+            }
             if !(p.sigma >= 0.0 && p.sigma.is_finite()) {
                 return err(&key_of("sigma"), format!("must be ≥ 0, got {}", p.sigma));
             }

@@ -119,6 +119,27 @@ fn expansion_ids_and_seeds_are_stable() {
     let other_seed =
         expand(&Plan::parse(&TINY.replace("seed = 3", "seed = 4"), &path).unwrap()).unwrap();
     assert!(other_seed.iter().all(|r| !ids.contains(&r.id)));
+    // A dt axis: one physical run at several resolutions, so its runs share the
+    // seed of the scene's dt (the existing runs, at that dt, are unchanged) and
+    // differ in id.
+    let with_dt = TINY.replace(
+        "sigma = [0.0, 0.3]",
+        "sigma = [0.0, 0.3]\ndt = [0.01, 0.005]",
+    );
+    let resolved = expand(&Plan::parse(&with_dt, &path).unwrap()).unwrap();
+    assert_eq!(resolved.len(), 8);
+    for r in &runs {
+        assert!(resolved.iter().any(|m| m.id == r.id && m.seed == r.seed));
+        let finer = resolved
+            .iter()
+            .find(|m| {
+                m.params.dt == 0.005 && m.params.sigma == r.params.sigma && m.replica == r.replica
+            })
+            .unwrap();
+        assert_eq!(finer.seed, r.seed);
+        assert_ne!(finer.id, r.id);
+        assert_eq!(finer.steps(), 2 * r.steps());
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
