@@ -174,9 +174,15 @@ pub fn cell_volume(a: &[V3], b: &[V3]) -> f64 {
     v += face_volume(&rev);
     for k in 0..n {
         let k1 = next(k, n);
-        v += face_volume(&[a[k], b[k], b[k1], a[k1]]);
+        v += quad_volume([a[k], b[k], b[k1], a[k1]]);
     }
     v
+}
+
+/// [`face_volume`] of a quad, as [`quad_volume_grad`] computes it.
+fn quad_volume(p: [V3; 4]) -> f64 {
+    let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
+    c.dot(&(p[2] - p[0]).cross(&(p[3] - p[1]))) / 6.0
 }
 
 /// [`cell_volume`], adding ∂V/∂a_k to `ga[k]` and ∂V/∂b_k to `gb[k]`.
@@ -187,15 +193,31 @@ pub fn cell_volume_grad(a: &[V3], b: &[V3], ga: &mut [V3], gb: &mut [V3]) -> f64
     v -= face_volume_grad(b, -1.0, |k, g| gb[k] += g);
     for k in 0..n {
         let k1 = next(k, n);
-        let quad = [a[k], b[k], b[k1], a[k1]];
-        v += face_volume_grad(&quad, 1.0, |q, g| match q {
-            0 => ga[k] += g,
-            1 => gb[k] += g,
-            2 => gb[k1] += g,
-            _ => ga[k1] += g,
-        });
+        let (vq, g) = quad_volume_grad([a[k], b[k], b[k1], a[k1]]);
+        v += vq;
+        ga[k] += g[0];
+        gb[k] += g[1];
+        gb[k1] += g[2];
+        ga[k1] += g[3];
     }
     v
+}
+
+/// [`face_volume`] of a quad and its gradient, in three cross products: for a
+/// quad Σ p_i × p_{i+1} = d₁ × d₂ with the diagonals d₁ = p₂ − p₀, d₂ = p₃ − p₁,
+/// so (1/6) c·(d₁ × d₂) has ∂/∂p₂ = −∂/∂p₀ = (1/6)(d₂ × c) and
+/// ∂/∂p₃ = −∂/∂p₁ = (1/6)(c × d₁), plus the centroid's share S/24 each.
+fn quad_volume_grad(p: [V3; 4]) -> (f64, [V3; 4]) {
+    let c = (p[0] + p[1] + p[2] + p[3]) * 0.25;
+    let (d1, d2) = (p[2] - p[0], p[3] - p[1]);
+    let s = d1.cross(&d2);
+    let common = s / 24.0;
+    let g02 = d2.cross(&c) / 6.0;
+    let g13 = c.cross(&d1) / 6.0;
+    (
+        c.dot(&s) / 6.0,
+        [common - g02, common - g13, common + g02, common + g13],
+    )
 }
 
 /// Derived per-cell geometry.
