@@ -9,7 +9,9 @@ use epimorph_classify::features::Features;
 use epimorph_classify::field::Scene;
 use epimorph_classify::labels::label;
 use epimorph_classify::plot::SigmaStarLine;
-use epimorph_classify::report::{write_diagram, write_height_map, write_sigma_star};
+use epimorph_classify::report::{
+    write_diagram, write_height_map, write_montages, write_sigma_star,
+};
 use epimorph_classify::vtk::vtp;
 use epimorph_core::state::{SimState, write_atomic};
 
@@ -36,6 +38,8 @@ enum Command {
         #[arg(long)]
         fit: Option<PathBuf>,
     },
+    /// Height-map montages of a sweep (σ across, β−α down): montage-<mode>.png.
+    Montage { results_dir: PathBuf },
     /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png.
     SigmaStar { results_dir: PathBuf },
     /// Features and label of one state file, as JSON on standard output.
@@ -97,6 +101,11 @@ fn run(cli: Cli) -> Result<()> {
                 results_dir.join("diagram.csv").display(),
                 results_dir.join("diagram.png").display()
             );
+        }
+        Command::Montage { results_dir } => {
+            for path in write_montages(&results_dir)? {
+                println!("wrote {}", path.display());
+            }
         }
         Command::SigmaStar { results_dir } => {
             let a = write_sigma_star(&results_dir)?;

@@ -233,12 +233,8 @@ pub fn height_colour(u: f64) -> RGBColor {
     RGBColor(mix(a.1.0, b.1.0), mix(a.1.1, b.1.1), mix(a.1.2, b.1.2))
 }
 
-/// Writes the apical height map of a tissue: every cell's apical polygon seen
-/// from above, coloured by its apical height, with a colour bar.
-pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError> {
-    register_font();
-    let err = fail(path);
-    let (lx, ly) = (t.bbox.lx, t.bbox.ly);
+/// Apical heights of a tissue's cells, their mean and largest |z − mean|.
+fn heights_of(t: &Tissue) -> (Vec<f64>, f64, f64) {
     let heights: Vec<f64> = cell_geometry(t)
         .iter()
         .map(|g| g.apical_centroid.z)
@@ -248,32 +244,42 @@ pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError>
         .iter()
         .map(|z| (z - mean).abs())
         .fold(1e-9, f64::max);
-    let side = 640u32;
-    let w = (side as f64 * (lx / ly).clamp(0.5, 2.0)) as u32 + 140;
-    let root = BitMapBackend::new(path, (w, side + 60)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let (plot, bar) = root.split_horizontally(w - 120);
-    let mut chart = ChartBuilder::on(&plot)
-        .caption(title, (FONT, 20))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
+    (heights, mean, range)
+}
+
+/// Draws a tissue's apical height map into `area`: every cell's apical polygon
+/// seen from above (lowest first, so steep overlapping sides look right),
+/// coloured by its height relative to ±`range` about the mean.
+fn draw_height_map<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    t: &Tissue,
+    title: &str,
+    caption_size: u32,
+    range: Option<f64>,
+) -> Result<(), String> {
+    let (lx, ly) = (t.bbox.lx, t.bbox.ly);
+    let (heights, mean, own_range) = heights_of(t);
+    let range = range.unwrap_or(own_range);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, caption_size))
+        .margin(8)
+        .x_label_area_size(25)
+        .y_label_area_size(35)
         .build_cartesian_2d(0.0..lx, 0.0..ly)
-        .map_err(|e| err(e.to_string()))?;
+        .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
         .disable_mesh()
-        .label_style((FONT, 13))
+        .label_style((FONT, 12))
         .draw()
-        .map_err(|e| err(e.to_string()))?;
+        .map_err(|e| e.to_string())?;
     let mut pts = CellPoints::new();
-    // Lowest first, so the view is from above where steep sides overlap.
     let mut order: Vec<usize> = (0..heights.len()).collect();
     order.sort_by(|&a, &b| heights[a].total_cmp(&heights[b]));
+    let plot = chart.plotting_area();
     for c in order {
-        let z = heights[c];
         pts.load(t, c);
-        let fill = height_colour(0.5 + 0.5 * (z - mean) / range);
+        let fill = height_colour(0.5 + 0.5 * (heights[c] - mean) / range);
         let o = pts.origin;
         let ring: Vec<(f64, f64)> = pts.apical.iter().map(|p| (o.x + p.x, o.y + p.y)).collect();
         let centre = ring.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
@@ -294,22 +300,29 @@ pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError>
                 }
                 let mut closed = shifted.clone();
                 closed.push(shifted[0]);
-                let area = chart.plotting_area();
-                area.draw(&Polygon::new(shifted, fill.filled()))
-                    .and_then(|_| area.draw(&PathElement::new(closed, BLACK.mix(0.35))))
-                    .map_err(|e| err(e.to_string()))?;
+                plot.draw(&Polygon::new(shifted, fill.filled()))
+                    .and_then(|_| plot.draw(&PathElement::new(closed, BLACK.mix(0.35))))
+                    .map_err(|e| e.to_string())?;
             }
         }
     }
-    // Colour bar.
-    let (top, bottom) = (40, side as i32 - 20);
+    Ok(())
+}
+
+/// Draws a vertical colour bar for heights in ±`range` into `bar`.
+fn draw_colour_bar<DB: DrawingBackend>(
+    bar: &DrawingArea<DB, plotters::coord::Shift>,
+    range: f64,
+    top: i32,
+    bottom: i32,
+) -> Result<(), String> {
     for k in top..bottom {
         let u = 1.0 - (k - top) as f64 / (bottom - top) as f64;
         bar.draw(&Rectangle::new(
             [(20, k), (45, k + 1)],
             height_colour(u).filled(),
         ))
-        .map_err(|e| err(e.to_string()))?;
+        .map_err(|e| e.to_string())?;
     }
     for (u, v) in [(1.0, range), (0.5, 0.0), (0.0, -range)] {
         let k = top + ((1.0 - u) * (bottom - top) as f64) as i32;
@@ -318,10 +331,58 @@ pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError>
             (52, k - 8),
             (FONT, 14).into_font(),
         ))
-        .map_err(|e| err(e.to_string()))?;
+        .map_err(|e| e.to_string())?;
     }
-    bar.draw(&Text::new("z − ⟨z⟩", (10, 12), (FONT, 15).into_font()))
-        .map_err(|e| err(e.to_string()))?;
+    bar.draw(&Text::new(
+        "z − ⟨z⟩",
+        (10, top - 28),
+        (FONT, 15).into_font(),
+    ))
+    .map_err(|e| e.to_string())
+}
+
+/// Writes the apical height map of a tissue (paper Fig. 2a style), with a
+/// colour bar.
+pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError> {
+    register_font();
+    let err = fail(path);
+    let (lx, ly) = (t.bbox.lx, t.bbox.ly);
+    let side = 640u32;
+    let w = (side as f64 * (lx / ly).clamp(0.5, 2.0)) as u32 + 140;
+    let root = BitMapBackend::new(path, (w, side + 60)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (plot, bar) = root.split_horizontally(w - 120);
+    draw_height_map(&plot, t, title, 20, None).map_err(&err)?;
+    draw_colour_bar(&bar, heights_of(t).2, 40, side as i32 - 20).map_err(&err)?;
+    root.present().map_err(|e| err(e.to_string()))
+}
+
+/// Writes a montage of height maps, `columns` across, row by row in the order
+/// given, all on one colour scale (the largest |z − ⟨z⟩| of them all), each
+/// panel with its title (paper Fig. 2a: σ across, β−α down).
+pub fn montage_png(
+    panels: &[(String, &Tissue)],
+    columns: usize,
+    path: &Path,
+) -> Result<(), PlotError> {
+    register_font();
+    let err = fail(path);
+    let columns = columns.max(1);
+    let rows = panels.len().div_ceil(columns).max(1);
+    let cell = 360u32;
+    let (w, h) = (cell * columns as u32 + 120, cell * rows as u32);
+    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (grid, bar) = root.split_horizontally(w - 120);
+    let range = panels
+        .iter()
+        .map(|(_, t)| heights_of(t).2)
+        .fold(1e-9, f64::max);
+    let areas = grid.split_evenly((rows, columns));
+    for ((title, t), area) in panels.iter().zip(&areas) {
+        draw_height_map(area, t, title, 15, Some(range)).map_err(&err)?;
+    }
+    draw_colour_bar(&bar, range, 60, h as i32 - 40).map_err(&err)?;
     root.present().map_err(|e| err(e.to_string()))
 }
 

@@ -7,13 +7,23 @@ use epimorph_core::Tissue;
 use epimorph_core::state::write_atomic;
 
 use crate::diagram::{
-    DiagramError, Point, aggregate, diagram_csv, diagram_text, read_summary, read_table,
+    DiagramError, Point, Row, aggregate, diagram_csv, diagram_text, read_summary, read_table,
 };
-use crate::plot::{DeffCurve, PlotError, SigmaStarLine, deff_png, diagram_png, height_png};
+use crate::plot::{
+    DeffCurve, PlotError, SigmaStarLine, deff_png, diagram_png, height_png, montage_png,
+};
 use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, read_series, sigma_star_csv};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    #[error(transparent)]
+    State(#[from] epimorph_core::state::StateError),
+    #[error("{path}: {source}")]
+    Sim {
+        path: PathBuf,
+        #[source]
+        source: epimorph_core::SimError,
+    },
     #[error(transparent)]
     Table(#[from] DiagramError),
     #[error(transparent)]
@@ -110,4 +120,77 @@ pub fn write_sigma_star(dir: &Path) -> Result<Analysis, ReportError> {
 /// `height.png` of one state.
 pub fn write_height_map(t: &Tissue, title: &str, path: &Path) -> Result<(), ReportError> {
     png(path, |p| height_png(t, title, p))
+}
+
+/// Height-map montages of the sweep in `dir`, one per strain mode and α+β:
+/// `montage-<mode>.png` (`montage-<mode>-apb<α+β>.png` when α+β varies), σ
+/// across and β−α down, the first replica of every grid point that has a
+/// final state. Returns the files written.
+pub fn write_montages(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+    let summary = dir.join("summary.csv");
+    let rows = read_table(
+        &summary,
+        &[
+            "run_id",
+            "replica",
+            "status",
+            "strain_mode",
+            "alpha_plus_beta",
+            "sigma",
+            "beta_minus_alpha",
+        ],
+    )?;
+    let num = |r: &Row, c: &str| r[c].parse::<f64>().unwrap_or(f64::NAN);
+    let mut groups: Vec<((String, String), Vec<&Row>)> = Vec::new();
+    for r in rows
+        .iter()
+        .filter(|r| r["status"] == "done" && r["replica"] == "0")
+    {
+        let key = (r["strain_mode"].clone(), r["alpha_plus_beta"].clone());
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push(r),
+            None => groups.push((key, vec![r])),
+        }
+    }
+    let several_apb = groups
+        .iter()
+        .map(|((_, a), _)| a)
+        .collect::<std::collections::BTreeSet<_>>()
+        .len()
+        > 1;
+    let mut written = Vec::new();
+    for ((mode, apb), mut members) in groups {
+        let mut sigmas: Vec<f64> = members.iter().map(|r| num(r, "sigma")).collect();
+        sigmas.sort_by(f64::total_cmp);
+        sigmas.dedup();
+        members.sort_by(|a, b| {
+            num(a, "beta_minus_alpha")
+                .total_cmp(&num(b, "beta_minus_alpha"))
+                .then(num(a, "sigma").total_cmp(&num(b, "sigma")))
+        });
+        let mut states = Vec::new();
+        for r in &members {
+            let path = dir.join("runs").join(&r["run_id"]).join("final.state.json");
+            let state = epimorph_core::state::SimState::load(&path)?;
+            let label = r.get("label").map(String::as_str).unwrap_or("");
+            states.push((
+                format!(
+                    "σ = {}, β−α = {}: {label}",
+                    r["sigma"], r["beta_minus_alpha"]
+                ),
+                state.tissue,
+            ));
+        }
+        let panels: Vec<(String, &epimorph_core::Tissue)> =
+            states.iter().map(|(s, t)| (s.clone(), t)).collect();
+        let name = if several_apb {
+            format!("montage-{mode}-apb{apb}.png")
+        } else {
+            format!("montage-{mode}.png")
+        };
+        let path = dir.join(name);
+        png(&path, |p| montage_png(&panels, sigmas.len(), p))?;
+        written.push(path);
+    }
+    Ok(written)
 }
