@@ -461,3 +461,34 @@ pub fn deff_png(curves: &[DeffCurve], path: &Path) -> Result<(), PlotError> {
         .map_err(|e| err(e.to_string()))?;
     root.present().map_err(|e| err(e.to_string()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use epimorph_core::honeycomb;
+
+    fn png_size(path: &Path) -> (u32, u32) {
+        let b = std::fs::read(path).unwrap();
+        assert!(b.starts_with(b"\x89PNG\r\n\x1a\n"));
+        let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        (be(16), be(20))
+    }
+
+    #[test]
+    fn height_maps_and_montages_are_pngs_of_the_expected_size() {
+        let dir = std::env::temp_dir().join(format!("epimorph-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut t = honeycomb(6, 6, 2.0).unwrap();
+        t.apical[0].z += 0.3;
+        let one = dir.join("height.png");
+        height_png(&t, "test", &one).unwrap();
+        let (w, h) = png_size(&one);
+        assert!(w > 300 && h == 700, "{w} × {h}");
+        let panels: Vec<(String, &Tissue)> = (0..3).map(|k| (format!("panel {k}"), &t)).collect();
+        let m = dir.join("montage.png");
+        montage_png(&panels, 2, &m).unwrap();
+        // Two columns and two rows of 360-pixel panels, plus the colour bar.
+        assert_eq!(png_size(&m), (2 * 360 + 120, 2 * 360));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
