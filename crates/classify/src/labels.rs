@@ -2,14 +2,17 @@
 //!
 //! The rules (version [`RULES_VERSION`]) are a short decision list:
 //! 1. `flat` if the apical roughness δz_a is below `flat_roughness`;
-//! 2. otherwise it is *folded* if its crests or grooves span the box or are
-//!    elongated (`ridge_spanning`, `ridge_elongation`), or if it is solid (T1
+//! 2. otherwise it is *folded* if its crests and its grooves both span the box
+//!    or are both elongated (`ridge_spanning`, `ridge_elongation`; villi have
+//!    compact crests on a connected, branched table, so one side is not
+//!    enough), or if it is solid (T1
 //!    rate below `solid_t1_rate`, when known): the paper's fold morphologies are
 //!    those of the solid tissue (§3, Fig. 5a: σ ≲ σ*), whose buckling pattern on
 //!    a small patch may show only a couple of crests; else it has *bumps*;
 //! 3. folds are `herringbone` if they zig-zag (deviation angle in
 //!    `zigzag_angle_min..max`, zig-zag order ≥ `zigzag_order`, coherence ≥
-//!    `zigzag_coherence`), else `longitudinal` if their local directions are
+//!    `zigzag_coherence`) along crests and grooves that span the box (≥
+//!    `ridge_spanning`: a labyrinth's bent ridges are finite), else `longitudinal` if their local directions are
 //!    aligned (nematic order ≥ `aligned_order`), else `labyrinth`;
 //! 4. bumps are `villi` if the heights are strongly skewed upward (skewness ≥
 //!    `villi_skewness`: tall bumps on a flat table, more bumps than pits), else
@@ -29,7 +32,15 @@ use serde::{Deserialize, Serialize};
 use crate::features::Features;
 
 /// Version of the rules; a change of any threshold or rule bumps it.
-pub const RULES_VERSION: u32 = 1;
+///
+/// - 1: first rules.
+/// - 2: "folded" needs crests *and* grooves to span or be elongated, and
+///   herringbone needs spanning ridges. On the 24 × 24 calibration runs, v1
+///   called the villi of a uniaxially compressed σ = 0.2, β−α = 0.8 tissue
+///   longitudinal (their connected table between villi is a branched region
+///   below −δz) and an isotropic σ = 0, β−α = 0.8 labyrinth herringbone (its
+///   bends zig-zag locally; its ridges do not span the box).
+pub const RULES_VERSION: u32 = 2;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -200,8 +211,8 @@ fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
     if flat < 0.0 {
         return Morphology::Flat;
     }
-    let spanning = above(f.bump_spanning.max(f.pit_spanning), th.ridge_spanning);
-    let elongated = above(f.bump_elongation.max(f.pit_elongation), th.ridge_elongation);
+    let spanning = above(f.bump_spanning.min(f.pit_spanning), th.ridge_spanning);
+    let elongated = above(f.bump_elongation.min(f.pit_elongation), th.ridge_elongation);
     let solid = f.t1_rate.map_or(f64::NEG_INFINITY, |r| {
         -above(r.log10(), th.solid_log_t1_rate)
     });
@@ -221,6 +232,7 @@ fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
         -above(f.zigzag_angle, th.zigzag_angle_max),
         above(f.zigzag_order, th.zigzag_order),
         above(f.coherence, th.zigzag_coherence),
+        spanning,
     ];
     let weakest = zigzag.iter().fold(f64::INFINITY, |m, &x| m.min(x));
     margins.push(weakest);

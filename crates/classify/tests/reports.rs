@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use epimorph_classify::diagram::read_table;
-use epimorph_classify::labels::Morphology;
+use epimorph_classify::labels::{Morphology, RULES_VERSION};
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{write_diagram, write_sigma_star};
 
@@ -85,4 +85,50 @@ fn the_sigma_star_pilot_gives_the_transition_and_its_law() {
     assert!(fit["law"]["exponent"].as_f64().is_some());
     assert!(is_png(&dir.join("d_eff.png")));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The committed calibration results (24 × 24 patches, `make calibration`)
+/// carry the labels of the paper's panels: Fig. 2a's corners (uniaxial), 4a
+/// (isotropic) and 4b (sequential), under the current rules.
+#[test]
+fn the_committed_calibration_labels_are_the_papers() {
+    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results");
+    let expect = [
+        ("uniaxial-x", "0", "0", "longitudinal"),
+        ("uniaxial-x", "0", "0.8", "longitudinal"),
+        ("uniaxial-x", "0.2", "0", "previlli"),
+        ("uniaxial-x", "0.2", "0.8", "villi"),
+        ("isotropic", "0", "0", "labyrinth"),
+        ("isotropic", "0", "0.8", "labyrinth"),
+        ("isotropic", "0.2", "0", "previlli"),
+        ("isotropic", "0.2", "0.8", "villi"),
+        ("sequential", "0", "0.2", "herringbone"),
+    ];
+    let mut rows = read_table(
+        &results.join("calibration/summary.csv"),
+        &["label", "rules_version"],
+    )
+    .unwrap();
+    rows.extend(
+        read_table(
+            &results.join("herringbone_small/summary.csv"),
+            &["label", "rules_version"],
+        )
+        .unwrap(),
+    );
+    assert_eq!(rows.len(), expect.len());
+    for (mode, sigma, db, label) in expect {
+        let r = rows
+            .iter()
+            .find(|r| {
+                r["strain_mode"] == mode && r["sigma"] == sigma && r["beta_minus_alpha"] == db
+            })
+            .unwrap_or_else(|| panic!("no run {mode} σ = {sigma} β−α = {db}"));
+        assert_eq!(r["label"], label, "{mode} σ = {sigma} β−α = {db}");
+        assert_eq!(
+            r["rules_version"],
+            RULES_VERSION.to_string(),
+            "relabel with `sweep merge DIR --relabel`"
+        );
+    }
 }

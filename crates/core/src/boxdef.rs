@@ -99,6 +99,17 @@ pub enum Strain {
 }
 
 impl Strain {
+    /// The mode's name, as plans write it.
+    pub fn mode_name(&self) -> &'static str {
+        match self {
+            Strain::None => "none",
+            Strain::UniaxialX { .. } => "uniaxial-x",
+            Strain::UniaxialY { .. } => "uniaxial-y",
+            Strain::Isotropic { .. } => "isotropic",
+            Strain::Sequential { .. } => "sequential",
+        }
+    }
+
     /// The protocol as a list of stages, run one after the other from t = 0.
     pub fn stages(&self) -> Vec<StrainStage> {
         match *self {

@@ -56,6 +56,10 @@ enum Command {
     Merge {
         /// The results folder (holding plan.toml and runs/).
         dir: PathBuf,
+        /// First recompute every done run's features, label and height map
+        /// from its final state (after a change of the classification rules).
+        #[arg(long)]
+        relabel: bool,
     },
     /// Write Slurm batch scripts that run a plan as a job array and merge it.
     Slurm {
@@ -138,8 +142,15 @@ fn run() -> anyhow::Result<ExitCode> {
             println!("{}", serde_json::to_string_pretty(&inspection)?);
             return Ok(ExitCode::SUCCESS);
         }
-        Some(Command::Merge { dir }) => {
+        Some(Command::Merge { dir, relabel }) => {
             let plan = Plan::load(&dir.join("plan.toml"))?;
+            if relabel {
+                let mut n = 0;
+                for run in expand(&plan).map_err(|m| anyhow::anyhow!(m))? {
+                    n += epimorph_sweep::runner::relabel(&dir.join("runs").join(&run.id))? as usize;
+                }
+                eprintln!("relabelled {n} runs");
+            }
             let t = write_summary(&plan, &dir)?;
             report_diagram(&dir)?;
             eprintln!(

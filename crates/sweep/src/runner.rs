@@ -104,6 +104,52 @@ pub fn finished_status(dir: &Path) -> Result<Option<Status>, RunError> {
     }
 }
 
+/// Recomputes the features, label and height map of a done run from its final
+/// state (after a change of the classification rules); returns whether the
+/// run had one to relabel.
+pub fn relabel(dir: &Path) -> Result<bool, RunError> {
+    let Some(mut status) = finished_status(dir)? else {
+        return Ok(false);
+    };
+    if status.status != "done" {
+        return Ok(false);
+    }
+    let path = dir.join("final.state.json");
+    let sim = SimState::load(&path)?
+        .into_simulation()
+        .map_err(|e| RunError::Corrupt {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+    let features = Features::of(&Scene::of_simulation(&sim));
+    let label = label(&features);
+    write_height_map(
+        &sim.tissue,
+        &height_title(&sim, &label),
+        &dir.join("height.png"),
+    )?;
+    status.features = Some(features);
+    status.label = Some(label);
+    write(
+        &dir.join("status.json"),
+        &serde_json::to_string_pretty(&status).unwrap(),
+    )?;
+    Ok(true)
+}
+
+/// Title of a run's height map.
+fn height_title(sim: &Simulation, label: &Label) -> String {
+    format!(
+        "σ = {}, β−α = {}, {}, t = {:.0}: {} ({:.2})",
+        sim.params.sigma,
+        sim.params.beta - sim.params.alpha,
+        sim.params.strain.mode_name(),
+        sim.time(),
+        label.morphology,
+        label.confidence
+    )
+}
+
 const HEADER_TAIL: &str = "max_volume_error,min_volume,max_volume,mean_height,lx,ly,t1_merged,t1_resolved,t1_refused,rosettes,non_simple_faces,msd";
 
 fn header(sim: &Simulation) -> String {
@@ -301,15 +347,7 @@ pub fn execute_run(
     let label = label(&features);
     write_height_map(
         &sim.tissue,
-        &format!(
-            "σ = {}, β−α = {}, {}, t = {:.0}: {} ({:.2})",
-            run.params.sigma,
-            run.beta_minus_alpha,
-            run.strain_mode,
-            sim.time(),
-            label.morphology,
-            label.confidence
-        ),
+        &height_title(&sim, &label),
         &dir.join("height.png"),
     )?;
     let status = Status {
