@@ -124,21 +124,24 @@ pub struct Thresholds {
 }
 
 impl Thresholds {
-    /// The rules' thresholds (README, "Classification", has the runs behind them):
-    /// - flat: δz_a below 0.1, a tenth of a cell width; buckled states of the
-    ///   calibration runs have δz_a ≳ 0.3, unbuckled ones ≲ 0.03;
-    /// - ridges: stripes span the box (spanning fraction 1), bumps never (0), so
-    ///   one half; elongation 2.5 separates the rounded bumps (≲ 1.8 in the
-    ///   synthetic and simulated bump fields) from ridges;
-    /// - solid: 0.01 T1s per cell per unit time. In the σ* pilot
-    ///   (`results/sigma_star_pilot`) solid runs (D_eff < 10⁻⁵) have ≤ 0.006
-    ///   and fluid ones ≥ 0.013; σ = 0 runs have none;
-    /// - aligned: 0.7, between straight folds (≳ 0.95 in the calibration runs)
-    ///   and labyrinths (≲ 0.55);
+    /// The rules' thresholds, with the data behind them (`results/calibration`
+    /// and `results/herringbone_small`, 24 × 24, T = 1000; the quickstart,
+    /// 12 × 12; the σ* pilot; the synthetic fields of the tests):
+    /// - flat: δz_a below 0.1, a tenth of a cell width; every compressed run
+    ///   has δz_a ≥ 0.96, the flat pinned σ* runs 0.003–0.11;
+    /// - ridges: stripes span the box (spanning fraction 1 on both sides in
+    ///   every longitudinal and herringbone run), bumps never (0 in every
+    ///   previlli and villi run), so one half; elongation 2.5 lies above the
+    ///   bumps' (≤ 1.7 simulated, ≤ 1.5 synthetic);
+    /// - solid: 0.01 T1s per cell per unit time. In the σ* pilot solid runs
+    ///   (D_eff < 10⁻⁵) have ≤ 0.006 and fluid ones ≥ 0.013; σ = 0 runs have
+    ///   none, σ = 0.2 ones 0.037–0.041;
+    /// - aligned: 0.7, between straight folds (nematic order ≥ 0.985) and
+    ///   labyrinths (0.34–0.51);
     /// - zig-zag: arms 15°–60° off the mean axis, ordered (≥ 0.4) and coherent
-    ///   (≥ 0.5), as in the synthetic zig-zag (φ = 27°, order ≈ 0.8);
-    /// - villi: skewness 0.6; previllous bumps and pits are near symmetric
-    ///   (|skewness| ≲ 0.3), villi stand on a flat table (≳ 1).
+    ///   (≥ 0.5): the simulated herringbone has 35°, 0.57, 0.73; the synthetic
+    ///   zig-zag φ ≈ 30°, order ≈ 0.8; straight folds ≤ 4°;
+    /// - villi: skewness 0.6; previlli have −0.01–0.16, villi 0.89–1.37.
     pub const DEFAULT: Thresholds = Thresholds {
         flat_roughness: Threshold {
             value: 0.1,
