@@ -127,12 +127,14 @@ impl Thresholds {
     /// The rules' thresholds, with the data behind them (`results/calibration`
     /// and `results/herringbone_small`, 24 × 24, T = 1000; the quickstart,
     /// 12 × 12; the σ* pilot; the synthetic fields of the tests):
-    /// - flat: δz_a below 0.1, a tenth of a cell width; every compressed run
-    ///   has δz_a ≥ 0.96, the flat pinned σ* runs 0.003–0.11;
+    /// - flat: δz_a below 0.1, a tenth of a cell width; the calibration and
+    ///   quickstart runs have δz_a ≥ 0.78 (a 24 × 24 patch compressed
+    ///   isotropically over only T = 200 had 0.29), the flat pinned σ* runs
+    ///   0.003–0.11;
     /// - ridges: stripes span the box (spanning fraction 1 on both sides in
     ///   every longitudinal and herringbone run), bumps never (0 in every
     ///   previlli and villi run), so one half; elongation 2.5 lies above the
-    ///   bumps' (≤ 1.7 simulated, ≤ 1.5 synthetic);
+    ///   bumps' and pits' of previlli (≤ 2.0 simulated, ≤ 1.5 synthetic);
     /// - solid: 0.01 T1s per cell per unit time. In the σ* pilot solid runs
     ///   (D_eff < 10⁻⁵) have ≤ 0.006 and fluid ones ≥ 0.013; σ = 0 runs have
     ///   none, σ = 0.2 ones 0.037–0.041;
