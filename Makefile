@@ -58,3 +58,13 @@ sigma-star: build
 calibration: build
 	./target/release/sweep sweeps/calibration.toml
 	./target/release/sweep sweeps/herringbone_small.toml
+	./target/release/classify montage results/calibration
+	./target/release/classify montage results/herringbone_small
+	cp results/herringbone_small/runs/*/height.png results/herringbone_small/height.png
+
+# Run time against error (issue: performance): the dt plans; resumable.
+.PHONY: dt-study
+dt-study: build
+	./target/release/sweep sweeps/dt_trajectory.toml
+	./target/release/sweep sweeps/dt_buckling.toml
+	./target/release/sweep sweeps/dt_fluid.toml
