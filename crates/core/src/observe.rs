@@ -34,6 +34,26 @@ pub fn thickness_modulation(t: &Tissue, h0: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Largest distance between corresponding vertices (apical and basal, minimum
+/// image in the first tissue's box) of two states of one tissue: the error of a
+/// trajectory against a reference. `None` if their topologies differ (then the
+/// vertices do not correspond).
+pub fn max_vertex_deviation(a: &Tissue, b: &Tissue) -> Option<f64> {
+    if a.cells != b.cells || a.apical.len() != b.apical.len() {
+        return None;
+    }
+    let pairs = a
+        .apical
+        .iter()
+        .zip(&b.apical)
+        .chain(a.basal.iter().zip(&b.basal));
+    Some(
+        pairs
+            .map(|(p, q)| a.bbox.min_image(p - q).norm())
+            .fold(0.0, f64::max),
+    )
+}
+
 /// Number of cells with each number of neighbours.
 pub fn neighbour_histogram(t: &Tissue) -> BTreeMap<usize, usize> {
     let mut h = BTreeMap::new();
@@ -153,6 +173,21 @@ mod tests {
         let f = apical_height_field(&t);
         assert_eq!(f.len(), 36);
         assert!(f.iter().all(|p| p.z.abs() < 1e-12));
+    }
+
+    #[test]
+    fn vertex_deviation_is_the_largest_displacement_across_the_boundary() {
+        let a = crate::honeycomb(4, 4, 2.0).unwrap();
+        let mut b = a.clone();
+        assert_eq!(max_vertex_deviation(&a, &b), Some(0.0));
+        // A vertex moved by 0.05 and written one box length away (as wrapping
+        // across the boundary does) is 0.05 away.
+        b.basal[3].x += a.bbox.lx - 0.05;
+        b.apical[5].z += 0.02;
+        let d = max_vertex_deviation(&a, &b).unwrap();
+        assert!((d - 0.05).abs() < 1e-9, "{d}");
+        b.cells[0].rotate_left(1);
+        assert_eq!(max_vertex_deviation(&a, &b), None);
     }
 
     #[test]

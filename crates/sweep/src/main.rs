@@ -51,6 +51,9 @@ enum Command {
         /// A state file written by a run (e.g. final.state.json).
         state: PathBuf,
     },
+    /// Largest vertex distance between two states of one tissue (same topology),
+    /// e.g. a run against a reference run at a smaller dt.
+    Compare { state: PathBuf, reference: PathBuf },
     /// Rewrite a results folder's summary.csv from its runs (after the shards of
     /// a Slurm array); exit 1 if runs failed or are still pending.
     Merge {
@@ -135,6 +138,19 @@ fn report_diagram(dir: &Path) -> anyhow::Result<()> {
 fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
+        Some(Command::Compare { state, reference }) => {
+            let (a, b) = (SimState::load(&state)?, SimState::load(&reference)?);
+            let d = epimorph_core::observe::max_vertex_deviation(&a.tissue, &b.tissue)
+                .with_context(|| {
+                    format!(
+                        "{} and {}: different topologies; the vertices do not correspond",
+                        state.display(),
+                        reference.display()
+                    )
+                })?;
+            println!("{d:e}");
+            return Ok(ExitCode::SUCCESS);
+        }
         Some(Command::Inspect { state }) => {
             let loaded = SimState::load(&state)?;
             let inspection =
