@@ -202,3 +202,52 @@ pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
         sab / (saa * sbb).sqrt()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::synthetic::points;
+    use std::f64::consts::TAU;
+
+    #[test]
+    fn topology_and_thickness_features_of_a_known_scene() {
+        // Folds along y; pentagons on the crests, heptagons in the grooves, and
+        // the thickness modulation 0.1·z.
+        let (l, n) = (24.0, 30);
+        let p = points(l, l, n);
+        let z: Vec<f64> = p.iter().map(|&(x, _)| (TAU * 3.0 * x / l).sin()).collect();
+        let mut scene = Scene::of_heights(l, l, &p, &z);
+        for c in &mut scene.cells {
+            c.neighbours = if c.z > 0.5 {
+                5
+            } else if c.z < -0.5 {
+                7
+            } else {
+                6
+            };
+            c.rho = 0.1 * c.z;
+        }
+        scene.t1_rate = Some(0.02);
+        let f = Features::of(&scene);
+        let frac = |k: u32| {
+            scene.cells.iter().filter(|c| c.neighbours == k).count() as f64 / (n * n) as f64
+        };
+        assert_eq!((f.sides5, f.sides6, f.sides7), (frac(5), frac(6), frac(7)));
+        assert_eq!(f.sides4 + f.sides8, 0.0);
+        assert!(f.defect_height_correlation > 0.8, "{f:?}");
+        assert!((f.thickness_height_correlation - 1.0).abs() < 1e-9);
+        // √2·std(0.1 sin) = 0.1.
+        assert!((f.thickness_amplitude - 0.1).abs() < 0.005, "{f:?}");
+        assert_eq!(f.t1_rate, Some(0.02));
+        assert_eq!(f.values().len(), COLUMNS.len());
+        assert_eq!(f.values()[28], "0.02");
+    }
+
+    #[test]
+    fn correlation_is_pearsons() {
+        let a = [1.0, 2.0, 3.0, 4.0];
+        assert!((correlation(&a, &[2.0, 4.0, 6.0, 8.0]) - 1.0).abs() < 1e-12);
+        assert!((correlation(&a, &[4.0, 3.0, 2.0, 1.0]) + 1.0).abs() < 1e-12);
+        assert_eq!(correlation(&a, &[1.0; 4]), 0.0);
+    }
+}
