@@ -121,13 +121,7 @@ pub fn relabel(dir: &Path) -> Result<bool, RunError> {
             path: path.clone(),
             message: e.to_string(),
         })?;
-    let features = Features::of(&Scene::of_simulation(&sim));
-    let label = label(&features);
-    write_height_map(
-        &sim.tissue,
-        &height_title(&sim, &label),
-        &dir.join("height.png"),
-    )?;
+    let (features, label) = classify_final(&sim, dir)?;
     status.features = Some(features);
     status.label = Some(label);
     write(
@@ -135,6 +129,18 @@ pub fn relabel(dir: &Path) -> Result<bool, RunError> {
         &serde_json::to_string_pretty(&status).unwrap(),
     )?;
     Ok(true)
+}
+
+/// Features and label of a run's final state, and its `height.png`.
+fn classify_final(sim: &Simulation, dir: &Path) -> Result<(Features, Label), RunError> {
+    let features = Features::of(&Scene::of_simulation(sim));
+    let label = label(&features);
+    write_height_map(
+        &sim.tissue,
+        &height_title(sim, &label),
+        &dir.join("height.png"),
+    )?;
+    Ok((features, label))
 }
 
 /// Title of a run's height map.
@@ -343,13 +349,7 @@ pub fn execute_run(
         &cells_csv(&sim.tissue, flat_height(run.params.alpha_plus_beta())),
     )?;
     let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
-    let features = Features::of(&Scene::of_simulation(&sim));
-    let label = label(&features);
-    write_height_map(
-        &sim.tissue,
-        &height_title(&sim, &label),
-        &dir.join("height.png"),
-    )?;
+    let (features, label) = classify_final(&sim, dir)?;
     let status = Status {
         status: "done".into(),
         reason: None,
