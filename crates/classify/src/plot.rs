@@ -462,6 +462,113 @@ pub fn deff_png(curves: &[DeffCurve], path: &Path) -> Result<(), PlotError> {
     root.present().map_err(|e| err(e.to_string()))
 }
 
+/// Writes D_eff over (σ, α+β) as a colour map of log₁₀ D_eff (paper Fig. 1b),
+/// each grid point a tile, with σ* of each α+β as white points and the fitted
+/// law σ* = A (α+β)^b as a white line.
+pub fn deff_map_png(
+    curves: &[DeffCurve],
+    law: Option<(f64, f64)>,
+    path: &Path,
+) -> Result<(), PlotError> {
+    register_font();
+    let err = fail(path);
+    let root = BitMapBackend::new(path, (820, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (plot, bar) = root.split_horizontally(700);
+    let sigmas: Vec<f64> = curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.0))
+        .collect();
+    let apbs: Vec<f64> = curves.iter().map(|c| c.alpha_plus_beta).collect();
+    let step = |v: &[f64]| {
+        let mut u = v.to_vec();
+        u.sort_by(f64::total_cmp);
+        u.dedup();
+        u.windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (ds, da) = (step(&sigmas).min(0.05), step(&apbs).min(0.5));
+    let (ds, da) = (
+        if ds.is_finite() { ds } else { 0.05 },
+        if da.is_finite() { da } else { 0.5 },
+    );
+    let (smin, smax) = (
+        sigmas.iter().cloned().fold(f64::INFINITY, f64::min) - ds / 2.0,
+        sigmas.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + ds / 2.0,
+    );
+    let (amin, amax) = (
+        apbs.iter().cloned().fold(f64::INFINITY, f64::min) - da / 2.0,
+        apbs.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + da / 2.0,
+    );
+    let mut chart = ChartBuilder::on(&plot)
+        .caption("D_eff(σ, α+β), log scale", (FONT, 20))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .build_cartesian_2d(smin..smax, amin..amax)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("σ")
+        .y_desc("α + β")
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 16))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    let (lo, hi) = (-7.0, -2.0);
+    let shade = |d: f64| height_colour((d.max(1e-12).log10() - lo) / (hi - lo));
+    let area = chart.plotting_area();
+    for c in curves {
+        for &(s, d, _) in &c.points {
+            let a = c.alpha_plus_beta;
+            area.draw(&Rectangle::new(
+                [(s - ds / 2.0, a - da / 2.0), (s + ds / 2.0, a + da / 2.0)],
+                shade(d).filled(),
+            ))
+            .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    if let Some((pre, exp)) = law {
+        let line: Vec<(f64, f64)> = (0..=100)
+            .map(|k| amin + (amax - amin) * k as f64 / 100.0)
+            .map(|a| (pre * a.powf(exp), a))
+            .filter(|p| p.0 >= smin && p.0 <= smax)
+            .collect();
+        area.draw(&PathElement::new(line, WHITE.stroke_width(3)))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    for c in curves {
+        if let Some(s) = c.sigma_star {
+            area.draw(&Circle::new((s, c.alpha_plus_beta), 6, WHITE.filled()))
+                .and_then(|_| area.draw(&Circle::new((s, c.alpha_plus_beta), 6, BLACK)))
+                .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    let (top, bottom) = (60, 480);
+    for k in top..bottom {
+        let u = 1.0 - (k - top) as f64 / (bottom - top) as f64;
+        bar.draw(&Rectangle::new(
+            [(20, k), (45, k + 1)],
+            height_colour(u).filled(),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+    }
+    for v in [lo, (lo + hi) / 2.0, hi] {
+        let k = top + ((hi - v) / (hi - lo) * (bottom - top) as f64) as i32;
+        bar.draw(&Text::new(
+            format!("1e{v:.1}"),
+            (50, k - 8),
+            (FONT, 13).into_font(),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+    }
+    bar.draw(&Text::new("D_eff", (15, top - 30), (FONT, 15).into_font()))
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,7 +10,8 @@ use crate::diagram::{
     DiagramError, Point, Row, aggregate, diagram_csv, diagram_text, read_summary, read_table,
 };
 use crate::plot::{
-    DeffCurve, PlotError, SigmaStarLine, deff_png, diagram_png, height_png, montage_png,
+    DeffCurve, PlotError, SigmaStarLine, deff_map_png, deff_png, diagram_png, height_png,
+    montage_png,
 };
 use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, read_series, sigma_star_csv};
 
@@ -76,7 +77,8 @@ pub fn write_diagram(
 }
 
 /// The σ* analysis of the σ*-protocol sweep in `dir`: `d_eff.csv`,
-/// `sigma_star.csv`, `fit.json` and `d_eff.png`.
+/// `sigma_star.csv`, `fit.json`, `d_eff.png` (curves) and `d_eff_map.png`
+/// (paper Fig. 1b).
 pub fn write_sigma_star(dir: &Path) -> Result<Analysis, ReportError> {
     let summary = dir.join("summary.csv");
     let rows = read_table(&summary, &["status", "alpha_plus_beta", "sigma", "d_eff"])?;
@@ -114,6 +116,10 @@ pub fn write_sigma_star(dir: &Path) -> Result<Analysis, ReportError> {
         })
         .collect();
     png(&dir.join("d_eff.png"), |p| deff_png(&curves, p))?;
+    let law = analysis.fit.as_ref().map(|f| (f.prefactor, f.exponent));
+    png(&dir.join("d_eff_map.png"), |p| {
+        deff_map_png(&curves, law, p)
+    })?;
     Ok(analysis)
 }
 

@@ -84,6 +84,7 @@ fn the_sigma_star_pilot_gives_the_transition_and_its_law() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("fit.json")).unwrap()).unwrap();
     assert!(fit["law"]["exponent"].as_f64().is_some());
     assert!(is_png(&dir.join("d_eff.png")));
+    assert!(is_png(&dir.join("d_eff_map.png")));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
