@@ -38,7 +38,7 @@ enum Command {
         #[arg(long)]
         fit: Option<PathBuf>,
     },
-    /// Height-map montages of a sweep (σ across, β−α down): montage-<mode>.png.
+    /// Height-map montages of a sweep (σ across, β−α down): `montage-<mode>.png`.
     Montage { results_dir: PathBuf },
     /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png.
     SigmaStar { results_dir: PathBuf },
