@@ -4,6 +4,7 @@
 //! The library has no heavy dependencies, so the sweep labels every run as it
 //! finishes; the `classify` binary aggregates finished sweeps.
 
+pub mod accuracy;
 pub mod diagram;
 pub mod excursion;
 pub mod features;

@@ -10,7 +10,7 @@ use epimorph_classify::field::Scene;
 use epimorph_classify::labels::label;
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{
-    write_diagram, write_height_map, write_montages, write_sigma_star,
+    write_diagram, write_dt_table, write_height_map, write_montages, write_sigma_star,
 };
 use epimorph_classify::vtk::vtp;
 use epimorph_core::state::{SimState, write_atomic};
@@ -38,6 +38,8 @@ enum Command {
         #[arg(long)]
         fit: Option<PathBuf>,
     },
+    /// Run time against error of a sweep with a dt axis: RESULTS_DIR/dt_table.csv.
+    DtTable { results_dir: PathBuf },
     /// Height-map montages of a sweep (σ across, β−α down): `montage-<mode>.png`.
     Montage { results_dir: PathBuf },
     /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png.
@@ -101,6 +103,9 @@ fn run(cli: Cli) -> Result<()> {
                 results_dir.join("diagram.csv").display(),
                 results_dir.join("diagram.png").display()
             );
+        }
+        Command::DtTable { results_dir } => {
+            print!("{}", write_dt_table(&results_dir)?);
         }
         Command::Montage { results_dir } => {
             for path in write_montages(&results_dir)? {

@@ -200,3 +200,11 @@ pub fn write_montages(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     }
     Ok(written)
 }
+
+/// `dt_table.csv` of a sweep with a dt axis (run time against error); returns
+/// its text.
+pub fn write_dt_table(dir: &Path) -> Result<String, ReportError> {
+    let table = crate::accuracy::dt_table(dir)?;
+    write(&dir.join("dt_table.csv"), &table)?;
+    Ok(table)
+}
