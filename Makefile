@@ -68,3 +68,5 @@ dt-study: build
 	./target/release/sweep sweeps/dt_trajectory.toml
 	./target/release/sweep sweeps/dt_buckling.toml
 	./target/release/sweep sweeps/dt_fluid.toml
+	./target/release/classify dt-table results/dt_buckling
+	./target/release/classify dt-table results/dt_fluid
