@@ -5,11 +5,15 @@
 //! energy-gradient stage in ns per vertex per step (a vertex = one network vertex,
 //! which carries an apical and a basal position). The rest of a step is the
 //! volume projection (Newton + conjugate gradients) and the box update.
+//!
+//! A second table breaks the step into its stages ([`StageTimings`]) for this
+//! solid scene and for an active one (σ = 0.2, β−α = 0.8, dt = 0.005, the same
+//! strain), in ns per vertex per step: stages a scene does not need stay at ~0.
 
 use std::time::Instant;
 
 use epimorph_core::energy::Gradient;
-use epimorph_core::{SimParams, Simulation, Strain, honeycomb};
+use epimorph_core::{SimParams, Simulation, StageTimings, Strain, honeycomb};
 
 fn main() {
     let sizes: Vec<usize> = std::env::args()
@@ -24,7 +28,7 @@ fn main() {
     println!(
         "cells\tvertices\tsteps\tstep_ns_per_vertex\tenergy_ns_per_vertex\tnewton_per_step\tcg_per_step"
     );
-    for n in sizes {
+    for &n in &sizes {
         let mut params = SimParams::new(2.0, 0.0);
         params.dt = 0.01;
         params.strain = Strain::UniaxialX {
@@ -55,5 +59,42 @@ fn main() {
             newton as f64 / steps as f64,
             cg as f64 / steps as f64
         );
+    }
+    let names: Vec<&str> = StageTimings::default()
+        .stages()
+        .iter()
+        .map(|s| s.0)
+        .collect();
+    println!(
+        "\nscene\tcells\tsteps\t{}\t(ns per vertex per step)",
+        names.join("\t")
+    );
+    for n in &sizes {
+        for (scene, sigma, beta_minus_alpha, dt) in
+            [("solid", 0.0, 0.0, 0.01), ("active", 0.2, 0.8, 0.005)]
+        {
+            let mut params = SimParams::new(2.0, beta_minus_alpha);
+            params.dt = dt;
+            params.sigma = sigma;
+            params.strain = Strain::UniaxialX {
+                eps: 0.2775,
+                duration: 1000.0,
+            };
+            let mut sim = Simulation::new(honeycomb(*n, *n, 2.0).unwrap(), params, 1).unwrap();
+            let nv = sim.tissue.n_vertices();
+            let steps = (4_000_000 / nv).clamp(20, 20_000) as u64;
+            sim.timings = Some(StageTimings::default());
+            for _ in 0..steps {
+                sim.step().unwrap();
+            }
+            let t = sim.timings.unwrap();
+            let per = |x: f64| x * 1e9 / (t.steps as f64 * nv as f64);
+            let cols: Vec<String> = t
+                .stages()
+                .iter()
+                .map(|s| format!("{:.0}", per(s.1)))
+                .collect();
+            println!("{scene}\t{}\t{}\t{}", n * n, t.steps, cols.join("\t"));
+        }
     }
 }

@@ -190,6 +190,62 @@ pub struct Simulation {
     mobility: Vec<f64>,
     /// The vertices whose mobility was lowered in this step.
     touched: Vec<u32>,
+    /// Wall time per stage of [`Simulation::step`], when enabled (benchmarks).
+    pub timings: Option<StageTimings>,
+}
+
+/// Cumulative wall time of each stage of a step, in seconds: what the
+/// benchmark's stage breakdown reports. A stage a scene does not need (active
+/// forces and tension updates at σ = 0, the box update without strain, MSD
+/// without tracking) stays at zero.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimings {
+    pub steps: u64,
+    /// Passive energy gradient.
+    pub forces: f64,
+    /// Active line forces of the junction tensions.
+    pub active: f64,
+    /// Force made tangent to the fixed-volume manifold (from the gradient).
+    pub constrain: f64,
+    /// Euler move, wrap or box rescale, finiteness check.
+    pub move_and_box: f64,
+    /// Newton volume projection after the move.
+    pub project: f64,
+    /// T1 detection and execution, with its extra projection.
+    pub t1: f64,
+    /// Ornstein–Uhlenbeck tension update.
+    pub ou: f64,
+    /// MSD tracking at its cadence.
+    pub observables: f64,
+}
+
+impl StageTimings {
+    /// (name, seconds) of every stage, in step order.
+    pub fn stages(&self) -> [(&'static str, f64); 8] {
+        [
+            ("forces", self.forces),
+            ("active", self.active),
+            ("constrain", self.constrain),
+            ("move_and_box", self.move_and_box),
+            ("project", self.project),
+            ("t1", self.t1),
+            ("ou", self.ou),
+            ("observables", self.observables),
+        ]
+    }
+}
+
+/// Adds the time since `*mark` to `slot` (if timing) and resets the mark.
+fn lap(
+    timings: &mut Option<StageTimings>,
+    mark: &mut Option<std::time::Instant>,
+    slot: fn(&mut StageTimings) -> &mut f64,
+) {
+    if let (Some(t), Some(m)) = (timings.as_mut(), mark.as_mut()) {
+        let now = std::time::Instant::now();
+        *slot(t) += (now - *m).as_secs_f64();
+        *m = now;
+    }
 }
 
 /// The state of a run beyond its tissue and clock: what a resumed run needs to
@@ -314,6 +370,7 @@ impl Simulation {
             grad: Gradient::zeros(nv),
             mobility: vec![1.0; nv],
             touched: Vec::new(),
+            timings: None,
         })
     }
 
@@ -375,11 +432,14 @@ impl Simulation {
     /// transitions (and a second projection if they changed the topology), tension
     /// update.
     pub fn step(&mut self) -> Result<ProjectionStats, SimError> {
+        let mut mark = self.timings.map(|_| std::time::Instant::now());
         self.energy.gradient(&self.tissue, &mut self.grad);
+        lap(&mut self.timings, &mut mark, |t| &mut t.forces);
         let active = self.params.sigma > 0.0;
         if active {
             add_line_gradient(&self.tissue, &self.dynamics.tensions, &mut self.grad);
         }
+        lap(&mut self.timings, &mut mark, |t| &mut t.active);
         for g in self.grad.iter_mut() {
             *g = -*g;
         }
@@ -390,6 +450,7 @@ impl Simulation {
             &mut self.dynamics.pressures,
             1e-8,
         );
+        lap(&mut self.timings, &mut mark, |t| &mut t.constrain);
         let dt = self.params.dt;
         let t = &mut self.tissue;
         for (p, f) in t.apical.iter_mut().zip(&self.grad.apical) {
@@ -406,7 +467,9 @@ impl Simulation {
             self.tissue.rescale_box(new_box);
         }
         self.check_finite()?;
+        lap(&mut self.timings, &mut mark, |t| &mut t.move_and_box);
         let mut stats = self.project()?;
+        lap(&mut self.timings, &mut mark, |t| &mut t.project);
         // T1s act on the projected positions, so that what they test is the
         // geometry the next step starts from. They move vertices, so the volumes
         // are projected again, but only in the steps that had topology changes.
@@ -417,6 +480,7 @@ impl Simulation {
             stats.cg_iterations += again.cg_iterations;
             stats.max_error = again.max_error;
         }
+        lap(&mut self.timings, &mut mark, |t| &mut t.t1);
         if active {
             self.ou.advance(
                 &self.tissue,
@@ -424,11 +488,16 @@ impl Simulation {
                 &mut self.dynamics.tension_rng,
             );
         }
+        lap(&mut self.timings, &mut mark, |t| &mut t.ou);
         if let Some(m) = &mut self.dynamics.msd {
             let stride = ((0.5 / dt).round() as u64).max(1);
             if self.step % stride == 0 {
                 m.update(&self.tissue);
             }
+        }
+        lap(&mut self.timings, &mut mark, |t| &mut t.observables);
+        if let Some(t) = &mut self.timings {
+            t.steps += 1;
         }
         Ok(stats)
     }
