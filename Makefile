@@ -70,3 +70,12 @@ dt-study: build
 	./target/release/sweep sweeps/dt_fluid.toml
 	./target/release/classify dt-table results/dt_buckling
 	./target/release/classify dt-table results/dt_fluid
+
+# The paper's figures (issue: reproduction), plan by plan; resumable. The costs
+# (`sweep PLAN --dry-run`) run from 1 to 13 CPU hours each at today's speed.
+PAPER_PLANS := fig2a fig2b fig2c fig4a fig4bc fig5a fig5b fig5de
+.PHONY: reproduce $(PAPER_PLANS)
+reproduce: $(PAPER_PLANS)
+$(PAPER_PLANS): build
+	./target/release/sweep sweeps/paper/$@.toml
+	./target/release/classify montage results/$@
