@@ -38,6 +38,28 @@ fn good_plans_expand() {
     }
 }
 
+/// Every plan shipped under `sweeps/` (the figures' under `sweeps/paper/` too)
+/// is valid and expands to at least one run.
+#[test]
+fn shipped_plans_expand() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sweeps");
+    let mut plans = Vec::new();
+    for dir in [root.clone(), root.join("paper")] {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                plans.push(p);
+            }
+        }
+    }
+    assert!(plans.len() >= 15, "{plans:?}");
+    for p in plans {
+        let plan = epimorph_sweep::plan::Plan::load(&p).unwrap_or_else(|e| panic!("{e}"));
+        let runs = epimorph_sweep::expand::expand(&plan).unwrap();
+        assert!(!runs.is_empty(), "{}", p.display());
+    }
+}
+
 #[test]
 fn bad_plans_fail_with_their_declared_error() {
     let scratch = std::env::temp_dir().join(format!("epimorph-bad-{}", std::process::id()));
