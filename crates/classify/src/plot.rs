@@ -8,7 +8,8 @@ use std::path::Path;
 use std::sync::Once;
 
 use epimorph_core::Tissue;
-use epimorph_core::geometry::{CellPoints, cell_geometry};
+use epimorph_core::geometry::CellPoints;
+use epimorph_core::observe::apical_height_field;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -233,18 +234,12 @@ pub fn height_colour(u: f64) -> RGBColor {
     RGBColor(mix(a.1.0, b.1.0), mix(a.1.1, b.1.1), mix(a.1.2, b.1.2))
 }
 
-/// Apical heights of a tissue's cells, their mean and largest |z − mean|.
-fn heights_of(t: &Tissue) -> (Vec<f64>, f64, f64) {
-    let heights: Vec<f64> = cell_geometry(t)
-        .iter()
-        .map(|g| g.apical_centroid.z)
-        .collect();
-    let mean = heights.iter().sum::<f64>() / heights.len() as f64;
-    let range = heights
-        .iter()
-        .map(|z| (z - mean).abs())
-        .fold(1e-9, f64::max);
-    (heights, mean, range)
+/// Apical heights of a tissue's cells about their mean
+/// ([`apical_height_field`]), and the largest |z − ⟨z⟩|.
+fn heights_of(t: &Tissue) -> (Vec<f64>, f64) {
+    let heights: Vec<f64> = apical_height_field(t).iter().map(|p| p.z).collect();
+    let range = heights.iter().map(|z| z.abs()).fold(1e-9, f64::max);
+    (heights, range)
 }
 
 /// Draws a tissue's apical height map into `area`: every cell's apical polygon
@@ -258,7 +253,7 @@ fn draw_height_map<DB: DrawingBackend>(
     range: Option<f64>,
 ) -> Result<(), String> {
     let (lx, ly) = (t.bbox.lx, t.bbox.ly);
-    let (heights, mean, own_range) = heights_of(t);
+    let (heights, own_range) = heights_of(t);
     let range = range.unwrap_or(own_range);
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, caption_size))
@@ -279,7 +274,7 @@ fn draw_height_map<DB: DrawingBackend>(
     let plot = chart.plotting_area();
     for c in order {
         pts.load(t, c);
-        let fill = height_colour(0.5 + 0.5 * (heights[c] - mean) / range);
+        let fill = height_colour(0.5 + 0.5 * heights[c] / range);
         let o = pts.origin;
         let ring: Vec<(f64, f64)> = pts.apical.iter().map(|p| (o.x + p.x, o.y + p.y)).collect();
         let centre = ring.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
@@ -309,10 +304,13 @@ fn draw_height_map<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Draws a vertical colour bar for heights in ±`range` into `bar`.
+/// Draws a vertical colour bar of [`height_colour`] into `bar`, from `top` to
+/// `bottom` (pixels), with `title` above it and `ticks` (u ∈ [0, 1] from the
+/// bottom, text) beside it.
 fn draw_colour_bar<DB: DrawingBackend>(
     bar: &DrawingArea<DB, plotters::coord::Shift>,
-    range: f64,
+    title: &str,
+    ticks: &[(f64, String)],
     top: i32,
     bottom: i32,
 ) -> Result<(), String> {
@@ -324,21 +322,26 @@ fn draw_colour_bar<DB: DrawingBackend>(
         ))
         .map_err(|e| e.to_string())?;
     }
-    for (u, v) in [(1.0, range), (0.5, 0.0), (0.0, -range)] {
+    for (u, text) in ticks {
         let k = top + ((1.0 - u) * (bottom - top) as f64) as i32;
         bar.draw(&Text::new(
-            format!("{v:+.2}"),
+            text.clone(),
             (52, k - 8),
             (FONT, 14).into_font(),
         ))
         .map_err(|e| e.to_string())?;
     }
-    bar.draw(&Text::new(
-        "z − ⟨z⟩",
-        (10, top - 28),
-        (FONT, 15).into_font(),
-    ))
-    .map_err(|e| e.to_string())
+    bar.draw(&Text::new(title, (10, top - 28), (FONT, 15).into_font()))
+        .map_err(|e| e.to_string())
+}
+
+/// The ticks of a height colour bar spanning ±`range`.
+fn height_ticks(range: f64) -> [(f64, String); 3] {
+    [
+        (1.0, format!("{range:+.2}")),
+        (0.5, "+0.00".into()),
+        (0.0, format!("{:+.2}", -range)),
+    ]
 }
 
 /// Writes the apical height map of a tissue (paper Fig. 2a style), with a
@@ -353,7 +356,8 @@ pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError>
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let (plot, bar) = root.split_horizontally(w - 120);
     draw_height_map(&plot, t, title, 20, None).map_err(&err)?;
-    draw_colour_bar(&bar, heights_of(t).2, 40, side as i32 - 20).map_err(&err)?;
+    let range = heights_of(t).1;
+    draw_colour_bar(&bar, "z − ⟨z⟩", &height_ticks(range), 40, side as i32 - 20).map_err(&err)?;
     root.present().map_err(|e| err(e.to_string()))
 }
 
@@ -376,13 +380,13 @@ pub fn montage_png(
     let (grid, bar) = root.split_horizontally(w - 120);
     let range = panels
         .iter()
-        .map(|(_, t)| heights_of(t).2)
+        .map(|(_, t)| heights_of(t).1)
         .fold(1e-9, f64::max);
     let areas = grid.split_evenly((rows, columns));
     for ((title, t), area) in panels.iter().zip(&areas) {
         draw_height_map(area, t, title, 15, Some(range)).map_err(&err)?;
     }
-    draw_colour_bar(&bar, range, 60, h as i32 - 40).map_err(&err)?;
+    draw_colour_bar(&bar, "z − ⟨z⟩", &height_ticks(range), 60, h as i32 - 40).map_err(&err)?;
     root.present().map_err(|e| err(e.to_string()))
 }
 
@@ -546,26 +550,11 @@ pub fn deff_map_png(
                 .map_err(|e| err(e.to_string()))?;
         }
     }
-    let (top, bottom) = (60, 480);
-    for k in top..bottom {
-        let u = 1.0 - (k - top) as f64 / (bottom - top) as f64;
-        bar.draw(&Rectangle::new(
-            [(20, k), (45, k + 1)],
-            height_colour(u).filled(),
-        ))
-        .map_err(|e| err(e.to_string()))?;
-    }
-    for v in [lo, (lo + hi) / 2.0, hi] {
-        let k = top + ((hi - v) / (hi - lo) * (bottom - top) as f64) as i32;
-        bar.draw(&Text::new(
-            format!("1e{v:.1}"),
-            (50, k - 8),
-            (FONT, 13).into_font(),
-        ))
-        .map_err(|e| err(e.to_string()))?;
-    }
-    bar.draw(&Text::new("D_eff", (15, top - 30), (FONT, 15).into_font()))
-        .map_err(|e| err(e.to_string()))?;
+    let ticks: Vec<(f64, String)> = [lo, (lo + hi) / 2.0, hi]
+        .iter()
+        .map(|v| ((v - lo) / (hi - lo), format!("1e{v:.1}")))
+        .collect();
+    draw_colour_bar(&bar, "D_eff", &ticks, 60, 480).map_err(&err)?;
     root.present().map_err(|e| err(e.to_string()))
 }
 

@@ -11,13 +11,15 @@
 use std::fmt::Write as _;
 
 use epimorph_core::geometry::{CellPoints, cell_geometry};
-use epimorph_core::{Tissue, V3, flat_height};
+use epimorph_core::{Tissue, V3};
+
+use crate::field::Scene;
 
 /// The `.vtp` document of a tissue at tissue tension α+β.
 pub fn vtp(t: &Tissue, alpha_plus_beta: f64) -> String {
-    let h0 = flat_height(alpha_plus_beta);
     let geometry = cell_geometry(t);
-    let mean_z = geometry.iter().map(|g| g.apical_centroid.z).sum::<f64>() / geometry.len() as f64;
+    // Heights about their mean and ρ, as the classifier sees them.
+    let cells = Scene::of(t, alpha_plus_beta).cells;
     let mut points: Vec<V3> = Vec::new();
     let mut polys: Vec<Vec<usize>> = Vec::new();
     let mut face_cell = Vec::new();
@@ -71,7 +73,6 @@ pub fn vtp(t: &Tissue, alpha_plus_beta: f64) -> String {
         writeln!(out, "{offset}").unwrap();
     }
     out.push_str("</DataArray>\n</Polys>\n<CellData Scalars=\"neighbours\">\n");
-    let neighbours = t.neighbour_counts();
     let mut array = |name: &str, ty: &str, values: Vec<String>| {
         writeln!(
             out,
@@ -96,23 +97,20 @@ pub fn vtp(t: &Tissue, alpha_plus_beta: f64) -> String {
         "Int32",
         face_cell
             .iter()
-            .map(|&c| neighbours[c].to_string())
+            .map(|&c| cells[c].neighbours.to_string())
             .collect(),
     );
     array(
         "height",
         "Float64",
-        face_cell
-            .iter()
-            .map(|&c| (geometry[c].apical_centroid.z - mean_z).to_string())
-            .collect(),
+        face_cell.iter().map(|&c| cells[c].z.to_string()).collect(),
     );
     array(
         "thickness_modulation",
         "Float64",
         face_cell
             .iter()
-            .map(|&c| ((geometry[c].height - h0) / h0).to_string())
+            .map(|&c| cells[c].rho.to_string())
             .collect(),
     );
     out.push_str("</CellData>\n</Piece>\n</PolyData>\n</VTKFile>\n");
@@ -122,7 +120,7 @@ pub fn vtp(t: &Tissue, alpha_plus_beta: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use epimorph_core::honeycomb;
+    use epimorph_core::{flat_height, honeycomb};
 
     #[test]
     fn a_honeycomb_exports_closed_prisms_with_cell_data() {
