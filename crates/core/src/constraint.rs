@@ -437,3 +437,51 @@ fn max_error(volumes: &[f64], target: f64) -> Result<(usize, f64), ConstraintErr
     }
     Ok(worst)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_assembled_normal_matrix_is_j_times_j_transpose_also_at_a_rosette() {
+        let mut t = crate::honeycomb(6, 6, 2.0).unwrap();
+        let mut s = 5u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for p in t.apical.iter_mut().chain(t.basal.iter_mut()) {
+            *p += V3::new(0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd());
+        }
+        // A 4-fold vertex: the two cells across it share a vertex but no junction.
+        crate::topology::merge_junction(&mut t, 7, 1).unwrap();
+        assert!(t.validate_topology().is_ok());
+        let nv = t.n_vertices();
+        for pinned in [false, true] {
+            let mut j = VolumeJacobian::default();
+            j.compute(&t, pinned);
+            let a = j.assemble(nv);
+            let x: Vec<f64> = (0..t.n_cells()).map(|_| rnd()).collect();
+            let mut assembled = vec![0.0; x.len()];
+            a.apply(&x, &mut assembled);
+            let mut work = Gradient::zeros(nv);
+            j.transpose_into(&x, &mut work);
+            let mut free = vec![0.0; x.len()];
+            j.apply(&work, &mut free);
+            for (c, (p, q)) in assembled.iter().zip(&free).enumerate() {
+                assert!(
+                    (p - q).abs() < 1e-12 * (1.0 + q.abs()),
+                    "cell {c}: {p} vs {q}"
+                );
+            }
+            for (c, d) in a.diagonal.iter().enumerate() {
+                let e: Vec<f64> = (0..x.len()).map(|k| (k == c) as u8 as f64).collect();
+                let mut col = vec![0.0; x.len()];
+                a.apply(&e, &mut col);
+                assert_eq!(*d, col[c]);
+            }
+        }
+    }
+}

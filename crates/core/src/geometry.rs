@@ -366,6 +366,41 @@ fn crossing(a: (f64, f64), b: (f64, f64), c: (f64, f64), d: (f64, f64)) -> Optio
 mod tests {
     use super::*;
 
+    #[test]
+    fn the_diagonal_quad_formula_is_the_generic_face_volume() {
+        // Skew quads: the identity Σ p_i × p_{i+1} = (p₂ − p₀) × (p₃ − p₁) and
+        // the gradient against finite differences of the generic face volume.
+        let mut s = 9u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for _ in 0..50 {
+            let q: [V3; 4] =
+                std::array::from_fn(|_| V3::new(3.0 * rnd(), 3.0 * rnd(), 3.0 * rnd()));
+            let generic = face_volume(&q);
+            assert!((quad_volume(q) - generic).abs() < 1e-12 * (1.0 + generic.abs()));
+            let (v, g) = quad_volume_grad(q);
+            assert!((v - generic).abs() < 1e-12 * (1.0 + generic.abs()));
+            let h = 1e-6;
+            for i in 0..4 {
+                for d in 0..3 {
+                    let (mut up, mut down) = (q, q);
+                    up[i][d] += h;
+                    down[i][d] -= h;
+                    let fd = (face_volume(&up) - face_volume(&down)) / (2.0 * h);
+                    assert!(
+                        (g[i][d] - fd).abs() < 1e-7,
+                        "vertex {i}, axis {d}: {} vs {fd}",
+                        g[i][d]
+                    );
+                }
+            }
+        }
+    }
+
     fn ring(n: usize, r: f64, z: f64) -> Vec<V3> {
         (0..n)
             .map(|k| {
