@@ -10,7 +10,7 @@ use epimorph_classify::field::Scene;
 use epimorph_classify::labels::label;
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{
-    write_diagram, write_dt_table, write_height_map, write_montages, write_sigma_star,
+    classify_state, write_diagram, write_dt_table, write_montages, write_sigma_star,
 };
 use epimorph_classify::vtk::vtp;
 use epimorph_core::state::{SimState, write_atomic};
@@ -46,7 +46,7 @@ enum Command {
     SigmaStar { results_dir: PathBuf },
     /// Features and label of one state file, as JSON on standard output.
     Label { state: PathBuf },
-    /// Apical height map of one state file.
+    /// Apical height map of one state file, titled with its label.
     Picture {
         state: PathBuf,
         #[arg(short, long, default_value = "height.png")]
@@ -149,14 +149,16 @@ fn run(cli: Cli) -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&out)?);
         }
         Command::Picture { state, output } => {
-            let s = load(&state)?;
-            let title = format!(
-                "σ = {}, β−α = {}, t = {:.0}",
-                s.params.sigma,
-                s.params.beta - s.params.alpha,
-                s.time
+            let sim = load(&state)?
+                .into_simulation()
+                .with_context(|| format!("{}", state.display()))?;
+            let (_, l) = classify_state(&sim, &output)?;
+            println!(
+                "{}: {} ({:.2})",
+                output.display(),
+                l.morphology,
+                l.confidence
             );
-            write_height_map(&s.tissue, &title, &output)?;
         }
         Command::Vtk { state, output } => {
             let s = load(&state)?;

@@ -3,12 +3,15 @@
 
 use std::path::{Path, PathBuf};
 
-use epimorph_core::Tissue;
+use epimorph_core::Simulation;
 use epimorph_core::state::write_atomic;
 
 use crate::diagram::{
     DiagramError, Point, Row, aggregate, diagram_csv, diagram_text, read_summary, read_table,
 };
+use crate::features::Features;
+use crate::field::Scene;
+use crate::labels::{Label, label};
 use crate::plot::{
     DeffCurve, PlotError, SigmaStarLine, deff_map_png, deff_png, diagram_png, height_png,
     montage_png,
@@ -123,9 +126,22 @@ pub fn write_sigma_star(dir: &Path) -> Result<Analysis, ReportError> {
     Ok(analysis)
 }
 
-/// `height.png` of one state.
-pub fn write_height_map(t: &Tissue, title: &str, path: &Path) -> Result<(), ReportError> {
-    png(path, |p| height_png(t, title, p))
+/// Features and label of a simulation's state, and its height map at `path`,
+/// titled with its parameters, time and label.
+pub fn classify_state(sim: &Simulation, path: &Path) -> Result<(Features, Label), ReportError> {
+    let features = Features::of(&Scene::of_simulation(sim));
+    let label = label(&features);
+    let title = format!(
+        "σ = {}, β−α = {}, {}, t = {:.0}: {} ({:.2})",
+        sim.params.sigma,
+        sim.params.beta - sim.params.alpha,
+        sim.params.strain.mode_name(),
+        sim.time(),
+        label.morphology,
+        label.confidence
+    );
+    png(path, |p| height_png(&sim.tissue, &title, p))?;
+    Ok((features, label))
 }
 
 /// Height-map montages of the sweep in `dir`, one per strain mode and α+β:

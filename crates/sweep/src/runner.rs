@@ -19,9 +19,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::expand::Run;
 use epimorph_classify::features::Features;
-use epimorph_classify::field::Scene;
-use epimorph_classify::labels::{Label, label};
-use epimorph_classify::report::{ReportError, write_height_map};
+use epimorph_classify::labels::Label;
+use epimorph_classify::report::{ReportError, classify_state};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -121,7 +120,7 @@ pub fn relabel(dir: &Path) -> Result<bool, RunError> {
             path: path.clone(),
             message: e.to_string(),
         })?;
-    let (features, label) = classify_final(&sim, dir)?;
+    let (features, label) = classify_state(&sim, &dir.join("height.png"))?;
     status.features = Some(features);
     status.label = Some(label);
     write(
@@ -129,31 +128,6 @@ pub fn relabel(dir: &Path) -> Result<bool, RunError> {
         &serde_json::to_string_pretty(&status).unwrap(),
     )?;
     Ok(true)
-}
-
-/// Features and label of a run's final state, and its `height.png`.
-fn classify_final(sim: &Simulation, dir: &Path) -> Result<(Features, Label), RunError> {
-    let features = Features::of(&Scene::of_simulation(sim));
-    let label = label(&features);
-    write_height_map(
-        &sim.tissue,
-        &height_title(sim, &label),
-        &dir.join("height.png"),
-    )?;
-    Ok((features, label))
-}
-
-/// Title of a run's height map.
-fn height_title(sim: &Simulation, label: &Label) -> String {
-    format!(
-        "σ = {}, β−α = {}, {}, t = {:.0}: {} ({:.2})",
-        sim.params.sigma,
-        sim.params.beta - sim.params.alpha,
-        sim.params.strain.mode_name(),
-        sim.time(),
-        label.morphology,
-        label.confidence
-    )
 }
 
 const HEADER_TAIL: &str = "max_volume_error,min_volume,max_volume,mean_height,lx,ly,t1_merged,t1_resolved,t1_refused,rosettes,non_simple_faces,msd";
@@ -349,7 +323,7 @@ pub fn execute_run(
         &cells_csv(&sim.tissue, flat_height(run.params.alpha_plus_beta())),
     )?;
     let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
-    let (features, label) = classify_final(&sim, dir)?;
+    let (features, label) = classify_state(&sim, &dir.join("height.png"))?;
     let status = Status {
         status: "done".into(),
         reason: None,
