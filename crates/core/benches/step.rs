@@ -66,7 +66,7 @@ fn main() {
         .map(|s| s.0)
         .collect();
     println!(
-        "\nscene\tcells\tsteps\t{}\t(ns per vertex per step)",
+        "\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\t(stages in ns per vertex per step)",
         names.join("\t")
     );
     for n in &sizes {
@@ -84,8 +84,11 @@ fn main() {
             let nv = sim.tissue.n_vertices();
             let steps = (4_000_000 / nv).clamp(20, 20_000) as u64;
             sim.timings = Some(StageTimings::default());
+            let (mut newton, mut cg) = (0, 0);
             for _ in 0..steps {
-                sim.step().unwrap();
+                let s = sim.step().unwrap();
+                newton += s.newton_iterations;
+                cg += s.cg_iterations;
             }
             let t = sim.timings.unwrap();
             let per = |x: f64| x * 1e9 / (t.steps as f64 * nv as f64);
@@ -94,7 +97,14 @@ fn main() {
                 .iter()
                 .map(|s| format!("{:.0}", per(s.1)))
                 .collect();
-            println!("{scene}\t{}\t{}\t{}", n * n, t.steps, cols.join("\t"));
+            println!(
+                "{scene}\t{}\t{}\t{}\t{:.2}\t{:.2}",
+                n * n,
+                t.steps,
+                cols.join("\t"),
+                newton as f64 / steps as f64,
+                cg as f64 / steps as f64
+            );
         }
     }
 }

@@ -4,14 +4,14 @@
 //! {V_i = 1}, F ← F − Jᵀλ with (J Jᵀ) λ = J F, where J = ∂V/∂r is the sparse volume
 //! Jacobian and λ are the Lagrange multipliers (cell pressures) — this is the
 //! constrained gradient flow ṙ = F − Jᵀλ; (2) after the explicit step, which leaves
-//! a volume error of O(dt²), the positions are projected back onto the manifold by
-//! Newton's method along the constraint normals, r ← r + Jᵀμ with (J Jᵀ) μ = 1 − V.
-//! J Jᵀ is symmetric positive definite and couples only cells that share a
-//! vertex (about 7 per row); it is assembled once per Jacobian as a sparse
-//! cell-by-cell matrix, and both systems are solved by Jacobi-preconditioned
-//! conjugate gradients on it (a matrix-free product J(Jᵀx) costs about ten times
-//! more per iteration). A step whose volumes are already within tolerance costs
-//! one volume evaluation in (2).
+//! a volume error of O(dt²), the positions are projected back onto the manifold
+//! along the constraint normals, r ← r + Jᵀμ with (J Jᵀ) μ = 1 − V, reusing the J of
+//! (1) (the chord method: one Jacobian a step). J Jᵀ is symmetric positive definite
+//! and couples only cells that share a vertex (about 7 per row); it is assembled
+//! once per Jacobian as a sparse cell-by-cell matrix on a sparsity pattern that is
+//! rebuilt only when T1s change the rings, and both systems are solved by
+//! Jacobi-preconditioned conjugate gradients on it (a matrix-free product J(Jᵀx)
+//! costs about ten times more per iteration).
 //!
 //! Projection alone (without (1)) is also first-order consistent, but it lets every
 //! step shrink each cell by dt·λ|∇V|² (≈ 1 % at dt = 0.005) and then re-inflates
@@ -20,7 +20,7 @@
 //! O(dt²).
 
 use crate::energy::Gradient;
-use crate::geometry::{CellPoints, cell_volume_grad};
+use crate::geometry::{CellPoints, cell_volume_grad, cell_volumes_into};
 use crate::{Tissue, V3};
 
 /// Settings of the volume projection.
@@ -83,6 +83,80 @@ pub struct VolumeJacobian {
     basal: Vec<V3>,
     /// J Jᵀ, assembled on the first solve after a compute.
     normal: std::cell::OnceCell<CellMatrix>,
+    /// Sparsity of J Jᵀ for the current rings; rebuilt only when they change (T1s).
+    pattern: Pattern,
+}
+
+/// Where every product ∇_v V_c · ∇_v V_d lands in J Jᵀ, for one set of cell rings:
+/// assembling is then one pass over `pairs`, in the order the rows were built,
+/// so values are bit-identical to a row-by-row assembly.
+#[derive(Clone, Debug, Default)]
+struct Pattern {
+    /// The rings (`offsets` and `vertices` of the Jacobian) it was built for.
+    offsets: Vec<usize>,
+    vertices: Vec<u32>,
+    start: Vec<usize>,
+    cols: Vec<u32>,
+    /// Index into `cols` of each row's diagonal entry.
+    diagonal: Vec<usize>,
+    /// (ring entry k, ring entry k2, destination in `cols`).
+    pairs: Vec<(u32, u32, u32)>,
+}
+
+impl Pattern {
+    fn build(offsets: &[usize], vertices: &[u32], nv: usize) -> Self {
+        let n_cells = offsets.len() - 1;
+        // Ring entries of every vertex (CSR by vertex), and the cell of each entry.
+        let mut inc_start = vec![0usize; nv + 1];
+        for &v in vertices {
+            inc_start[v as usize + 1] += 1;
+        }
+        for v in 0..nv {
+            inc_start[v + 1] += inc_start[v];
+        }
+        let mut fill = inc_start.clone();
+        let mut inc = vec![0u32; vertices.len()];
+        let mut cell_of = vec![0u32; vertices.len()];
+        for c in 0..n_cells {
+            cell_of[offsets[c]..offsets[c + 1]].fill(c as u32);
+        }
+        for (k, &v) in vertices.iter().enumerate() {
+            let v = v as usize;
+            inc[fill[v]] = k as u32;
+            fill[v] += 1;
+        }
+        let mut p = Pattern {
+            offsets: offsets.to_vec(),
+            vertices: vertices.to_vec(),
+            ..Default::default()
+        };
+        p.start.push(0);
+        for c in 0..n_cells {
+            let row = p.cols.len();
+            for k in offsets[c]..offsets[c + 1] {
+                let v = vertices[k] as usize;
+                for &k2 in &inc[inc_start[v]..inc_start[v + 1]] {
+                    let d = cell_of[k2 as usize];
+                    let slot = match p.cols[row..].iter().position(|&e| e == d) {
+                        Some(i) => row + i,
+                        None => {
+                            p.cols.push(d);
+                            p.cols.len() - 1
+                        }
+                    };
+                    p.pairs.push((k as u32, k2, slot as u32));
+                }
+            }
+            let diag = p.cols[row..].iter().position(|&e| e == c as u32);
+            p.diagonal.push(diag.map_or(usize::MAX, |i| row + i));
+            p.start.push(p.cols.len());
+        }
+        p
+    }
+
+    fn is_for(&self, offsets: &[usize], vertices: &[u32]) -> bool {
+        self.offsets == offsets && self.vertices == vertices
+    }
 }
 
 /// A sparse cell-by-cell matrix in compressed rows.
@@ -154,6 +228,9 @@ impl VolumeJacobian {
             self.vertices.extend_from_slice(&t.cells[c]);
             self.offsets.push(start + n);
         }
+        if !self.pattern.is_for(&self.offsets, &self.vertices) {
+            self.pattern = Pattern::build(&self.offsets, &self.vertices, t.n_vertices());
+        }
     }
 
     fn n_cells(&self) -> usize {
@@ -187,66 +264,32 @@ impl VolumeJacobian {
     }
 
     /// J Jᵀ: entry (c, d) = Σ_v ∇_v V_c · ∇_v V_d over the vertices v that cells c
-    /// and d share (both layers).
-    fn assemble(&self, nv: usize) -> CellMatrix {
-        // Ring entries of every vertex (CSR by vertex), and the cell of each entry.
-        let mut inc_start = vec![0usize; nv + 1];
-        for &v in &self.vertices {
-            inc_start[v as usize + 1] += 1;
+    /// and d share (both layers), on the sparsity of [`Pattern`].
+    fn assemble(&self) -> CellMatrix {
+        let p = &self.pattern;
+        let mut vals = vec![0.0; p.cols.len()];
+        for &(k, k2, slot) in &p.pairs {
+            let (k, k2) = (k as usize, k2 as usize);
+            vals[slot as usize] +=
+                self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
         }
-        for v in 0..nv {
-            inc_start[v + 1] += inc_start[v];
+        CellMatrix {
+            start: p.start.clone(),
+            cols: p.cols.clone(),
+            diagonal: p
+                .diagonal
+                .iter()
+                .map(|&i| if i == usize::MAX { 0.0 } else { vals[i] })
+                .collect(),
+            vals,
         }
-        let mut fill = inc_start.clone();
-        let mut inc = vec![0u32; self.vertices.len()];
-        let mut cell_of = vec![0u32; self.vertices.len()];
-        for c in 0..self.n_cells() {
-            cell_of[self.offsets[c]..self.offsets[c + 1]].fill(c as u32);
-        }
-        for (k, &v) in self.vertices.iter().enumerate() {
-            let v = v as usize;
-            inc[fill[v]] = k as u32;
-            fill[v] += 1;
-        }
-        let mut m = CellMatrix::default();
-        m.start.push(0);
-        let mut row: Vec<(u32, f64)> = Vec::with_capacity(16);
-        for c in 0..self.n_cells() {
-            row.clear();
-            for k in self.offsets[c]..self.offsets[c + 1] {
-                let v = self.vertices[k] as usize;
-                for &k2 in &inc[inc_start[v]..inc_start[v + 1]] {
-                    let k2 = k2 as usize;
-                    let d = cell_of[k2];
-                    let dot =
-                        self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
-                    match row.iter_mut().find(|e| e.0 == d) {
-                        Some(e) => e.1 += dot,
-                        None => row.push((d, dot)),
-                    }
-                }
-            }
-            m.diagonal
-                .push(row.iter().find(|e| e.0 == c as u32).map_or(0.0, |e| e.1));
-            m.cols.extend(row.iter().map(|e| e.0));
-            m.vals.extend(row.iter().map(|e| e.1));
-            m.start.push(m.cols.len());
-        }
-        m
     }
 
     /// Solves (J Jᵀ) μ = rhs by preconditioned conjugate gradients to a relative
     /// residual of `rel_tol`; returns the number of iterations.
-    pub fn solve(
-        &self,
-        rhs: &[f64],
-        mu: &mut [f64],
-        rel_tol: f64,
-        max_iter: usize,
-        nv: usize,
-    ) -> usize {
+    pub fn solve(&self, rhs: &[f64], mu: &mut [f64], rel_tol: f64, max_iter: usize) -> usize {
         let n = self.n_cells();
-        let a = self.normal.get_or_init(|| self.assemble(nv));
+        let a = self.normal.get_or_init(|| self.assemble());
         let diag = &a.diagonal;
         let mut gp = vec![0.0; n];
         a.apply(mu, &mut gp);
@@ -295,13 +338,20 @@ impl VolumeJacobian {
 pub struct Projector {
     jacobian: VolumeJacobian,
     /// Fingerprint of the positions (and pinning) the unweighted Jacobian was
-    /// computed for: a projection ends with the Jacobian at the final positions,
-    /// which the next step's force projection reuses instead of recomputing.
+    /// computed for: a Newton projection ends with the Jacobian at the final
+    /// positions (its convergence check), which the next force projection reuses.
     jacobian_for: Option<u64>,
+    /// The Jacobian is the unweighted one of this step's force projection, for
+    /// the current rings: the projection after the move may reuse it.
+    chord_ready: bool,
+    volumes: Vec<f64>,
     mu: Vec<f64>,
     rhs: Vec<f64>,
     shift: Option<Gradient>,
 }
+
+/// Corrections with one Jacobian before the projection computes a fresh one.
+const MAX_CHORD: usize = 4;
 
 /// A hash of every position's bits, the rosette count and the pinning: equal
 /// fingerprints mean the same geometry (T1 primitives always move vertices).
@@ -337,20 +387,63 @@ impl Projector {
         settings: &VolumeConstraint,
         mobility: &[f64],
     ) -> Result<ProjectionStats, ConstraintError> {
+        self.chord_ready = false;
+        self.correct(t, settings, mobility, true, None)
+    }
+
+    /// [`Projector::project`] right after a step whose force
+    /// [`Projector::constrain_force`] made tangent: the corrections start from that
+    /// force projection's Jacobian and its assembled J Jᵀ, so a step computes one
+    /// Jacobian instead of two. Without it the first correction computes one.
+    /// `guess` holds the last step's first correction μ and starts this one's
+    /// solve (the O(dt²) volume error of a move changes slowly); it belongs to
+    /// the run's state, so a resumed run solves from the same guess.
+    pub fn project_after_step(
+        &mut self,
+        t: &mut Tissue,
+        settings: &VolumeConstraint,
+        guess: &mut Vec<f64>,
+    ) -> Result<ProjectionStats, ConstraintError> {
+        let fresh = !std::mem::take(&mut self.chord_ready);
+        self.correct(t, settings, &[], fresh, Some(guess))
+    }
+
+    /// Moves the vertices along the (weighted) volume gradients until every volume
+    /// is within tolerance: Newton's method with the Jacobian held fixed (the
+    /// chord method) and refreshed only after [`MAX_CHORD`] corrections. A step
+    /// leaves a volume error of O(dt²) and a Jacobian from its start is O(dt) off,
+    /// so each correction shrinks the error by O(dt) (5e-6 → 4e-9 → 3e-12 at
+    /// dt = 0.005); convergence checks evaluate volumes only.
+    fn correct(
+        &mut self,
+        t: &mut Tissue,
+        settings: &VolumeConstraint,
+        mobility: &[f64],
+        mut need_jacobian: bool,
+        mut guess: Option<&mut Vec<f64>>,
+    ) -> Result<ProjectionStats, ConstraintError> {
         let mut stats = ProjectionStats::default();
         let nv = t.n_vertices();
-        let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
-        shift.reset(nv);
+        let mut since_jacobian = 0;
+        // Whether the Jacobian was computed at the current positions.
+        let mut jacobian_here = false;
         loop {
-            self.jacobian
-                .compute_weighted(t, settings.pinned_basal, mobility);
-            self.jacobian_for = None;
-            let (worst, err) = max_error(&self.jacobian.volumes, settings.target)?;
+            if need_jacobian {
+                self.jacobian
+                    .compute_weighted(t, settings.pinned_basal, mobility);
+                self.volumes.clone_from(&self.jacobian.volumes);
+                since_jacobian = 0;
+                need_jacobian = false;
+                jacobian_here = true;
+            } else {
+                cell_volumes_into(t, &mut self.volumes);
+            }
+            let (worst, err) = max_error(&self.volumes, settings.target)?;
             stats.max_error = err;
             if err <= settings.tolerance {
-                if mobility.is_empty() {
-                    self.jacobian_for = Some(fingerprint(t, settings.pinned_basal));
-                }
+                // A Jacobian at these very positions serves the next force projection.
+                self.jacobian_for = (jacobian_here && mobility.is_empty())
+                    .then(|| fingerprint(t, settings.pinned_basal));
                 return Ok(stats);
             }
             if stats.newton_iterations == settings.max_newton {
@@ -360,14 +453,33 @@ impl Projector {
                     iterations: stats.newton_iterations,
                 });
             }
+            if since_jacobian == MAX_CHORD {
+                need_jacobian = true;
+                continue;
+            }
             self.rhs.clear();
             self.rhs
-                .extend(self.jacobian.volumes.iter().map(|v| settings.target - v));
-            self.mu.clear();
-            self.mu.resize(self.rhs.len(), 0.0);
+                .extend(self.volumes.iter().map(|v| settings.target - v));
+            let first = stats.newton_iterations == 0;
+            let start = guess
+                .as_deref()
+                .filter(|g| first && g.len() == self.rhs.len());
+            if let Some(g) = start {
+                self.mu.clone_from(g);
+            } else {
+                self.mu.clear();
+                self.mu.resize(self.rhs.len(), 0.0);
+            }
+            // The correction need only bring the error a decade below tolerance.
+            let rel_tol = (0.1 * settings.tolerance / err).clamp(1e-6, 0.1);
             stats.cg_iterations +=
                 self.jacobian
-                    .solve(&self.rhs, &mut self.mu, 1e-6, settings.max_cg, nv);
+                    .solve(&self.rhs, &mut self.mu, rel_tol, settings.max_cg);
+            if let Some(g) = guess.as_deref_mut().filter(|_| first) {
+                g.clone_from(&self.mu);
+            }
+            let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
+            shift.reset(nv);
             self.jacobian.transpose_into(&self.mu, shift);
             if !mobility.is_empty() {
                 for (v, &m) in mobility.iter().enumerate() {
@@ -382,7 +494,10 @@ impl Projector {
             for (p, d) in t.basal.iter_mut().zip(&shift.basal) {
                 *p = t.bbox.wrap(*p + d);
             }
+            self.jacobian_for = None;
+            jacobian_here = false;
             stats.newton_iterations += 1;
+            since_jacobian += 1;
         }
     }
 
@@ -402,17 +517,21 @@ impl Projector {
         if pinned_basal {
             force.pin_basal_z();
         }
-        let key = fingerprint(t, pinned_basal);
-        if self.jacobian_for != Some(key) {
+        // After a chord projection there is no Jacobian to reuse: skip the hash.
+        let reuse = self
+            .jacobian_for
+            .is_some_and(|key| key == fingerprint(t, pinned_basal));
+        if !reuse {
             self.jacobian.compute(t, pinned_basal);
-            self.jacobian_for = Some(key);
         }
+        self.jacobian_for = None;
+        self.chord_ready = true;
         let n = t.n_cells();
         lambda.resize(n, 0.0);
         self.rhs.clear();
         self.rhs.resize(n, 0.0);
         self.jacobian.apply(force, &mut self.rhs);
-        let iterations = self.jacobian.solve(&self.rhs, lambda, rel_tol, 10_000, nv);
+        let iterations = self.jacobian.solve(&self.rhs, lambda, rel_tol, 10_000);
         let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
         shift.reset(nv);
         self.jacobian.transpose_into(lambda, shift);
@@ -441,20 +560,109 @@ fn max_error(volumes: &[f64], target: f64) -> Result<(usize, f64), ConstraintErr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::energy::Energy;
+    use crate::geometry::cell_volumes;
 
-    #[test]
-    fn the_assembled_normal_matrix_is_j_times_j_transpose_also_at_a_rosette() {
-        let mut t = crate::honeycomb(6, 6, 2.0).unwrap();
-        let mut s = 5u64;
-        let mut rnd = || {
+    /// Uniform numbers in [−½, ½) from a fixed-seed LCG.
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
             s = s
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        }
+    }
+
+    /// A 6 × 6 honeycomb with every position moved by up to ±0.025.
+    fn noisy_honeycomb(rnd: &mut impl FnMut() -> f64) -> Tissue {
+        let mut t = crate::honeycomb(6, 6, 2.0).unwrap();
         for p in t.apical.iter_mut().chain(t.basal.iter_mut()) {
             *p += V3::new(0.05 * rnd(), 0.05 * rnd(), 0.05 * rnd());
         }
+        t
+    }
+
+    /// One explicit step of the constrained flow at `dt`, then the chord projection
+    /// with the step's own Jacobian, against Newton's method (fresh Jacobians) from
+    /// the same moved positions: both land on the manifold, within O(dt · error) of
+    /// each other, and the chord needs no new Jacobian to get there.
+    #[test]
+    fn the_chord_projection_reaches_the_manifold_near_newtons_point() {
+        let settings = VolumeConstraint::default();
+        let mut t = noisy_honeycomb(&mut uniform(3));
+        Projector::default().project(&mut t, &settings).unwrap();
+        let energy = Energy::new(0.6, 1.4, None);
+        let mut force = Gradient::zeros(t.n_vertices());
+        energy.gradient(&t, &mut force);
+        force.iter_mut().for_each(|f| *f = -*f);
+        let mut chord = Projector::default();
+        let mut lambda = Vec::new();
+        chord.constrain_force(&t, &mut force, false, &mut lambda, 1e-10);
+        let dt = 0.01;
+        for (p, f) in t.apical.iter_mut().zip(&force.apical) {
+            *p += dt * f;
+        }
+        for (p, f) in t.basal.iter_mut().zip(&force.basal) {
+            *p += dt * f;
+        }
+        let moved_error = cell_volumes(&t)
+            .iter()
+            .map(|v| (v - 1.0).abs())
+            .fold(0.0, f64::max);
+        assert!(moved_error > 1e3 * settings.tolerance, "{moved_error:e}");
+        let mut newton_t = t.clone();
+        let newton = Projector::default()
+            .project(&mut newton_t, &settings)
+            .unwrap();
+        let mut guess = Vec::new();
+        let stats = chord
+            .project_after_step(&mut t, &settings, &mut guess)
+            .unwrap();
+        assert!(stats.max_error <= settings.tolerance);
+        assert!(stats.newton_iterations <= 3, "{stats:?}");
+        assert!(newton.max_error <= settings.tolerance);
+        assert_eq!(guess.len(), t.n_cells());
+        for v in cell_volumes(&t) {
+            assert!((v - 1.0).abs() <= settings.tolerance, "{v}");
+        }
+        let gap = t
+            .apical
+            .iter()
+            .zip(&newton_t.apical)
+            .chain(t.basal.iter().zip(&newton_t.basal))
+            .map(|(a, b)| t.bbox.min_image(a - b).norm())
+            .fold(0.0, f64::max);
+        assert!(
+            gap < 10.0 * dt * moved_error,
+            "gap {gap:e}, error {moved_error:e}"
+        );
+    }
+
+    /// The sparsity pattern follows the rings: a Jacobian reused across a T1
+    /// assembles the same J Jᵀ as a fresh one.
+    #[test]
+    fn the_normal_matrix_pattern_is_rebuilt_when_a_t1_changes_the_rings() {
+        let mut t = noisy_honeycomb(&mut uniform(11));
+        let mut reused = VolumeJacobian::default();
+        reused.compute(&t, false);
+        let before = reused.assemble();
+        crate::topology::merge_junction(&mut t, 7, 1).unwrap();
+        reused.compute(&t, false);
+        let mut fresh = VolumeJacobian::default();
+        fresh.compute(&t, false);
+        let (a, b) = (reused.assemble(), fresh.assemble());
+        assert_eq!(a.start, b.start);
+        assert_eq!(a.cols, b.cols);
+        assert_eq!(a.vals, b.vals);
+        assert_eq!(a.diagonal, b.diagonal);
+        assert_ne!(before.cols, a.cols, "the rosette couples two more cells");
+    }
+
+    #[test]
+    fn the_assembled_normal_matrix_is_j_times_j_transpose_also_at_a_rosette() {
+        let mut rnd = uniform(5);
+        let mut t = noisy_honeycomb(&mut rnd);
         // A 4-fold vertex: the two cells across it share a vertex but no junction.
         crate::topology::merge_junction(&mut t, 7, 1).unwrap();
         assert!(t.validate_topology().is_ok());
@@ -462,7 +670,7 @@ mod tests {
         for pinned in [false, true] {
             let mut j = VolumeJacobian::default();
             j.compute(&t, pinned);
-            let a = j.assemble(nv);
+            let a = j.assemble();
             let x: Vec<f64> = (0..t.n_cells()).map(|_| rnd()).collect();
             let mut assembled = vec![0.0; x.len()];
             a.apply(&x, &mut assembled);

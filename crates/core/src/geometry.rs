@@ -169,9 +169,8 @@ fn face_volume_grad(p: &[V3], sign: f64, mut slot: impl FnMut(usize, V3)) -> f64
 /// counter-clockwise seen from the apical side).
 pub fn cell_volume(a: &[V3], b: &[V3]) -> f64 {
     let n = a.len();
-    let mut v = face_volume(a);
-    let rev: Vec<V3> = b.iter().rev().copied().collect();
-    v += face_volume(&rev);
+    // The basal face seen from outside is the reversed ring: −(forward volume).
+    let mut v = face_volume(a) - face_volume(b);
     for k in 0..n {
         let k1 = next(k, n);
         v += quad_volume([a[k], b[k], b[k1], a[k1]]);
@@ -269,13 +268,19 @@ pub fn inverted_cells(t: &Tissue) -> Vec<usize> {
 
 /// Volume of every cell.
 pub fn cell_volumes(t: &Tissue) -> Vec<f64> {
+    let mut out = Vec::with_capacity(t.n_cells());
+    cell_volumes_into(t, &mut out);
+    out
+}
+
+/// [`cell_volumes`] into a reused buffer.
+pub fn cell_volumes_into(t: &Tissue, out: &mut Vec<f64>) {
     let mut pts = CellPoints::new();
-    (0..t.n_cells())
-        .map(|c| {
-            pts.load(t, c);
-            cell_volume(&pts.apical, &pts.basal)
-        })
-        .collect()
+    out.clear();
+    out.extend((0..t.n_cells()).map(|c| {
+        pts.load(t, c);
+        cell_volume(&pts.apical, &pts.basal)
+    }));
 }
 
 /// Whether cell `c`'s ring on one layer (`pos` = apical or basal positions) is a

@@ -267,6 +267,10 @@ pub struct Dynamics {
     /// Lagrange multipliers of the volume constraint at the last step (the cell
     /// pressures); they warm-start the next step's solve.
     pub pressures: Vec<f64>,
+    /// The first volume correction of the last step (per cell), the next one's
+    /// starting guess. Absent in states written before it existed.
+    #[serde(default)]
+    pub correction: Vec<f64>,
 }
 
 /// Mobility, in the projection after T1s, of the vertices the T1s just placed: a
@@ -324,6 +328,7 @@ impl Simulation {
             t1_counts: T1Counts::default(),
             msd: None,
             pressures: Vec::new(),
+            correction: Vec::new(),
         };
         let mut sim = Self::from_parts(tissue, params, seed, 0, box0, dynamics)?;
         sim.apply_initial_noise();
@@ -468,7 +473,12 @@ impl Simulation {
         }
         self.check_finite()?;
         lap(&mut self.timings, &mut mark, |t| &mut t.move_and_box);
-        let mut stats = self.project()?;
+        let settings = self.params.constraint();
+        let time = self.time();
+        let mut stats = self
+            .projector
+            .project_after_step(&mut self.tissue, &settings, &mut self.dynamics.correction)
+            .map_err(|source| SimError::Constraint { time, source })?;
         lap(&mut self.timings, &mut mark, |t| &mut t.project);
         // T1s act on the projected positions, so that what they test is the
         // geometry the next step starts from. They move vertices, so the volumes
