@@ -133,8 +133,13 @@ impl Pattern {
         p.start.push(0);
         for c in 0..n_cells {
             let row = p.cols.len();
-            for k in offsets[c]..offsets[c + 1] {
-                let v = vertices[k] as usize;
+            for (k, &v) in vertices
+                .iter()
+                .enumerate()
+                .take(offsets[c + 1])
+                .skip(offsets[c])
+            {
+                let v = v as usize;
                 for &k2 in &inc[inc_start[v]..inc_start[v + 1]] {
                     let d = cell_of[k2 as usize];
                     let slot = match p.cols[row..].iter().position(|&e| e == d) {
