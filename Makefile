@@ -38,6 +38,13 @@ stability:
 	mkdir -p results
 	$(CARGO) test --release -p epimorph-core --test stability -- --ignored --nocapture 2>&1 | tee results/stability.log
 
+# Numerical stress tests (issue: performance): dt scan, σ up to 1, 4 × 4 and
+# 256 × 256 patches, 10⁴-time-unit runs; about 40 minutes, one test at a time.
+.PHONY: stress
+stress:
+	mkdir -p results
+	$(CARGO) test --release -p epimorph-core --test stress -- --ignored --nocapture --test-threads=1 2>&1 | tee results/stress.log
+
 # A 4-task Slurm job array on a local single-node Slurm (root; installs slurm-wlm).
 .PHONY: slurm-test
 slurm-test: build

@@ -42,8 +42,15 @@ enum Command {
     DtTable { results_dir: PathBuf },
     /// Height-map montages of a sweep (σ across, β−α down): `montage-<mode>.png`.
     Montage { results_dir: PathBuf },
-    /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png.
-    SigmaStar { results_dir: PathBuf },
+    /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png
+    /// (and d_eff_map.png), written to RESULTS_DIR.
+    SigmaStar {
+        results_dir: PathBuf,
+        /// Further sweeps of the same protocol and patch size (e.g. finer σ near
+        /// the transition), pooled with RESULTS_DIR's runs.
+        #[arg(long = "with")]
+        with: Vec<PathBuf>,
+    },
     /// Features and label of one state file, as JSON on standard output.
     Label { state: PathBuf },
     /// Apical height map of one state file, titled with its label.
@@ -112,8 +119,8 @@ fn run(cli: Cli) -> Result<()> {
                 println!("wrote {}", path.display());
             }
         }
-        Command::SigmaStar { results_dir } => {
-            let a = write_sigma_star(&results_dir)?;
+        Command::SigmaStar { results_dir, with } => {
+            let a = write_sigma_star(&results_dir, &with)?;
             for t in &a.transitions {
                 match (t.sigma_star, t.ci_low, t.ci_high) {
                     (Some(s), Some(lo), Some(hi)) => {

@@ -16,7 +16,7 @@ use crate::plot::{
     DeffCurve, PlotError, SigmaStarLine, deff_map_png, deff_png, diagram_png, height_png,
     montage_png,
 };
-use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, read_series, sigma_star_csv};
+use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, pool, read_series, sigma_star_csv};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -82,10 +82,14 @@ pub fn write_diagram(
 /// The σ* analysis of the σ*-protocol sweep in `dir`: `d_eff.csv`,
 /// `sigma_star.csv`, `fit.json`, `d_eff.png` (curves) and `d_eff_map.png`
 /// (paper Fig. 1b).
-pub fn write_sigma_star(dir: &Path) -> Result<Analysis, ReportError> {
-    let summary = dir.join("summary.csv");
-    let rows = read_table(&summary, &["status", "alpha_plus_beta", "sigma", "d_eff"])?;
-    let series = read_series(&summary, &rows)?;
+pub fn write_sigma_star(dir: &Path, refinements: &[PathBuf]) -> Result<Analysis, ReportError> {
+    let mut sets = Vec::new();
+    for d in std::iter::once(dir).chain(refinements.iter().map(PathBuf::as_path)) {
+        let summary = d.join("summary.csv");
+        let rows = read_table(&summary, &["status", "alpha_plus_beta", "sigma", "d_eff"])?;
+        sets.push(read_series(&summary, &rows)?);
+    }
+    let series = pool(sets);
     let analysis = analyse(&series);
     write(&dir.join("d_eff.csv"), &d_eff_csv(&series))?;
     write(&dir.join("sigma_star.csv"), &sigma_star_csv(&analysis))?;
@@ -94,6 +98,10 @@ pub fn write_sigma_star(dir: &Path) -> Result<Analysis, ReportError> {
             4 fluid σ values (D_eff > 1e-4); 95 % bootstrap intervals over replicas \
             (residuals for one replica), 2000 resamples; law σ* = A (α+β)^b by least \
             squares in log–log",
+        "sweeps": std::iter::once(dir)
+            .chain(refinements.iter().map(PathBuf::as_path))
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>(),
         "transitions": analysis.transitions,
         "law": analysis.fit,
         "paper": { "prefactor": 0.123, "exponent": 0.42, "sigma_star_at_2": 0.165 },

@@ -91,6 +91,25 @@ pub fn read_series(path: &Path, rows: &[Row]) -> Result<Vec<Series>, DiagramErro
         .collect())
 }
 
+/// Pools several sweeps' series (e.g. a coarse σ grid and its refinements near
+/// the transition): replicas at the same (α+β, σ) are put together.
+pub fn pool(sets: Vec<Vec<Series>>) -> Vec<Series> {
+    let mut by_apb: BTreeMap<OrdF64, BTreeMap<OrdF64, Vec<f64>>> = BTreeMap::new();
+    for s in sets.into_iter().flatten() {
+        let runs = by_apb.entry(OrdF64(s.alpha_plus_beta)).or_default();
+        for (sigma, d) in s.runs {
+            runs.entry(sigma).or_default().extend(d);
+        }
+    }
+    by_apb
+        .into_iter()
+        .map(|(apb, runs)| Series {
+            alpha_plus_beta: apb.0,
+            runs,
+        })
+        .collect()
+}
+
 /// σ* of one α+β.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Transition {
@@ -372,6 +391,22 @@ mod tests {
             alpha_plus_beta: apb,
             runs,
         }
+    }
+
+    #[test]
+    fn pooling_sweeps_merges_replicas_and_sigma_values() {
+        let coarse = vec![synthetic(1.0, 0.13, 0.0, 1), synthetic(2.0, 0.16, 0.0, 2)];
+        let mut fine = synthetic(1.0, 0.13, 0.0, 1);
+        fine.runs.retain(|s, _| s.0 < 0.1);
+        fine.runs.insert(OrdF64(0.1375), vec![5e-4]);
+        let pooled = pool(vec![coarse.clone(), vec![fine]]);
+        assert_eq!(pooled.len(), 2);
+        let one = &pooled[0];
+        assert_eq!(one.alpha_plus_beta, 1.0);
+        assert_eq!(one.runs.len(), coarse[0].runs.len() + 1);
+        assert_eq!(one.runs[&OrdF64(0.1375)], vec![5e-4]);
+        assert_eq!(one.runs[&OrdF64(0.05)].len(), 2, "replicas put together");
+        assert_eq!(pooled[1], coarse[1]);
     }
 
     #[test]
