@@ -152,6 +152,27 @@ impl Strain {
         (ex, ey)
     }
 
+    /// Rate of change of the total strain (dε_x/dt, dε_y/dt) at time `t`; at a
+    /// stage boundary, the rate of the stage that starts there.
+    pub fn rate_at(&self, t: f64) -> (f64, f64) {
+        let mut start = 0.0;
+        for s in self.stages() {
+            if s.duration > 0.0 && t >= start && t < start + s.duration {
+                return (s.eps_x / s.duration, s.eps_y / s.duration);
+            }
+            start += s.duration;
+        }
+        (0.0, 0.0)
+    }
+
+    /// The box's logarithmic rate of change (L̇_x/L_x, L̇_y/L_y) at time `t`: the
+    /// affine velocity field (a_x x, a_y y) that carries the tissue with the box.
+    pub fn affine_rate_at(&self, t: f64) -> (f64, f64) {
+        let (ex, ey) = self.strain_at(t);
+        let (rx, ry) = self.rate_at(t);
+        (-rx / (1.0 - ex), -ry / (1.0 - ey))
+    }
+
     /// The box at time `t` for an initial box `box0`.
     pub fn box_at(&self, box0: PeriodicBox, t: f64) -> PeriodicBox {
         let (ex, ey) = self.strain_at(t);

@@ -256,6 +256,27 @@ impl VolumeJacobian {
         }
     }
 
+    /// Adds to `out` each cell's volume rate from the box alone, when the box
+    /// deforms at the logarithmic rate `a` and the vertices stand still: the
+    /// cells that straddle the boundary see their far vertices move with the
+    /// box's edge, by a ∘ (shift of the image they use).
+    fn add_box_rate(&self, t: &Tissue, a: (f64, f64), out: &mut [f64]) {
+        let rate =
+            |x: V3, seen: V3| -> V3 { V3::new(a.0 * (seen.x - x.x), a.1 * (seen.y - x.y), 0.0) };
+        for (c, o) in out.iter_mut().enumerate() {
+            let ring = &t.cells[c];
+            let origin = t.apical[ring[0] as usize];
+            let mut s = 0.0;
+            for (k, &v) in (self.offsets[c]..self.offsets[c + 1]).zip(ring) {
+                let (pa, pb) = (t.apical[v as usize], t.basal[v as usize]);
+                let seen_a = origin + t.bbox.min_image(pa - origin);
+                let seen_b = origin + t.bbox.min_image(pb - origin);
+                s += self.apical[k].dot(&rate(pa, seen_a)) + self.basal[k].dot(&rate(pb, seen_b));
+            }
+            *o += s;
+        }
+    }
+
     /// out = J x.
     fn apply(&self, x: &Gradient, out: &mut [f64]) {
         for (c, o) in out.iter_mut().enumerate() {
@@ -510,6 +531,11 @@ impl Projector {
     /// F − Jᵀλ with (J Jᵀ) λ = J F, solved to a relative residual `rel_tol`
     /// starting from the given `lambda` (the Lagrange multipliers, one per cell;
     /// −λ_c ∇V_c is cell c's pressure force). Returns the CG iterations.
+    ///
+    /// With `affine_rate` = a = (L̇_x/L_x, L̇_y/L_y) of a deforming box, the
+    /// velocity a ∘ r that carries the vertices with the box is added to the force
+    /// first, and the volume rate the box itself gives the cells that straddle its
+    /// boundary joins J F, so that the total volume rate is zero.
     pub fn constrain_force(
         &mut self,
         t: &Tissue,
@@ -517,8 +543,15 @@ impl Projector {
         pinned_basal: bool,
         lambda: &mut Vec<f64>,
         rel_tol: f64,
+        affine_rate: Option<(f64, f64)>,
     ) -> usize {
         let nv = t.n_vertices();
+        if let Some((ax, ay)) = affine_rate {
+            for (f, p) in force.iter_mut().zip(t.apical.iter().chain(&t.basal)) {
+                f.x += ax * p.x;
+                f.y += ay * p.y;
+            }
+        }
         if pinned_basal {
             force.pin_basal_z();
         }
@@ -536,6 +569,9 @@ impl Projector {
         self.rhs.clear();
         self.rhs.resize(n, 0.0);
         self.jacobian.apply(force, &mut self.rhs);
+        if let Some(a) = affine_rate {
+            self.jacobian.add_box_rate(t, a, &mut self.rhs);
+        }
         let iterations = self.jacobian.solve(&self.rhs, lambda, rel_tol, 10_000);
         let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
         shift.reset(nv);
@@ -603,7 +639,7 @@ mod tests {
         force.iter_mut().for_each(|f| *f = -*f);
         let mut chord = Projector::default();
         let mut lambda = Vec::new();
-        chord.constrain_force(&t, &mut force, false, &mut lambda, 1e-10);
+        chord.constrain_force(&t, &mut force, false, &mut lambda, 1e-10, None);
         let dt = 0.01;
         for (p, f) in t.apical.iter_mut().zip(&force.apical) {
             *p += dt * f;

@@ -26,5 +26,5 @@ pub type V3 = nalgebra::Vector3<f64>;
 pub use boxdef::{PeriodicBox, Strain, StrainStage};
 pub use energy::{Energy, EnergyTerm};
 pub use generate::{flat_area, flat_height, honeycomb};
-pub use simulation::{SimError, SimParams, Simulation, StageTimings};
+pub use simulation::{Integrator, SimError, SimParams, Simulation, StageTimings};
 pub use tissue::{Junction, Tissue};

@@ -15,6 +15,30 @@ use crate::rng::{Purpose, stream};
 use crate::topology::{T1Counts, T1Params, merge_junction, split_rosette};
 use crate::{PeriodicBox, Strain, Tissue, V3};
 
+/// How a step advances the constrained overdamped flow ṙ = P(r) F(r).
+///
+/// Both schemes have the same real stability interval (dt λ ∈ [−2, 0] for a
+/// relaxation mode of rate λ), so the stiffest mode (a short junction's lateral
+/// quad, see [`SimParams::new`]) limits both alike; Heun's gain is accuracy,
+/// O(dt²) against O(dt), at twice the force evaluations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// r ← r + dt F(r).
+    #[default]
+    Euler,
+    /// Explicit trapezoid (Heun): r* = r + dt F(r), r ← r + ½ dt [F(r) + F(r*)],
+    /// with the box's affine velocity in F (see `Simulation::heun_step`);
+    /// junction tensions held over the step.
+    Heun,
+}
+
+impl Integrator {
+    pub fn is_euler(&self) -> bool {
+        *self == Integrator::Euler
+    }
+}
+
 /// Everything that defines a run besides its initial tissue and seed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -23,8 +47,11 @@ pub struct SimParams {
     pub alpha: f64,
     /// Reduced basal surface tension β.
     pub beta: f64,
-    /// Explicit Euler time step.
+    /// Time step.
     pub dt: f64,
+    /// Time integrator (explicit Euler unless stated; absent from older states).
+    #[serde(default, skip_serializing_if = "Integrator::is_euler")]
+    pub integrator: Integrator,
     /// Standard deviation of the initial Gaussian displacement of every vertex.
     pub initial_noise: f64,
     pub strain: Strain,
@@ -56,6 +83,7 @@ impl SimParams {
             alpha: 0.5 * (alpha_plus_beta - beta_minus_alpha),
             beta: 0.5 * (alpha_plus_beta + beta_minus_alpha),
             dt: 0.005,
+            integrator: Integrator::Euler,
             initial_noise: 0.03,
             strain: Strain::None,
             pinned_basal: false,
@@ -171,6 +199,14 @@ impl SimError {
     }
 }
 
+/// Scratch memory of a Heun step.
+struct HeunScratch {
+    force: Gradient,
+    apical: Vec<V3>,
+    basal: Vec<V3>,
+    lambda: Vec<f64>,
+}
+
 /// A running simulation: the tissue plus the clock and the scratch memory.
 pub struct Simulation {
     pub tissue: Tissue,
@@ -184,6 +220,9 @@ pub struct Simulation {
     energy: Energy,
     projector: Projector,
     grad: Gradient,
+    /// Heun's scratch: the force at the start of the step, the start positions
+    /// and the predictor's Lagrange multipliers.
+    heun: Option<HeunScratch>,
     ou: OrnsteinUhlenbeck,
     /// Per-vertex mobility of the projection after T1s (scratch, all 1 between
     /// steps): the vertices T1s just moved get [`T1_MOBILITY`].
@@ -373,6 +412,7 @@ impl Simulation {
             dynamics,
             projector: Projector::default(),
             grad: Gradient::zeros(nv),
+            heun: None,
             mobility: vec![1.0; nv],
             touched: Vec::new(),
             timings: None,
@@ -438,38 +478,16 @@ impl Simulation {
     /// update.
     pub fn step(&mut self) -> Result<ProjectionStats, SimError> {
         let mut mark = self.timings.map(|_| std::time::Instant::now());
-        self.energy.gradient(&self.tissue, &mut self.grad);
-        lap(&mut self.timings, &mut mark, |t| &mut t.forces);
         let active = self.params.sigma > 0.0;
-        if active {
-            add_line_gradient(&self.tissue, &self.dynamics.tensions, &mut self.grad);
-        }
-        lap(&mut self.timings, &mut mark, |t| &mut t.active);
-        for g in self.grad.iter_mut() {
-            *g = -*g;
-        }
-        self.projector.constrain_force(
-            &self.tissue,
-            &mut self.grad,
-            self.params.pinned_basal,
-            &mut self.dynamics.pressures,
-            1e-8,
-        );
-        lap(&mut self.timings, &mut mark, |t| &mut t.constrain);
         let dt = self.params.dt;
-        let t = &mut self.tissue;
-        for (p, f) in t.apical.iter_mut().zip(&self.grad.apical) {
-            *p += dt * f;
-        }
-        for (p, f) in t.basal.iter_mut().zip(&self.grad.basal) {
-            *p += dt * f;
-        }
-        self.step += 1;
-        if self.params.strain.is_static() {
-            self.tissue.wrap_positions();
-        } else {
-            let new_box = self.params.strain.box_at(self.box0, self.time());
-            self.tissue.rescale_box(new_box);
+        match self.params.integrator {
+            Integrator::Euler => {
+                self.constrained_force_into_grad(&mut mark, None, None);
+                self.move_by(dt);
+                self.step += 1;
+                self.update_box();
+            }
+            Integrator::Heun => self.heun_step(&mut mark)?,
         }
         self.check_finite()?;
         lap(&mut self.timings, &mut mark, |t| &mut t.move_and_box);
@@ -510,6 +528,114 @@ impl Simulation {
             t.steps += 1;
         }
         Ok(stats)
+    }
+
+    /// Heun's step of ṙ = P(r) [F(r) + a(t) r], where a r is the affine velocity
+    /// that carries the tissue with a deforming box (a = L̇/L along x and y; see
+    /// [`Strain::affine_rate_at`]): including it in the projected field, rather
+    /// than rescaling positions after the move as the Euler step does, keeps the
+    /// scheme second order under strain. The predictor's positions stay
+    /// unwrapped, so that a r means the same image in both stages.
+    fn heun_step(&mut self, mark: &mut Option<std::time::Instant>) -> Result<(), SimError> {
+        let dt = self.params.dt;
+        let nv = self.tissue.n_vertices();
+        let rate = |sim: &Self| {
+            (!sim.params.strain.is_static()).then(|| sim.params.strain.affine_rate_at(sim.time()))
+        };
+        let mut h = self.heun.take().unwrap_or_else(|| HeunScratch {
+            force: Gradient::zeros(nv),
+            apical: Vec::new(),
+            basal: Vec::new(),
+            lambda: Vec::new(),
+        });
+        self.constrained_force_into_grad(mark, None, rate(self));
+        h.apical.clone_from(&self.tissue.apical);
+        h.basal.clone_from(&self.tissue.basal);
+        self.move_by(dt);
+        self.step += 1;
+        if !self.params.strain.is_static() {
+            self.tissue.bbox = self.params.strain.box_at(self.box0, self.time());
+        }
+        self.check_finite()?;
+        std::mem::swap(&mut h.force, &mut self.grad);
+        // The predictor's multipliers start from the step's own (in the run
+        // state), so a resumed run solves from the same guess.
+        h.lambda.clone_from(&self.dynamics.pressures);
+        lap(&mut self.timings, mark, |t| &mut t.move_and_box);
+        self.constrained_force_into_grad(mark, Some(&mut h.lambda), rate(self));
+        let t = &mut self.tissue;
+        for ((p, p0), (f0, f1)) in t
+            .apical
+            .iter_mut()
+            .zip(&h.apical)
+            .zip(h.force.apical.iter().zip(&self.grad.apical))
+        {
+            *p = p0 + 0.5 * dt * (f0 + f1);
+        }
+        for ((p, p0), (f0, f1)) in t
+            .basal
+            .iter_mut()
+            .zip(&h.basal)
+            .zip(h.force.basal.iter().zip(&self.grad.basal))
+        {
+            *p = p0 + 0.5 * dt * (f0 + f1);
+        }
+        t.wrap_positions();
+        self.heun = Some(h);
+        Ok(())
+    }
+
+    /// Overwrites `self.grad` with the force −∇w (+ the active line forces, + the
+    /// affine velocity (a_x x, a_y y, 0) of a deforming box if given) made tangent
+    /// to the fixed-volume manifold; the multipliers warm-start from and end in
+    /// `lambda`, or in the run's pressures.
+    fn constrained_force_into_grad(
+        &mut self,
+        mark: &mut Option<std::time::Instant>,
+        lambda: Option<&mut Vec<f64>>,
+        affine_rate: Option<(f64, f64)>,
+    ) {
+        self.energy.gradient(&self.tissue, &mut self.grad);
+        lap(&mut self.timings, mark, |t| &mut t.forces);
+        if self.params.sigma > 0.0 {
+            add_line_gradient(&self.tissue, &self.dynamics.tensions, &mut self.grad);
+        }
+        lap(&mut self.timings, mark, |t| &mut t.active);
+        for g in self.grad.iter_mut() {
+            *g = -*g;
+        }
+
+        let lambda = lambda.unwrap_or(&mut self.dynamics.pressures);
+        self.projector.constrain_force(
+            &self.tissue,
+            &mut self.grad,
+            self.params.pinned_basal,
+            lambda,
+            1e-8,
+            affine_rate,
+        );
+        lap(&mut self.timings, mark, |t| &mut t.constrain);
+    }
+
+    /// r ← r + dt · `self.grad`, unwrapped (the box update wraps).
+    fn move_by(&mut self, dt: f64) {
+        let t = &mut self.tissue;
+        for (p, f) in t.apical.iter_mut().zip(&self.grad.apical) {
+            *p += dt * f;
+        }
+        for (p, f) in t.basal.iter_mut().zip(&self.grad.basal) {
+            *p += dt * f;
+        }
+    }
+
+    /// The box of the current time (positions rescaled with it), or a wrap.
+    fn update_box(&mut self) {
+        if self.params.strain.is_static() {
+            self.tissue.wrap_positions();
+        } else {
+            let new_box = self.params.strain.box_at(self.box0, self.time());
+            self.tissue.rescale_box(new_box);
+        }
     }
 
     /// Resolves the rosettes that are due, then merges every junction that is
@@ -646,6 +772,7 @@ impl Simulation {
             self.params.pinned_basal,
             &mut lambda,
             1e-13,
+            None,
         );
         (force, lambda)
     }

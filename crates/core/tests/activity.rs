@@ -8,7 +8,7 @@ use epimorph_core::energy::{BasalAreaPenalty, Gradient};
 use epimorph_core::geometry::cell_volumes;
 use epimorph_core::state::SimState;
 use epimorph_core::topology::{merge_junction, split_rosette};
-use epimorph_core::{Energy, SimParams, Simulation, Strain, Tissue, V3, honeycomb};
+use epimorph_core::{Energy, Integrator, SimParams, Simulation, Strain, Tissue, V3, honeycomb};
 
 fn neighbours(t: &Tissue, a: u32, b: u32) -> bool {
     t.live_junctions()
@@ -110,8 +110,15 @@ fn active_force_matches_finite_differences_of_the_line_energy() {
 
 #[test]
 fn active_run_with_t1s_resumes_bit_identically() {
+    for integrator in [Integrator::Euler, Integrator::Heun] {
+        active_run_resumes_bit_identically(integrator);
+    }
+}
+
+fn active_run_resumes_bit_identically(integrator: Integrator) {
     let mut params = SimParams::new(2.0, 0.8);
     params.sigma = 0.4;
+    params.integrator = integrator;
     params.strain = Strain::UniaxialX {
         eps: 0.1,
         duration: 10.0,
@@ -122,7 +129,7 @@ fn active_run_with_t1s_resumes_bit_identically() {
     straight.run_until(8.0).unwrap();
     assert!(
         straight.dynamics.t1_counts.merged > 0,
-        "the run must exercise T1s"
+        "{integrator:?}: the run must exercise T1s"
     );
 
     let mut first = Simulation::new(start, params, 5).unwrap();

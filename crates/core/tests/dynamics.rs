@@ -5,7 +5,7 @@ mod common;
 use epimorph_core::geometry::cell_volumes;
 use epimorph_core::observe::{apical_height_field, delta_z_apical};
 use epimorph_core::state::SimState;
-use epimorph_core::{SimParams, Simulation, Strain, V3, honeycomb};
+use epimorph_core::{Integrator, SimParams, Simulation, Strain, V3, honeycomb};
 
 fn max_volume_error(sim: &Simulation) -> f64 {
     cell_volumes(&sim.tissue)
@@ -191,4 +191,45 @@ fn health_check_catches_an_inverted_cell() {
     // or one of its neighbours, which share some of those vertices.
     let ring = &sim.tissue.cells[5];
     assert!(cell == 5 || sim.tissue.cells[cell].iter().any(|v| ring.contains(v)));
+}
+
+/// Explicit Euler is first order and Heun second order in dt: the largest vertex
+/// distance at t = 1 from a Heun run at dt = 0.000625 (a noisy 6 × 6 patch under
+/// uniaxial strain, so the box moves too) halves per halving of dt for Euler and
+/// quarters for Heun, and Heun is the more accurate at every dt.
+#[test]
+fn euler_is_first_order_and_heun_second_order() {
+    let run = |integrator, dt| {
+        let mut p = SimParams::new(2.0, 0.4);
+        p.dt = dt;
+        p.integrator = integrator;
+        p.strain = Strain::UniaxialX {
+            eps: 0.2,
+            duration: 5.0,
+        };
+        let mut sim = Simulation::new(honeycomb(6, 6, 2.0).unwrap(), p, 13).unwrap();
+        sim.run_until(1.0).unwrap();
+        sim.tissue
+    };
+    let reference = run(Integrator::Heun, 0.000625);
+    let error = |integrator, dt| {
+        let t = run(integrator, dt);
+        t.apical
+            .iter()
+            .zip(&reference.apical)
+            .chain(t.basal.iter().zip(&reference.basal))
+            .map(|(a, b)| t.bbox.min_image(a - b).norm())
+            .fold(0.0, f64::max)
+    };
+    let dts = [0.02, 0.01, 0.005];
+    let euler: Vec<f64> = dts.iter().map(|&dt| error(Integrator::Euler, dt)).collect();
+    let heun: Vec<f64> = dts.iter().map(|&dt| error(Integrator::Heun, dt)).collect();
+    for k in 0..2 {
+        let (re, rh) = (euler[k] / euler[k + 1], heun[k] / heun[k + 1]);
+        assert!((1.6..2.6).contains(&re), "Euler ratio {re} ({euler:?})");
+        assert!((3.2..5.0).contains(&rh), "Heun ratio {rh} ({heun:?})");
+    }
+    for (e, h) in euler.iter().zip(&heun) {
+        assert!(h < e, "Heun {heun:?} vs Euler {euler:?}");
+    }
 }

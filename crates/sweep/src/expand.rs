@@ -5,8 +5,8 @@
 //! leaves the seeds (and ids) of existing runs unchanged. The id hashes the same
 //! together with the seed and [`RUN_FORMAT`].
 
-use epimorph_core::SimParams;
 use epimorph_core::rng::mix64;
+use epimorph_core::{Integrator, SimParams};
 use serde::Serialize;
 
 use crate::plan::{Plan, Point};
@@ -83,11 +83,14 @@ fn resolve(plan: &Plan, point: &Point, params: SimParams, t_end: f64, replica: u
         msd_from: s.msd_from,
     };
     let key_json = serde_json::to_vec(&key).expect("a run key serialises");
-    // The seed is that of the scene's time step whatever the grid's `dt`: the
-    // runs of a dt axis are one physical run (same initial noise, same streams)
-    // at several resolutions. Their ids differ, as their parameters do.
+    // The seed is that of the scene's time step whatever the grid's `dt`, and
+    // of explicit Euler whatever the integrator: the runs of a dt axis, and a
+    // plan run with another integrator, are one physical run (same initial
+    // noise, same streams) at several resolutions. Their ids differ, as their
+    // parameters do.
     let seed_params = SimParams {
         dt: s.dt,
+        integrator: Integrator::Euler,
         ..params.clone()
     };
     let seed_json = serde_json::to_vec(&Key {

@@ -22,7 +22,7 @@
 
 use std::path::{Path, PathBuf};
 
-use epimorph_core::{SimParams, Strain, StrainStage};
+use epimorph_core::{Integrator, SimParams, Strain, StrainStage};
 use serde::{Deserialize, Serialize};
 
 /// The plan format this build reads.
@@ -70,6 +70,9 @@ pub struct SceneSpec {
     pub sigma: f64,
     #[serde(default = "default_dt")]
     pub dt: f64,
+    /// Time integrator: `euler` (default) or `heun`.
+    #[serde(default, skip_serializing_if = "Integrator::is_euler")]
+    pub integrator: Integrator,
     #[serde(default = "default_noise")]
     pub initial_noise: f64,
     #[serde(default)]
@@ -309,6 +312,7 @@ impl Plan {
         let mut params = SimParams::new(p.alpha_plus_beta, p.beta_minus_alpha);
         params.sigma = p.sigma;
         params.dt = p.dt;
+        params.integrator = s.integrator;
         params.initial_noise = s.initial_noise;
         params.strain = p.strain()?;
         params.t_start = s.t_start;
