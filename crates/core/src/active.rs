@@ -6,6 +6,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 
 use crate::energy::Gradient;
+use crate::tissue::Layer;
 use crate::{Tissue, V3};
 
 /// The exact one-step update of the OU process: γ ← γ e^(−dt/τ) + σ √(1 − e^(−2dt/τ)) ξ.
@@ -53,8 +54,11 @@ pub fn add_line_gradient(t: &Tissue, gamma: &[f64], grad: &mut Gradient) {
             continue;
         }
         let [v0, v1] = j.vertices.map(|v| v as usize);
-        for (pos, out) in [(&t.apical, &mut grad.apical), (&t.basal, &mut grad.basal)] {
-            let d = t.bbox.min_image(pos[v1] - pos[v0]);
+        for (layer, out) in [
+            (Layer::Apical, &mut grad.apical),
+            (Layer::Basal, &mut grad.basal),
+        ] {
+            let d = t.edge(v0, v1, layer);
             let len = d.norm();
             if len > 0.0 {
                 let u: V3 = d * (g / len);

@@ -268,10 +268,11 @@ impl VolumeJacobian {
             let origin = t.apical[ring[0] as usize];
             let mut s = 0.0;
             for (k, &v) in (self.offsets[c]..self.offsets[c + 1]).zip(ring) {
-                let (pa, pb) = (t.apical[v as usize], t.basal[v as usize]);
-                let seen_a = origin + t.bbox.min_image(pa - origin);
-                let seen_b = origin + t.bbox.min_image(pb - origin);
-                s += self.apical[k].dot(&rate(pa, seen_a)) + self.basal[k].dot(&rate(pb, seen_b));
+                let pa = t.apical[v as usize];
+                // Both layers of a vertex use the same image (lateral edges are
+                // stored whole).
+                let shift = rate(pa, origin + t.bbox.min_image(pa - origin));
+                s += (self.apical[k] + self.basal[k]).dot(&shift);
             }
             *o += s;
         }
@@ -515,11 +516,12 @@ impl Projector {
                 }
             }
             for (p, d) in t.apical.iter_mut().zip(&shift.apical) {
-                *p = t.bbox.wrap(*p + d);
+                *p += d;
             }
             for (p, d) in t.basal.iter_mut().zip(&shift.basal) {
-                *p = t.bbox.wrap(*p + d);
+                *p += d;
             }
+            t.wrap_positions();
             self.jacobian_for = None;
             jacobian_here = false;
             stats.newton_iterations += 1;

@@ -6,6 +6,7 @@
 //! volumes come from the same closed triangulated surface by the divergence theorem,
 //! so areas, volumes and their gradients describe one polyhedron per cell.
 
+use crate::tissue::Layer;
 use crate::{Tissue, V3};
 
 /// Positions of a cell's ring, unwrapped by minimum image relative to the first
@@ -28,14 +29,14 @@ impl CellPoints {
     /// Fills in the unwrapped ring of cell `c`.
     pub fn load(&mut self, t: &Tissue, c: usize) {
         let ring = &t.cells[c];
-        self.origin = t.apical[ring[0] as usize];
+        let o = ring[0] as usize;
+        self.origin = t.apical[o];
         self.apical.clear();
         self.basal.clear();
         for &v in ring {
-            let v = v as usize;
-            self.apical
-                .push(t.bbox.min_image(t.apical[v] - self.origin));
-            self.basal.push(t.bbox.min_image(t.basal[v] - self.origin));
+            let d = t.seen_from(o, v as usize, Layer::Apical);
+            self.apical.push(d);
+            self.basal.push(d + t.lateral_edge(v as usize));
         }
     }
 }
@@ -50,21 +51,17 @@ impl Default for CellPoints {
 /// relative to its first apical vertex (which is returned as well).
 pub fn lateral_quad(t: &Tissue, j: usize) -> (V3, [V3; 4]) {
     let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
-    let o = t.apical[v0];
-    let m = |p: V3| t.bbox.min_image(p - o);
+    let a1 = t.seen_from(v0, v1, Layer::Apical);
     (
-        o,
-        [V3::zeros(), m(t.apical[v1]), m(t.basal[v1]), m(t.basal[v0])],
+        t.apical[v0],
+        [V3::zeros(), a1, a1 + t.lateral_edge(v1), t.lateral_edge(v0)],
     )
 }
 
 /// Apical and basal edge vectors of junction `j` (minimum image, tail to head).
 pub fn junction_edges(t: &Tissue, j: usize) -> (V3, V3) {
     let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
-    (
-        t.bbox.min_image(t.apical[v1] - t.apical[v0]),
-        t.bbox.min_image(t.basal[v1] - t.basal[v0]),
-    )
+    (t.edge(v0, v1, Layer::Apical), t.edge(v0, v1, Layer::Basal))
 }
 
 /// Apical and basal edge lengths of junction `j` (minimum image).
@@ -298,12 +295,12 @@ pub fn cell_volumes_into(t: &Tissue, out: &mut Vec<f64>) {
 ///
 /// The faults this check is for — rings whose vertices are out of order, e.g.
 /// after a broken T1 — cross within the face and at the scale of the cell.
-pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3], resolution: f64) -> bool {
+pub fn is_simple_in_plane(t: &Tissue, c: usize, layer: Layer, resolution: f64) -> bool {
     let ring = &t.cells[c];
-    let o = pos[ring[0] as usize];
+    let o = ring[0] as usize;
     let p: Vec<V3> = ring
         .iter()
-        .map(|&v| t.bbox.min_image(pos[v as usize] - o))
+        .map(|&v| t.seen_from(o, v as usize, layer))
         .collect();
     let normal = vector_area(&p);
     let len = normal.norm();
@@ -345,9 +342,9 @@ pub fn is_simple_in_plane(t: &Tissue, c: usize, pos: &[V3], resolution: f64) -> 
 pub fn non_simple_faces(t: &Tissue, resolution: f64) -> usize {
     (0..t.n_cells())
         .map(|c| {
-            [&t.apical, &t.basal]
+            Layer::BOTH
                 .iter()
-                .filter(|pos| !is_simple_in_plane(t, c, pos, resolution))
+                .filter(|&&layer| !is_simple_in_plane(t, c, layer, resolution))
                 .count()
         })
         .sum()
@@ -493,19 +490,19 @@ mod tests {
         let mut t = crate::honeycomb(4, 4, 2.0).unwrap();
         let c = 5;
         let l0 = 0.01;
-        assert!(is_simple_in_plane(&t, c, &t.apical, l0));
+        assert!(is_simple_in_plane(&t, c, Layer::Apical, l0));
         // Swap two neighbouring corners in the plane: a bow-tie.
         let ring = t.cells[c].clone();
         let (u, v) = (ring[1] as usize, ring[2] as usize);
         let pristine = t.clone();
         t.apical.swap(u, v);
-        assert!(!is_simple_in_plane(&t, c, &t.apical, l0));
+        assert!(!is_simple_in_plane(&t, c, Layer::Apical, l0));
         // The same swap with one corner lifted far out of the face: the edges
         // cross in projection but pass far apart, a spike rather than a fault.
         let mut s = pristine.clone();
         s.apical.swap(u, v);
         s.apical[u].z += 3.0;
-        assert!(is_simple_in_plane(&s, c, &s.apical, l0));
+        assert!(is_simple_in_plane(&s, c, Layer::Apical, l0));
         // An edge flipped at a length below the resolution is tolerated; the same
         // flip at a length above it is not.
         for (len, simple) in [(0.004, true), (0.05, false)] {
@@ -515,7 +512,7 @@ mod tests {
             f.apical[u] = f.bbox.wrap(mid + d.normalize() * (0.5 * len));
             f.apical[v] = f.bbox.wrap(mid - d.normalize() * (0.5 * len));
             assert_eq!(
-                is_simple_in_plane(&f, c, &f.apical, l0),
+                is_simple_in_plane(&f, c, Layer::Apical, l0),
                 simple,
                 "flipped edge of {len}"
             );

@@ -27,4 +27,4 @@ pub use boxdef::{PeriodicBox, Strain, StrainStage};
 pub use energy::{Energy, EnergyTerm};
 pub use generate::{flat_area, flat_height, honeycomb};
 pub use simulation::{Integrator, SimError, SimParams, Simulation, StageTimings};
-pub use tissue::{Junction, Tissue};
+pub use tissue::{Junction, Layer, Tissue};

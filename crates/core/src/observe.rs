@@ -42,14 +42,13 @@ pub fn max_vertex_deviation(a: &Tissue, b: &Tissue) -> Option<f64> {
     if a.cells != b.cells || a.apical.len() != b.apical.len() {
         return None;
     }
-    let pairs = a
-        .apical
-        .iter()
-        .zip(&b.apical)
-        .chain(a.basal.iter().zip(&b.basal));
     Some(
-        pairs
-            .map(|(p, q)| a.bbox.min_image(p - q).norm())
+        (0..a.n_vertices())
+            .map(|v| {
+                let d = a.bbox.min_image(a.apical[v] - b.apical[v]);
+                let lateral = a.lateral_edge(v) - b.lateral_edge(v);
+                d.norm().max((d + lateral).norm())
+            })
             .fold(0.0, f64::max),
     )
 }
@@ -181,8 +180,11 @@ mod tests {
         let mut b = a.clone();
         assert_eq!(max_vertex_deviation(&a, &b), Some(0.0));
         // A vertex moved by 0.05 and written one box length away (as wrapping
-        // across the boundary does) is 0.05 away.
+        // across the boundary does, both layers together) is 0.05 away; a
+        // lateral edge longer by 0.03 puts its basal position 0.03 away.
+        b.apical[3].x += a.bbox.lx - 0.05;
         b.basal[3].x += a.bbox.lx - 0.05;
+        b.basal[7].y += 0.03;
         b.apical[5].z += 0.02;
         let d = max_vertex_deviation(&a, &b).unwrap();
         assert!((d - 0.05).abs() < 1e-9, "{d}");

@@ -442,9 +442,10 @@ impl Simulation {
             if pinned {
                 db.z = 0.0;
             }
-            t.apical[v] = t.bbox.wrap(t.apical[v] + da);
-            t.basal[v] = t.bbox.wrap(t.basal[v] + db);
+            t.apical[v] += da;
+            t.basal[v] += db;
         }
+        t.wrap_positions();
     }
 
     /// The projection after T1s, in which the vertices they placed hardly move.

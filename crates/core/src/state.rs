@@ -11,7 +11,11 @@ use crate::{PeriodicBox, SimError, SimParams, Simulation, Tissue};
 
 /// The format tag and version written into every state file.
 pub const FORMAT: &str = "epimorph-state";
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
+/// The oldest version still read: version 2 wrapped basal positions on their own
+/// (version 3 stores them as apical position plus lateral edge); loading joins
+/// them back ([`crate::Tissue::join_lateral_edges`]).
+pub const OLDEST_VERSION: u32 = 2;
 
 /// Everything needed to continue a run bit-identically.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -44,7 +48,9 @@ pub enum StateError {
         #[source]
         source: serde_json::Error,
     },
-    #[error("{path}: format `{format}` version {version}; expected `{FORMAT}` version {VERSION}")]
+    #[error(
+        "{path}: format `{format}` version {version}; expected `{FORMAT}` version {OLDEST_VERSION} to {VERSION}"
+    )]
     Version {
         path: PathBuf,
         format: String,
@@ -99,17 +105,21 @@ impl SimState {
             path: path.into(),
             source,
         })?;
-        let state: SimState =
+        let mut state: SimState =
             serde_json::from_slice(&bytes).map_err(|source| StateError::Parse {
                 path: path.into(),
                 source,
             })?;
-        if state.format != FORMAT || state.version != VERSION {
+        if state.format != FORMAT || !(OLDEST_VERSION..=VERSION).contains(&state.version) {
             return Err(StateError::Version {
                 path: path.into(),
                 format: state.format,
                 version: state.version,
             });
+        }
+        if state.version < VERSION {
+            state.tissue.join_lateral_edges();
+            state.version = VERSION;
         }
         state.params.validate().map_err(|e| StateError::Sim {
             path: path.into(),

@@ -2,7 +2,13 @@
 //!
 //! The in-plane cell network is one topology shared by both layers: every network
 //! vertex has an apical and a basal position, every junction an apical edge, a basal
-//! edge and one lateral quad. Positions are stored wrapped into the periodic box.
+//! edge and one lateral quad.
+//!
+//! Apical positions are stored wrapped into the periodic box; each basal position
+//! is stored as its apical position plus the vertex's lateral edge, never wrapped
+//! apart from it. Separations are the minimum image of apical separations plus
+//! lateral edges ([`Tissue::seen_from`]), so a lateral edge longer than half the
+//! box (the needle cells of strongly active villi) stays unambiguous.
 
 use std::collections::HashMap;
 
@@ -47,6 +53,24 @@ pub struct Rosette {
     pub cells: [u32; 4],
     /// The step at which the rosette resolves.
     pub resolve_step: u64,
+}
+
+/// One of the two layers of positions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layer {
+    Apical,
+    Basal,
+}
+
+impl Layer {
+    pub const BOTH: [Layer; 2] = [Layer::Apical, Layer::Basal];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Layer::Apical => "apical",
+            Layer::Basal => "basal",
+        }
+    }
 }
 
 /// The tissue: periodic box, topology and apical/basal vertex positions.
@@ -142,20 +166,77 @@ impl Tissue {
             .filter(|(_, j)| !j.is_collapsed())
     }
 
-    /// Translates every position by `d` and wraps it back into the box.
-    pub fn translate(&mut self, d: V3) {
-        let b = self.bbox;
-        for p in self.apical.iter_mut().chain(self.basal.iter_mut()) {
-            *p = b.wrap(*p + d);
+    /// The positions of one layer.
+    #[inline]
+    pub fn layer(&self, layer: Layer) -> &[V3] {
+        match layer {
+            Layer::Apical => &self.apical,
+            Layer::Basal => &self.basal,
         }
     }
 
-    /// Wraps every position into the box.
+    /// Vertex `v`'s lateral edge, basal minus apical position.
+    #[inline]
+    pub fn lateral_edge(&self, v: usize) -> V3 {
+        self.basal[v] - self.apical[v]
+    }
+
+    /// Where vertex `v`'s `layer` position lies relative to vertex `o`'s apical
+    /// position: the minimum image of the apical separation, plus v's lateral
+    /// edge on the basal layer.
+    #[inline]
+    pub fn seen_from(&self, o: usize, v: usize, layer: Layer) -> V3 {
+        let d = self.bbox.min_image(self.apical[v] - self.apical[o]);
+        match layer {
+            Layer::Apical => d,
+            Layer::Basal => d + self.lateral_edge(v),
+        }
+    }
+
+    /// The edge vector from vertex `u` to vertex `v` on `layer`.
+    #[inline]
+    pub fn edge(&self, u: usize, v: usize, layer: Layer) -> V3 {
+        let d = self.bbox.min_image(self.apical[v] - self.apical[u]);
+        match layer {
+            Layer::Apical => d,
+            Layer::Basal => d + self.lateral_edge(v) - self.lateral_edge(u),
+        }
+    }
+
+    /// Translates every position by `d` and wraps it back into the box.
+    pub fn translate(&mut self, d: V3) {
+        for p in self.apical.iter_mut().chain(self.basal.iter_mut()) {
+            *p += d;
+        }
+        self.wrap_positions();
+    }
+
+    /// Wraps every apical position into the box, moving its basal position with
+    /// it (lateral edges unchanged).
     pub fn wrap_positions(&mut self) {
         let b = self.bbox;
-        for p in self.apical.iter_mut().chain(self.basal.iter_mut()) {
-            *p = b.wrap(*p);
+        for (a, p) in self.apical.iter_mut().zip(self.basal.iter_mut()) {
+            let w = b.wrap(*a);
+            *p += w - *a;
+            *a = w;
         }
+    }
+
+    /// Wraps vertex `v`'s apical position into the box, its basal one with it.
+    pub fn wrap_vertex(&mut self, v: usize) {
+        let w = self.bbox.wrap(self.apical[v]);
+        self.basal[v] += w - self.apical[v];
+        self.apical[v] = w;
+    }
+
+    /// Restores the storage convention in positions whose basal layer was wrapped
+    /// on its own (state files of version 2 and older): each lateral edge becomes
+    /// the minimum image of basal minus apical.
+    pub fn join_lateral_edges(&mut self) {
+        for (a, p) in self.apical.iter().zip(self.basal.iter_mut()) {
+            *p = a + self.bbox.min_image(*p - a);
+        }
+        self.wrap_positions();
     }
 
     /// Rescales the box to `new` and maps in-plane coordinates affinely with it.
@@ -187,9 +268,12 @@ impl Tissue {
     pub fn validate_at(&self, resolution: f64) -> Result<(), MeshError> {
         self.validate_topology()?;
         for c in 0..self.n_cells() {
-            for (layer, pos) in [("apical", &self.apical), ("basal", &self.basal)] {
-                if !crate::geometry::is_simple_in_plane(self, c, pos, resolution) {
-                    return Err(MeshError::NotSimple { cell: c, layer });
+            for layer in Layer::BOTH {
+                if !crate::geometry::is_simple_in_plane(self, c, layer, resolution) {
+                    return Err(MeshError::NotSimple {
+                        cell: c,
+                        layer: layer.name(),
+                    });
                 }
             }
         }

@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::centroid;
-use crate::tissue::{NONE, Rosette};
+use crate::tissue::{Layer, NONE, Rosette};
 use crate::{Tissue, V3};
 
 /// Parameters of T1 transitions (paper values by default).
@@ -118,10 +118,6 @@ fn third_cell(t: &Tissue, junctions: &[usize], a: u32, b: u32) -> Option<u32> {
         .find(|&c| c != a && c != b)
 }
 
-fn midpoint(t: &Tissue, p: V3, q: V3) -> V3 {
-    t.bbox.wrap(p + 0.5 * t.bbox.min_image(q - p))
-}
-
 /// Collapses junction `k` into a 4-fold vertex on both layers, at the midpoint of
 /// its two vertices. The tail vertex is kept, the head becomes the rosette's spare,
 /// and the junction's slot is marked collapsed. The rosette resolves at
@@ -149,8 +145,10 @@ pub fn merge_junction(t: &mut Tissue, k: usize, resolve_step: u64) -> Result<Ros
     }
 
     let (ui, vi) = (u as usize, v as usize);
-    t.apical[ui] = midpoint(t, t.apical[ui], t.apical[vi]);
-    t.basal[ui] = midpoint(t, t.basal[ui], t.basal[vi]);
+    let (da, db) = (t.edge(ui, vi, Layer::Apical), t.edge(ui, vi, Layer::Basal));
+    t.apical[ui] += 0.5 * da;
+    t.basal[ui] += 0.5 * db;
+    t.wrap_vertex(ui);
     for c in [c0, c1] {
         t.cells[c as usize].retain(|&w| w != v);
     }
@@ -174,11 +172,11 @@ pub fn merge_junction(t: &mut Tissue, k: usize, resolve_step: u64) -> Result<Ros
     Ok(rosette)
 }
 
-/// Unwrapped vertex centroid of cell `c` on one layer, relative to point `o`.
-fn centroid_near(t: &Tissue, c: u32, pos: &[V3], o: V3) -> V3 {
+/// Vertex centroid of cell `c` on one layer, relative to vertex `o` on it.
+fn centroid_near(t: &Tissue, c: u32, layer: Layer, o: usize) -> V3 {
     let pts: Vec<V3> = t.cells[c as usize]
         .iter()
-        .map(|&w| t.bbox.min_image(pos[w as usize] - o))
+        .map(|&w| t.edge(o, w as usize, layer))
         .collect();
     centroid(&pts)
 }
@@ -192,24 +190,24 @@ pub fn split_rosette(t: &mut Tissue, index: usize, displacement: f64) -> usize {
     let [c0, c1, cu, cv] = r.cells;
     let (a, b) = (r.vertex, r.spare_vertex);
     let (ai, bi) = (a as usize, b as usize);
-    for layer in 0..2 {
-        let pos = if layer == 0 { &t.apical } else { &t.basal };
-        let o = pos[ai];
-        // Each new vertex moves from the rosette towards the centroid of the cell
-        // it stays a corner of, i.e. into that cell's wedge: this keeps every
-        // ring simple even at sharp corners, where a common direction for both
-        // vertices (e.g. c0 → c1) can put one of them outside the corner.
-        let ea = centroid_near(t, c0, pos, o).normalize() * displacement;
-        let eb = centroid_near(t, c1, pos, o).normalize() * displacement;
-        let (pa, pb) = (t.bbox.wrap(o + ea), t.bbox.wrap(o + eb));
-        let pos = if layer == 0 {
-            &mut t.apical
-        } else {
-            &mut t.basal
-        };
-        pos[ai] = pa;
-        pos[bi] = pb;
-    }
+    // Each new vertex moves from the rosette towards the centroid of the cell it
+    // stays a corner of, i.e. into that cell's wedge: this keeps every ring simple
+    // even at sharp corners, where a common direction for both vertices (e.g.
+    // c0 → c1) can put one of them outside the corner.
+    let step = |layer| {
+        (
+            centroid_near(t, c0, layer, ai).normalize() * displacement,
+            centroid_near(t, c1, layer, ai).normalize() * displacement,
+        )
+    };
+    let ((apical_a, apical_b), (basal_a, basal_b)) = (step(Layer::Apical), step(Layer::Basal));
+    let (o_apical, o_basal) = (t.apical[ai], t.basal[ai]);
+    t.apical[ai] = o_apical + apical_a;
+    t.basal[ai] = o_basal + basal_a;
+    t.apical[bi] = o_apical + apical_b;
+    t.basal[bi] = o_basal + basal_b;
+    t.wrap_vertex(ai);
+    t.wrap_vertex(bi);
     let at_a = incident(t, a);
     // c0 keeps the vertex (now a); c1's corner becomes b.
     for w in t.cells[c1 as usize].iter_mut().filter(|w| **w == a) {
@@ -288,10 +286,10 @@ mod tests {
         assert_eq!(new, k);
         t.validate().unwrap();
         // The vertex kept by c0 lies on c0's side, the other on c1's.
-        let o = t.apical[r.vertex as usize];
-        let to_c0 = centroid_near(&t, c0, &t.apical, o);
-        let to_c1 = centroid_near(&t, c1, &t.apical, o);
-        let pb = t.bbox.min_image(t.apical[r.spare_vertex as usize] - o);
+        let o = r.vertex as usize;
+        let to_c0 = centroid_near(&t, c0, Layer::Apical, o);
+        let to_c1 = centroid_near(&t, c1, Layer::Apical, o);
+        let pb = t.edge(o, r.spare_vertex as usize, Layer::Apical);
         assert!(pb.dot(&(to_c1 - to_c0)) > 0.0);
         assert!(
             shared_junction(&t, c0, c1).is_none(),
@@ -317,9 +315,10 @@ mod tests {
             t.validate().unwrap();
             split_rosette(&mut t, 0, 0.0005);
             t.validate().unwrap_or_else(|e| panic!("junction {k}: {e}"));
-            let o = t.apical[r.vertex as usize];
-            let d = centroid_near(&t, c1, &t.apical, o) - centroid_near(&t, c0, &t.apical, o);
-            let pb = t.bbox.min_image(t.apical[r.spare_vertex as usize] - o);
+            let o = r.vertex as usize;
+            let d =
+                centroid_near(&t, c1, Layer::Apical, o) - centroid_near(&t, c0, Layer::Apical, o);
+            let pb = t.edge(o, r.spare_vertex as usize, Layer::Apical);
             assert!(
                 pb.dot(&d) > 0.0,
                 "junction {k}: new vertex on the wrong side"

@@ -233,3 +233,41 @@ fn euler_is_first_order_and_heun_second_order() {
         assert!(h < e, "Heun {heun:?} vs Euler {euler:?}");
     }
 }
+
+/// A version-2 state (basal positions wrapped on their own) loads into the same
+/// geometry: lateral edges joined back by minimum image, volumes unchanged.
+#[test]
+fn version_two_states_load_with_lateral_edges_joined() {
+    let mut params = SimParams::new(2.0, 0.4);
+    params.dt = 0.01;
+    let mut sim = Simulation::new(honeycomb(6, 6, 2.0).unwrap(), params, 21).unwrap();
+    sim.tissue
+        .translate(V3::new(0.5 * sim.tissue.bbox.lx, 0.3, 0.0));
+    sim.run_until(0.5).unwrap();
+    let mut old = SimState::of(&sim);
+    old.version = 2;
+    let b = sim.tissue.bbox;
+    let wrapped: Vec<V3> = sim.tissue.basal.iter().map(|p| b.wrap(*p)).collect();
+    assert!(
+        wrapped.iter().zip(&sim.tissue.basal).any(|(p, q)| p != q),
+        "some basal position must wrap apart from its apical one"
+    );
+    old.tissue.basal = wrapped;
+    let dir = std::env::temp_dir().join(format!("epimorph-v2-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("old.state.json");
+    old.save(&path).unwrap();
+    let loaded = SimState::load(&path).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(loaded.version, epimorph_core::state::VERSION);
+    for v in 0..sim.tissue.n_vertices() {
+        let d = loaded.tissue.lateral_edge(v) - sim.tissue.lateral_edge(v);
+        assert!(d.norm() < 1e-12, "vertex {v}: lateral edge off by {d:?}");
+    }
+    for (a, b) in cell_volumes(&loaded.tissue)
+        .iter()
+        .zip(cell_volumes(&sim.tissue))
+    {
+        assert!((a - b).abs() < 1e-12);
+    }
+}

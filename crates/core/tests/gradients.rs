@@ -121,3 +121,44 @@ fn energy_and_volumes_are_invariant_under_symmetries() {
     u.wrap_positions();
     same(&u, "rotation by π about z");
 }
+
+/// A needle cell: one vertex's lateral edge longer than half the box (seen in
+/// strongly active villi under compression). Energies, volumes and their
+/// gradients treat it as one polyhedron: finite differences agree, and any
+/// translation across the boundary leaves everything unchanged, which a minimum
+/// image of basal positions alone could not (it would fold the needle back).
+#[test]
+fn a_lateral_edge_longer_than_half_the_box_is_unambiguous() {
+    let mut t = perturbed_mesh(6, 6, 2.0, 0.05, 8);
+    let v = 11;
+    let needle = V3::new(0.62 * t.bbox.lx, 0.1, -1.3);
+    t.basal[v] = t.apical[v] + needle;
+    assert!(needle.x > 0.5 * t.bbox.lx);
+    let energy = Energy::new(0.6, 1.4, None);
+    let mut g = Gradient::zeros(t.n_vertices());
+    energy.gradient(&t, &mut g);
+    let err = max_gradient_error(&|x| energy.total(x), &g, &t);
+    assert!(err <= 1e-6, "relative gradient error {err:e}");
+    let mut jac = epimorph_core::constraint::VolumeJacobian::default();
+    jac.compute(&t, false);
+    let ring_of_v = (0..t.n_cells())
+        .find(|&c| t.cells[c].contains(&(v as u32)))
+        .unwrap();
+    let mut mu = vec![0.0; t.n_cells()];
+    mu[ring_of_v] = 1.0;
+    let mut gv = Gradient::zeros(t.n_vertices());
+    jac.transpose_into(&mu, &mut gv);
+    let err = max_gradient_error(&|x| cell_volumes(x)[ring_of_v], &gv, &t);
+    assert!(err <= 1e-6, "relative volume-gradient error {err:e}");
+    let (e0, v0) = (energy.total(&t), cell_volumes(&t));
+    let mut u = t.clone();
+    for k in 1..=5 {
+        u.translate(V3::new(0.29 * k as f64 * u.bbox.lx, 0.41 * u.bbox.ly, 0.0));
+        assert!((u.lateral_edge(v) - needle).norm() < 1e-12);
+        let e = energy.total(&u);
+        assert!((e - e0).abs() <= 1e-12 * e0, "energy {e} vs {e0}");
+        for (a, b) in cell_volumes(&u).iter().zip(&v0) {
+            assert!((a - b).abs() <= 1e-12, "volume {a} vs {b}");
+        }
+    }
+}

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{EnergyTerm, Gradient, layer_area_term};
 use crate::Tissue;
+use crate::tissue::Layer;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BasalAreaPenalty {
@@ -38,9 +39,9 @@ impl EnergyTerm for BasalAreaPenalty {
         "basal_penalty"
     }
     fn energy(&self, t: &Tissue) -> f64 {
-        layer_area_term(t, &t.basal, None, |a| self.of_area(a))
+        layer_area_term(t, Layer::Basal, None, |a| self.of_area(a))
     }
     fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
-        layer_area_term(t, &t.basal, Some(&mut grad.basal), |a| self.of_area(a))
+        layer_area_term(t, Layer::Basal, Some(&mut grad.basal), |a| self.of_area(a))
     }
 }

@@ -9,6 +9,7 @@ pub use surface::{ApicalTension, BasalTension, LateralTension};
 
 use serde::{Deserialize, Serialize};
 
+use crate::tissue::Layer;
 use crate::{Tissue, V3};
 
 /// ∂w/∂r for every apical and basal vertex position.
@@ -110,7 +111,7 @@ impl Energy {
 /// `f` returns the energy and its derivative for a cell's face area.
 pub(crate) fn layer_area_term(
     t: &Tissue,
-    pos: &[V3],
+    layer: Layer,
     grad: Option<&mut [V3]>,
     f: impl Fn(f64) -> (f64, f64),
 ) -> f64 {
@@ -119,9 +120,9 @@ pub(crate) fn layer_area_term(
     let mut energy = 0.0;
     let mut grad = grad;
     for ring in &t.cells {
-        let o = pos[ring[0] as usize];
+        let o = ring[0] as usize;
         pts.clear();
-        pts.extend(ring.iter().map(|&v| t.bbox.min_image(pos[v as usize] - o)));
+        pts.extend(ring.iter().map(|&v| t.seen_from(o, v as usize, layer)));
         match grad.as_deref_mut() {
             None => energy += f(crate::geometry::polygon_area(&pts)).0,
             Some(g) => {

@@ -2,6 +2,7 @@
 
 use super::{EnergyTerm, Gradient, layer_area_term};
 use crate::geometry::{lateral_quad, polygon_area, polygon_area_grad};
+use crate::tissue::Layer;
 use crate::{Tissue, V3};
 
 /// α Σ_i a_a^(i): apical surface tension.
@@ -15,10 +16,10 @@ impl EnergyTerm for ApicalTension {
         "apical"
     }
     fn energy(&self, t: &Tissue) -> f64 {
-        layer_area_term(t, &t.apical, None, |a| (self.alpha * a, self.alpha))
+        layer_area_term(t, Layer::Apical, None, |a| (self.alpha * a, self.alpha))
     }
     fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
-        layer_area_term(t, &t.apical, Some(&mut grad.apical), |a| {
+        layer_area_term(t, Layer::Apical, Some(&mut grad.apical), |a| {
             (self.alpha * a, self.alpha)
         })
     }
@@ -35,10 +36,10 @@ impl EnergyTerm for BasalTension {
         "basal"
     }
     fn energy(&self, t: &Tissue) -> f64 {
-        layer_area_term(t, &t.basal, None, |a| (self.beta * a, self.beta))
+        layer_area_term(t, Layer::Basal, None, |a| (self.beta * a, self.beta))
     }
     fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
-        layer_area_term(t, &t.basal, Some(&mut grad.basal), |a| {
+        layer_area_term(t, Layer::Basal, Some(&mut grad.basal), |a| {
             (self.beta * a, self.beta)
         })
     }
