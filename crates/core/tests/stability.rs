@@ -26,9 +26,11 @@ fn fail(last_good: &SimState, what: String) -> ! {
 /// over T = 1000 and held to t = 3000: the mesh is topologically valid and no cell
 /// inverted at every check (every 0.5 time units), and every cell volume within
 /// 1e-6 of 1 after every step. Faces that fold over themselves (spikes) are
-/// counted and reported.
+/// counted and reported. Result (third session): passes, 6000 checks, max
+/// |V − 1| = 1e-10, 232 117 T1s; the two earlier failures were needle cells whose
+/// lateral edges outgrew half the box (`results/stability-diagnosis.txt`).
 #[test]
-#[ignore = "long: about ten minutes in release mode; run with `make stability`"]
+#[ignore = "long: about fifteen minutes in release mode; run with `make stability`"]
 fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
     let mut params = SimParams::new(2.0, 0.8);
     params.sigma = 0.3;
