@@ -9,7 +9,7 @@
 
 use std::time::Instant;
 
-use epimorph_core::{SimError, SimParams, Simulation, Strain, honeycomb};
+use epimorph_core::{Integrator, SimError, SimParams, Simulation, Strain, honeycomb};
 
 /// How one stress run ended.
 struct Outcome {
@@ -117,15 +117,13 @@ fn assert_clean(label: &str, o: &Outcome) {
     }
 }
 
-/// Explicit Euler at growing dt, on the solid compression (12 × 12, σ = 0,
+/// One integrator at growing dt, on the solid compression (12 × 12, σ = 0,
 /// β−α = 0.2, to t = 1000: buckling and folds) and on the active one (σ = 0.2,
 /// β−α = 0.8, to t = 300: T1s and rosettes). The default dt is stable in both,
 /// and the largest dt tried fails, with a diagnostic.
-#[test]
-#[ignore = "long: a few minutes in release mode; run with `make stress`"]
-fn explicit_euler_largest_stable_dt() {
+fn dt_scan(integrator: Integrator) {
     let default_dt = SimParams::new(2.0, 0.0).dt;
-    println!("\n# explicit Euler, dt scan\n{HEADER}");
+    println!("\n# {integrator:?}, dt scan\n{HEADER}");
     for (scene, sigma, beta_minus_alpha, t_end, dts) in [
         (
             "solid",
@@ -145,8 +143,10 @@ fn explicit_euler_largest_stable_dt() {
         let mut largest_stable = None;
         let mut outcomes = Vec::new();
         for &dt in dts {
-            let o = run(12, uniaxial(sigma, beta_minus_alpha, dt), t_end, 7);
-            let label = format!("{scene} dt={dt}");
+            let mut params = uniaxial(sigma, beta_minus_alpha, dt);
+            params.integrator = integrator;
+            let o = run(12, params, t_end, 7);
+            let label = format!("{integrator:?} {scene} dt={dt}");
             println!("{}", o.row(&label));
             assert_clean(&label, &o);
             if o.survived() && largest_stable.is_none_or(|d| dt > d) {
@@ -154,7 +154,7 @@ fn explicit_euler_largest_stable_dt() {
             }
             outcomes.push((dt, o.survived()));
         }
-        println!("{scene}: largest stable dt = {largest_stable:?}");
+        println!("{integrator:?} {scene}: largest stable dt = {largest_stable:?}");
         let default = outcomes.iter().find(|o| o.0 == default_dt).unwrap();
         assert!(default.1, "{scene}: the default dt {default_dt} failed");
         assert!(
@@ -163,6 +163,18 @@ fn explicit_euler_largest_stable_dt() {
             dts.last().unwrap()
         );
     }
+}
+
+#[test]
+#[ignore = "long: a few minutes in release mode; run with `make stress`"]
+fn euler_largest_stable_dt() {
+    dt_scan(Integrator::Euler);
+}
+
+#[test]
+#[ignore = "long: a few minutes in release mode; run with `make stress`"]
+fn heun_largest_stable_dt() {
+    dt_scan(Integrator::Heun);
 }
 
 /// Tension fluctuations far above σ* (paper: σ ≤ 0.3), 12 × 12, β−α = 0.8,

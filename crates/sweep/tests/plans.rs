@@ -44,7 +44,11 @@ fn good_plans_expand() {
 fn shipped_plans_expand() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sweeps");
     let mut plans = Vec::new();
-    for dir in [root.clone(), root.join("paper"), root.join("sigma_star_fine")] {
+    for dir in [
+        root.clone(),
+        root.join("paper"),
+        root.join("sigma_star_fine"),
+    ] {
         for e in std::fs::read_dir(&dir).unwrap() {
             let p = e.unwrap().path();
             if p.extension().is_some_and(|e| e == "toml") {
