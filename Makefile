@@ -50,14 +50,25 @@ stress:
 slurm-test: build
 	bash tests/slurm/local-array.sh target/release/sweep
 
-# The σ* measurement (issue: activity): 8 × 8 and 12 × 12, 2 replicas, 1000 + 1000
-# time units; resumable (run it again to continue). Results in results/sigma_star*/.
-.PHONY: sigma-star
+# The σ* measurement (issue: activity): 8 × 8, 2 replicas, 1000 + 1000 time
+# units, a coarse σ grid (sigma_star_8) refined near each transition
+# (sweeps/sigma_star_fine/), pooled into results/sigma_star/; the finite-size check
+# at α+β = 2 on 12 × 12 (sigma_star_12_ab2). Resumable (run it again to continue).
+SIGMA_FINE := $(sort $(wildcard sweeps/sigma_star_fine/*.toml))
+.PHONY: sigma-star sigma-star-12
 sigma-star: build
 	./target/release/sweep sweeps/sigma_star_8.toml
-	./target/release/classify sigma-star results/sigma_star_8
+	for f in $(SIGMA_FINE); do ./target/release/sweep $$f || exit 1; done
+	./target/release/sweep sweeps/sigma_star_12_ab2.toml
+	./target/release/classify sigma-star results/sigma_star_8 \
+	  $(foreach f,$(SIGMA_FINE),--with results/sigma_star_8_fine_$(basename $(notdir $(f)))) \
+	  --out results/sigma_star
+	./target/release/classify sigma-star results/sigma_star_12_ab2
+
+# The whole σ* grid on 12 × 12 (about 3 CPU hours): results/sigma_star_12.
+sigma-star-12: build
 	./target/release/sweep sweeps/sigma_star.toml
-	./target/release/classify sigma-star results/sigma_star
+	./target/release/classify sigma-star results/sigma_star_12
 
 # Calibration states of the morphology labels (24 × 24): the paper's Fig. 2a/4a
 # corners and the Fig. 4b herringbone.

@@ -50,6 +50,9 @@ enum Command {
         /// the transition), pooled with RESULTS_DIR's runs.
         #[arg(long = "with")]
         with: Vec<PathBuf>,
+        /// Where the analysis goes (default: RESULTS_DIR).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Features and label of one state file, as JSON on standard output.
     Label { state: PathBuf },
@@ -119,8 +122,14 @@ fn run(cli: Cli) -> Result<()> {
                 println!("wrote {}", path.display());
             }
         }
-        Command::SigmaStar { results_dir, with } => {
-            let a = write_sigma_star(&results_dir, &with)?;
+        Command::SigmaStar {
+            results_dir,
+            with,
+            out,
+        } => {
+            let out = out.unwrap_or_else(|| results_dir.clone());
+            let sweeps: Vec<PathBuf> = std::iter::once(results_dir).chain(with).collect();
+            let a = write_sigma_star(&sweeps, &out)?;
             for t in &a.transitions {
                 match (t.sigma_star, t.ci_low, t.ci_high) {
                     (Some(s), Some(lo), Some(hi)) => {

@@ -79,35 +79,37 @@ pub fn write_diagram(
     Ok((points, text))
 }
 
-/// The σ* analysis of the σ*-protocol sweep in `dir`: `d_eff.csv`,
-/// `sigma_star.csv`, `fit.json`, `d_eff.png` (curves) and `d_eff_map.png`
-/// (paper Fig. 1b).
-pub fn write_sigma_star(dir: &Path, refinements: &[PathBuf]) -> Result<Analysis, ReportError> {
+/// The σ* analysis of σ*-protocol sweeps of one patch size (their runs pooled,
+/// e.g. a coarse σ grid and its refinements near the transition), written to
+/// `out`: `d_eff.csv`, `sigma_star.csv`, `fit.json`, `d_eff.png` (curves) and
+/// `d_eff_map.png` (paper Fig. 1b).
+pub fn write_sigma_star(sweeps: &[PathBuf], out: &Path) -> Result<Analysis, ReportError> {
     let mut sets = Vec::new();
-    for d in std::iter::once(dir).chain(refinements.iter().map(PathBuf::as_path)) {
+    for d in sweeps {
         let summary = d.join("summary.csv");
         let rows = read_table(&summary, &["status", "alpha_plus_beta", "sigma", "d_eff"])?;
         sets.push(read_series(&summary, &rows)?);
     }
     let series = pool(sets);
     let analysis = analyse(&series);
-    write(&dir.join("d_eff.csv"), &d_eff_csv(&series))?;
-    write(&dir.join("sigma_star.csv"), &sigma_star_csv(&analysis))?;
+    std::fs::create_dir_all(out).map_err(|source| ReportError::Io {
+        path: out.into(),
+        source,
+    })?;
+    write(&out.join("d_eff.csv"), &d_eff_csv(&series))?;
+    write(&out.join("sigma_star.csv"), &sigma_star_csv(&analysis))?;
     let fit = serde_json::json!({
         "estimator": "zero of the least-squares line through mean D_eff of the first \
             4 fluid σ values (D_eff > 1e-4); 95 % bootstrap intervals over replicas \
             (residuals for one replica), 2000 resamples; law σ* = A (α+β)^b by least \
             squares in log–log",
-        "sweeps": std::iter::once(dir)
-            .chain(refinements.iter().map(PathBuf::as_path))
-            .map(|d| d.display().to_string())
-            .collect::<Vec<_>>(),
+        "sweeps": sweeps.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
         "transitions": analysis.transitions,
         "law": analysis.fit,
         "paper": { "prefactor": 0.123, "exponent": 0.42, "sigma_star_at_2": 0.165 },
     });
     write(
-        &dir.join("fit.json"),
+        &out.join("fit.json"),
         &serde_json::to_string_pretty(&fit).expect("serialisable"),
     )?;
     let curves: Vec<DeffCurve> = series
@@ -126,9 +128,9 @@ pub fn write_sigma_star(dir: &Path, refinements: &[PathBuf]) -> Result<Analysis,
             sigma_star: t.sigma_star,
         })
         .collect();
-    png(&dir.join("d_eff.png"), |p| deff_png(&curves, p))?;
+    png(&out.join("d_eff.png"), |p| deff_png(&curves, p))?;
     let law = analysis.fit.as_ref().map(|f| (f.prefactor, f.exponent));
-    png(&dir.join("d_eff_map.png"), |p| {
+    png(&out.join("d_eff_map.png"), |p| {
         deff_map_png(&curves, law, p)
     })?;
     Ok(analysis)

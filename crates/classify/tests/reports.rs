@@ -56,7 +56,7 @@ fn the_quickstart_diagram_has_one_labelled_point_per_grid_point() {
 #[test]
 fn the_sigma_star_pilot_gives_the_transition_and_its_law() {
     let dir = copy_of("sigma_star_pilot");
-    let a = write_sigma_star(&dir, &[]).unwrap();
+    let a = write_sigma_star(std::slice::from_ref(&dir), &dir).unwrap();
     assert_eq!(a.transitions.len(), 5);
     for t in &a.transitions {
         let s = t.sigma_star.unwrap();
