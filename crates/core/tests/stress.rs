@@ -9,6 +9,7 @@
 
 use std::time::Instant;
 
+use epimorph_core::observe::delta_z_apical;
 use epimorph_core::{Integrator, SimError, SimParams, Simulation, Strain, honeycomb};
 
 /// How one stress run ended.
@@ -19,6 +20,8 @@ struct Outcome {
     /// Largest |V − 1| after any step.
     max_volume_error: f64,
     t1s: u64,
+    /// δz_a at the end: the morphology's amplitude, to compare across dt.
+    delta_z: f64,
     failure: Option<SimError>,
     wall_s: f64,
 }
@@ -30,7 +33,7 @@ impl Outcome {
 
     fn row(&self, label: &str) -> String {
         format!(
-            "{label}\t{}\t{:.1}\t{}\t{:.1e}\t{}\t{:.1}",
+            "{label}\t{}\t{:.1}\t{}\t{:.1e}\t{}\t{:.4}\t{:.1}",
             match &self.failure {
                 None => "valid".to_string(),
                 Some(e) => format!("FAILED: {e}"),
@@ -39,12 +42,13 @@ impl Outcome {
             self.steps,
             self.max_volume_error,
             self.t1s,
+            self.delta_z,
             self.wall_s
         )
     }
 }
 
-const HEADER: &str = "run\toutcome\tt\tsteps\tmax|V-1|\tT1s\twall_s";
+const HEADER: &str = "run\toutcome\tt\tsteps\tmax|V-1|\tT1s\tdelta_z_a\twall_s";
 
 /// Runs a `rows × rows` patch to `t_end` with the checks of the module doc.
 fn run(rows: usize, params: SimParams, t_end: f64, seed: u64) -> Outcome {
@@ -55,6 +59,7 @@ fn run(rows: usize, params: SimParams, t_end: f64, seed: u64) -> Outcome {
         steps: 0,
         max_volume_error: 0.0,
         t1s: 0,
+        delta_z: 0.0,
         failure: None,
         wall_s: 0.0,
     };
@@ -89,6 +94,7 @@ fn run(rows: usize, params: SimParams, t_end: f64, seed: u64) -> Outcome {
     outcome.t = sim.time();
     outcome.steps = sim.step;
     outcome.t1s = sim.dynamics.t1_counts.merged;
+    outcome.delta_z = delta_z_apical(&sim.tissue);
     outcome.wall_s = start.elapsed().as_secs_f64();
     outcome
 }
@@ -130,7 +136,7 @@ fn dt_scan(integrator: Integrator) {
             0.0,
             0.2,
             1000.0,
-            &[0.005, 0.01, 0.02, 0.04, 0.08, 0.16][..],
+            &[0.005, 0.02, 0.08, 0.16, 0.32, 0.64, 1.28][..],
         ),
         (
             "active",
