@@ -263,6 +263,24 @@ pub fn inverted_cells(t: &Tissue) -> Vec<usize> {
         .collect()
 }
 
+/// The first cell whose apical ring spans half the box or more along x or y, with
+/// that span as a fraction of the box: the minimum image cannot unwrap it. A small
+/// patch in strong activity can grow such cells (its box is a few cells wide).
+pub fn too_wide_cell(t: &Tissue) -> Option<(usize, f64)> {
+    (0..t.n_cells()).find_map(|c| {
+        let ring = &t.cells[c];
+        let o = ring[0] as usize;
+        let (mut lo, mut hi) = (V3::zeros(), V3::zeros());
+        for &v in ring {
+            let d = t.seen_from(o, v as usize, Layer::Apical);
+            lo = lo.inf(&d);
+            hi = hi.sup(&d);
+        }
+        let span = ((hi.x - lo.x) / t.bbox.lx).max((hi.y - lo.y) / t.bbox.ly);
+        (span >= 0.5).then_some((c, span))
+    })
+}
+
 /// Volume of every cell.
 pub fn cell_volumes(t: &Tissue) -> Vec<f64> {
     let mut out = Vec::with_capacity(t.n_cells());
@@ -517,6 +535,19 @@ mod tests {
                 "flipped edge of {len}"
             );
         }
+    }
+
+    #[test]
+    fn a_cell_spanning_half_the_box_is_too_wide() {
+        let mut t = crate::honeycomb(4, 4, 2.0).unwrap();
+        assert_eq!(too_wide_cell(&t), None);
+        let ring = t.cells[5].clone();
+        let o = t.apical[ring[0] as usize];
+        let lx = t.bbox.lx;
+        t.apical[ring[1] as usize] = t.bbox.wrap(o + V3::new(0.3 * lx, 0.0, 0.0));
+        t.apical[ring[3] as usize] = t.bbox.wrap(o - V3::new(0.25 * lx, 0.0, 0.0));
+        let (c, span) = too_wide_cell(&t).unwrap();
+        assert!(span >= 0.5 && t.cells[c].contains(&ring[1]), "{c} {span}");
     }
 
     #[test]

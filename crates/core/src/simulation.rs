@@ -178,6 +178,10 @@ pub enum SimError {
     NonFinite { time: f64, vertex: usize },
     #[error("t = {time}: cell {cell} is inverted (apical face turned into the cell)")]
     InvertedCell { time: f64, cell: usize },
+    #[error(
+        "t = {time}: cell {cell} spans {span:.2} of the box: the minimum image cannot unwrap it (the patch is too small for this deformation)"
+    )]
+    CellTooWide { time: f64, cell: usize, span: f64 },
     #[error("t = {time}: invalid mesh: {source}")]
     Mesh {
         time: f64,
@@ -194,6 +198,7 @@ impl SimError {
             SimError::Constraint { time, .. }
             | SimError::NonFinite { time, .. }
             | SimError::InvertedCell { time, .. }
+            | SimError::CellTooWide { time, .. }
             | SimError::Mesh { time, .. } => Some(time),
         }
     }
@@ -497,14 +502,16 @@ impl Simulation {
         let mut stats = self
             .projector
             .project_after_step(&mut self.tissue, &settings, &mut self.dynamics.correction)
-            .map_err(|source| SimError::Constraint { time, source })?;
+            .map_err(|source| self.explain(SimError::Constraint { time, source }))?;
         lap(&mut self.timings, &mut mark, |t| &mut t.project);
         // T1s act on the projected positions, so that what they test is the
         // geometry the next step starts from. They move vertices, so the volumes
         // are projected again, but only in the steps that had topology changes.
         self.touched.clear();
         if self.transitions() {
-            let again = self.project_after_transitions()?;
+            let again = self
+                .project_after_transitions()
+                .map_err(|e| self.explain(e))?;
             stats.newton_iterations += again.newton_iterations;
             stats.cg_iterations += again.cg_iterations;
             stats.max_error = again.max_error;
@@ -584,6 +591,19 @@ impl Simulation {
         t.wrap_positions();
         self.heun = Some(h);
         Ok(())
+    }
+
+    /// A failed projection after a cell outgrew half the box is that cell's fault:
+    /// say so rather than that the volumes did not converge.
+    fn explain(&self, e: SimError) -> SimError {
+        match crate::geometry::too_wide_cell(&self.tissue) {
+            Some((cell, span)) => SimError::CellTooWide {
+                time: self.time(),
+                cell,
+                span,
+            },
+            None => e,
+        }
     }
 
     /// Overwrites `self.grad` with the force −∇w (+ the active line forces, + the
@@ -734,6 +754,9 @@ impl Simulation {
         self.tissue
             .validate_topology()
             .map_err(|source| SimError::Mesh { time, source })?;
+        if let Some((cell, span)) = crate::geometry::too_wide_cell(&self.tissue) {
+            return Err(SimError::CellTooWide { time, cell, span });
+        }
         match crate::geometry::inverted_cells(&self.tissue).first() {
             Some(&cell) => Err(SimError::InvertedCell { time, cell }),
             None => Ok(()),

@@ -199,7 +199,9 @@ fn strong_activity_up_to_sigma_one() {
 
 /// The smallest patch (4 × 4: 16 cells, box ≈ 4 × 3.5, so the minimum image is
 /// tested hard) through the whole compression, solid and active; and the largest
-/// (256 × 256: 65 536 cells) for a few steps.
+/// (256 × 256: 65 536 cells) for a few steps. All must survive but the active
+/// 4 × 4 patch, whose cells may outgrow half its box: it must then fail as
+/// [`SimError::CellTooWide`], not with a garbage state.
 #[test]
 #[ignore = "long: a minute in release mode; run with `make stress`"]
 fn tiny_and_large_patches() {
@@ -212,8 +214,12 @@ fn tiny_and_large_patches() {
     ] {
         let o = run(rows, params, t_end, 3);
         println!("{}", o.row(label));
-        assert!(o.survived(), "{label}: {}", o.row(label));
         assert_clean(label, &o);
+        match &o.failure {
+            None => {}
+            Some(SimError::CellTooWide { .. }) if label == "4x4 active" => {}
+            Some(e) => panic!("{label}: {e}"),
+        }
     }
 }
 
