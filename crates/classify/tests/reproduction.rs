@@ -54,33 +54,77 @@ fn the_morphology_table_matches_the_committed_summaries() {
     }
 }
 
+/// The numbers of a cell like `0.166 [0.155, 0.175]`, as written.
+fn numbers(cell: &str) -> Vec<&str> {
+    cell.split(|c: char| c == '[' || c == ']' || c == ',' || c.is_whitespace())
+        .filter(|s| !s.is_empty())
+        .collect()
+}
+
+/// Checks a σ* row (`ours` as `σ* [low, high]`, `bracket` as `solid, fluid`)
+/// against `results/sigma_star.csv`.
+fn check_sigma_star_row(apb: &str, ours: &str, bracket: &str, results: &str) {
+    let stars = read_table(
+        &repo().join(results).join("sigma_star.csv"),
+        &["sigma_star", "last_solid", "first_fluid"],
+    )
+    .unwrap();
+    let r = stars
+        .iter()
+        .find(|r| same_number(&r["alpha_plus_beta"], apb))
+        .unwrap_or_else(|| panic!("{results}: no α+β = {apb}"));
+    for (shown, column) in numbers(ours).iter().zip(["sigma_star", "ci_low", "ci_high"]) {
+        let value: f64 = r[column].parse().unwrap();
+        assert_eq!(format!("{value:.3}"), *shown, "{results}: α+β = {apb}, {column}");
+    }
+    for (shown, column) in numbers(bracket).iter().zip(["last_solid", "first_fluid"]) {
+        assert!(same_number(&r[column], shown), "{results}: α+β = {apb}, {column}");
+    }
+}
+
 #[test]
-fn the_sigma_star_table_matches_the_committed_analysis() {
+fn the_sigma_star_tables_match_the_committed_analysis() {
     let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
     let rows = table(&text, "| α+β | paper σ* |");
     assert_eq!(rows.len(), 5);
-    for row in rows {
-        let (apb, ours, results) = (&row[0], &row[2], &row[4]);
-        let numbers: Vec<&str> = ours
-            .split(|c: char| c == '[' || c == ']' || c == ',' || c.is_whitespace())
-            .filter(|s| !s.is_empty())
-            .collect();
-        let stars = read_table(
-            &repo().join(results).join("sigma_star.csv"),
-            &["sigma_star"],
+    for row in &rows {
+        let [apb, _, ours, bracket, _, results] = &row[..] else {
+            panic!("row {row:?} does not have 6 columns");
+        };
+        check_sigma_star_row(apb, ours, bracket, results);
+    }
+    // The finite-size check: the same α+β on two patch sizes.
+    for row in table(&text, "| patch | α+β |") {
+        let [_, apb, ours, bracket, _, results] = &row[..] else {
+            panic!("row {row:?} does not have 6 columns");
+        };
+        check_sigma_star_row(apb, ours, bracket, results);
+    }
+    // The law σ* = A (α+β)^b against fit.json.
+    let fits = table(&text, "| law | paper |");
+    assert_eq!(fits.len(), 3);
+    for row in fits {
+        let [quantity, _, ours, _, results] = &row[..] else {
+            panic!("row {row:?} does not have 5 columns");
+        };
+        let fit: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(repo().join(results).join("fit.json")).unwrap(),
         )
         .unwrap();
-        let r = stars
-            .iter()
-            .find(|r| same_number(&r["alpha_plus_beta"], apb))
-            .unwrap_or_else(|| panic!("{results}: no α+β = {apb}"));
-        for (shown, column) in numbers.iter().zip(["sigma_star", "ci_low", "ci_high"]) {
-            let value: f64 = r[column].parse().unwrap();
-            assert_eq!(
-                format!("{value:.3}"),
-                *shown,
-                "{results}: α+β = {apb}, {column}"
-            );
+        let law = &fit["law"];
+        let (value, ci) = match quantity.as_str() {
+            "A" => ("prefactor", "prefactor_ci"),
+            "b" => ("exponent", "exponent_ci"),
+            "σ*(2)" => ("sigma_star_at_2", "sigma_star_at_2_ci"),
+            other => panic!("unknown law row {other}"),
+        };
+        let expected = [
+            law[value].as_f64().unwrap(),
+            law[ci][0].as_f64().unwrap(),
+            law[ci][1].as_f64().unwrap(),
+        ];
+        for (shown, v) in numbers(ours).iter().zip(expected) {
+            assert_eq!(format!("{v:.3}"), *shown, "{results}: {quantity}");
         }
     }
 }

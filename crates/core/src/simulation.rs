@@ -179,7 +179,7 @@ pub enum SimError {
     #[error("t = {time}: cell {cell} is inverted (apical face turned into the cell)")]
     InvertedCell { time: f64, cell: usize },
     #[error(
-        "t = {time}: cell {cell} spans {span:.2} of the box: the minimum image cannot unwrap it (the patch is too small for this deformation)"
+        "t = {time}: cell {cell} spans {span:.2} of the box, which the minimum image cannot unwrap (a blow-up, or a patch too small for this deformation)"
     )]
     CellTooWide { time: f64, cell: usize, span: f64 },
     #[error("t = {time}: invalid mesh: {source}")]
