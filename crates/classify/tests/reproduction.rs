@@ -73,12 +73,22 @@ fn check_sigma_star_row(apb: &str, ours: &str, bracket: &str, results: &str) {
         .iter()
         .find(|r| same_number(&r["alpha_plus_beta"], apb))
         .unwrap_or_else(|| panic!("{results}: no α+β = {apb}"));
-    for (shown, column) in numbers(ours).iter().zip(["sigma_star", "ci_low", "ci_high"]) {
+    for (shown, column) in numbers(ours)
+        .iter()
+        .zip(["sigma_star", "ci_low", "ci_high"])
+    {
         let value: f64 = r[column].parse().unwrap();
-        assert_eq!(format!("{value:.3}"), *shown, "{results}: α+β = {apb}, {column}");
+        assert_eq!(
+            format!("{value:.3}"),
+            *shown,
+            "{results}: α+β = {apb}, {column}"
+        );
     }
     for (shown, column) in numbers(bracket).iter().zip(["last_solid", "first_fluid"]) {
-        assert!(same_number(&r[column], shown), "{results}: α+β = {apb}, {column}");
+        assert!(
+            same_number(&r[column], shown),
+            "{results}: α+β = {apb}, {column}"
+        );
     }
 }
 

@@ -125,8 +125,12 @@ fn assert_clean(label: &str, o: &Outcome) {
 
 /// One integrator at growing dt, on the solid compression (12 × 12, σ = 0,
 /// β−α = 0.2, to t = 1000: buckling and folds) and on the active one (σ = 0.2,
-/// β−α = 0.8, to t = 300: T1s and rosettes). The default dt is stable in both,
-/// and the largest dt tried fails, with a diagnostic.
+/// β−α = 0.8, to t = 300: T1s and rosettes). Every run ends valid or fails
+/// cleanly; the default dt is stable in both; the solid scene fails, with a
+/// diagnostic, at the largest dt tried. The active scene stays valid far beyond
+/// its accuracy limit, because junctions then shrink past the T1 threshold
+/// within one step and no T1 happens: there the T1 count at the default dt must
+/// match the finest dt's (within 10 %), and the table shows where it falls off.
 fn dt_scan(integrator: Integrator) {
     let default_dt = SimParams::new(2.0, 0.0).dt;
     println!("\n# {integrator:?}, dt scan\n{HEADER}");
@@ -158,16 +162,25 @@ fn dt_scan(integrator: Integrator) {
             if o.survived() && largest_stable.is_none_or(|d| dt > d) {
                 largest_stable = Some(dt);
             }
-            outcomes.push((dt, o.survived()));
+            outcomes.push((dt, o.survived(), o.t1s));
         }
         println!("{integrator:?} {scene}: largest stable dt = {largest_stable:?}");
         let default = outcomes.iter().find(|o| o.0 == default_dt).unwrap();
         assert!(default.1, "{scene}: the default dt {default_dt} failed");
-        assert!(
-            !outcomes.last().unwrap().1,
-            "{scene}: even dt = {} is stable: widen the scan",
-            dts.last().unwrap()
-        );
+        if sigma == 0.0 {
+            assert!(
+                !outcomes.last().unwrap().1,
+                "{scene}: even dt = {} is stable: widen the scan",
+                dts.last().unwrap()
+            );
+        } else {
+            let (finest, at_default) = (outcomes[0].2 as f64, default.2 as f64);
+            assert!(
+                (at_default - finest).abs() <= 0.1 * finest,
+                "{scene}: {at_default} T1s at dt = {default_dt} against {finest} at dt = {}",
+                dts[0]
+            );
+        }
     }
 }
 
