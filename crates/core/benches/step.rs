@@ -31,10 +31,7 @@ fn main() {
     for &n in &sizes {
         let mut params = SimParams::new(2.0, 0.0);
         params.dt = 0.01;
-        params.strain = Strain::UniaxialX {
-            eps: 0.2775,
-            duration: 1000.0,
-        };
+        params.strain = Strain::PAPER_UNIAXIAL;
         let mut sim = Simulation::new(honeycomb(n, n, 2.0).unwrap(), params, 1).unwrap();
         let nv = sim.tissue.n_vertices();
         // Enough steps for ~2 s of work per size, at least 20.
@@ -76,10 +73,7 @@ fn main() {
             let mut params = SimParams::new(2.0, beta_minus_alpha);
             params.dt = dt;
             params.sigma = sigma;
-            params.strain = Strain::UniaxialX {
-                eps: 0.2775,
-                duration: 1000.0,
-            };
+            params.strain = Strain::PAPER_UNIAXIAL;
             let mut sim = Simulation::new(honeycomb(*n, *n, 2.0).unwrap(), params, 1).unwrap();
             let nv = sim.tissue.n_vertices();
             let steps = (4_000_000 / nv).clamp(20, 20_000) as u64;

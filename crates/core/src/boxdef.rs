@@ -99,6 +99,12 @@ pub enum Strain {
 }
 
 impl Strain {
+    /// The paper's uniaxial compression: ε_x = 27.75 % over T = 1000.
+    pub const PAPER_UNIAXIAL: Strain = Strain::UniaxialX {
+        eps: 0.2775,
+        duration: 1000.0,
+    };
+
     /// The mode's name, as plans write it.
     pub fn mode_name(&self) -> &'static str {
         match self {

@@ -34,10 +34,7 @@ fn fail(last_good: &SimState, what: String) -> ! {
 fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
     let mut params = SimParams::new(2.0, 0.8);
     params.sigma = 0.3;
-    params.strain = Strain::UniaxialX {
-        eps: 0.2775,
-        duration: 1000.0,
-    };
+    params.strain = Strain::PAPER_UNIAXIAL;
     let mut sim = Simulation::new(honeycomb(16, 16, 2.0).unwrap(), params, 2026).unwrap();
     let t_end = 3000.0;
     let mut worst: f64 = 0.0;

@@ -103,10 +103,7 @@ fn uniaxial(sigma: f64, beta_minus_alpha: f64, dt: f64) -> SimParams {
     let mut p = SimParams::new(2.0, beta_minus_alpha);
     p.sigma = sigma;
     p.dt = dt;
-    p.strain = Strain::UniaxialX {
-        eps: 0.2775,
-        duration: 1000.0,
-    };
+    p.strain = Strain::PAPER_UNIAXIAL;
     p
 }
 

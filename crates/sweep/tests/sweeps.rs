@@ -142,28 +142,17 @@ fn expansion_ids_and_seeds_are_stable() {
     }
     // Another integrator is the same physical run too: same seeds, other ids; and
     // an explicit `euler` is the default, the very same runs.
-    let heun = expand(
-        &Plan::parse(
-            &TINY.replace("dt = 0.01", "dt = 0.01\nintegrator = \"heun\""),
-            &path,
-        )
-        .unwrap(),
-    )
-    .unwrap();
+    let with_integrator = |name: &str| {
+        let text = TINY.replace("dt = 0.01", &format!("dt = 0.01\nintegrator = \"{name}\""));
+        expand(&Plan::parse(&text, &path).unwrap()).unwrap()
+    };
+    let heun = with_integrator("heun");
     for (h, r) in heun.iter().zip(&runs) {
         assert_eq!(h.params.integrator, epimorph_core::Integrator::Heun);
         assert_eq!(h.seed, r.seed);
         assert_ne!(h.id, r.id);
     }
-    let euler = expand(
-        &Plan::parse(
-            &TINY.replace("dt = 0.01", "dt = 0.01\nintegrator = \"euler\""),
-            &path,
-        )
-        .unwrap(),
-    )
-    .unwrap();
-    assert_eq!(euler, runs);
+    assert_eq!(with_integrator("euler"), runs);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
