@@ -524,11 +524,24 @@ pub fn deff_map_png(
     let (lo, hi) = (-7.0, -2.0);
     let shade = |d: f64| height_colour((d.max(1e-12).log10() - lo) / (hi - lo));
     let area = chart.plotting_area();
+    // Each point's cell reaches halfway to its neighbours in σ (rows may mix a
+    // coarse grid with refinements), so the map has no blank gaps.
     for c in curves {
-        for &(s, d, _) in &c.points {
-            let a = c.alpha_plus_beta;
+        let a = c.alpha_plus_beta;
+        let n = c.points.len();
+        for (k, &(s, d, _)) in c.points.iter().enumerate() {
+            let left = if k == 0 {
+                s - ds / 2.0
+            } else {
+                0.5 * (c.points[k - 1].0 + s)
+            };
+            let right = if k + 1 == n {
+                s + ds / 2.0
+            } else {
+                0.5 * (s + c.points[k + 1].0)
+            };
             area.draw(&Rectangle::new(
-                [(s - ds / 2.0, a - da / 2.0), (s + ds / 2.0, a + da / 2.0)],
+                [(left, a - da / 2.0), (right, a + da / 2.0)],
                 shade(d).filled(),
             ))
             .map_err(|e| err(e.to_string()))?;
