@@ -84,6 +84,7 @@ calibration: build
 .PHONY: dt-study
 dt-study: build
 	./target/release/sweep sweeps/dt_trajectory.toml
+	./target/release/sweep sweeps/dt_trajectory_heun.toml
 	./target/release/sweep sweeps/dt_buckling.toml
 	./target/release/sweep sweeps/dt_fluid.toml
 	./target/release/classify dt-table results/dt_buckling
