@@ -323,6 +323,9 @@ pub struct Dynamics {
 /// move a thousandth of that and the fresh junction keeps its shape.
 const T1_MOBILITY: f64 = 1e-3;
 
+/// Relative CG residual of the force projection in a step.
+const STEP_FORCE_TOLERANCE: f64 = 1e-8;
+
 /// The previous length of a collapsed junction: never "shrinking from" anything.
 /// Finite, so that states stay valid JSON.
 const NO_LENGTH: f64 = f64::MAX;
@@ -488,7 +491,7 @@ impl Simulation {
         let dt = self.params.dt;
         match self.params.integrator {
             Integrator::Euler => {
-                self.constrained_force_into_grad(&mut mark, None, None);
+                self.constrained_force_into_grad(&mut mark, None, None, STEP_FORCE_TOLERANCE);
                 self.move_by(dt);
                 self.step += 1;
                 self.update_box();
@@ -556,7 +559,7 @@ impl Simulation {
             basal: Vec::new(),
             lambda: Vec::new(),
         });
-        self.constrained_force_into_grad(mark, None, rate(self));
+        self.constrained_force_into_grad(mark, None, rate(self), STEP_FORCE_TOLERANCE);
         h.apical.clone_from(&self.tissue.apical);
         h.basal.clone_from(&self.tissue.basal);
         self.move_by(dt);
@@ -570,7 +573,12 @@ impl Simulation {
         // state), so a resumed run solves from the same guess.
         h.lambda.clone_from(&self.dynamics.pressures);
         lap(&mut self.timings, mark, |t| &mut t.move_and_box);
-        self.constrained_force_into_grad(mark, Some(&mut h.lambda), rate(self));
+        self.constrained_force_into_grad(
+            mark,
+            Some(&mut h.lambda),
+            rate(self),
+            STEP_FORCE_TOLERANCE,
+        );
         let t = &mut self.tissue;
         for ((p, p0), (f0, f1)) in t
             .apical
@@ -615,6 +623,7 @@ impl Simulation {
         mark: &mut Option<std::time::Instant>,
         lambda: Option<&mut Vec<f64>>,
         affine_rate: Option<(f64, f64)>,
+        rel_tol: f64,
     ) {
         self.energy.gradient(&self.tissue, &mut self.grad);
         lap(&mut self.timings, mark, |t| &mut t.forces);
@@ -632,7 +641,7 @@ impl Simulation {
             &mut self.grad,
             self.params.pinned_basal,
             lambda,
-            1e-8,
+            rel_tol,
             affine_rate,
         );
         lap(&mut self.timings, mark, |t| &mut t.constrain);
@@ -781,23 +790,8 @@ impl Simulation {
     /// fixed included (tangent to the constraint manifold), and the Lagrange
     /// multipliers of the cells (solved afresh to a relative residual of 1e-13).
     pub fn constrained_force(&mut self) -> (Gradient, Vec<f64>) {
-        let mut force = Gradient::zeros(self.tissue.n_vertices());
-        self.energy.gradient(&self.tissue, &mut force);
-        if self.params.sigma > 0.0 {
-            add_line_gradient(&self.tissue, &self.dynamics.tensions, &mut force);
-        }
-        for f in force.iter_mut() {
-            *f = -*f;
-        }
         let mut lambda = Vec::new();
-        self.projector.constrain_force(
-            &self.tissue,
-            &mut force,
-            self.params.pinned_basal,
-            &mut lambda,
-            1e-13,
-            None,
-        );
-        (force, lambda)
+        self.constrained_force_into_grad(&mut None, Some(&mut lambda), None, 1e-13);
+        (self.grad.clone(), lambda)
     }
 }
