@@ -38,67 +38,104 @@ struct Observed {
     folds: Option<f64>,
     d_eff: Option<f64>,
     t1: Option<f64>,
+    /// T1s less the merges that undid one (see `T1Counts::reversed`).
+    t1_net: Option<f64>,
     wall: f64,
+    steps: Option<f64>,
 }
 
-/// `dt_table.csv` of a sweep with a dt axis in `dir`: one row per dt with the
-/// mean of each observable, its mean relative error against the smallest dt of
-/// the same replica, and the wall time.
-pub fn dt_table(dir: &Path) -> Result<String, DiagramError> {
-    let summary = dir.join("summary.csv");
-    let rows = read_table(&summary, &["run_id", "replica", "dt", "status", "wall_s"])?;
-    let num = |r: &Row, c: &str| r.get(c).and_then(|v| v.parse::<f64>().ok());
-    let mut runs: BTreeMap<(String, String), Observed> = BTreeMap::new();
-    for r in rows.iter().filter(|r| r["status"] == "done") {
-        let series_path = dir.join("runs").join(&r["run_id"]).join("timeseries.csv");
-        let buckling = match read_table(&series_path, &["t", "delta_z_apical"]) {
-            Ok(ts) => {
-                let series: Vec<(f64, f64)> = ts
-                    .iter()
-                    .filter_map(|s| Some((num(s, "t")?, num(s, "delta_z_apical")?)))
-                    .collect();
-                crossing_time(&series, BUCKLED)
-            }
-            Err(_) => None,
-        };
-        runs.insert(
-            (r["dt"].clone(), r["replica"].clone()),
-            Observed {
-                buckling,
-                folds: match (num(r, "folds_x"), num(r, "folds_y")) {
-                    (Some(x), Some(y)) => Some(x.hypot(y)),
-                    _ => None,
-                },
-                d_eff: num(r, "d_eff"),
-                t1: num(r, "t1_merged"),
-                wall: num(r, "wall_s").unwrap_or(f64::NAN),
-            },
-        );
+/// A setting of the time stepping: the step (the shortest one under step
+/// control) and the longest controlled step, empty for fixed steps.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Setting {
+    controlled: bool,
+    dt: Number,
+    dt_max: Number,
+}
+
+/// A number as written in a table, ordered by value.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Number(String);
+
+impl Number {
+    fn value(&self) -> f64 {
+        self.0.parse().unwrap_or(0.0)
     }
-    let reference_dt = runs.keys().map(|(dt, _)| dt.clone()).min_by(|a, b| {
-        a.parse::<f64>()
-            .unwrap_or(0.0)
-            .total_cmp(&b.parse::<f64>().unwrap_or(0.0))
-    });
-    let mut dts: Vec<String> = runs.keys().map(|(dt, _)| dt.clone()).collect();
-    dts.sort_by(|a, b| {
-        a.parse::<f64>()
-            .unwrap_or(0.0)
-            .total_cmp(&b.parse::<f64>().unwrap_or(0.0))
-    });
-    dts.dedup();
+}
+
+impl PartialOrd for Number {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Number {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.value().total_cmp(&other.value())
+    }
+}
+
+/// `dt_table.csv` of a sweep with a dt (or dt_max) axis in `dir`, pooled with
+/// the sweeps in `with` (whose runs of the same replica share the seed): one row
+/// per setting with the mean of each observable, its mean relative error against
+/// the run of the same replica at the reference (the smallest fixed dt), the
+/// wall time and the steps taken.
+pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
+    let num = |r: &Row, c: &str| r.get(c).and_then(|v| v.parse::<f64>().ok());
+    let mut runs: BTreeMap<(Setting, String), Observed> = BTreeMap::new();
+    for dir in std::iter::once(dir).chain(with.iter().copied()) {
+        let summary = dir.join("summary.csv");
+        let rows = read_table(&summary, &["run_id", "replica", "dt", "status", "wall_s"])?;
+        for r in rows.iter().filter(|r| r["status"] == "done") {
+            let series_path = dir.join("runs").join(&r["run_id"]).join("timeseries.csv");
+            let buckling = match read_table(&series_path, &["t", "delta_z_apical"]) {
+                Ok(ts) => {
+                    let series: Vec<(f64, f64)> = ts
+                        .iter()
+                        .filter_map(|s| Some((num(s, "t")?, num(s, "delta_z_apical")?)))
+                        .collect();
+                    crossing_time(&series, BUCKLED)
+                }
+                Err(_) => None,
+            };
+            let dt_max = r.get("dt_max").cloned().unwrap_or_default();
+            let setting = Setting {
+                controlled: !dt_max.is_empty(),
+                dt: Number(r["dt"].clone()),
+                dt_max: Number(dt_max),
+            };
+            runs.insert(
+                (setting, r["replica"].clone()),
+                Observed {
+                    buckling,
+                    folds: match (num(r, "folds_x"), num(r, "folds_y")) {
+                        (Some(x), Some(y)) => Some(x.hypot(y)),
+                        _ => None,
+                    },
+                    d_eff: num(r, "d_eff"),
+                    t1: num(r, "t1_merged"),
+                    t1_net: num(r, "t1_merged").and_then(|m| Some(m - num(r, "t1_reversed")?)),
+                    wall: num(r, "wall_s").unwrap_or(f64::NAN),
+                    steps: num(r, "steps"),
+                },
+            );
+        }
+    }
+    let mut settings: Vec<Setting> = runs.keys().map(|(s, _)| s.clone()).collect();
+    settings.dedup();
     let mut out = String::from(
-        "dt,replicas,wall_s,buckling_time,buckling_time_rel_error,fold_count,fold_count_exact,d_eff,d_eff_rel_error,t1_merged,t1_rel_error\n",
+        "dt,dt_max,replicas,wall_s,steps,buckling_time,buckling_time_rel_error,fold_count,fold_count_exact,d_eff,d_eff_rel_error,t1_merged,t1_rel_error,t1_net,t1_net_rel_error\n",
     );
-    let Some(reference_dt) = reference_dt else {
+    let Some(reference) = settings.iter().find(|s| !s.controlled).cloned() else {
         return Ok(out);
     };
-    for dt in dts {
+    for setting in settings {
         let members: Vec<(&String, &Observed)> = runs
             .iter()
-            .filter(|((d, _), _)| *d == dt)
+            .filter(|((s, _), _)| *s == setting)
             .map(|((_, rep), o)| (rep, o))
             .collect();
+        let of_reference = |rep: &String| runs.get(&(reference.clone(), rep.clone()));
         let mean = |f: &dyn Fn(&Observed) -> Option<f64>| {
             let v: Vec<f64> = members.iter().filter_map(|(_, o)| f(o)).collect();
             (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
@@ -107,8 +144,7 @@ pub fn dt_table(dir: &Path) -> Result<String, DiagramError> {
             let v: Vec<f64> = members
                 .iter()
                 .filter_map(|(rep, o)| {
-                    let r = runs.get(&(reference_dt.clone(), (*rep).clone()))?;
-                    let (x, x0) = (f(o)?, f(r)?);
+                    let (x, x0) = (f(o)?, f(of_reference(rep)?)?);
                     (x0 != 0.0).then(|| ((x - x0) / x0).abs())
                 })
                 .collect();
@@ -116,16 +152,17 @@ pub fn dt_table(dir: &Path) -> Result<String, DiagramError> {
         };
         let exact = members
             .iter()
-            .filter_map(|(rep, o)| {
-                Some(o.folds? == runs.get(&(reference_dt.clone(), (*rep).clone()))?.folds?)
-            })
+            .filter_map(|(rep, o)| Some(o.folds? == of_reference(rep)?.folds?))
             .all(|x| x);
         let o = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
         writeln!(
             out,
-            "{dt},{},{},{},{},{},{exact},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{exact},{},{},{},{},{},{}",
+            setting.dt.0,
+            setting.dt_max.0,
             members.len(),
             o(mean(&|r| Some(r.wall))),
+            o(mean(&|r| r.steps)),
             o(mean(&|r| r.buckling)),
             o(rel(&|r| r.buckling)),
             o(mean(&|r| r.folds)),
@@ -133,6 +170,8 @@ pub fn dt_table(dir: &Path) -> Result<String, DiagramError> {
             o(rel(&|r| r.d_eff)),
             o(mean(&|r| r.t1)),
             o(rel(&|r| r.t1)),
+            o(mean(&|r| r.t1_net)),
+            o(rel(&|r| r.t1_net)),
         )
         .unwrap();
     }
@@ -155,21 +194,19 @@ mod tests {
         assert_eq!(crossing_time(&[(0.0, 1.0)], 0.3), Some(0.0));
     }
 
-    #[test]
-    fn the_table_compares_each_replica_with_its_reference() {
-        let dir = std::env::temp_dir().join(format!("epimorph-dt-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let mut summary =
-            String::from("run_id,replica,dt,status,wall_s,folds_x,folds_y,d_eff,t1_merged\n");
-        // Replica 0 and 1 at dt = 0.01 (reference) and 0.02: buckling at t = 100
-        // and 110 (+10 %), fold counts 3 and 3, D_eff 1.0 and 0.9 (−10 %).
-        for (id, rep, dt, rate, wall, d) in [
-            ("a0", 0, 0.01, 100.0, 4.0, 1.0),
-            ("a1", 1, 0.01, 100.0, 4.0, 1.0),
-            ("b0", 0, 0.02, 110.0, 2.0, 0.9),
-            ("b1", 1, 0.02, 110.0, 2.0, 0.9),
-        ] {
-            summary.push_str(&format!("{id},{rep},{dt},done,{wall},3,0,{d},10\n"));
+    /// (id, replica, dt, dt_max, buckling time, wall, D_eff, T1s, reversed T1s).
+    type Fake<'a> = (&'a str, u32, f64, &'a str, f64, f64, f64, u32, u32);
+
+    /// Writes a sweep folder with one run per [`Fake`], its δz_a crossing
+    /// [`BUCKLED`] at the given time.
+    fn fake_sweep(dir: &Path, runs: &[Fake]) {
+        let mut summary = String::from(
+            "run_id,replica,dt,dt_max,status,wall_s,steps,folds_x,folds_y,d_eff,t1_merged,t1_reversed\n",
+        );
+        for &(id, rep, dt, dt_max, rate, wall, d, t1, reversed) in runs {
+            summary.push_str(&format!(
+                "{id},{rep},{dt},{dt_max},done,{wall},100,3,0,{d},{t1},{reversed}\n"
+            ));
             let run = dir.join("runs").join(id);
             std::fs::create_dir_all(&run).unwrap();
             let mut ts = String::from("t,delta_z_apical\n");
@@ -180,21 +217,65 @@ mod tests {
             std::fs::write(run.join("timeseries.csv"), ts).unwrap();
         }
         std::fs::write(dir.join("summary.csv"), summary).unwrap();
-        let table = dt_table(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_table_compares_each_replica_with_its_reference() {
+        let root = std::env::temp_dir().join(format!("epimorph-dt-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let (fixed, controlled) = (root.join("fixed"), root.join("controlled"));
+        // Replica 0 and 1 at dt = 0.01 (reference) and 0.02: buckling at t = 100
+        // and 110 (+10 %), fold counts 3 and 3, D_eff 1.0 and 0.9 (−10 %), T1s
+        // 10 of which 2 reversed, and 10 of which 6 reversed (net −50 %).
+        fake_sweep(
+            &fixed,
+            &[
+                ("a0", 0, 0.01, "", 100.0, 4.0, 1.0, 10, 2),
+                ("a1", 1, 0.01, "", 100.0, 4.0, 1.0, 10, 2),
+                ("b0", 0, 0.02, "", 110.0, 2.0, 0.9, 10, 6),
+                ("b1", 1, 0.02, "", 110.0, 2.0, 0.9, 10, 6),
+            ],
+        );
+        // Under step control (another sweep, pooled): buckling at 105 (+5 %).
+        fake_sweep(
+            &controlled,
+            &[
+                ("c0", 0, 0.005, "0.04", 105.0, 1.0, 1.0, 8, 0),
+                ("c1", 1, 0.005, "0.04", 105.0, 1.0, 1.0, 8, 0),
+            ],
+        );
+        let table = dt_table(&fixed, &[&controlled]).unwrap();
+        let header: Vec<&str> = table.lines().next().unwrap().split(',').collect();
+        let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
         let rows: Vec<Vec<&str>> = table
             .lines()
             .skip(1)
             .map(|l| l.split(',').collect())
             .collect();
-        assert_eq!(rows.len(), 2);
+        assert_eq!(rows.len(), 3, "{table}");
         let f = |s: &str| s.parse::<f64>().unwrap();
-        assert_eq!(rows[0][0], "0.01");
-        assert!((f(rows[0][3]) - 100.0).abs() < 1e-9 && f(rows[0][4]) == 0.0);
-        assert!((f(rows[1][3]) - 110.0).abs() < 1e-9, "{table}");
-        assert!((f(rows[1][4]) - 0.1).abs() < 1e-9, "{table}");
-        assert_eq!(rows[1][6], "true");
-        assert!((f(rows[1][8]) - 0.1).abs() < 1e-9, "{table}");
-        assert!((f(rows[1][2]) - 2.0).abs() < 1e-12);
-        std::fs::remove_dir_all(&dir).unwrap();
+        let close = |row: usize, name: &str, x: f64| {
+            let v = f(rows[row][col(name)]);
+            assert!(
+                (v - x).abs() < 1e-9,
+                "{name} of row {row}: {v} vs {x}\n{table}"
+            );
+        };
+        // Fixed steps first, by dt; the reference is the smallest fixed dt.
+        assert_eq!((rows[0][0], rows[0][1]), ("0.01", ""));
+        close(0, "buckling_time", 100.0);
+        close(0, "buckling_time_rel_error", 0.0);
+        close(1, "buckling_time", 110.0);
+        close(1, "buckling_time_rel_error", 0.1);
+        assert_eq!(rows[1][col("fold_count_exact")], "true");
+        close(1, "d_eff_rel_error", 0.1);
+        close(1, "wall_s", 2.0);
+        close(1, "t1_net", 4.0);
+        close(1, "t1_net_rel_error", 0.5);
+        assert_eq!((rows[2][0], rows[2][1]), ("0.005", "0.04"));
+        close(2, "buckling_time_rel_error", 0.05);
+        close(2, "t1_rel_error", 0.2);
+        close(2, "t1_net_rel_error", 0.0);
+        std::fs::remove_dir_all(&root).unwrap();
     }
 }

@@ -38,8 +38,18 @@ enum Command {
         #[arg(long)]
         fit: Option<PathBuf>,
     },
-    /// Run time against error of a sweep with a dt axis: RESULTS_DIR/dt_table.csv.
-    DtTable { results_dir: PathBuf },
+    /// Run time against error of a sweep with a dt or dt_max axis:
+    /// RESULTS_DIR/dt_table.csv (or OUT/dt_table.csv).
+    DtTable {
+        results_dir: PathBuf,
+        /// Further sweeps of the same runs (same seeds) at other settings, e.g.
+        /// the fixed-dt reference of a step-control sweep.
+        #[arg(long = "with")]
+        with: Vec<PathBuf>,
+        /// Where the table goes (default: RESULTS_DIR).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Height-map montages of a sweep (σ across, β−α down): `montage-<mode>.png`.
     Montage { results_dir: PathBuf },
     /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png
@@ -114,8 +124,14 @@ fn run(cli: Cli) -> Result<()> {
                 results_dir.join("diagram.png").display()
             );
         }
-        Command::DtTable { results_dir } => {
-            print!("{}", write_dt_table(&results_dir)?);
+        Command::DtTable {
+            results_dir,
+            with,
+            out,
+        } => {
+            let with: Vec<&std::path::Path> = with.iter().map(PathBuf::as_path).collect();
+            let out = out.unwrap_or_else(|| results_dir.clone());
+            print!("{}", write_dt_table(&results_dir, &with, &out)?);
         }
         Command::Montage { results_dir } => {
             for path in write_montages(&results_dir)? {

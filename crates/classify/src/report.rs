@@ -227,10 +227,14 @@ pub fn write_montages(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     Ok(written)
 }
 
-/// `dt_table.csv` of a sweep with a dt axis (run time against error); returns
-/// its text.
-pub fn write_dt_table(dir: &Path) -> Result<String, ReportError> {
-    let table = crate::accuracy::dt_table(dir)?;
-    write(&dir.join("dt_table.csv"), &table)?;
+/// `dt_table.csv` of a sweep with a dt or dt_max axis, pooled with `with`
+/// (run time against error), written to `out`; returns its text.
+pub fn write_dt_table(dir: &Path, with: &[&Path], out: &Path) -> Result<String, ReportError> {
+    let table = crate::accuracy::dt_table(dir, with)?;
+    std::fs::create_dir_all(out).map_err(|source| ReportError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    write(&out.join("dt_table.csv"), &table)?;
     Ok(table)
 }

@@ -17,6 +17,7 @@ pub mod observe;
 pub mod rng;
 pub mod simulation;
 pub mod state;
+pub mod stepcontrol;
 pub mod tissue;
 pub mod topology;
 

@@ -12,6 +12,7 @@ use crate::energy::{BasalAreaPenalty, Energy, Gradient};
 use crate::geometry::junction_lengths;
 use crate::observe::MsdTracker;
 use crate::rng::{Purpose, stream};
+use crate::stepcontrol;
 use crate::topology::{T1Counts, T1Params, merge_junction, split_rosette};
 use crate::{PeriodicBox, Strain, Tissue, V3};
 
@@ -47,8 +48,13 @@ pub struct SimParams {
     pub alpha: f64,
     /// Reduced basal surface tension β.
     pub beta: f64,
-    /// Time step.
+    /// Time step; with step control, the shortest step and the clock's tick.
     pub dt: f64,
+    /// Step control (see [`crate::stepcontrol`]): steps are whole multiples of
+    /// `dt` up to this long, shortened so that no shrinking junction skips the T1
+    /// window. Absent: every step is `dt`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
     /// Time integrator (explicit Euler unless stated; absent from older states).
     #[serde(default, skip_serializing_if = "Integrator::is_euler")]
     pub integrator: Integrator,
@@ -83,6 +89,7 @@ impl SimParams {
             alpha: 0.5 * (alpha_plus_beta - beta_minus_alpha),
             beta: 0.5 * (alpha_plus_beta + beta_minus_alpha),
             dt: 0.005,
+            dt_max: None,
             integrator: Integrator::Euler,
             initial_noise: 0.03,
             strain: Strain::None,
@@ -117,6 +124,14 @@ impl SimParams {
         }
         if self.dt <= 0.0 {
             return Err(format!("dt must be positive, got {}", self.dt));
+        }
+        if let Some(m) = self.dt_max
+            && !(m.is_finite() && m >= self.dt)
+        {
+            return Err(format!(
+                "dt_max must be finite and ≥ dt = {}, got {m}",
+                self.dt
+            ));
         }
         if self.alpha_plus_beta() <= 0.0 {
             return Err(format!(
@@ -228,7 +243,6 @@ pub struct Simulation {
     /// Heun's scratch: the force at the start of the step, the start positions
     /// and the predictor's Lagrange multipliers.
     heun: Option<HeunScratch>,
-    ou: OrnsteinUhlenbeck,
     /// Per-vertex mobility of the projection after T1s (scratch, all 1 between
     /// steps): the vertices T1s just moved get [`T1_MOBILITY`].
     mobility: Vec<f64>,
@@ -315,6 +329,18 @@ pub struct Dynamics {
     /// starting guess. Absent in states written before it existed.
     #[serde(default)]
     pub correction: Vec<f64>,
+    /// Per junction: created by a T1 and not longer than l0 since (a merge of
+    /// it counts as [`T1Counts::reversed`]). Empty in older states: none.
+    #[serde(default)]
+    pub since_t1: Vec<bool>,
+    /// Ticks of dt that controlled steps longer than dt spared: the steps taken
+    /// are `step − ticks_saved`. Zero (and absent) without step control.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub ticks_saved: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// Mobility, in the projection after T1s, of the vertices the T1s just placed: a
@@ -376,6 +402,8 @@ impl Simulation {
             msd: None,
             pressures: Vec::new(),
             correction: Vec::new(),
+            since_t1: Vec::new(),
+            ticks_saved: 0,
         };
         let mut sim = Self::from_parts(tissue, params, seed, 0, box0, dynamics)?;
         sim.apply_initial_noise();
@@ -409,9 +437,11 @@ impl Simulation {
         if dynamics.previous_lengths.is_empty() {
             dynamics.previous_lengths = all_lengths(&tissue);
         }
+        if dynamics.since_t1.len() != nj {
+            dynamics.since_t1 = vec![false; nj];
+        }
         Ok(Self {
             energy: params.energy(),
-            ou: OrnsteinUhlenbeck::new(params.sigma, params.tau_m, params.dt),
             tissue,
             params,
             box0,
@@ -429,6 +459,18 @@ impl Simulation {
 
     pub fn time(&self) -> f64 {
         self.params.t_start + self.step as f64 * self.params.dt
+    }
+
+    /// The step index (in ticks of dt) nearest to time `t`.
+    pub fn step_index_at(&self, t: f64) -> u64 {
+        ((t - self.params.t_start) / self.params.dt)
+            .round()
+            .max(0.0) as u64
+    }
+
+    /// Steps taken so far (fewer than [`Simulation::step`] under step control).
+    pub fn steps_taken(&self) -> u64 {
+        self.step - self.dynamics.ticks_saved
     }
 
     pub fn energy(&self) -> &Energy {
@@ -481,23 +523,31 @@ impl Simulation {
             .map_err(|source| SimError::Constraint { time, source })
     }
 
-    /// One explicit Euler step: forces (passive and, for σ > 0, active) made tangent
-    /// to the fixed-volume manifold, move, box update, volume projection, T1
-    /// transitions (and a second projection if they changed the topology), tension
-    /// update.
+    /// One step with no limit but the run's own (see [`Simulation::step_within`]).
     pub fn step(&mut self) -> Result<ProjectionStats, SimError> {
+        self.step_within(u64::MAX)
+    }
+
+    /// One step that ends at step index `limit` at the latest: forces (passive
+    /// and, for σ > 0, active) made tangent to the fixed-volume manifold, the
+    /// step length (dt, or under step control a multiple of it), move, box update,
+    /// volume projection, T1 transitions (and a second projection if they changed
+    /// the topology), tension update.
+    pub fn step_within(&mut self, limit: u64) -> Result<ProjectionStats, SimError> {
         let mut mark = self.timings.map(|_| std::time::Instant::now());
         let active = self.params.sigma > 0.0;
-        let dt = self.params.dt;
-        match self.params.integrator {
+        let ticks = match self.params.integrator {
             Integrator::Euler => {
                 self.constrained_force_into_grad(&mut mark, None, None, STEP_FORCE_TOLERANCE);
-                self.move_by(dt);
-                self.step += 1;
+                let ticks = self.controlled_ticks(limit);
+                self.move_by(ticks as f64 * self.params.dt);
+                self.advance_clock(ticks);
                 self.update_box();
+                ticks
             }
-            Integrator::Heun => self.heun_step(&mut mark)?,
-        }
+            Integrator::Heun => self.heun_step(&mut mark, limit)?,
+        };
+        let dt = ticks as f64 * self.params.dt;
         self.check_finite()?;
         lap(&mut self.timings, &mut mark, |t| &mut t.move_and_box);
         let settings = self.params.constraint();
@@ -521,18 +571,18 @@ impl Simulation {
         }
         lap(&mut self.timings, &mut mark, |t| &mut t.t1);
         if active {
-            self.ou.advance(
+            OrnsteinUhlenbeck::new(self.params.sigma, self.params.tau_m, dt).advance(
                 &self.tissue,
                 &mut self.dynamics.tensions,
                 &mut self.dynamics.tension_rng,
             );
         }
         lap(&mut self.timings, &mut mark, |t| &mut t.ou);
-        if let Some(m) = &mut self.dynamics.msd {
-            let stride = ((0.5 / dt).round() as u64).max(1);
-            if self.step % stride == 0 {
-                m.update(&self.tissue);
-            }
+        let stride = self.msd_stride();
+        if let Some(m) = &mut self.dynamics.msd
+            && self.step % stride == 0
+        {
+            m.update(&self.tissue);
         }
         lap(&mut self.timings, &mut mark, |t| &mut t.observables);
         if let Some(t) = &mut self.timings {
@@ -541,14 +591,61 @@ impl Simulation {
         Ok(stats)
     }
 
+    /// Ticks between MSD updates (every half time unit; the unwrapping of the
+    /// basal centres needs them to move less than half a box in between).
+    fn msd_stride(&self) -> u64 {
+        ((0.5 / self.params.dt).round() as u64).max(1)
+    }
+
+    /// Advances the clock by `ticks` ticks of dt.
+    fn advance_clock(&mut self, ticks: u64) {
+        self.step += ticks;
+        self.dynamics.ticks_saved += ticks - 1;
+    }
+
+    /// The length of the next step in ticks of dt, given the projected force in
+    /// `self.grad`: 1 without step control; with it, as many as `dt_max` allows,
+    /// no more than [`stepcontrol::t1_window_dt`] allows (at least one), and
+    /// never past `limit`, a rosette's resolution or an MSD update.
+    fn controlled_ticks(&self, limit: u64) -> u64 {
+        let Some(dt_max) = self.params.dt_max else {
+            return 1;
+        };
+        let dt = self.params.dt;
+        let affine = if self.params.strain.is_static() {
+            (0.0, 0.0)
+        } else {
+            self.params.strain.affine_rate_at(self.time())
+        };
+        let window = stepcontrol::t1_window_dt(&self.tissue, &self.grad, affine, self.params.t1.l0);
+        let mut ticks = ((dt_max.min(window) / dt + 1e-9).floor() as u64).max(1);
+        let mut cap = |at: u64| {
+            if at > self.step {
+                ticks = ticks.min(at - self.step);
+            }
+        };
+        cap(limit);
+        for r in &self.tissue.rosettes {
+            cap(r.resolve_step);
+        }
+        if self.dynamics.msd.is_some() {
+            let stride = self.msd_stride();
+            cap((self.step / stride + 1) * stride);
+        }
+        ticks
+    }
+
     /// Heun's step of ṙ = P(r) [F(r) + a(t) r], where a r is the affine velocity
     /// that carries the tissue with a deforming box (a = L̇/L along x and y; see
     /// [`Strain::affine_rate_at`]): including it in the projected field, rather
     /// than rescaling positions after the move as the Euler step does, keeps the
     /// scheme second order under strain. The predictor's positions stay
     /// unwrapped, so that a r means the same image in both stages.
-    fn heun_step(&mut self, mark: &mut Option<std::time::Instant>) -> Result<(), SimError> {
-        let dt = self.params.dt;
+    fn heun_step(
+        &mut self,
+        mark: &mut Option<std::time::Instant>,
+        limit: u64,
+    ) -> Result<u64, SimError> {
         let nv = self.tissue.n_vertices();
         let rate = |sim: &Self| {
             (!sim.params.strain.is_static()).then(|| sim.params.strain.affine_rate_at(sim.time()))
@@ -560,10 +657,12 @@ impl Simulation {
             lambda: Vec::new(),
         });
         self.constrained_force_into_grad(mark, None, rate(self), STEP_FORCE_TOLERANCE);
+        let ticks = self.controlled_ticks(limit);
+        let dt = ticks as f64 * self.params.dt;
         h.apical.clone_from(&self.tissue.apical);
         h.basal.clone_from(&self.tissue.basal);
         self.move_by(dt);
-        self.step += 1;
+        self.advance_clock(ticks);
         if !self.params.strain.is_static() {
             self.tissue.bbox = self.params.strain.box_at(self.box0, self.time());
         }
@@ -598,7 +697,7 @@ impl Simulation {
         }
         t.wrap_positions();
         self.heun = Some(h);
-        Ok(())
+        Ok(ticks)
     }
 
     /// A failed projection after a cell outgrew half the box is that cell's fault:
@@ -691,11 +790,17 @@ impl Simulation {
                 continue;
             }
             let now = junction_length(&self.tissue, k);
+            if now >= t1.l0 {
+                self.dynamics.since_t1[k] = false;
+            }
             if t1.is_candidate(now, self.dynamics.previous_lengths[k]) {
                 match merge_junction(&mut self.tissue, k, resolve_step) {
                     Ok(r) => {
                         self.touched.push(r.vertex);
                         self.dynamics.t1_counts.merged += 1;
+                        if self.dynamics.since_t1[k] {
+                            self.dynamics.t1_counts.reversed += 1;
+                        }
                         self.dynamics.tensions[k] = 0.0;
                         self.dynamics.previous_lengths[k] = NO_LENGTH;
                         continue;
@@ -724,6 +829,7 @@ impl Simulation {
             0.0
         };
         self.dynamics.previous_lengths[k] = junction_length(&self.tissue, k);
+        self.dynamics.since_t1[k] = true;
         self.dynamics.t1_counts.resolved += 1;
     }
 
@@ -743,8 +849,9 @@ impl Simulation {
 
     /// Steps until the clock reaches `t_end` (to within half a step).
     pub fn run_until(&mut self, t_end: f64) -> Result<(), SimError> {
+        let limit = self.step_index_at(t_end);
         while self.time() < t_end - 0.5 * self.params.dt {
-            self.step()?;
+            self.step_within(limit)?;
         }
         Ok(())
     }

@@ -111,14 +111,21 @@ fn active_force_matches_finite_differences_of_the_line_energy() {
 #[test]
 fn active_run_with_t1s_resumes_bit_identically() {
     for integrator in [Integrator::Euler, Integrator::Heun] {
-        active_run_resumes_bit_identically(integrator);
+        for control in [None, Some((0.0025, 0.02))] {
+            active_run_resumes_bit_identically(integrator, control);
+        }
     }
 }
 
-fn active_run_resumes_bit_identically(integrator: Integrator) {
+/// `control`: the tick and the longest step of step control.
+fn active_run_resumes_bit_identically(integrator: Integrator, control: Option<(f64, f64)>) {
     let mut params = SimParams::new(2.0, 0.8);
     params.sigma = 0.4;
     params.integrator = integrator;
+    if let Some((dt, dt_max)) = control {
+        params.dt = dt;
+        params.dt_max = Some(dt_max);
+    }
     params.strain = Strain::UniaxialX {
         eps: 0.1,
         duration: 10.0,
@@ -126,11 +133,20 @@ fn active_run_resumes_bit_identically(integrator: Integrator) {
     let start = honeycomb(6, 6, 2.0).unwrap();
     let mut straight = Simulation::new(start.clone(), params.clone(), 5).unwrap();
     straight.start_msd();
+    // Controlled steps end at every time a run is asked to reach (as a sweep's
+    // observations), so both runs stop at t = 3.
+    straight.run_until(3.0).unwrap();
     straight.run_until(8.0).unwrap();
     assert!(
         straight.dynamics.t1_counts.merged > 0,
         "{integrator:?}: the run must exercise T1s"
     );
+    if control.is_some() {
+        assert!(
+            2 * straight.steps_taken() < straight.step,
+            "{integrator:?}: step control must take long steps"
+        );
+    }
 
     let mut first = Simulation::new(start, params, 5).unwrap();
     first.start_msd();
@@ -220,4 +236,71 @@ fn weak_activity_is_solid_and_strong_activity_fluid() {
         t1_fluid > t1_solid + 100,
         "T1 counts {t1_solid} (σ = 0.10) vs {t1_fluid} (σ = 0.25)"
     );
+}
+
+/// A strongly contracting junction under long steps: at a fixed dt of 0.08 it
+/// shrinks through the whole T1 window within one step and its T1 is lost; under
+/// step control with the same longest step it is caught, in far fewer steps than
+/// at the fine dt throughout.
+#[test]
+fn step_control_catches_a_t1_that_long_fixed_steps_skip() {
+    let run = |dt: f64, dt_max: Option<f64>| {
+        let mut params = SimParams::new(2.0, 0.0);
+        params.initial_noise = 0.01;
+        params.sigma = 1e-9;
+        params.tau_m = 1e9;
+        params.dt = dt;
+        params.dt_max = dt_max;
+        let mut sim = Simulation::new(honeycomb(6, 6, 2.0).unwrap(), params, 2).unwrap();
+        sim.dynamics.tensions[33] = 2.0;
+        sim.run_until(3.0).unwrap();
+        sim.check_health().unwrap();
+        (sim.dynamics.t1_counts.merged, sim.steps_taken(), sim.step)
+    };
+    let fine = run(0.005, None);
+    let fixed = run(0.08, None);
+    let controlled = run(0.005, Some(0.08));
+    eprintln!("fine {fine:?} fixed {fixed:?} controlled {controlled:?}");
+    assert!(fine.0 >= 1, "the fine run has no T1");
+    assert_eq!(fixed.0, 0, "the long fixed steps caught the T1");
+    assert_eq!(controlled.0, fine.0);
+    assert_eq!(controlled.2, fine.2, "both end at the same tick");
+    assert!(4 * controlled.1 < fine.1, "{controlled:?} against {fine:?}");
+}
+
+/// The T1 rate under step control against fixed steps, in a compressed active
+/// tissue (12 × 12, σ = 0.2, β−α = 0.8, uniaxial, to t = 30). T1s that undo a
+/// T1 before its fresh junction has grown past l0 (`T1Counts::reversed`)
+/// depend on the step by construction and are left out. At fixed dt = 0.005
+/// about a third of the remaining T1s of the dt = 0.00125 run are lost
+/// (junctions skip the window); under step control (tick 0.00125, steps up to
+/// 0.04) they are kept, at a fifth of the fixed-dt steps.
+#[test]
+fn step_control_keeps_the_t1_rate_of_the_fine_step() {
+    let run = |dt: f64, dt_max: Option<f64>| {
+        let mut params = SimParams::new(2.0, 0.8);
+        params.sigma = 0.2;
+        params.dt = dt;
+        params.dt_max = dt_max;
+        params.strain = Strain::PAPER_UNIAXIAL;
+        let mut sim = Simulation::new(honeycomb(12, 12, 2.0).unwrap(), params, 11).unwrap();
+        sim.run_until(30.0).unwrap();
+        sim.check_health().unwrap();
+        let c = sim.dynamics.t1_counts;
+        (c.merged - c.reversed, sim.steps_taken())
+    };
+    let (fine, _) = run(0.00125, None);
+    let (fixed, fixed_steps) = run(0.005, None);
+    let (controlled, controlled_steps) = run(0.00125, Some(0.04));
+    eprintln!("T1s: fine {fine}, fixed 0.005 {fixed}, controlled {controlled}");
+    assert!(fine >= 50, "too few T1s ({fine}) to compare");
+    assert!(
+        controlled.abs_diff(fine) as f64 <= 0.1 * fine as f64,
+        "controlled {controlled} against fine {fine}"
+    );
+    assert!(
+        (fixed as f64) < 0.8 * fine as f64,
+        "fixed dt = 0.005 kept {fixed} of {fine}"
+    );
+    assert!(4 * controlled_steps < fixed_steps);
 }

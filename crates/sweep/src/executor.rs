@@ -295,10 +295,9 @@ pub fn sweep(
     Ok(*tally.lock().unwrap())
 }
 
-/// Columns of `summary.csv`.
 /// Columns of `summary.csv` before the run's features, which follow (their
 /// names are [`epimorph_classify::features::COLUMNS`]), then its label.
-const SUMMARY_RUN_COLUMNS: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,msd,d_eff";
+const SUMMARY_RUN_COLUMNS: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,dt_max,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,t1_reversed,msd,d_eff";
 
 /// Columns of `summary.csv` after the features.
 const SUMMARY_LABEL_COLUMNS: &str = "label,confidence,rules_version";
@@ -347,7 +346,7 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
     let mut row = String::new();
     write!(
         row,
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
         run.id,
         run.replica,
         run.seed,
@@ -361,12 +360,13 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
         run.eps.1,
         opt(run.duration),
         p.dt,
+        opt(p.dt_max),
         run.t_end
     )
     .unwrap();
     match status {
         None => {
-            let empty = SUMMARY_RUN_COLUMNS.split(',').count() - 15
+            let empty = SUMMARY_RUN_COLUMNS.split(',').count() - 16
                 + COLUMNS.len()
                 + SUMMARY_LABEL_COLUMNS.split(',').count();
             row.push_str(",pending");
@@ -375,7 +375,7 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
         Some(s) => {
             write!(
                 row,
-                ",{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 s.status,
                 s.reason.as_deref().map(quote).unwrap_or_default(),
                 opt(s.failed_at),
@@ -388,6 +388,7 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
                 opt(s.mean_height),
                 s.t1_merged,
                 s.t1_refused,
+                opt(s.t1_reversed),
                 opt(s.msd),
                 opt(s.d_eff)
             )

@@ -70,6 +70,10 @@ pub struct SceneSpec {
     pub sigma: f64,
     #[serde(default = "default_dt")]
     pub dt: f64,
+    /// Step control: steps up to this long (multiples of `dt`, shortened near
+    /// the T1 window); absent, every step is `dt`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
     /// Time integrator: `euler` (default) or `heun`.
     #[serde(default, skip_serializing_if = "Integrator::is_euler")]
     pub integrator: Integrator,
@@ -168,6 +172,9 @@ pub struct Grid {
     /// Time step (run time against error).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt: Option<Vec<f64>>,
+    /// Longest controlled step (run time against error).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<Vec<f64>>,
 }
 
 impl Grid {
@@ -185,6 +192,7 @@ pub struct Point {
     pub strain: StrainSpec,
     pub duration: Option<f64>,
     pub dt: f64,
+    pub dt_max: Option<f64>,
 }
 
 impl Point {
@@ -277,6 +285,7 @@ impl Plan {
             strain: s.strain.clone(),
             duration: s.duration,
             dt: s.dt,
+            dt_max: s.dt_max,
         }];
         fn expand<T>(
             points: Vec<Point>,
@@ -303,6 +312,7 @@ impl Plan {
         points = expand(points, &g.beta_minus_alpha, |p, v| p.beta_minus_alpha = *v);
         points = expand(points, &g.sigma, |p, v| p.sigma = *v);
         points = expand(points, &g.dt, |p, v| p.dt = *v);
+        points = expand(points, &g.dt_max, |p, v| p.dt_max = Some(*v));
         points
     }
 
@@ -312,6 +322,7 @@ impl Plan {
         let mut params = SimParams::new(p.alpha_plus_beta, p.beta_minus_alpha);
         params.sigma = p.sigma;
         params.dt = p.dt;
+        params.dt_max = p.dt_max;
         params.integrator = s.integrator;
         params.initial_noise = s.initial_noise;
         params.strain = p.strain()?;
@@ -392,7 +403,7 @@ impl Plan {
             );
         }
         let g = &self.grid;
-        let axes: [(&str, Option<usize>); 7] = [
+        let axes: [(&str, Option<usize>); 8] = [
             ("grid.sigma", g.sigma.as_ref().map(Vec::len)),
             (
                 "grid.beta_minus_alpha",
@@ -406,6 +417,7 @@ impl Plan {
             ("grid.duration", g.duration.as_ref().map(Vec::len)),
             ("grid.eps", g.eps.as_ref().map(Vec::len)),
             ("grid.dt", g.dt.as_ref().map(Vec::len)),
+            ("grid.dt_max", g.dt_max.as_ref().map(Vec::len)),
         ];
         for (k, n) in axes {
             if n == Some(0) {
@@ -423,12 +435,21 @@ impl Plan {
                     "strain" => g.strain.is_some() || g.eps.is_some(),
                     "duration" => g.duration.is_some(),
                     "dt" => g.dt.is_some(),
+                    "dt_max" => g.dt_max.is_some(),
                     _ => false,
                 };
                 format!("{}.{what}", if on_grid { "grid" } else { "scene" })
             };
             if !(p.dt > 0.0 && p.dt.is_finite()) {
                 return err(&key_of("dt"), format!("must be positive, got {}", p.dt));
+            }
+            if let Some(m) = p.dt_max
+                && !(m.is_finite() && m >= p.dt)
+            {
+                return err(
+                    &key_of("dt_max"),
+                    format!("must be finite and ≥ dt = {}, got {m}", p.dt),
+                );
             }
             if !(p.sigma >= 0.0 && p.sigma.is_finite()) {
                 return err(&key_of("sigma"), format!("must be ≥ 0, got {}", p.sigma));

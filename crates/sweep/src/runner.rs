@@ -57,6 +57,9 @@ pub struct Status {
     pub mean_height: Option<f64>,
     pub t1_merged: u64,
     pub t1_refused: u64,
+    /// Merges that undid a T1 (absent in older statuses).
+    #[serde(default)]
+    pub t1_reversed: Option<u64>,
     pub msd: Option<f64>,
     pub d_eff: Option<f64>,
     /// Morphology features of the final state, and its label (done runs).
@@ -286,7 +289,9 @@ pub fn execute_run(
                 sim.start_msd();
                 msd_target = None;
             }
-            if let Err(e) = sim.step() {
+            // Controlled steps end on the next observation or the MSD start.
+            let until = msd_target.map_or(target, |m| m.min(target));
+            if let Err(e) = sim.step_within(sim.step_index_at(until)) {
                 return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
             }
         }
@@ -329,7 +334,7 @@ pub fn execute_run(
         reason: None,
         failed_at: None,
         wall_s: wall(wall_before),
-        steps: sim.step,
+        steps: sim.steps_taken(),
         t: sim.time(),
         delta_z_apical: Some(snapshot.delta_z_apical),
         energy: Some(snapshot.energy),
@@ -337,6 +342,7 @@ pub fn execute_run(
         mean_height: Some(snapshot.mean_height),
         t1_merged: sim.dynamics.t1_counts.merged,
         t1_refused: sim.dynamics.t1_counts.refused(),
+        t1_reversed: Some(sim.dynamics.t1_counts.reversed),
         msd,
         d_eff: msd
             .zip(msd_time)
@@ -368,6 +374,7 @@ fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> St
         mean_height: None,
         t1_merged: sim.map_or(0, |s| s.dynamics.t1_counts.merged),
         t1_refused: sim.map_or(0, |s| s.dynamics.t1_counts.refused()),
+        t1_reversed: sim.map(|s| s.dynamics.t1_counts.reversed),
         msd: None,
         d_eff: None,
         features: None,
@@ -387,7 +394,7 @@ fn finish_failed(
     wall_s: f64,
 ) -> Result<Ended, RunError> {
     write(series, &timeseries(head, rows))?;
-    let status = failed(e, sim.step, wall_s, Some(sim));
+    let status = failed(e, sim.steps_taken(), wall_s, Some(sim));
     write(
         &dir.join("status.json"),
         &serde_json::to_string_pretty(&status).unwrap(),

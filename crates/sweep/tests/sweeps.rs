@@ -153,6 +153,14 @@ fn expansion_ids_and_seeds_are_stable() {
         assert_ne!(h.id, r.id);
     }
     assert_eq!(with_integrator("euler"), runs);
+    // So is a run under step control.
+    let controlled = TINY.replace("dt = 0.01", "dt = 0.01\ndt_max = 0.04");
+    let controlled = expand(&Plan::parse(&controlled, &path).unwrap()).unwrap();
+    for (c, r) in controlled.iter().zip(&runs) {
+        assert_eq!(c.params.dt_max, Some(0.04));
+        assert_eq!(c.seed, r.seed);
+        assert_ne!(c.id, r.id);
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

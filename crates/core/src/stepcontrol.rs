@@ -1,0 +1,150 @@
+//! Step control for the T1 rule.
+//!
+//! The paper's rule sees a junction only at the ends of steps: it merges one that
+//! is shorter than l0 and shorter than a step before. A junction that shrinks
+//! through the whole window [0, l0] within one step (or, as a vector, through
+//! zero and out again) is never caught, and its T1 is lost; at fixed dt that
+//! silently lowers the T1 rate (`make stress`). A controlled step instead is as
+//! long as the plan allows *and* short enough that every junction now longer than
+//! l0 and shrinking lands, to first order, no deeper than l0/2 inside the window.
+
+use crate::energy::Gradient;
+use crate::tissue::Layer;
+use crate::{Tissue, V3};
+
+/// Fraction of the distance to l0/2 a junction may shrink in one step. With ½ a
+/// junction at l0 lands at ¾ l0 to first order, and a rate that doubles within
+/// the step still lands at ≥ l0/2; a junction far above l0 approaches the window
+/// geometrically and enters it after a few steps.
+pub const T1_WINDOW_SAFETY: f64 = 0.5;
+
+/// The rate of change of an edge `e` of a vertex pair moving with velocities
+/// `v0`, `v1`, in a box deforming at the affine rate `(a_x, a_y)`.
+fn edge_rate(e: V3, v0: V3, v1: V3, affine_rate: (f64, f64)) -> f64 {
+    let len = e.norm();
+    if len == 0.0 {
+        return 0.0;
+    }
+    (e.dot(&(v1 - v0)) + affine_rate.0 * e.x * e.x + affine_rate.1 * e.y * e.y) / len
+}
+
+/// The longest step after which no junction now longer than `l0` can have shrunk
+/// past the T1 window unseen, for vertex velocities `velocity` (the projected
+/// force) in a box deforming at `affine_rate`: for each such junction of mean
+/// length L shrinking at rate r, dt ≤ [`T1_WINDOW_SAFETY`] (L − l0/2) / r.
+/// Infinite when no junction longer than l0 shrinks.
+pub fn t1_window_dt(t: &Tissue, velocity: &Gradient, affine_rate: (f64, f64), l0: f64) -> f64 {
+    let mut dt = f64::INFINITY;
+    for (_, j) in t.live_junctions() {
+        let [v0, v1] = j.vertices.map(|v| v as usize);
+        let ea = t.edge(v0, v1, Layer::Apical);
+        let eb = t.edge(v0, v1, Layer::Basal);
+        let length = 0.5 * (ea.norm() + eb.norm());
+        if length < l0 {
+            continue;
+        }
+        let rate = 0.5
+            * (edge_rate(ea, velocity.apical[v0], velocity.apical[v1], affine_rate)
+                + edge_rate(eb, velocity.basal[v0], velocity.basal[v1], affine_rate));
+        if rate < 0.0 {
+            dt = dt.min(T1_WINDOW_SAFETY * (length - 0.5 * l0) / -rate);
+        }
+    }
+    dt
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::honeycomb;
+
+    /// Velocities that move junction `k`'s two vertices towards each other along
+    /// the junction at `speed` each (apical and basal alike), nothing else.
+    fn closing(t: &Tissue, k: usize, speed: f64) -> Gradient {
+        let mut v = Gradient::zeros(t.n_vertices());
+        let [v0, v1] = t.junctions[k].vertices.map(|v| v as usize);
+        for (layer, out) in [(Layer::Apical, &mut v.apical), (Layer::Basal, &mut v.basal)] {
+            let u = t.edge(v0, v1, layer).normalize() * speed;
+            out[v0] += u;
+            out[v1] -= u;
+        }
+        v
+    }
+
+    #[test]
+    fn the_step_is_bounded_by_the_fastest_closing_junction() {
+        let t = honeycomb(4, 4, 2.0).unwrap();
+        let l0 = 0.01;
+        let still = Gradient::zeros(t.n_vertices());
+        assert_eq!(t1_window_dt(&t, &still, (0.0, 0.0), l0), f64::INFINITY);
+        let k = 5;
+        let length = 0.5
+            * (crate::geometry::junction_lengths(&t, k).0
+                + crate::geometry::junction_lengths(&t, k).1);
+        // Two ends closing at 0.3 each: the junction shrinks at 0.6.
+        let dt = t1_window_dt(&t, &closing(&t, k, 0.3), (0.0, 0.0), l0);
+        let expected = T1_WINDOW_SAFETY * (length - 0.5 * l0) / 0.6;
+        assert!(
+            (dt - expected).abs() <= 1e-12 * expected,
+            "{dt} vs {expected}"
+        );
+        // Opening it instead closes the four junctions at its ends, at 120°, at
+        // 0.3 cos 60° each (the honeycomb's junctions are all equally long).
+        let dt = t1_window_dt(&t, &closing(&t, k, -0.3), (0.0, 0.0), l0);
+        let expected = T1_WINDOW_SAFETY * (length - 0.5 * l0) / 0.15;
+        assert!(
+            (dt - expected).abs() <= 1e-9 * expected,
+            "{dt} vs {expected}"
+        );
+    }
+
+    #[test]
+    fn compression_of_the_box_counts_as_shrinking() {
+        let t = honeycomb(4, 4, 2.0).unwrap();
+        let still = Gradient::zeros(t.n_vertices());
+        // Uniaxial compression at rate a shrinks an edge of direction angle θ at
+        // a L cos²θ: the bound is that of the junction with the largest cos²θ.
+        let a = -0.01;
+        let dt = t1_window_dt(&t, &still, (a, 0.0), 0.01);
+        let expected = t
+            .live_junctions()
+            .map(|(k, _)| {
+                let (la, lb) = crate::geometry::junction_lengths(&t, k);
+                let e = t.edge(
+                    t.junctions[k].vertices[0] as usize,
+                    t.junctions[k].vertices[1] as usize,
+                    Layer::Apical,
+                );
+                let cos2 = e.x * e.x / e.norm_squared();
+                let length = 0.5 * (la + lb);
+                if cos2 > 1e-12 {
+                    T1_WINDOW_SAFETY * (length - 0.005) / (-a * length * cos2)
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (dt - expected).abs() <= 1e-9 * expected,
+            "{dt} vs {expected}"
+        );
+    }
+
+    #[test]
+    fn junctions_inside_the_window_are_left_to_the_t1_rule() {
+        let mut t = honeycomb(4, 4, 2.0).unwrap();
+        let k = 5;
+        let [v0, v1] = t.junctions[k].vertices.map(|v| v as usize);
+        // Shorten junction k to 0.005 (< l0) by moving v1 towards v0.
+        for layer in [Layer::Apical, Layer::Basal] {
+            let e = t.edge(v0, v1, layer);
+            let shift = e * (0.005 / e.norm() - 1.0);
+            match layer {
+                Layer::Apical => t.apical[v1] += shift,
+                Layer::Basal => t.basal[v1] += shift,
+            }
+        }
+        let v = closing(&t, k, 0.3);
+        assert_eq!(t1_window_dt(&t, &v, (0.0, 0.0), 0.01), f64::INFINITY);
+    }
+}
