@@ -87,14 +87,24 @@ dt-study: build
 	./target/release/sweep sweeps/dt_trajectory_heun.toml
 	./target/release/sweep sweeps/dt_buckling.toml
 	./target/release/sweep sweeps/dt_fluid.toml
+	./target/release/sweep sweeps/dt_buckling_controlled.toml
+	./target/release/sweep sweeps/dt_fluid_controlled.toml
 	./target/release/classify dt-table results/dt_buckling
 	./target/release/classify dt-table results/dt_fluid
+	./target/release/classify dt-table results/dt_buckling_controlled --with results/dt_buckling
+	./target/release/classify dt-table results/dt_fluid_controlled --with results/dt_fluid
 
-# The paper's figures (issue: reproduction), plan by plan; resumable. The costs
-# (`sweep PLAN --dry-run`) run from 1 to 13 CPU hours each at today's speed.
+# The paper's figures (issue: reproduction), plan by plan; resumable, each
+# followed by its analyses (montages, δz_a curves, fold counts, height
+# profiles, state diagram). `sweep PLAN --dry-run` lists the runs.
 PAPER_PLANS := fig2a fig2b fig2c fig4a fig4bc fig5a fig5b fig5de
 .PHONY: reproduce $(PAPER_PLANS)
 reproduce: $(PAPER_PLANS)
 $(PAPER_PLANS): build
 	./target/release/sweep sweeps/paper/$@.toml
 	./target/release/classify montage results/$@
+	./target/release/classify profiles results/$@
+	$(if $(ANALYSIS_$@),./target/release/classify $(ANALYSIS_$@))
+ANALYSIS_fig2b = buckling results/fig2b
+ANALYSIS_fig2c = folds results/fig2c
+ANALYSIS_fig5a = diagram results/fig5a --fit results/sigma_star/fit.json

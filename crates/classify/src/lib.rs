@@ -9,6 +9,7 @@ pub mod diagram;
 pub mod excursion;
 pub mod features;
 pub mod field;
+pub mod figures;
 pub mod labels;
 pub mod moments;
 pub mod orientation;

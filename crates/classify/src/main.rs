@@ -10,7 +10,8 @@ use epimorph_classify::field::Scene;
 use epimorph_classify::labels::label;
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{
-    classify_state, write_diagram, write_dt_table, write_montages, write_sigma_star,
+    classify_state, write_buckling, write_diagram, write_dt_table, write_folds, write_montages,
+    write_profiles, write_sigma_star,
 };
 use epimorph_classify::vtk::vtp;
 use epimorph_core::state::{SimState, write_atomic};
@@ -50,6 +51,16 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Fig. 2b: δz_a(t) averaged over replicas per β−α, and buckling times:
+    /// RESULTS_DIR/delta_z.csv, buckling.csv, delta_z.png.
+    Buckling { results_dir: PathBuf },
+    /// Fig. 2c: folds across the compression axis against T per β−α:
+    /// RESULTS_DIR/folds.csv, folds.png.
+    Folds { results_dir: PathBuf },
+    /// Fig. 3b and 1h: thickness modulation and pentagon/heptagon fractions by
+    /// apical height: RESULTS_DIR/height_profile.csv,
+    /// height_profile_summary.csv, thickness_profile.png, polygon_profile.png.
+    Profiles { results_dir: PathBuf },
     /// Height-map montages of a sweep (σ across, β−α down): `montage-<mode>.png`.
     Montage { results_dir: PathBuf },
     /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png
@@ -132,6 +143,16 @@ fn run(cli: Cli) -> Result<()> {
             let with: Vec<&std::path::Path> = with.iter().map(PathBuf::as_path).collect();
             let out = out.unwrap_or_else(|| results_dir.clone());
             print!("{}", write_dt_table(&results_dir, &with, &out)?);
+        }
+        Command::Buckling { results_dir } => {
+            let b = write_buckling(&results_dir)?;
+            print!("{}", b.times_csv);
+        }
+        Command::Folds { results_dir } => {
+            print!("{}", write_folds(&results_dir)?);
+        }
+        Command::Profiles { results_dir } => {
+            print!("{}", write_profiles(&results_dir)?);
         }
         Command::Montage { results_dir } => {
             for path in write_montages(&results_dir)? {

@@ -399,24 +399,77 @@ pub struct DeffCurve {
 
 /// Writes D_eff against σ, one curve per α+β with error bars, σ* marked.
 pub fn deff_png(curves: &[DeffCurve], path: &Path) -> Result<(), PlotError> {
+    let curves: Vec<Curve> = curves
+        .iter()
+        .map(|c| Curve {
+            label: format!("α+β = {}", c.alpha_plus_beta),
+            points: c.points.clone(),
+            marks: c.sigma_star.iter().map(|&s| (s, 0.0)).collect(),
+        })
+        .collect();
+    let axes = Axes {
+        title: "Effective diffusion coefficient (σ* protocol)",
+        x: "σ",
+        y: "D_eff = MSD / 4t",
+        x_from_zero: true,
+        y_from_zero: true,
+    };
+    curves_png(&axes, &curves, path)
+}
+
+/// One curve of a line plot: (x, mean, error-bar half-length) points and
+/// points to mark with a triangle.
+pub struct Curve {
+    pub label: String,
+    pub points: Vec<(f64, f64, f64)>,
+    pub marks: Vec<(f64, f64)>,
+}
+
+/// Title and axis names of a line plot; each axis starts at 0 if asked to,
+/// else just below the lowest point.
+pub struct Axes<'a> {
+    pub title: &'a str,
+    pub x: &'a str,
+    pub y: &'a str,
+    pub x_from_zero: bool,
+    pub y_from_zero: bool,
+}
+
+/// The plotted range of values from `low` to `high`, padded by a tenth.
+fn padded(low: f64, high: f64, from_zero: bool) -> std::ops::Range<f64> {
+    let low = if from_zero { 0.0 } else { low.min(high) };
+    let pad = 0.1 * (high - low).max(1e-9);
+    (if from_zero { 0.0 } else { low - pad })..high + pad
+}
+
+/// Writes curves with error bars (bars only where a point's error is > 0).
+pub fn curves_png(axes: &Axes, curves: &[Curve], path: &Path) -> Result<(), PlotError> {
     register_font();
     let err = fail(path);
     let root = BitMapBackend::new(path, (820, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let all = curves.iter().flat_map(|c| c.points.iter());
-    let xmax = all.clone().map(|p| p.0).fold(0.0, f64::max) * 1.05;
-    let ymax = all.map(|p| p.1 + p.2).fold(1e-9, f64::max) * 1.1;
+    let all = || curves.iter().flat_map(|c| c.points.iter());
+    let xrange = padded(
+        all().map(|p| p.0).fold(f64::MAX, f64::min),
+        all().map(|p| p.0).fold(f64::MIN, f64::max),
+        axes.x_from_zero,
+    );
+    let yrange = padded(
+        all().map(|p| p.1 - p.2).fold(f64::MAX, f64::min),
+        all().map(|p| p.1 + p.2).fold(f64::MIN, f64::max),
+        axes.y_from_zero,
+    );
     let mut chart = ChartBuilder::on(&root)
-        .caption("Effective diffusion coefficient (σ* protocol)", (FONT, 20))
+        .caption(axes.title, (FONT, 20))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
-        .build_cartesian_2d(0.0..xmax, 0.0..ymax)
+        .build_cartesian_2d(xrange, yrange)
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
-        .x_desc("σ")
-        .y_desc("D_eff = MSD / 4t")
+        .x_desc(axes.x)
+        .y_desc(axes.y)
         .label_style((FONT, 14))
         .axis_desc_style((FONT, 16))
         .draw()
@@ -429,31 +482,27 @@ pub fn deff_png(curves: &[DeffCurve], path: &Path) -> Result<(), PlotError> {
                 colour.stroke_width(2),
             ))
             .map_err(|e| err(e.to_string()))?
-            .label(format!("α+β = {}", c.alpha_plus_beta))
+            .label(c.label.clone())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
             });
         chart
-            .draw_series(c.points.iter().map(|p| {
-                ErrorBar::new_vertical(
-                    p.0,
-                    (p.1 - p.2).max(0.0),
-                    p.1,
-                    p.1 + p.2,
-                    colour.filled(),
-                    6,
-                )
+            .draw_series(c.points.iter().filter(|p| p.2 > 0.0).map(|p| {
+                let low = if axes.y_from_zero {
+                    (p.1 - p.2).max(0.0)
+                } else {
+                    p.1 - p.2
+                };
+                ErrorBar::new_vertical(p.0, low, p.1, p.1 + p.2, colour.filled(), 6)
             }))
             .map_err(|e| err(e.to_string()))?;
-        if let Some(s) = c.sigma_star {
-            chart
-                .draw_series(std::iter::once(TriangleMarker::new(
-                    (s, 0.0),
-                    8,
-                    colour.filled(),
-                )))
-                .map_err(|e| err(e.to_string()))?;
-        }
+        chart
+            .draw_series(
+                c.marks
+                    .iter()
+                    .map(|&m| TriangleMarker::new(m, 8, colour.filled())),
+            )
+            .map_err(|e| err(e.to_string()))?;
     }
     chart
         .configure_series_labels()

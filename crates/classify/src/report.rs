@@ -13,8 +13,8 @@ use crate::features::Features;
 use crate::field::Scene;
 use crate::labels::{Label, label};
 use crate::plot::{
-    DeffCurve, PlotError, SigmaStarLine, deff_map_png, deff_png, diagram_png, height_png,
-    montage_png,
+    Axes, Curve, DeffCurve, PlotError, SigmaStarLine, curves_png, deff_map_png, deff_png,
+    diagram_png, height_png, montage_png,
 };
 use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, pool, read_series, sigma_star_csv};
 
@@ -237,4 +237,132 @@ pub fn write_dt_table(dir: &Path, with: &[&Path], out: &Path) -> Result<String, 
     })?;
     write(&out.join("dt_table.csv"), &table)?;
     Ok(table)
+}
+
+/// Line-plot curves from (value, points) groups, labelled `name = value`.
+fn labelled(name: &str, groups: &[(f64, Vec<(f64, f64, f64)>)]) -> Vec<Curve> {
+    groups
+        .iter()
+        .map(|(v, points)| Curve {
+            label: format!("{name} = {v}"),
+            points: points.clone(),
+            marks: Vec::new(),
+        })
+        .collect()
+}
+
+/// Fig. 2b of the sweep in `dir`: `delta_z.csv` (δz_a(t) per β−α, mean and sd
+/// over the runs), `buckling.csv` (buckling times) and `delta_z.png`.
+pub fn write_buckling(dir: &Path) -> Result<crate::figures::Buckling, ReportError> {
+    let b = crate::figures::buckling(dir)?;
+    write(&dir.join("delta_z.csv"), &b.curves_csv)?;
+    write(&dir.join("buckling.csv"), &b.times_csv)?;
+    if !b.curves.is_empty() {
+        let mut curves = labelled("β−α", &b.curves);
+        for (c, t) in curves.iter_mut().zip(&b.times) {
+            c.marks = t.1.is_finite().then_some((t.1, 0.0)).into_iter().collect();
+        }
+        let axes = Axes {
+            title: "δz_a(t), mean ± sd over runs (▲ mean buckling time)",
+            x: "t",
+            y: "δz_a",
+            x_from_zero: true,
+            y_from_zero: true,
+        };
+        png(&dir.join("delta_z.png"), |p| curves_png(&axes, &curves, p))?;
+    }
+    Ok(b)
+}
+
+/// Fig. 2c of the sweep in `dir`: `folds.csv` (folds across the compression
+/// axis per β−α and T, mean and sd) and `folds.png`; returns the CSV text.
+pub fn write_folds(dir: &Path) -> Result<String, ReportError> {
+    let (csv, groups) = crate::figures::folds(dir)?;
+    write(&dir.join("folds.csv"), &csv)?;
+    if !groups.is_empty() {
+        let axes = Axes {
+            title: "Number of folds against the compression time (mean ± sd)",
+            x: "T",
+            y: "folds",
+            x_from_zero: true,
+            y_from_zero: true,
+        };
+        let curves = labelled("β−α", &groups);
+        png(&dir.join("folds.png"), |p| curves_png(&axes, &curves, p))?;
+    }
+    Ok(csv)
+}
+
+/// Fig. 3b and Fig. 1h of the sweep in `dir`: `height_profile.csv`,
+/// `height_profile_summary.csv`, and `thickness_profile.png` (ρ against
+/// apical height) and `polygon_profile.png` (pentagon and heptagon fractions
+/// against apical height), one curve per grid point; returns the summary.
+pub fn write_profiles(dir: &Path) -> Result<String, ReportError> {
+    let profiles = crate::figures::height_profiles(dir)?;
+    write(
+        &dir.join("height_profile.csv"),
+        &crate::figures::profiles_csv(&profiles),
+    )?;
+    let summary = crate::figures::profiles_summary_csv(&profiles);
+    write(&dir.join("height_profile_summary.csv"), &summary)?;
+    if profiles.is_empty() {
+        return Ok(summary);
+    }
+    let name = |p: &crate::figures::Profile| {
+        format!(
+            "σ = {}, β−α = {} ({})",
+            p.sigma, p.beta_minus_alpha, p.label
+        )
+    };
+    let along = |f: fn(&crate::figures::ProfileClass) -> f64| {
+        move |p: &crate::figures::Profile| -> Vec<(f64, f64, f64)> {
+            p.classes.iter().map(|c| (c.z, f(c), 0.0)).collect()
+        }
+    };
+    let thickness: Vec<Curve> = profiles
+        .iter()
+        .map(|p| Curve {
+            label: name(p),
+            points: along(|c| c.rho)(p),
+            marks: Vec::new(),
+        })
+        .collect();
+    let axes = Axes {
+        title: "Thickness modulation ρ = (h − h0)/h0 by apical height (tenths of the cells)",
+        x: "apical height z − mean z",
+        y: "ρ",
+        x_from_zero: false,
+        y_from_zero: false,
+    };
+    png(&dir.join("thickness_profile.png"), |p| {
+        curves_png(&axes, &thickness, p)
+    })?;
+    let polygons: Vec<Curve> = profiles
+        .iter()
+        .flat_map(|p| {
+            [
+                Curve {
+                    label: format!("pentagons, {}", name(p)),
+                    points: along(|c| c.pentagons)(p),
+                    marks: Vec::new(),
+                },
+                Curve {
+                    label: format!("heptagons, {}", name(p)),
+                    points: along(|c| c.heptagons)(p),
+                    marks: Vec::new(),
+                },
+            ]
+        })
+        .collect();
+    let axes = Axes {
+        title: "Pentagon and heptagon fractions by apical height (tenths of the cells)",
+        x: "apical height z − mean z",
+        y: "fraction of cells",
+        x_from_zero: false,
+        y_from_zero: true,
+    };
+    png(&dir.join("polygon_profile.png"), |p| {
+        curves_png(&axes, &polygons, p)
+    })?;
+    Ok(summary)
 }

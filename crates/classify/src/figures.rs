@@ -1,0 +1,432 @@
+//! The paper's per-figure statistics over a finished sweep: δz_a(t) averaged
+//! over replicas with the buckling times (Fig. 2b), the fold count against the
+//! compression time (Fig. 2c), and profiles over the apical height of the cell
+//! thickness modulation (Fig. 3b) and of the pentagon and heptagon fractions
+//! (Fig. 1h).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::accuracy::{BUCKLED, crossing_time};
+use crate::diagram::{DiagramError, Row, read_table};
+use crate::sigma_star::OrdF64;
+
+/// Mean, standard deviation (sample, n − 1) and count of `v`.
+pub fn mean_sd(v: &[f64]) -> (f64, f64, usize) {
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN, 0);
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let sd = if n > 1 {
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        0.0
+    };
+    (mean, sd, n)
+}
+
+fn value(path: &Path, row: usize, r: &Row, column: &str) -> Result<f64, DiagramError> {
+    let v = r.get(column).map(String::as_str).unwrap_or("");
+    v.parse().map_err(|_| DiagramError::Value {
+        path: path.into(),
+        row,
+        column: column.into(),
+        value: v.into(),
+        expected: "number",
+    })
+}
+
+/// The finished runs of the sweep in `dir` (rows of its `summary.csv`), with
+/// the columns `required` checked.
+fn done_runs(dir: &Path, required: &[&str]) -> Result<Vec<Row>, DiagramError> {
+    let mut columns = vec!["run_id", "status"];
+    columns.extend_from_slice(required);
+    let rows = read_table(&dir.join("summary.csv"), &columns)?;
+    Ok(rows.into_iter().filter(|r| r["status"] == "done").collect())
+}
+
+/// δz_a(t) of one run, from its `timeseries.csv`.
+fn delta_z_series(dir: &Path, run_id: &str) -> Result<Vec<(f64, f64)>, DiagramError> {
+    let path = dir.join("runs").join(run_id).join("timeseries.csv");
+    let rows = read_table(&path, &["t", "delta_z_apical"])?;
+    rows.iter()
+        .enumerate()
+        .map(|(k, r)| {
+            Ok((
+                value(&path, k + 2, r, "t")?,
+                value(&path, k + 2, r, "delta_z_apical")?,
+            ))
+        })
+        .collect()
+}
+
+/// Fig. 2b: per β−α, δz_a(t) averaged over the runs (on their common time
+/// samples) and the buckling time (δz_a first reaching [`BUCKLED`]) of each.
+pub struct Buckling {
+    /// `beta_minus_alpha,t,mean,sd,runs` rows.
+    pub curves_csv: String,
+    /// `beta_minus_alpha,runs,buckled,buckling_time_mean,buckling_time_sd` rows.
+    pub times_csv: String,
+    /// (β−α, [(t, mean, sd)]) for the plot.
+    pub curves: Vec<(f64, Vec<(f64, f64, f64)>)>,
+    /// (β−α, mean buckling time, sd, runs that buckled).
+    pub times: Vec<(f64, f64, f64, usize)>,
+}
+
+pub fn buckling(dir: &Path) -> Result<Buckling, DiagramError> {
+    let summary = dir.join("summary.csv");
+    let runs = done_runs(dir, &["beta_minus_alpha"])?;
+    let mut groups: BTreeMap<OrdF64, Vec<Vec<(f64, f64)>>> = BTreeMap::new();
+    for (k, r) in runs.iter().enumerate() {
+        let b = value(&summary, k + 2, r, "beta_minus_alpha")?;
+        groups
+            .entry(OrdF64(b))
+            .or_default()
+            .push(delta_z_series(dir, &r["run_id"])?);
+    }
+    let mut out = Buckling {
+        curves_csv: "beta_minus_alpha,t,mean,sd,runs\n".into(),
+        times_csv: "beta_minus_alpha,runs,buckled,buckling_time_mean,buckling_time_sd\n".into(),
+        curves: Vec::new(),
+        times: Vec::new(),
+    };
+    for (OrdF64(b), series) in groups {
+        let samples = series.iter().map(Vec::len).min().unwrap_or(0);
+        let mut curve = Vec::with_capacity(samples);
+        for i in 0..samples {
+            let t = series[0][i].0;
+            let v: Vec<f64> = series.iter().map(|s| s[i].1).collect();
+            let (mean, sd, n) = mean_sd(&v);
+            writeln!(out.curves_csv, "{b},{t},{mean},{sd},{n}").unwrap();
+            curve.push((t, mean, sd));
+        }
+        out.curves.push((b, curve));
+        let times: Vec<f64> = series
+            .iter()
+            .filter_map(|s| crossing_time(s, BUCKLED))
+            .collect();
+        let (mean, sd, n) = mean_sd(&times);
+        writeln!(out.times_csv, "{b},{},{n},{mean},{sd}", series.len()).unwrap();
+        out.times.push((b, mean, sd, n));
+    }
+    Ok(out)
+}
+
+/// Fig. 2c: per (β−α, T) the number of folds across the compression axis
+/// (`folds_x`, the dominant wave's count along x) over the runs: rows
+/// `beta_minus_alpha,duration,runs,folds_mean,folds_sd`, and per β−α the
+/// points (T, mean, sd) for the plot.
+pub fn folds(dir: &Path) -> Result<(String, Vec<(f64, Vec<(f64, f64, f64)>)>), DiagramError> {
+    let summary = dir.join("summary.csv");
+    let runs = done_runs(dir, &["beta_minus_alpha", "duration", "folds_x"])?;
+    let mut groups: BTreeMap<(OrdF64, OrdF64), Vec<f64>> = BTreeMap::new();
+    for (k, r) in runs.iter().enumerate() {
+        let key = (
+            OrdF64(value(&summary, k + 2, r, "beta_minus_alpha")?),
+            OrdF64(value(&summary, k + 2, r, "duration")?),
+        );
+        groups
+            .entry(key)
+            .or_default()
+            .push(value(&summary, k + 2, r, "folds_x")?);
+    }
+    let mut csv = String::from("beta_minus_alpha,duration,runs,folds_mean,folds_sd\n");
+    let mut curves: Vec<(f64, Vec<(f64, f64, f64)>)> = Vec::new();
+    for ((OrdF64(b), OrdF64(duration)), v) in groups {
+        let (mean, sd, n) = mean_sd(&v);
+        writeln!(csv, "{b},{duration},{n},{mean},{sd}").unwrap();
+        match curves.last_mut() {
+            Some((last, points)) if *last == b => points.push((duration, mean, sd)),
+            _ => curves.push((b, vec![(duration, mean, sd)])),
+        }
+    }
+    Ok((csv, curves))
+}
+
+/// Classes of cells by apical height: the profile statistics are means over
+/// the cells of each of this many equally populated classes, lowest first.
+pub const HEIGHT_CLASSES: usize = 10;
+
+/// One height class of a profile, averaged over the runs of a group.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProfileClass {
+    /// Mean apical height relative to the run's mean.
+    pub z: f64,
+    /// Mean thickness modulation ρ = (h − h0)/h0.
+    pub rho: f64,
+    pub pentagons: f64,
+    pub hexagons: f64,
+    pub heptagons: f64,
+}
+
+/// The height profile of one run's `cells.csv`: the cells sorted by apical
+/// height, cut into [`HEIGHT_CLASSES`] equal classes.
+fn run_profile(path: &Path) -> Result<Vec<ProfileClass>, DiagramError> {
+    let rows = read_table(path, &["z", "thickness_modulation", "neighbours"])?;
+    let mut cells: Vec<(f64, f64, f64)> = rows
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            Ok((
+                value(path, k + 2, r, "z")?,
+                value(path, k + 2, r, "thickness_modulation")?,
+                value(path, k + 2, r, "neighbours")?,
+            ))
+        })
+        .collect::<Result<_, DiagramError>>()?;
+    let z_mean = cells.iter().map(|c| c.0).sum::<f64>() / cells.len().max(1) as f64;
+    cells.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = cells.len();
+    Ok((0..HEIGHT_CLASSES)
+        .map(|k| {
+            let class = &cells[k * n / HEIGHT_CLASSES..(k + 1) * n / HEIGHT_CLASSES];
+            let m = class.len().max(1) as f64;
+            let fraction = |sides: f64| class.iter().filter(|c| c.2 == sides).count() as f64 / m;
+            ProfileClass {
+                z: class.iter().map(|c| c.0 - z_mean).sum::<f64>() / m,
+                rho: class.iter().map(|c| c.1).sum::<f64>() / m,
+                pentagons: fraction(5.0),
+                hexagons: fraction(6.0),
+                heptagons: fraction(7.0),
+            }
+        })
+        .collect())
+}
+
+/// One group of runs (a grid point) and its mean height profile.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Profile {
+    pub sigma: f64,
+    pub beta_minus_alpha: f64,
+    pub label: String,
+    pub runs: usize,
+    pub classes: Vec<ProfileClass>,
+}
+
+impl Profile {
+    /// Peak-to-peak thickness modulation over the height classes.
+    pub fn rho_range(&self) -> f64 {
+        let rho = self.classes.iter().map(|c| c.rho);
+        rho.clone().fold(f64::MIN, f64::max) - rho.fold(f64::MAX, f64::min)
+    }
+
+    /// Mean ρ over all cells (the classes are equally populated).
+    pub fn rho_mean(&self) -> f64 {
+        self.classes.iter().map(|c| c.rho).sum::<f64>() / self.classes.len() as f64
+    }
+
+    /// ρ of the highest class (crests) less that of the lowest (grooves).
+    pub fn crest_minus_groove(&self) -> f64 {
+        self.classes.last().map_or(f64::NAN, |c| c.rho) - self.classes[0].rho
+    }
+}
+
+/// Height profiles (Fig. 3b, Fig. 1h) of the finished runs of `dir`, one per
+/// (σ, β−α, label), each class averaged over the group's runs.
+pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
+    let summary = dir.join("summary.csv");
+    let runs = done_runs(dir, &["sigma", "beta_minus_alpha", "label"])?;
+    let mut groups: BTreeMap<(OrdF64, OrdF64, String), Vec<Vec<ProfileClass>>> = BTreeMap::new();
+    for (k, r) in runs.iter().enumerate() {
+        let key = (
+            OrdF64(value(&summary, k + 2, r, "sigma")?),
+            OrdF64(value(&summary, k + 2, r, "beta_minus_alpha")?),
+            r["label"].clone(),
+        );
+        let cells = dir.join("runs").join(&r["run_id"]).join("cells.csv");
+        groups.entry(key).or_default().push(run_profile(&cells)?);
+    }
+    Ok(groups
+        .into_iter()
+        .map(
+            |((OrdF64(sigma), OrdF64(beta_minus_alpha), label), members)| {
+                let m = members.len() as f64;
+                let classes = (0..HEIGHT_CLASSES)
+                    .map(|k| {
+                        let mean = |f: fn(&ProfileClass) -> f64| {
+                            members.iter().map(|p| f(&p[k])).sum::<f64>() / m
+                        };
+                        ProfileClass {
+                            z: mean(|c| c.z),
+                            rho: mean(|c| c.rho),
+                            pentagons: mean(|c| c.pentagons),
+                            hexagons: mean(|c| c.hexagons),
+                            heptagons: mean(|c| c.heptagons),
+                        }
+                    })
+                    .collect();
+                Profile {
+                    sigma,
+                    beta_minus_alpha,
+                    label,
+                    runs: members.len(),
+                    classes,
+                }
+            },
+        )
+        .collect())
+}
+
+/// `height_profile.csv`: one row per group and height class.
+pub fn profiles_csv(profiles: &[Profile]) -> String {
+    let mut csv = String::from(
+        "sigma,beta_minus_alpha,label,runs,class,z,rho,pentagons,hexagons,heptagons\n",
+    );
+    for p in profiles {
+        for (k, c) in p.classes.iter().enumerate() {
+            writeln!(
+                csv,
+                "{},{},{},{},{k},{},{},{},{},{}",
+                p.sigma,
+                p.beta_minus_alpha,
+                p.label,
+                p.runs,
+                c.z,
+                c.rho,
+                c.pentagons,
+                c.hexagons,
+                c.heptagons
+            )
+            .unwrap();
+        }
+    }
+    csv
+}
+
+/// `height_profile_summary.csv`: per group the thickness modulation's mean,
+/// range and crest-minus-groove difference, and the pentagon and heptagon fractions
+/// of the highest (tips, crests) and lowest (bases, grooves) class.
+pub fn profiles_summary_csv(profiles: &[Profile]) -> String {
+    let mut csv = String::from(
+        "sigma,beta_minus_alpha,label,runs,rho_mean,rho_range,rho_crest_minus_groove,pentagons_top,pentagons_bottom,heptagons_top,heptagons_bottom\n",
+    );
+    for p in profiles {
+        let (top, bottom) = (&p.classes[HEIGHT_CLASSES - 1], &p.classes[0]);
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            p.sigma,
+            p.beta_minus_alpha,
+            p.label,
+            p.runs,
+            p.rho_mean(),
+            p.rho_range(),
+            p.crest_minus_groove(),
+            top.pentagons,
+            bottom.pentagons,
+            top.heptagons,
+            bottom.heptagons
+        )
+        .unwrap();
+    }
+    csv
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("epimorph-fig-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn mean_and_sample_sd() {
+        let (m, s, n) = mean_sd(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!((m, n), (2.5, 4));
+        assert!((s - (5.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(mean_sd(&[7.0]), (7.0, 0.0, 1));
+    }
+
+    #[test]
+    fn buckling_curves_average_replicas_and_time_each() {
+        let dir = scratch("buckling");
+        let mut summary = String::from("run_id,status,beta_minus_alpha\n");
+        // β−α = 0: two runs buckling (δz_a = 0.3) at t = 500 and 520; β−α =
+        // 0.8: one run at 450, and a failed run that must be left out.
+        for (id, b, at) in [("a", 0.0, 500.0), ("b", 0.0, 520.0), ("c", 0.8, 450.0)] {
+            summary.push_str(&format!("{id},done,{b}\n"));
+            let run = dir.join("runs").join(id);
+            std::fs::create_dir_all(&run).unwrap();
+            let mut ts = String::from("t,delta_z_apical\n");
+            for k in 0..=100 {
+                let t = 10.0 * k as f64;
+                ts.push_str(&format!("{t},{}\n", BUCKLED * ((t - at) / 30.0).exp()));
+            }
+            std::fs::write(run.join("timeseries.csv"), ts).unwrap();
+        }
+        summary.push_str("d,failed,0.8\n");
+        std::fs::write(dir.join("summary.csv"), summary).unwrap();
+        let b = buckling(&dir).unwrap();
+        assert_eq!(b.times.len(), 2);
+        let (beta, mean, sd, n) = b.times[0];
+        assert_eq!((beta, n), (0.0, 2));
+        assert!((mean - 510.0).abs() < 1e-9 && (sd - 200f64.sqrt()).abs() < 1e-9);
+        assert_eq!(b.times[1].3, 1);
+        assert!((b.times[1].1 - 450.0).abs() < 1e-9);
+        // The mean curve at t = 500 is the mean of the two runs' values.
+        let at500 = b.curves[0].1.iter().find(|p| p.0 == 500.0).unwrap();
+        let expected = 0.5 * BUCKLED * (1.0 + (-20.0f64 / 30.0).exp());
+        assert!((at500.1 - expected).abs() < 1e-12);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn fold_counts_are_grouped_by_differential_tension_and_time() {
+        let dir = scratch("folds");
+        let summary = "run_id,status,beta_minus_alpha,duration,folds_x\n\
+            a,done,0,250,6\nb,done,0,250,8\nc,done,0,1000,4\nd,done,0.8,250,9\ne,failed,0.8,250,\n";
+        std::fs::write(dir.join("summary.csv"), summary).unwrap();
+        let (csv, curves) = folds(&dir).unwrap();
+        assert_eq!(curves.len(), 2);
+        assert_eq!(
+            curves[0].1,
+            vec![(250.0, 7.0, 2f64.sqrt()), (1000.0, 4.0, 0.0)]
+        );
+        assert_eq!(curves[1].1, vec![(250.0, 9.0, 0.0)]);
+        assert!(csv.contains("0,250,2,7,"), "{csv}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn height_profiles_separate_crests_from_grooves() {
+        let dir = scratch("profile");
+        std::fs::write(
+            dir.join("summary.csv"),
+            "run_id,status,sigma,beta_minus_alpha,label\nr,done,0,0.8,longitudinal-folds\n",
+        )
+        .unwrap();
+        // 100 cells on a sine fold: ρ = 0.1 z (thick crests, thin grooves);
+        // the highest tenth pentagons, the lowest tenth heptagons.
+        let mut cells = String::from("cell,x,y,z,height,thickness_modulation,neighbours\n");
+        for c in 0..100 {
+            let z = (c as f64 * 0.37).sin();
+            let n = if z > 0.95 {
+                5
+            } else if z < -0.95 {
+                7
+            } else {
+                6
+            };
+            cells.push_str(&format!("{c},0,0,{z},1,{},{n}\n", 0.1 * z));
+        }
+        let run = dir.join("runs").join("r");
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::write(run.join("cells.csv"), cells).unwrap();
+        let p = height_profiles(&dir).unwrap();
+        assert_eq!(p.len(), 1);
+        let p = &p[0];
+        assert!(p.crest_minus_groove() > 0.15, "{}", p.crest_minus_groove());
+        assert!((p.rho_range() - p.crest_minus_groove()).abs() < 1e-12);
+        let (top, bottom) = (&p.classes[HEIGHT_CLASSES - 1], &p.classes[0]);
+        assert!(top.pentagons > 0.5 && top.heptagons == 0.0);
+        assert!(bottom.heptagons > 0.5 && bottom.pentagons == 0.0);
+        assert!(profiles_summary_csv(&[p.clone()]).lines().count() == 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
