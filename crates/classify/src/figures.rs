@@ -12,6 +12,9 @@ use crate::accuracy::{BUCKLED, crossing_time};
 use crate::diagram::{DiagramError, Row, read_table};
 use crate::sigma_star::OrdF64;
 
+/// One group's curve: the group's value (e.g. β−α) and its (x, mean, sd) points.
+pub type GroupCurve = (f64, Vec<(f64, f64, f64)>);
+
 /// Mean, standard deviation (sample, n − 1) and count of `v`.
 pub fn mean_sd(v: &[f64]) -> (f64, f64, usize) {
     let n = v.len();
@@ -70,7 +73,7 @@ pub struct Buckling {
     /// `beta_minus_alpha,runs,buckled,buckling_time_mean,buckling_time_sd` rows.
     pub times_csv: String,
     /// (β−α, [(t, mean, sd)]) for the plot.
-    pub curves: Vec<(f64, Vec<(f64, f64, f64)>)>,
+    pub curves: Vec<GroupCurve>,
     /// (β−α, mean buckling time, sd, runs that buckled).
     pub times: Vec<(f64, f64, f64, usize)>,
 }
@@ -118,7 +121,7 @@ pub fn buckling(dir: &Path) -> Result<Buckling, DiagramError> {
 /// (`folds_x`, the dominant wave's count along x) over the runs: rows
 /// `beta_minus_alpha,duration,runs,folds_mean,folds_sd`, and per β−α the
 /// points (T, mean, sd) for the plot.
-pub fn folds(dir: &Path) -> Result<(String, Vec<(f64, Vec<(f64, f64, f64)>)>), DiagramError> {
+pub fn folds(dir: &Path) -> Result<(String, Vec<GroupCurve>), DiagramError> {
     let summary = dir.join("summary.csv");
     let runs = done_runs(dir, &["beta_minus_alpha", "duration", "folds_x"])?;
     let mut groups: BTreeMap<(OrdF64, OrdF64), Vec<f64>> = BTreeMap::new();
@@ -133,7 +136,7 @@ pub fn folds(dir: &Path) -> Result<(String, Vec<(f64, Vec<(f64, f64, f64)>)>), D
             .push(value(&summary, k + 2, r, "folds_x")?);
     }
     let mut csv = String::from("beta_minus_alpha,duration,runs,folds_mean,folds_sd\n");
-    let mut curves: Vec<(f64, Vec<(f64, f64, f64)>)> = Vec::new();
+    let mut curves: Vec<GroupCurve> = Vec::new();
     for ((OrdF64(b), OrdF64(duration)), v) in groups {
         let (mean, sd, n) = mean_sd(&v);
         writeln!(csv, "{b},{duration},{n},{mean},{sd}").unwrap();
@@ -426,7 +429,7 @@ mod tests {
         let (top, bottom) = (&p.classes[HEIGHT_CLASSES - 1], &p.classes[0]);
         assert!(top.pentagons > 0.5 && top.heptagons == 0.0);
         assert!(bottom.heptagons > 0.5 && bottom.pentagons == 0.0);
-        assert!(profiles_summary_csv(&[p.clone()]).lines().count() == 2);
+        assert_eq!(profiles_summary_csv(std::slice::from_ref(p)).lines().count(), 2);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

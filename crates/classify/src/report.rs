@@ -240,7 +240,7 @@ pub fn write_dt_table(dir: &Path, with: &[&Path], out: &Path) -> Result<String, 
 }
 
 /// Line-plot curves from (value, points) groups, labelled `name = value`.
-fn labelled(name: &str, groups: &[(f64, Vec<(f64, f64, f64)>)]) -> Vec<Curve> {
+fn labelled(name: &str, groups: &[crate::figures::GroupCurve]) -> Vec<Curve> {
     groups
         .iter()
         .map(|(v, points)| Curve {
