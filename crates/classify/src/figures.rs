@@ -429,7 +429,12 @@ mod tests {
         let (top, bottom) = (&p.classes[HEIGHT_CLASSES - 1], &p.classes[0]);
         assert!(top.pentagons > 0.5 && top.heptagons == 0.0);
         assert!(bottom.heptagons > 0.5 && bottom.pentagons == 0.0);
-        assert_eq!(profiles_summary_csv(std::slice::from_ref(p)).lines().count(), 2);
+        assert_eq!(
+            profiles_summary_csv(std::slice::from_ref(p))
+                .lines()
+                .count(),
+            2
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -259,6 +259,15 @@ pub fn write_buckling(dir: &Path) -> Result<crate::figures::Buckling, ReportErro
     write(&dir.join("buckling.csv"), &b.times_csv)?;
     if !b.curves.is_empty() {
         let mut curves = labelled("β−α", &b.curves);
+        // About 25 error bars a curve: one per sample would hide the curves.
+        for c in &mut curves {
+            let stride = (c.points.len() / 25).max(1);
+            for (i, p) in c.points.iter_mut().enumerate() {
+                if i % stride != 0 {
+                    p.2 = 0.0;
+                }
+            }
+        }
         for (c, t) in curves.iter_mut().zip(&b.times) {
             c.marks = t.1.is_finite().then_some((t.1, 0.0)).into_iter().collect();
         }

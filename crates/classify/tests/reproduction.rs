@@ -138,3 +138,51 @@ fn the_sigma_star_tables_match_the_committed_analysis() {
         }
     }
 }
+
+/// Every number of the figure tables: the `ours` cell's numbers, in order,
+/// are the named columns (`a, b`) of the row of `file` whose `key = value`
+/// pairs (`k1 = v1; k2 = v2`) match, printed at the cell's precision.
+#[test]
+fn the_figure_tables_match_the_committed_analyses() {
+    let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
+    let rows = table(&text, "| figure claim | paper |");
+    assert!(!rows.is_empty(), "no figure rows");
+    for row in rows {
+        let [claim, _, ours, file, key, columns] = &row[..] else {
+            panic!("row {row:?} does not have 6 columns");
+        };
+        let columns: Vec<&str> = columns.split(',').map(str::trim).collect();
+        let data = read_table(&repo().join(file), &columns).unwrap();
+        let keys: Vec<(&str, &str)> = key
+            .split(';')
+            .map(|kv| {
+                let (k, v) = kv.split_once('=').expect("key = value");
+                (k.trim(), v.trim())
+            })
+            .collect();
+        let r = data
+            .iter()
+            .find(|r| {
+                keys.iter()
+                    .all(|(k, v)| same_number(&r[*k], v) || r[*k] == *v)
+            })
+            .unwrap_or_else(|| panic!("{file}: no row {key} ({claim})"));
+        let shown: Vec<&str> = numbers(ours)
+            .into_iter()
+            .filter(|s| s.parse::<f64>().is_ok())
+            .collect();
+        assert!(
+            shown.len() >= columns.len(),
+            "{claim}: `{ours}` shows fewer numbers than {columns:?}"
+        );
+        for (s, c) in shown.iter().zip(&columns) {
+            let decimals = s.split_once('.').map_or(0, |(_, d)| d.len());
+            let value: f64 = r[*c].parse().unwrap();
+            assert_eq!(
+                format!("{value:.decimals$}"),
+                *s,
+                "{file}: {c} of {key} ({claim})"
+            );
+        }
+    }
+}

@@ -4,9 +4,14 @@
 //! is shorter than l0 and shorter than a step before. A junction that shrinks
 //! through the whole window [0, l0] within one step (or, as a vector, through
 //! zero and out again) is never caught, and its T1 is lost; at fixed dt that
-//! silently lowers the T1 rate (`make stress`). A controlled step instead is as
-//! long as the plan allows *and* short enough that every junction now longer than
-//! l0 and shrinking lands, to first order, no deeper than l0/2 inside the window.
+//! silently lowers the T1 rate (`make stress`). The same holds for the junction
+//! a T1 has just created (0.001 long, with a fresh tension that contracts it
+//! half the time): its shrinking back, which undoes the T1, is seen only if a
+//! step ends before it passes through zero. A controlled step is as long as the
+//! plan allows *and* short enough that, to first order, a junction entering the
+//! window lands no deeper than l0/2 in it, one in the window and shrinking keeps
+//! at least half its length, and one in the window and growing is seen again
+//! before it is l0/2 past its edge.
 
 use crate::energy::Gradient;
 use crate::tissue::Layer;
@@ -28,11 +33,13 @@ fn edge_rate(e: V3, v0: V3, v1: V3, affine_rate: (f64, f64)) -> f64 {
     (e.dot(&(v1 - v0)) + affine_rate.0 * e.x * e.x + affine_rate.1 * e.y * e.y) / len
 }
 
-/// The longest step after which no junction now longer than `l0` can have shrunk
-/// past the T1 window unseen, for vertex velocities `velocity` (the projected
-/// force) in a box deforming at `affine_rate`: for each such junction of mean
-/// length L shrinking at rate r, dt ≤ [`T1_WINDOW_SAFETY`] (L − l0/2) / r.
-/// Infinite when no junction longer than l0 shrinks.
+/// The longest step that resolves every junction's passage through the T1
+/// window, for vertex velocities `velocity` (the projected force) in a box
+/// deforming at `affine_rate`. With c = [`T1_WINDOW_SAFETY`], a junction of
+/// mean length L changing at rate L̇ bounds the step by c (L − l0/2)/(−L̇) if
+/// L ≥ l0 and L̇ < 0 (entering), c L/(−L̇) if L < l0 and L̇ < 0 (shrinking
+/// inside), c (3 l0/2 − L)/L̇ if L < l0 and L̇ > 0 (leaving). Infinite when
+/// nothing bounds it.
 pub fn t1_window_dt(t: &Tissue, velocity: &Gradient, affine_rate: (f64, f64), l0: f64) -> f64 {
     let mut dt = f64::INFINITY;
     for (_, j) in t.live_junctions() {
@@ -40,14 +47,15 @@ pub fn t1_window_dt(t: &Tissue, velocity: &Gradient, affine_rate: (f64, f64), l0
         let ea = t.edge(v0, v1, Layer::Apical);
         let eb = t.edge(v0, v1, Layer::Basal);
         let length = 0.5 * (ea.norm() + eb.norm());
-        if length < l0 {
-            continue;
-        }
         let rate = 0.5
             * (edge_rate(ea, velocity.apical[v0], velocity.apical[v1], affine_rate)
                 + edge_rate(eb, velocity.basal[v0], velocity.basal[v1], affine_rate));
-        if rate < 0.0 {
+        if length >= l0 && rate < 0.0 {
             dt = dt.min(T1_WINDOW_SAFETY * (length - 0.5 * l0) / -rate);
+        } else if length < l0 && rate > 0.0 {
+            dt = dt.min(T1_WINDOW_SAFETY * (1.5 * l0 - length) / rate);
+        } else if length < l0 && rate < 0.0 {
+            dt = dt.min(T1_WINDOW_SAFETY * length / -rate);
         }
     }
     dt
@@ -131,7 +139,7 @@ mod tests {
     }
 
     #[test]
-    fn junctions_inside_the_window_are_left_to_the_t1_rule() {
+    fn junctions_inside_the_window_are_resolved_both_ways() {
         let mut t = honeycomb(4, 4, 2.0).unwrap();
         let k = 5;
         let [v0, v1] = t.junctions[k].vertices.map(|v| v as usize);
@@ -144,7 +152,20 @@ mod tests {
                 Layer::Basal => t.basal[v1] += shift,
             }
         }
-        let v = closing(&t, k, 0.3);
-        assert_eq!(t1_window_dt(&t, &v, (0.0, 0.0), 0.01), f64::INFINITY);
+        // Shrinking at 0.6: half its length in c · 0.005 / 0.6.
+        let dt = t1_window_dt(&t, &closing(&t, k, 0.3), (0.0, 0.0), 0.01);
+        let expected = T1_WINDOW_SAFETY * 0.005 / 0.6;
+        assert!(
+            (dt - expected).abs() <= 1e-9 * expected,
+            "{dt} vs {expected}"
+        );
+        // Growing at 0.6: out to l0/2 past the window's edge in c · 0.01 / 0.6
+        // (its neighbours shrink far slower than that bound allows).
+        let dt = t1_window_dt(&t, &closing(&t, k, -0.3), (0.0, 0.0), 0.01);
+        let expected = T1_WINDOW_SAFETY * (0.015 - 0.005) / 0.6;
+        assert!(
+            (dt - expected).abs() <= 1e-9 * expected,
+            "{dt} vs {expected}"
+        );
     }
 }

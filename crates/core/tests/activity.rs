@@ -268,39 +268,44 @@ fn step_control_catches_a_t1_that_long_fixed_steps_skip() {
     assert!(4 * controlled.1 < fine.1, "{controlled:?} against {fine:?}");
 }
 
-/// The T1 rate under step control against fixed steps, in a compressed active
-/// tissue (12 × 12, σ = 0.2, β−α = 0.8, uniaxial, to t = 30). T1s that undo a
-/// T1 before its fresh junction has grown past l0 (`T1Counts::reversed`)
-/// depend on the step by construction and are left out. At fixed dt = 0.005
-/// about a third of the remaining T1s of the dt = 0.00125 run are lost
-/// (junctions skip the window); under step control (tick 0.00125, steps up to
-/// 0.04) they are kept, at a fifth of the fixed-dt steps.
+/// The junction a T1 creates is 0.001 long; with a contractile fresh tension
+/// it shrinks back through zero within a long step. Under step control with
+/// steps up to 0.08 its shrinking is seen and merged again (a T1 undone,
+/// `T1Counts::reversed`), while the steps away from any T1 stay long.
 #[test]
-fn step_control_keeps_the_t1_rate_of_the_fine_step() {
-    let run = |dt: f64, dt_max: Option<f64>| {
-        let mut params = SimParams::new(2.0, 0.8);
-        params.sigma = 0.2;
-        params.dt = dt;
-        params.dt_max = dt_max;
-        params.strain = Strain::PAPER_UNIAXIAL;
-        let mut sim = Simulation::new(honeycomb(12, 12, 2.0).unwrap(), params, 11).unwrap();
-        sim.run_until(30.0).unwrap();
+fn step_control_sees_a_fresh_junction_shrink_back() {
+    let mut params = SimParams::new(2.0, 0.0);
+    params.initial_noise = 0.01;
+    params.sigma = 1e-9;
+    params.tau_m = 1e9;
+    params.dt = 0.00125;
+    params.dt_max = Some(0.08);
+    let mut sim = Simulation::new(honeycomb(6, 6, 2.0).unwrap(), params, 2).unwrap();
+    let k = 33;
+    sim.dynamics.tensions[k] = 2.0;
+    while sim.dynamics.t1_counts.resolved == 0 {
+        sim.step().unwrap();
+        assert!(sim.time() < 5.0, "no T1 by t = 5");
+    }
+    assert_eq!(sim.dynamics.t1_counts.reversed, 0);
+    // The fresh junction takes the slot of the one that collapsed.
+    assert!(!sim.tissue.junctions[k].is_collapsed());
+    sim.dynamics.tensions[k] = 3.0;
+    let t = sim.time();
+    while sim.dynamics.t1_counts.reversed == 0 {
+        sim.step().unwrap();
         sim.check_health().unwrap();
-        let c = sim.dynamics.t1_counts;
-        (c.merged - c.reversed, sim.steps_taken())
-    };
-    let (fine, _) = run(0.00125, None);
-    let (fixed, fixed_steps) = run(0.005, None);
-    let (controlled, controlled_steps) = run(0.00125, Some(0.04));
-    eprintln!("T1s: fine {fine}, fixed 0.005 {fixed}, controlled {controlled}");
-    assert!(fine >= 50, "too few T1s ({fine}) to compare");
+        assert!(
+            sim.time() < t + 1.0,
+            "the fresh junction was not seen to shrink"
+        );
+    }
+    assert_eq!(sim.dynamics.t1_counts.merged, 2);
+    sim.run_until(sim.time() + 2.0).unwrap();
     assert!(
-        controlled.abs_diff(fine) as f64 <= 0.1 * fine as f64,
-        "controlled {controlled} against fine {fine}"
+        20 * sim.steps_taken() < sim.step,
+        "{} steps for {} ticks",
+        sim.steps_taken(),
+        sim.step
     );
-    assert!(
-        (fixed as f64) < 0.8 * fine as f64,
-        "fixed dt = 0.005 kept {fixed} of {fine}"
-    );
-    assert!(4 * controlled_steps < fixed_steps);
 }

@@ -126,11 +126,11 @@ fn resolve(plan: &Plan, point: &Point, params: SimParams, t_end: f64, replica: u
 }
 
 impl Run {
-    /// Steps the run takes from t_start to t_end.
+    /// Steps the run takes from t_start to t_end; under step control, the
+    /// fewest it can take (every step dt_max long).
     pub fn steps(&self) -> u64 {
-        ((self.t_end - self.params.t_start) / self.params.dt)
-            .round()
-            .max(0.0) as u64
+        let step = self.params.dt_max.unwrap_or(self.params.dt);
+        ((self.t_end - self.params.t_start) / step).round().max(0.0) as u64
     }
 
     /// Network vertices of the run's tissue (two per cell).

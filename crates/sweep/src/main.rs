@@ -279,6 +279,9 @@ fn run() -> anyhow::Result<ExitCode> {
 
 fn print_dry_run(plan: &Plan, runs: &[Run]) {
     println!("plan {}: {} runs", plan.name, runs.len());
+    if runs.iter().any(|r| r.params.dt_max.is_some()) {
+        println!("(step control: steps and cost are lower bounds, every step dt_max long)");
+    }
     println!(
         "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s"
     );
