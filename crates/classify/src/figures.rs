@@ -201,6 +201,7 @@ fn run_profile(path: &Path) -> Result<Vec<ProfileClass>, DiagramError> {
 /// One group of runs (a grid point) and its mean height profile.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Profile {
+    pub strain_mode: String,
     pub sigma: f64,
     pub beta_minus_alpha: f64,
     pub label: String,
@@ -227,13 +228,15 @@ impl Profile {
 }
 
 /// Height profiles (Fig. 3b, Fig. 1h) of the finished runs of `dir`, one per
-/// (σ, β−α, label), each class averaged over the group's runs.
+/// (strain mode, σ, β−α, label), each class averaged over the group's runs.
 pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
     let summary = dir.join("summary.csv");
-    let runs = done_runs(dir, &["sigma", "beta_minus_alpha", "label"])?;
-    let mut groups: BTreeMap<(OrdF64, OrdF64, String), Vec<Vec<ProfileClass>>> = BTreeMap::new();
+    let runs = done_runs(dir, &["strain_mode", "sigma", "beta_minus_alpha", "label"])?;
+    type Key = (String, OrdF64, OrdF64, String);
+    let mut groups: BTreeMap<Key, Vec<Vec<ProfileClass>>> = BTreeMap::new();
     for (k, r) in runs.iter().enumerate() {
         let key = (
+            r["strain_mode"].clone(),
             OrdF64(value(&summary, k + 2, r, "sigma")?),
             OrdF64(value(&summary, k + 2, r, "beta_minus_alpha")?),
             r["label"].clone(),
@@ -244,7 +247,7 @@ pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
     Ok(groups
         .into_iter()
         .map(
-            |((OrdF64(sigma), OrdF64(beta_minus_alpha), label), members)| {
+            |((strain_mode, OrdF64(sigma), OrdF64(beta_minus_alpha), label), members)| {
                 let m = members.len() as f64;
                 let classes = (0..HEIGHT_CLASSES)
                     .map(|k| {
@@ -261,6 +264,7 @@ pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
                     })
                     .collect();
                 Profile {
+                    strain_mode,
                     sigma,
                     beta_minus_alpha,
                     label,
@@ -275,13 +279,14 @@ pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
 /// `height_profile.csv`: one row per group and height class.
 pub fn profiles_csv(profiles: &[Profile]) -> String {
     let mut csv = String::from(
-        "sigma,beta_minus_alpha,label,runs,class,z,rho,pentagons,hexagons,heptagons\n",
+        "strain_mode,sigma,beta_minus_alpha,label,runs,class,z,rho,pentagons,hexagons,heptagons\n",
     );
     for p in profiles {
         for (k, c) in p.classes.iter().enumerate() {
             writeln!(
                 csv,
-                "{},{},{},{},{k},{},{},{},{},{}",
+                "{},{},{},{},{},{k},{},{},{},{},{}",
+                p.strain_mode,
                 p.sigma,
                 p.beta_minus_alpha,
                 p.label,
@@ -303,13 +308,14 @@ pub fn profiles_csv(profiles: &[Profile]) -> String {
 /// of the highest (tips, crests) and lowest (bases, grooves) class.
 pub fn profiles_summary_csv(profiles: &[Profile]) -> String {
     let mut csv = String::from(
-        "sigma,beta_minus_alpha,label,runs,rho_mean,rho_range,rho_crest_minus_groove,pentagons_top,pentagons_bottom,heptagons_top,heptagons_bottom\n",
+        "strain_mode,sigma,beta_minus_alpha,label,runs,rho_mean,rho_range,rho_crest_minus_groove,pentagons_top,pentagons_bottom,heptagons_top,heptagons_bottom\n",
     );
     for p in profiles {
         let (top, bottom) = (&p.classes[HEIGHT_CLASSES - 1], &p.classes[0]);
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            p.strain_mode,
             p.sigma,
             p.beta_minus_alpha,
             p.label,
@@ -401,7 +407,7 @@ mod tests {
         let dir = scratch("profile");
         std::fs::write(
             dir.join("summary.csv"),
-            "run_id,status,sigma,beta_minus_alpha,label\nr,done,0,0.8,longitudinal-folds\n",
+            "run_id,status,strain_mode,sigma,beta_minus_alpha,label\nr,done,uniaxial-x,0,0.8,longitudinal-folds\n",
         )
         .unwrap();
         // 100 cells on a sine fold: ρ = 0.1 z (thick crests, thin grooves);

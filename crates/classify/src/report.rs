@@ -319,8 +319,8 @@ pub fn write_profiles(dir: &Path) -> Result<String, ReportError> {
     }
     let name = |p: &crate::figures::Profile| {
         format!(
-            "σ = {}, β−α = {} ({})",
-            p.sigma, p.beta_minus_alpha, p.label
+            "{}, σ = {}, β−α = {} ({})",
+            p.strain_mode, p.sigma, p.beta_minus_alpha, p.label
         )
     };
     let along = |f: fn(&crate::figures::ProfileClass) -> f64| {
