@@ -144,7 +144,8 @@ pub fn classify_state(sim: &Simulation, path: &Path) -> Result<(Features, Label)
     let title = format!(
         "σ = {}, β−α = {}, {}, t = {:.0}: {} ({:.2})",
         sim.params.sigma,
-        sim.params.beta - sim.params.alpha,
+        // β − α from the derived α and β, rounded off their float error.
+        ((sim.params.beta - sim.params.alpha) * 1e9).round() / 1e9,
         sim.params.strain.mode_name(),
         sim.time(),
         label.morphology,

@@ -9,6 +9,8 @@
 //! A second table breaks the step into its stages ([`StageTimings`]) for this
 //! solid scene and for an active one (σ = 0.2, β−α = 0.8, dt = 0.005, the same
 //! strain), in ns per vertex per step: stages a scene does not need stay at ~0.
+//! The same two scenes under step control (tick 0.00125, steps up to 0.08 and
+//! 0.02) add the mean step and the wall time per unit of simulated time.
 
 use std::time::Instant;
 
@@ -63,27 +65,35 @@ fn main() {
         .map(|s| s.0)
         .collect();
     println!(
-        "\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\t(stages in ns per vertex per step)",
+        "\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\tmean_dt\tms_per_time_unit\t(stages in ns per vertex per step)",
         names.join("\t")
     );
     for n in &sizes {
-        for (scene, sigma, beta_minus_alpha, dt) in
-            [("solid", 0.0, 0.0, 0.01), ("active", 0.2, 0.8, 0.005)]
-        {
+        for (scene, sigma, beta_minus_alpha, dt, dt_max) in [
+            ("solid", 0.0, 0.0, 0.01, None),
+            ("active", 0.2, 0.8, 0.005, None),
+            ("solid-controlled", 0.0, 0.0, 0.00125, Some(0.08)),
+            ("active-controlled", 0.2, 0.8, 0.00125, Some(0.02)),
+        ] {
             let mut params = SimParams::new(2.0, beta_minus_alpha);
             params.dt = dt;
+            params.dt_max = dt_max;
             params.sigma = sigma;
             params.strain = Strain::PAPER_UNIAXIAL;
             let mut sim = Simulation::new(honeycomb(*n, *n, 2.0).unwrap(), params, 1).unwrap();
             let nv = sim.tissue.n_vertices();
             let steps = (4_000_000 / nv).clamp(20, 20_000) as u64;
             sim.timings = Some(StageTimings::default());
+            let t0 = sim.time();
+            let start = Instant::now();
             let (mut newton, mut cg) = (0, 0);
             for _ in 0..steps {
                 let s = sim.step().unwrap();
                 newton += s.newton_iterations;
                 cg += s.cg_iterations;
             }
+            let wall = start.elapsed().as_secs_f64();
+            let simulated = sim.time() - t0;
             let t = sim.timings.unwrap();
             let per = |x: f64| x * 1e9 / (t.steps as f64 * nv as f64);
             let cols: Vec<String> = t
@@ -92,12 +102,14 @@ fn main() {
                 .map(|s| format!("{:.0}", per(s.1)))
                 .collect();
             println!(
-                "{scene}\t{}\t{}\t{}\t{:.2}\t{:.2}",
+                "{scene}\t{}\t{}\t{}\t{:.2}\t{:.2}\t{:.4}\t{:.1}",
                 n * n,
                 t.steps,
                 cols.join("\t"),
                 newton as f64 / steps as f64,
-                cg as f64 / steps as f64
+                cg as f64 / steps as f64,
+                simulated / steps as f64,
+                wall * 1e3 / simulated
             );
         }
     }

@@ -265,6 +265,8 @@ pub struct StageTimings {
     pub active: f64,
     /// Force made tangent to the fixed-volume manifold (from the gradient).
     pub constrain: f64,
+    /// The step length under step control (the T1-window pass).
+    pub step_control: f64,
     /// Euler move, wrap or box rescale, finiteness check.
     pub move_and_box: f64,
     /// Newton volume projection after the move.
@@ -279,11 +281,12 @@ pub struct StageTimings {
 
 impl StageTimings {
     /// (name, seconds) of every stage, in step order.
-    pub fn stages(&self) -> [(&'static str, f64); 8] {
+    pub fn stages(&self) -> [(&'static str, f64); 9] {
         [
             ("forces", self.forces),
             ("active", self.active),
             ("constrain", self.constrain),
+            ("step_control", self.step_control),
             ("move_and_box", self.move_and_box),
             ("project", self.project),
             ("t1", self.t1),
@@ -540,6 +543,7 @@ impl Simulation {
             Integrator::Euler => {
                 self.constrained_force_into_grad(&mut mark, None, None, STEP_FORCE_TOLERANCE);
                 let ticks = self.controlled_ticks(limit);
+                lap(&mut self.timings, &mut mark, |t| &mut t.step_control);
                 self.move_by(ticks as f64 * self.params.dt);
                 self.advance_clock(ticks);
                 self.update_box();
@@ -658,6 +662,7 @@ impl Simulation {
         });
         self.constrained_force_into_grad(mark, None, rate(self), STEP_FORCE_TOLERANCE);
         let ticks = self.controlled_ticks(limit);
+        lap(&mut self.timings, mark, |t| &mut t.step_control);
         let dt = ticks as f64 * self.params.dt;
         h.apical.clone_from(&self.tissue.apical);
         h.basal.clone_from(&self.tissue.basal);
