@@ -84,9 +84,9 @@ pub struct T1Counts {
     /// Rosettes resolved (completed T1 transitions).
     pub resolved: u64,
     /// Rosettes formed from a junction that a T1 created and that has not been
-    /// longer than l0 since: they undo that T1. Their number depends on the
-    /// step (each step is a new chance for the fresh junction to be "shorter
-    /// than before"), unlike that of the others (absent in older states).
+    /// longer than l0 since: they undo that T1 (a fresh junction whose new
+    /// tension contracts it shrinks back). A step too long to see the fresh
+    /// junction shrink loses them (absent in older states).
     #[serde(default)]
     pub reversed: u64,
     pub refused_too_few_sides: u64,
