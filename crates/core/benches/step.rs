@@ -9,8 +9,9 @@
 //! A second table breaks the step into its stages ([`StageTimings`]) for this
 //! solid scene and for an active one (σ = 0.2, β−α = 0.8, dt = 0.005, the same
 //! strain), in ns per vertex per step: stages a scene does not need stay at ~0.
-//! The same two scenes under step control (tick 0.00125, steps up to 0.08 and
-//! 0.02) add the mean step and the wall time per unit of simulated time.
+//! The same two scenes under step control (the figure plans' settings: tick
+//! 0.00125 and steps up to 0.08 at σ = 0, tick 0.0003125 and steps up to 0.01
+//! when active) add the mean step and the wall time per unit of simulated time.
 
 use std::time::Instant;
 
@@ -73,7 +74,7 @@ fn main() {
             ("solid", 0.0, 0.0, 0.01, None),
             ("active", 0.2, 0.8, 0.005, None),
             ("solid-controlled", 0.0, 0.0, 0.00125, Some(0.08)),
-            ("active-controlled", 0.2, 0.8, 0.00125, Some(0.02)),
+            ("active-controlled", 0.2, 0.8, 0.0003125, Some(0.01)),
         ] {
             let mut params = SimParams::new(2.0, beta_minus_alpha);
             params.dt = dt;
