@@ -89,10 +89,13 @@ dt-study: build
 	./target/release/sweep sweeps/dt_fluid.toml
 	./target/release/sweep sweeps/dt_buckling_controlled.toml
 	./target/release/sweep sweeps/dt_fluid_controlled.toml
+	./target/release/sweep sweeps/dt_t1.toml
+	./target/release/sweep sweeps/dt_t1_controlled.toml
 	./target/release/classify dt-table results/dt_buckling
 	./target/release/classify dt-table results/dt_fluid
 	./target/release/classify dt-table results/dt_buckling_controlled --with results/dt_buckling
 	./target/release/classify dt-table results/dt_fluid_controlled --with results/dt_fluid
+	./target/release/classify dt-table results/dt_t1_controlled --with results/dt_t1
 
 # The paper's figures (issue: reproduction), plan by plan; resumable, each
 # followed by its analyses (montages, δz_a curves, fold counts, height
