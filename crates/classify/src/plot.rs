@@ -10,6 +10,7 @@ use std::sync::Once;
 use epimorph_core::Tissue;
 use epimorph_core::geometry::CellPoints;
 use epimorph_core::observe::apical_height_field;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -413,6 +414,7 @@ pub fn deff_png(curves: &[DeffCurve], path: &Path) -> Result<(), PlotError> {
         y: "D_eff = MSD / 4t",
         x_from_zero: true,
         y_from_zero: true,
+        log: false,
     };
     curves_png(&axes, &curves, path)
 }
@@ -426,13 +428,15 @@ pub struct Curve {
 }
 
 /// Title and axis names of a line plot; each axis starts at 0 if asked to,
-/// else just below the lowest point.
+/// else just below the lowest point; `log` makes both axes logarithmic (points
+/// with a coordinate ≤ 0 are left out).
 pub struct Axes<'a> {
     pub title: &'a str,
     pub x: &'a str,
     pub y: &'a str,
     pub x_from_zero: bool,
     pub y_from_zero: bool,
+    pub log: bool,
 }
 
 /// The plotted range of values from `low` to `high`, padded by a tenth.
@@ -442,38 +446,108 @@ fn padded(low: f64, high: f64, from_zero: bool) -> std::ops::Range<f64> {
     (if from_zero { 0.0 } else { low - pad })..high + pad
 }
 
+/// The range from `low` to `high` widened by a factor 1.5 each way (log axes).
+fn widened(low: f64, high: f64) -> std::ops::Range<f64> {
+    let low = low.min(high).max(1e-300);
+    low / 1.5..high.max(low) * 1.5
+}
+
 /// Writes curves with error bars (bars only where a point's error is > 0).
 pub fn curves_png(axes: &Axes, curves: &[Curve], path: &Path) -> Result<(), PlotError> {
     register_font();
     let err = fail(path);
     let root = BitMapBackend::new(path, (820, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let all = || curves.iter().flat_map(|c| c.points.iter());
-    let xrange = padded(
-        all().map(|p| p.0).fold(f64::MAX, f64::min),
-        all().map(|p| p.0).fold(f64::MIN, f64::max),
-        axes.x_from_zero,
-    );
-    let yrange = padded(
-        all().map(|p| p.1 - p.2).fold(f64::MAX, f64::min),
-        all().map(|p| p.1 + p.2).fold(f64::MIN, f64::max),
-        axes.y_from_zero,
-    );
-    let mut chart = ChartBuilder::on(&root)
+    let mut builder = ChartBuilder::on(&root);
+    builder
         .caption(axes.title, (FONT, 20))
         .margin(15)
         .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(xrange, yrange)
-        .map_err(|e| err(e.to_string()))?;
+        .y_label_area_size(80);
+    if axes.log {
+        let kept: Vec<Curve> = curves
+            .iter()
+            .map(|c| Curve {
+                label: c.label.clone(),
+                points: c
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+                    .map(|p| (p.0, p.1, 0.0))
+                    .collect(),
+                marks: Vec::new(),
+            })
+            .collect();
+        let all = || kept.iter().flat_map(|c| c.points.iter());
+        let min = |f: fn(&(f64, f64, f64)) -> f64| all().map(f).fold(f64::MAX, f64::min);
+        let max = |f: fn(&(f64, f64, f64)) -> f64| all().map(f).fold(f64::MIN, f64::max);
+        let chart = builder
+            .build_cartesian_2d(
+                widened(min(|p| p.0), max(|p| p.0)).log_scale(),
+                widened(min(|p| p.1), max(|p| p.1)).log_scale(),
+            )
+            .map_err(|e| err(e.to_string()))?;
+        draw_curves(chart, axes, &kept).map_err(&err)?;
+    } else {
+        let all = || curves.iter().flat_map(|c| c.points.iter());
+        let xrange = padded(
+            all().map(|p| p.0).fold(f64::MAX, f64::min),
+            all().map(|p| p.0).fold(f64::MIN, f64::max),
+            axes.x_from_zero,
+        );
+        let yrange = padded(
+            all().map(|p| p.1 - p.2).fold(f64::MAX, f64::min),
+            all().map(|p| p.1 + p.2).fold(f64::MIN, f64::max),
+            axes.y_from_zero,
+        );
+        let chart = builder
+            .build_cartesian_2d(xrange, yrange)
+            .map_err(|e| err(e.to_string()))?;
+        draw_curves(chart, axes, curves).map_err(&err)?;
+    }
+    root.present().map_err(|e| err(e.to_string()))
+}
+
+/// A tick label: three significant digits, without float noise.
+fn tick(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&v.abs()) {
+        return format!("{v:.1e}");
+    }
+    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// Draws the mesh, the curves, their error bars and marks, and the legend.
+fn draw_curves<'a, DB, X, Y>(
+    mut chart: ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    axes: &Axes,
+    curves: &[Curve],
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     chart
         .configure_mesh()
         .x_desc(axes.x)
         .y_desc(axes.y)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .label_style((FONT, 14))
         .axis_desc_style((FONT, 16))
         .draw()
-        .map_err(|e| err(e.to_string()))?;
+        .map_err(e)?;
     for (k, c) in curves.iter().enumerate() {
         let colour = Palette99::pick(k).to_rgba();
         chart
@@ -481,11 +555,18 @@ pub fn curves_png(axes: &Axes, curves: &[Curve], path: &Path) -> Result<(), Plot
                 c.points.iter().map(|p| (p.0, p.1)),
                 colour.stroke_width(2),
             ))
-            .map_err(|e| err(e.to_string()))?
+            .map_err(e)?
             .label(c.label.clone())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
             });
+        chart
+            .draw_series(
+                c.points
+                    .iter()
+                    .map(|p| Circle::new((p.0, p.1), 3, colour.filled())),
+            )
+            .map_err(e)?;
         chart
             .draw_series(c.points.iter().filter(|p| p.2 > 0.0).map(|p| {
                 let low = if axes.y_from_zero {
@@ -495,14 +576,14 @@ pub fn curves_png(axes: &Axes, curves: &[Curve], path: &Path) -> Result<(), Plot
                 };
                 ErrorBar::new_vertical(p.0, low, p.1, p.1 + p.2, colour.filled(), 6)
             }))
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(e)?;
         chart
             .draw_series(
                 c.marks
                     .iter()
                     .map(|&m| TriangleMarker::new(m, 8, colour.filled())),
             )
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(e)?;
     }
     chart
         .configure_series_labels()
@@ -511,8 +592,7 @@ pub fn curves_png(axes: &Axes, curves: &[Curve], path: &Path) -> Result<(), Plot
         .border_style(BLACK)
         .position(SeriesLabelPosition::UpperLeft)
         .draw()
-        .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))
+        .map_err(e)
 }
 
 /// Writes D_eff over (σ, α+β) as a colour map of log₁₀ D_eff (paper Fig. 1b),

@@ -237,6 +237,18 @@ pub fn write_dt_table(dir: &Path, with: &[&Path], out: &Path) -> Result<String, 
         source,
     })?;
     write(&out.join("dt_table.csv"), &table)?;
+    let curves = error_against_cost(&table);
+    if curves.iter().any(|c| !c.points.is_empty()) {
+        let axes = Axes {
+            title: "Run time against error (relative to the reference run)",
+            x: "wall s per run",
+            y: "relative error",
+            x_from_zero: false,
+            y_from_zero: false,
+            log: true,
+        };
+        png(&out.join("dt_table.png"), |p| curves_png(&axes, &curves, p))?;
+    }
     Ok(table)
 }
 
@@ -278,6 +290,7 @@ pub fn write_buckling(dir: &Path) -> Result<crate::figures::Buckling, ReportErro
             y: "δz_a",
             x_from_zero: true,
             y_from_zero: true,
+            log: false,
         };
         png(&dir.join("delta_z.png"), |p| curves_png(&axes, &curves, p))?;
     }
@@ -296,6 +309,7 @@ pub fn write_folds(dir: &Path) -> Result<String, ReportError> {
             y: "folds",
             x_from_zero: true,
             y_from_zero: true,
+            log: false,
         };
         let curves = labelled("β−α", &groups);
         png(&dir.join("folds.png"), |p| curves_png(&axes, &curves, p))?;
@@ -343,6 +357,7 @@ pub fn write_profiles(dir: &Path) -> Result<String, ReportError> {
         y: "ρ",
         x_from_zero: false,
         y_from_zero: false,
+        log: false,
     };
     png(&dir.join("thickness_profile.png"), |p| {
         curves_png(&axes, &thickness, p)
@@ -370,9 +385,47 @@ pub fn write_profiles(dir: &Path) -> Result<String, ReportError> {
         y: "fraction of cells",
         x_from_zero: false,
         y_from_zero: true,
+        log: false,
     };
     png(&dir.join("polygon_profile.png"), |p| {
         curves_png(&axes, &polygons, p)
     })?;
     Ok(summary)
+}
+
+/// The curves of `dt_table.png` from the text of `dt_table.csv`: per
+/// observable with errors, (wall s, relative error) of the fixed-step and of
+/// the step-controlled settings.
+fn error_against_cost(table: &str) -> Vec<Curve> {
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(wall), Some(dt_max)) = (col("wall_s"), col("dt_max")) else {
+        return Vec::new();
+    };
+    let mut curves = Vec::new();
+    for (observable, name) in [
+        ("buckling_time_rel_error", "buckling time"),
+        ("t1_rel_error", "T1 count"),
+        ("d_eff_rel_error", "D_eff"),
+    ] {
+        let Some(c) = col(observable) else { continue };
+        for (controlled, kind) in [(false, "fixed dt"), (true, "step control")] {
+            let mut points: Vec<(f64, f64, f64)> = rows
+                .iter()
+                .filter(|r| r.get(dt_max).is_some_and(|v| v.is_empty() != controlled))
+                .filter_map(|r| Some((r.get(wall)?.parse().ok()?, r.get(c)?.parse().ok()?, 0.0)))
+                .collect();
+            points.sort_by(|a: &(f64, f64, f64), b| a.0.total_cmp(&b.0));
+            if points.iter().any(|p| p.1 > 0.0) {
+                curves.push(Curve {
+                    label: format!("{name}, {kind}"),
+                    points,
+                    marks: Vec::new(),
+                });
+            }
+        }
+    }
+    curves
 }
