@@ -225,8 +225,22 @@ fn a_sweep_writes_its_outputs_and_summary_and_is_the_same_on_any_thread_count() 
 
 #[test]
 fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
-    let dir = scratch("kill");
-    let plan = write_plan(&dir, &long_enough_to_interrupt());
+    killed_and_resumed_sweep_matches("kill", &long_enough_to_interrupt());
+}
+
+/// The same under step control: a controlled run's steps depend on its state
+/// and on the observation times only, so a resumed run takes the same steps.
+#[test]
+fn killed_and_resumed_controlled_sweeps_match_an_uninterrupted_one() {
+    let text = long_enough_to_interrupt()
+        .replace("dt = 0.005", "dt = 0.0003125\ndt_max = 0.01")
+        .replace("t_end = 20.0", "t_end = 40.0");
+    killed_and_resumed_sweep_matches("kill-controlled", &text);
+}
+
+fn killed_and_resumed_sweep_matches(name: &str, text: &str) {
+    let dir = scratch(name);
+    let plan = write_plan(&dir, text);
     let straight = dir.join("straight");
     let o = sweep(&[plan.as_os_str(), "--out".as_ref(), straight.as_os_str()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
