@@ -51,8 +51,8 @@ pub struct SimParams {
     /// Time step; with step control, the shortest step and the clock's tick.
     pub dt: f64,
     /// Step control (see [`crate::stepcontrol`]): steps are whole multiples of
-    /// `dt` up to this long, shortened so that no shrinking junction skips the T1
-    /// window. Absent: every step is `dt`.
+    /// `dt` up to this long, shortened so that no junction passes through the
+    /// T1 window unseen. Absent: every step is `dt`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt_max: Option<f64>,
     /// Time integrator (explicit Euler unless stated; absent from older states).
@@ -542,7 +542,13 @@ impl Simulation {
         let ticks = match self.params.integrator {
             Integrator::Euler => {
                 self.constrained_force_into_grad(&mut mark, None, None, STEP_FORCE_TOLERANCE);
-                let ticks = self.controlled_ticks(limit);
+                // The box update after the move carries the tissue affinely.
+                let affine = if self.params.strain.is_static() {
+                    (0.0, 0.0)
+                } else {
+                    self.params.strain.affine_rate_at(self.time())
+                };
+                let ticks = self.controlled_ticks(limit, affine);
                 lap(&mut self.timings, &mut mark, |t| &mut t.step_control);
                 self.move_by(ticks as f64 * self.params.dt);
                 self.advance_clock(ticks);
@@ -607,20 +613,16 @@ impl Simulation {
         self.dynamics.ticks_saved += ticks - 1;
     }
 
-    /// The length of the next step in ticks of dt, given the projected force in
-    /// `self.grad`: 1 without step control; with it, as many as `dt_max` allows,
-    /// no more than [`stepcontrol::t1_window_dt`] allows (at least one), and
-    /// never past `limit`, a rosette's resolution or an MSD update.
-    fn controlled_ticks(&self, limit: u64) -> u64 {
+    /// The length of the next step in ticks of dt, given the projected velocity
+    /// in `self.grad` and the box's affine rate the move adds to it: 1 without
+    /// step control; with it, as many as `dt_max` allows, no more than
+    /// [`stepcontrol::t1_window_dt`] allows (at least one), and never past
+    /// `limit`, a rosette's resolution or an MSD update.
+    fn controlled_ticks(&self, limit: u64, affine: (f64, f64)) -> u64 {
         let Some(dt_max) = self.params.dt_max else {
             return 1;
         };
         let dt = self.params.dt;
-        let affine = if self.params.strain.is_static() {
-            (0.0, 0.0)
-        } else {
-            self.params.strain.affine_rate_at(self.time())
-        };
         let window = stepcontrol::t1_window_dt(&self.tissue, &self.grad, affine, self.params.t1.l0);
         let mut ticks = ((dt_max.min(window) / dt + 1e-9).floor() as u64).max(1);
         let mut cap = |at: u64| {
@@ -661,7 +663,8 @@ impl Simulation {
             lambda: Vec::new(),
         });
         self.constrained_force_into_grad(mark, None, rate(self), STEP_FORCE_TOLERANCE);
-        let ticks = self.controlled_ticks(limit);
+        // Heun's force already holds the affine velocity.
+        let ticks = self.controlled_ticks(limit, (0.0, 0.0));
         lap(&mut self.timings, mark, |t| &mut t.step_control);
         let dt = ticks as f64 * self.params.dt;
         h.apical.clone_from(&self.tissue.apical);
