@@ -713,6 +713,41 @@ mod tests {
     }
 
     #[test]
+    fn tick_labels_have_three_significant_digits_and_no_float_noise() {
+        assert_eq!(tick(0.0), "0");
+        assert_eq!(tick(0.30000000000000004), "0.3");
+        assert_eq!(tick(0.0345), "0.0345");
+        assert_eq!(tick(100.0), "100");
+        assert_eq!(tick(2.5), "2.5");
+        assert_eq!(tick(1.5e-5), "1.5e-5");
+    }
+
+    #[test]
+    fn line_plots_on_linear_and_log_axes_are_pngs() {
+        let dir = std::env::temp_dir().join(format!("epimorph-curves-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let curves = [Curve {
+            label: "a".into(),
+            points: vec![(1.0, 0.5, 0.1), (10.0, 0.05, 0.0), (100.0, 0.0, 0.0)],
+            marks: vec![(5.0, 0.0)],
+        }];
+        for log in [false, true] {
+            let axes = Axes {
+                title: "t",
+                x: "x",
+                y: "y",
+                x_from_zero: false,
+                y_from_zero: true,
+                log,
+            };
+            let path = dir.join(format!("curves-{log}.png"));
+            curves_png(&axes, &curves, &path).unwrap();
+            assert_eq!(png_size(&path), (820, 560));
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn height_maps_and_montages_are_pngs_of_the_expected_size() {
         let dir = std::env::temp_dir().join(format!("epimorph-plot-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
