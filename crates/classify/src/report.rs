@@ -11,6 +11,7 @@ use crate::diagram::{
 };
 use crate::features::Features;
 use crate::field::Scene;
+use crate::figures::ProfileClass;
 use crate::labels::{Label, label};
 use crate::plot::{
     Axes, Curve, DeffCurve, PlotError, SigmaStarLine, curves_png, deff_map_png, deff_png,
@@ -332,25 +333,16 @@ pub fn write_profiles(dir: &Path) -> Result<String, ReportError> {
     if profiles.is_empty() {
         return Ok(summary);
     }
-    let name = |p: &crate::figures::Profile| {
-        format!(
-            "{}, σ = {}, β−α = {} ({})",
+    // One curve of a class statistic against the classes' mean height.
+    let curve = |what: &str, p: &crate::figures::Profile, f: fn(&ProfileClass) -> f64| Curve {
+        label: format!(
+            "{what}{}, σ = {}, β−α = {} ({})",
             p.strain_mode, p.sigma, p.beta_minus_alpha, p.label
-        )
+        ),
+        points: p.classes.iter().map(|c| (c.z, f(c), 0.0)).collect(),
+        marks: Vec::new(),
     };
-    let along = |f: fn(&crate::figures::ProfileClass) -> f64| {
-        move |p: &crate::figures::Profile| -> Vec<(f64, f64, f64)> {
-            p.classes.iter().map(|c| (c.z, f(c), 0.0)).collect()
-        }
-    };
-    let thickness: Vec<Curve> = profiles
-        .iter()
-        .map(|p| Curve {
-            label: name(p),
-            points: along(|c| c.rho)(p),
-            marks: Vec::new(),
-        })
-        .collect();
+    let thickness: Vec<Curve> = profiles.iter().map(|p| curve("", p, |c| c.rho)).collect();
     let axes = Axes {
         title: "Thickness modulation ρ = (h − h0)/h0 by apical height (tenths of the cells)",
         x: "apical height z − mean z",
@@ -366,16 +358,8 @@ pub fn write_profiles(dir: &Path) -> Result<String, ReportError> {
         .iter()
         .flat_map(|p| {
             [
-                Curve {
-                    label: format!("pentagons, {}", name(p)),
-                    points: along(|c| c.pentagons)(p),
-                    marks: Vec::new(),
-                },
-                Curve {
-                    label: format!("heptagons, {}", name(p)),
-                    points: along(|c| c.heptagons)(p),
-                    marks: Vec::new(),
-                },
+                curve("pentagons, ", p, |c| c.pentagons),
+                curve("heptagons, ", p, |c| c.heptagons),
             ]
         })
         .collect();

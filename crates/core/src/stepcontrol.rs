@@ -14,7 +14,7 @@
 //! before it is l0/2 past its edge.
 
 use crate::energy::Gradient;
-use crate::tissue::Layer;
+use crate::geometry::junction_edges;
 use crate::{Tissue, V3};
 
 /// Fraction of the distance to l0/2 a junction may shrink in one step. With ½ a
@@ -42,10 +42,9 @@ fn edge_rate(e: V3, v0: V3, v1: V3, affine_rate: (f64, f64)) -> f64 {
 /// nothing bounds it.
 pub fn t1_window_dt(t: &Tissue, velocity: &Gradient, affine_rate: (f64, f64), l0: f64) -> f64 {
     let mut dt = f64::INFINITY;
-    for (_, j) in t.live_junctions() {
+    for (k, j) in t.live_junctions() {
         let [v0, v1] = j.vertices.map(|v| v as usize);
-        let ea = t.edge(v0, v1, Layer::Apical);
-        let eb = t.edge(v0, v1, Layer::Basal);
+        let (ea, eb) = junction_edges(t, k);
         let length = 0.5 * (ea.norm() + eb.norm());
         let rate = 0.5
             * (edge_rate(ea, velocity.apical[v0], velocity.apical[v1], affine_rate)
@@ -65,6 +64,7 @@ pub fn t1_window_dt(t: &Tissue, velocity: &Gradient, affine_rate: (f64, f64), l0
 mod tests {
     use super::*;
     use crate::honeycomb;
+    use crate::tissue::Layer;
 
     /// Velocities that move junction `k`'s two vertices towards each other along
     /// the junction at `speed` each (apical and basal alike), nothing else.

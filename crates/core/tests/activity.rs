@@ -260,7 +260,6 @@ fn step_control_catches_a_t1_that_long_fixed_steps_skip() {
     let fine = run(0.005, None);
     let fixed = run(0.08, None);
     let controlled = run(0.005, Some(0.08));
-    eprintln!("fine {fine:?} fixed {fixed:?} controlled {controlled:?}");
     assert!(fine.0 >= 1, "the fine run has no T1");
     assert_eq!(fixed.0, 0, "the long fixed steps caught the T1");
     assert_eq!(controlled.0, fine.0);
