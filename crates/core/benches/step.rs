@@ -12,6 +12,11 @@
 //! The same two scenes under step control (the figure plans' settings: tick
 //! 0.00125 and steps up to 0.08 at σ = 0, tick 0.0003125 and steps up to 0.01
 //! when active) add the mean step and the wall time per unit of simulated time.
+//!
+//! `-- --state FILE [STEPS]` instead times STEPS (default 200) steps continuing a
+//! saved run state (a sweep's `checkpoint.state.json`), with the same stage
+//! breakdown: a developed active tissue has many more T1s per step than one
+//! that starts from a honeycomb.
 
 use std::time::Instant;
 
@@ -19,6 +24,12 @@ use epimorph_core::energy::Gradient;
 use epimorph_core::{SimParams, Simulation, StageTimings, Strain, honeycomb};
 
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--state") {
+        let path = args.get(i + 1).expect("--state needs a file");
+        let steps = args.get(i + 2).and_then(|s| s.parse().ok()).unwrap_or(200);
+        return from_state(std::path::Path::new(path), steps);
+    }
     let sizes: Vec<usize> = std::env::args()
         .skip(1)
         .filter_map(|a| a.parse().ok())
@@ -93,25 +104,72 @@ fn main() {
                 newton += s.newton_iterations;
                 cg += s.cg_iterations;
             }
-            let wall = start.elapsed().as_secs_f64();
-            let simulated = sim.time() - t0;
-            let t = sim.timings.unwrap();
-            let per = |x: f64| x * 1e9 / (t.steps as f64 * nv as f64);
-            let cols: Vec<String> = t
-                .stages()
-                .iter()
-                .map(|s| format!("{:.0}", per(s.1)))
-                .collect();
-            println!(
-                "{scene}\t{}\t{}\t{}\t{:.2}\t{:.2}\t{:.4}\t{:.1}",
-                n * n,
-                t.steps,
-                cols.join("\t"),
-                newton as f64 / steps as f64,
-                cg as f64 / steps as f64,
-                simulated / steps as f64,
-                wall * 1e3 / simulated
-            );
+            report(scene, n * n, &sim, (newton, cg), start, t0);
         }
     }
+}
+
+/// Prints one row of the stage table for a run timed since `start` (at time `t0`).
+fn report(
+    scene: &str,
+    cells: usize,
+    sim: &Simulation,
+    (newton, cg): (usize, usize),
+    start: Instant,
+    t0: f64,
+) {
+    let wall = start.elapsed().as_secs_f64();
+    let simulated = sim.time() - t0;
+    let t = sim.timings.unwrap();
+    let nv = sim.tissue.n_vertices();
+    let per = |x: f64| x * 1e9 / (t.steps as f64 * nv as f64);
+    let cols: Vec<String> = t
+        .stages()
+        .iter()
+        .map(|s| format!("{:.0}", per(s.1)))
+        .collect();
+    let steps = t.steps as f64;
+    println!(
+        "{scene}\t{cells}\t{}\t{}\t{:.2}\t{:.2}\t{:.4}\t{:.1}",
+        t.steps,
+        cols.join("\t"),
+        newton as f64 / steps,
+        cg as f64 / steps,
+        simulated / steps,
+        wall * 1e3 / simulated
+    );
+}
+
+/// The stage table for `steps` steps from a saved run state.
+fn from_state(path: &std::path::Path, steps: u64) {
+    let state = epimorph_core::state::SimState::load(path).unwrap();
+    let t_state = state.time;
+    let mut sim = state.into_simulation().unwrap();
+    let names: Vec<&str> = StageTimings::default()
+        .stages()
+        .iter()
+        .map(|s| s.0)
+        .collect();
+    println!(
+        "# {} at t = {t_state}\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\tmean_dt\tms_per_time_unit",
+        path.display(),
+        names.join("\t")
+    );
+    sim.timings = Some(StageTimings::default());
+    let before = sim.dynamics.t1_counts;
+    let t0 = sim.time();
+    let start = Instant::now();
+    let (mut newton, mut cg) = (0, 0);
+    for _ in 0..steps {
+        let s = sim.step().unwrap();
+        newton += s.newton_iterations;
+        cg += s.cg_iterations;
+    }
+    let after = sim.dynamics.t1_counts;
+    report("state", sim.tissue.n_cells(), &sim, (newton, cg), start, t0);
+    println!(
+        "# T1s in the timed steps: {} merged, {} resolved",
+        after.merged - before.merged,
+        after.resolved - before.resolved
+    );
 }

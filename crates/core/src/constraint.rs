@@ -21,6 +21,7 @@
 
 use crate::energy::Gradient;
 use crate::geometry::{CellPoints, cell_volume_grad, cell_volumes_into};
+use crate::tissue::NONE;
 use crate::{Tissue, V3};
 
 /// Settings of the volume projection.
@@ -375,6 +376,23 @@ pub struct Projector {
     mu: Vec<f64>,
     rhs: Vec<f64>,
     shift: Option<Gradient>,
+    /// Scratch of [`Projector::project_near`]: each vertex's index among the
+    /// vertices it moves (`NONE` elsewhere, and between calls).
+    local_index: Vec<u32>,
+}
+
+/// Most cells [`Projector::project_near`] solves for with a dense system; a
+/// larger neighbourhood (many T1s at once) goes to the global projection.
+const MAX_LOCAL_CELLS: usize = 400;
+
+/// One ring entry of a cell in a local projection: the moved vertex it names
+/// (its local index), the cell's local index and ∂V/∂(apical, basal).
+#[derive(Clone, Copy)]
+struct LocalEntry {
+    vertex: u32,
+    cell: u32,
+    apical: V3,
+    basal: V3,
 }
 
 /// Corrections with one Jacobian before the projection computes a fresh one.
@@ -529,6 +547,164 @@ impl Projector {
         }
     }
 
+    /// Restores the volumes that topology changes at the vertices `touched`
+    /// disturbed, moving only the vertices of the cells that contain them (the
+    /// touched ones with mobility `touched_mobility`, the others with 1): Newton's
+    /// method on the cells that contain any of those vertices, whose volumes
+    /// are the only ones that can change, with their small J M Jᵀ solved densely.
+    /// Every other vertex keeps its position to the bit, so the cost is that of
+    /// the neighbourhood, not of the tissue. It falls back to
+    /// [`Projector::project_weighted`] (every vertex mobile) for a neighbourhood
+    /// of more than [`MAX_LOCAL_CELLS`] cells or a singular system.
+    pub fn project_near(
+        &mut self,
+        t: &mut Tissue,
+        settings: &VolumeConstraint,
+        touched: &[u32],
+        touched_mobility: f64,
+    ) -> Result<ProjectionStats, ConstraintError> {
+        let nv = t.n_vertices();
+        self.local_index.resize(nv, NONE);
+        let mut touched = touched.to_vec();
+        touched.sort_unstable();
+        touched.dedup();
+        let is_touched = |v: &u32| touched.binary_search(v).is_ok();
+        // The moved vertices: every vertex of a cell that has a touched one.
+        let mut moved: Vec<u32> = Vec::new();
+        for ring in t.cells.iter().filter(|r| r.iter().any(is_touched)) {
+            for &v in ring {
+                if self.local_index[v as usize] == NONE {
+                    self.local_index[v as usize] = moved.len() as u32;
+                    moved.push(v);
+                }
+            }
+        }
+        let cells: Vec<usize> = (0..t.n_cells())
+            .filter(|&c| {
+                t.cells[c]
+                    .iter()
+                    .any(|&v| self.local_index[v as usize] != NONE)
+            })
+            .collect();
+        let result = if cells.len() > MAX_LOCAL_CELLS {
+            None
+        } else {
+            let mobility: Vec<f64> = moved
+                .iter()
+                .map(|v| if is_touched(v) { touched_mobility } else { 1.0 })
+                .collect();
+            self.newton_near(t, settings, &cells, &moved, &mobility)
+        };
+        for &v in &moved {
+            self.local_index[v as usize] = NONE;
+        }
+        match result {
+            Some(r) => r,
+            None => {
+                let mut mobility = vec![1.0; nv];
+                for &v in &touched {
+                    mobility[v as usize] = touched_mobility;
+                }
+                self.project_weighted(t, settings, &mobility)
+            }
+        }
+    }
+
+    /// The Newton iterations of [`Projector::project_near`] on `cells`, moving
+    /// `moved` (indexed by `self.local_index`) with `mobility`; `None` if
+    /// J M Jᵀ is singular.
+    fn newton_near(
+        &mut self,
+        t: &mut Tissue,
+        settings: &VolumeConstraint,
+        cells: &[usize],
+        moved: &[u32],
+        mobility: &[f64],
+    ) -> Option<Result<ProjectionStats, ConstraintError>> {
+        self.chord_ready = false;
+        self.jacobian_for = None;
+        let nr = cells.len();
+        let mut stats = ProjectionStats::default();
+        let mut pts = CellPoints::new();
+        let (mut ga, mut gb) = (Vec::new(), Vec::new());
+        let mut entries: Vec<LocalEntry> = Vec::new();
+        let mut residual = nalgebra::DVector::zeros(nr);
+        loop {
+            entries.clear();
+            let mut worst = (0, 0.0);
+            for (i, &c) in cells.iter().enumerate() {
+                pts.load(t, c);
+                let n = pts.apical.len();
+                ga.clear();
+                ga.resize(n, V3::zeros());
+                gb.clear();
+                gb.resize(n, V3::zeros());
+                let v = cell_volume_grad(&pts.apical, &pts.basal, &mut ga, &mut gb);
+                if !v.is_finite() {
+                    return Some(Err(ConstraintError::NonFinite { cell: c }));
+                }
+                residual[i] = settings.target - v;
+                if residual[i].abs() > worst.1 {
+                    worst = (c, residual[i].abs());
+                }
+                for (k, &vertex) in t.cells[c].iter().enumerate() {
+                    let local = self.local_index[vertex as usize];
+                    if local != NONE {
+                        let mut basal = gb[k];
+                        if settings.pinned_basal {
+                            basal.z = 0.0;
+                        }
+                        entries.push(LocalEntry {
+                            vertex: local,
+                            cell: i as u32,
+                            apical: ga[k],
+                            basal,
+                        });
+                    }
+                }
+            }
+            stats.max_error = worst.1;
+            if worst.1 <= settings.tolerance {
+                return Some(Ok(stats));
+            }
+            if stats.newton_iterations == settings.max_newton {
+                return Some(Err(ConstraintError::NotConverged {
+                    cell: worst.0,
+                    error: worst.1,
+                    iterations: stats.newton_iterations,
+                }));
+            }
+            // J M Jᵀ: products of the entries that name the same vertex.
+            entries.sort_by_key(|e| (e.vertex, e.cell));
+            let mut a = nalgebra::DMatrix::<f64>::zeros(nr, nr);
+            for group in entries.chunk_by(|x, y| x.vertex == y.vertex) {
+                let m = mobility[group[0].vertex as usize];
+                for x in group {
+                    for y in group {
+                        a[(x.cell as usize, y.cell as usize)] +=
+                            m * (x.apical.dot(&y.apical) + x.basal.dot(&y.basal));
+                    }
+                }
+            }
+            let mu = a.cholesky()?.solve(&residual);
+            // r ← r + M Jᵀ μ on the moved vertices.
+            for group in entries.chunk_by(|x, y| x.vertex == y.vertex) {
+                let local = group[0].vertex as usize;
+                let m = mobility[local];
+                let (mut da, mut db) = (V3::zeros(), V3::zeros());
+                for x in group {
+                    da += mu[x.cell as usize] * x.apical;
+                    db += mu[x.cell as usize] * x.basal;
+                }
+                let v = moved[local] as usize;
+                t.apical[v] += m * da;
+                t.basal[v] += m * db;
+                t.wrap_vertex(v);
+            }
+            stats.newton_iterations += 1;
+        }
+    }
+
     /// Replaces `force` by its component tangent to the constraint manifold,
     /// F − Jᵀλ with (J Jᵀ) λ = J F, solved to a relative residual `rel_tol`
     /// starting from the given `lambda` (the Lagrange multipliers, one per cell;
@@ -680,6 +856,100 @@ mod tests {
             gap < 10.0 * dt * moved_error,
             "gap {gap:e}, error {moved_error:e}"
         );
+    }
+
+    /// Largest volume error over all cells.
+    fn worst_volume_error(t: &Tissue) -> f64 {
+        cell_volumes(t)
+            .iter()
+            .map(|v| (v - 1.0).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// After a merge and after a split, the local projection brings every cell
+    /// back to volume 1 while every vertex outside the cells that hold the T1's
+    /// vertices keeps its position to the bit, and the T1's own vertices (at low
+    /// mobility) move far less than their neighbours; with the basal plane
+    /// pinned, no basal vertex leaves z = 0.
+    #[test]
+    fn the_local_projection_after_a_t1_moves_only_the_cells_around_it() {
+        let settings = VolumeConstraint::default();
+        for pinned in [false, true] {
+            let settings = VolumeConstraint {
+                pinned_basal: pinned,
+                ..settings
+            };
+            let mut t = noisy_honeycomb(&mut uniform(17));
+            if pinned {
+                t.basal.iter_mut().for_each(|p| p.z = 0.0);
+            }
+            Projector::default().project(&mut t, &settings).unwrap();
+            let r = crate::topology::merge_junction(&mut t, 7, 1).unwrap();
+            for split in [false, true] {
+                let touched = if split {
+                    crate::topology::split_rosette(&mut t, 0, 0.0005);
+                    vec![r.vertex, r.spare_vertex]
+                } else {
+                    vec![r.vertex]
+                };
+                assert!(worst_volume_error(&t) > 1e3 * settings.tolerance);
+                let before = t.clone();
+                let stats = Projector::default()
+                    .project_near(&mut t, &settings, &touched, 1e-3)
+                    .unwrap();
+                assert!(stats.newton_iterations <= 4, "{stats:?}");
+                assert!(worst_volume_error(&t) <= settings.tolerance);
+                let near: Vec<bool> = (0..t.n_vertices())
+                    .map(|v| {
+                        t.cells.iter().any(|ring| {
+                            ring.contains(&(v as u32)) && ring.iter().any(|u| touched.contains(u))
+                        })
+                    })
+                    .collect();
+                let moved = |v: usize| {
+                    t.bbox.min_image(t.apical[v] - before.apical[v]).norm()
+                        + (t.lateral_edge(v) - before.lateral_edge(v)).norm()
+                };
+                let mut largest = 0.0f64;
+                for (v, &near) in near.iter().enumerate() {
+                    if near {
+                        largest = largest.max(moved(v));
+                    } else {
+                        assert_eq!(t.apical[v], before.apical[v], "vertex {v}");
+                        assert_eq!(t.basal[v], before.basal[v], "vertex {v}");
+                    }
+                    if pinned {
+                        assert_eq!(t.basal[v].z, 0.0);
+                    }
+                }
+                for &v in &touched {
+                    assert!(
+                        moved(v as usize) < 1e-2 * largest,
+                        "{} vs {largest}",
+                        moved(v as usize)
+                    );
+                }
+            }
+        }
+    }
+
+    /// Changes at every vertex make a neighbourhood of the whole tissue: the
+    /// local projection hands it to the global one, which restores it too.
+    #[test]
+    fn the_local_projection_leaves_a_large_neighbourhood_to_the_global_one() {
+        let settings = VolumeConstraint::default();
+        let mut t = crate::honeycomb(24, 24, 2.0).unwrap();
+        let mut rnd = uniform(23);
+        for p in t.apical.iter_mut().chain(t.basal.iter_mut()) {
+            *p += V3::new(0.02 * rnd(), 0.02 * rnd(), 0.02 * rnd());
+        }
+        assert!(t.n_cells() > MAX_LOCAL_CELLS);
+        let touched: Vec<u32> = (0..t.n_vertices() as u32).step_by(3).collect();
+        let stats = Projector::default()
+            .project_near(&mut t, &settings, &touched, 1e-3)
+            .unwrap();
+        assert!(stats.cg_iterations > 0, "the global solver ran: {stats:?}");
+        assert!(worst_volume_error(&t) <= settings.tolerance);
     }
 
     /// The sparsity pattern follows the rings: a Jacobian reused across a T1

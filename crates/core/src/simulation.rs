@@ -243,10 +243,8 @@ pub struct Simulation {
     /// Heun's scratch: the force at the start of the step, the start positions
     /// and the predictor's Lagrange multipliers.
     heun: Option<HeunScratch>,
-    /// Per-vertex mobility of the projection after T1s (scratch, all 1 between
-    /// steps): the vertices T1s just moved get [`T1_MOBILITY`].
-    mobility: Vec<f64>,
-    /// The vertices whose mobility was lowered in this step.
+    /// The vertices T1s moved in this step: they get [`T1_MOBILITY`] in the
+    /// projection after the T1s.
     touched: Vec<u32>,
     /// Wall time per stage of [`Simulation::step`], when enabled (benchmarks).
     pub timings: Option<StageTimings>,
@@ -348,8 +346,9 @@ fn is_zero(n: &u64) -> bool {
 
 /// Mobility, in the projection after T1s, of the vertices the T1s just placed: a
 /// fresh junction is 0.001 long, and restoring the volumes of the cells around a
-/// T1 moves ordinary vertices by up to ~0.01; at this mobility the fresh vertices
-/// move a thousandth of that and the fresh junction keeps its shape.
+/// T1 moves the other vertices of those cells by up to ~0.01; at this mobility
+/// the fresh vertices move a thousandth of that and the fresh junction keeps
+/// its shape.
 const T1_MOBILITY: f64 = 1e-3;
 
 /// Relative CG residual of the force projection in a step.
@@ -454,7 +453,6 @@ impl Simulation {
             projector: Projector::default(),
             grad: Gradient::zeros(nv),
             heun: None,
-            mobility: vec![1.0; nv],
             touched: Vec::new(),
             timings: None,
         })
@@ -501,21 +499,14 @@ impl Simulation {
         t.wrap_positions();
     }
 
-    /// The projection after T1s, in which the vertices they placed hardly move.
+    /// The projection after T1s, local to the cells around them, in which the
+    /// vertices they placed hardly move.
     fn project_after_transitions(&mut self) -> Result<ProjectionStats, SimError> {
-        for &v in &self.touched {
-            self.mobility[v as usize] = T1_MOBILITY;
-        }
         let settings = self.params.constraint();
         let time = self.time();
-        let result = self
-            .projector
-            .project_weighted(&mut self.tissue, &settings, &self.mobility)
-            .map_err(|source| SimError::Constraint { time, source });
-        for &v in &self.touched {
-            self.mobility[v as usize] = 1.0;
-        }
-        result
+        self.projector
+            .project_near(&mut self.tissue, &settings, &self.touched, T1_MOBILITY)
+            .map_err(|source| SimError::Constraint { time, source })
     }
 
     fn project(&mut self) -> Result<ProjectionStats, SimError> {
