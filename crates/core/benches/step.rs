@@ -13,6 +13,9 @@
 //! 0.00125 and steps up to 0.08 at σ = 0, tick 0.0003125 and steps up to 0.01
 //! when active) add the mean step and the wall time per unit of simulated time.
 //!
+//! `-- --threads N …` runs the whole bench on N threads inside each run (the
+//! results are bit-identical to one thread's; see `epimorph_core::par`).
+//!
 //! `-- --state FILE [STEPS]` instead times STEPS (default 200) steps continuing a
 //! saved run state (a sweep's `checkpoint.state.json`), with the same stage
 //! breakdown: a developed active tissue has many more T1s per step than one
@@ -24,16 +27,35 @@ use epimorph_core::energy::Gradient;
 use epimorph_core::{SimParams, Simulation, StageTimings, Strain, honeycomb};
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let threads = match args.iter().position(|a| a == "--threads") {
+        Some(i) => {
+            let n = args.get(i + 1).and_then(|s| s.parse().ok());
+            let n: usize = n.expect("--threads needs a number");
+            args.drain(i..i + 2);
+            n
+        }
+        None => 1,
+    };
+    println!("threads in the run: {threads}");
+    if threads > 1 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a thread pool")
+            .install(|| bench(&args));
+    } else {
+        bench(&args);
+    }
+}
+
+fn bench(args: &[String]) {
     if let Some(i) = args.iter().position(|a| a == "--state") {
         let path = args.get(i + 1).expect("--state needs a file");
         let steps = args.get(i + 2).and_then(|s| s.parse().ok()).unwrap_or(200);
         return from_state(std::path::Path::new(path), steps);
     }
-    let sizes: Vec<usize> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
     let sizes = if sizes.is_empty() {
         vec![16, 32, 64]
     } else {

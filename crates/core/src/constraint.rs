@@ -83,7 +83,7 @@ pub struct VolumeJacobian {
     apical: Vec<V3>,
     basal: Vec<V3>,
     /// J Jᵀ, assembled on the first solve after a compute.
-    normal: std::cell::OnceCell<CellMatrix>,
+    normal: std::sync::OnceLock<CellMatrix>,
     /// Sparsity of J Jᵀ for the current rings; rebuilt only when they change (T1s).
     pattern: Pattern,
 }
@@ -100,8 +100,10 @@ struct Pattern {
     cols: Vec<u32>,
     /// Index into `cols` of each row's diagonal entry.
     diagonal: Vec<usize>,
-    /// (ring entry k, ring entry k2, destination in `cols`).
+    /// (ring entry k, ring entry k2, destination in `cols`), row by row.
     pairs: Vec<(u32, u32, u32)>,
+    /// Where each row's pairs start in `pairs` (one more entry than rows).
+    pair_start: Vec<usize>,
 }
 
 impl Pattern {
@@ -132,6 +134,7 @@ impl Pattern {
             ..Default::default()
         };
         p.start.push(0);
+        p.pair_start.push(0);
         for c in 0..n_cells {
             let row = p.cols.len();
             for (k, &v) in vertices
@@ -156,6 +159,7 @@ impl Pattern {
             let diag = p.cols[row..].iter().position(|&e| e == c as u32);
             p.diagonal.push(diag.map_or(usize::MAX, |i| row + i));
             p.start.push(p.cols.len());
+            p.pair_start.push(p.pairs.len());
         }
         p
     }
@@ -177,14 +181,16 @@ struct CellMatrix {
 impl CellMatrix {
     /// out = A x.
     fn apply(&self, x: &[f64], out: &mut [f64]) {
-        for (c, o) in out.iter_mut().enumerate() {
-            let range = self.start[c]..self.start[c + 1];
-            *o = self.cols[range.clone()]
-                .iter()
-                .zip(&self.vals[range])
-                .map(|(&d, a)| a * x[d as usize])
-                .sum();
-        }
+        crate::par::for_each_block(out, |first, out| {
+            for (c, o) in (first..).zip(out) {
+                let range = self.start[c]..self.start[c + 1];
+                *o = self.cols[range.clone()]
+                    .iter()
+                    .zip(&self.vals[range])
+                    .map(|(&d, a)| a * x[d as usize])
+                    .sum();
+            }
+        });
     }
 }
 
@@ -198,42 +204,48 @@ impl VolumeJacobian {
     /// by √m_v for a per-vertex mobility m (empty: all 1), so that J Jᵀ becomes
     /// J M Jᵀ.
     pub fn compute_weighted(&mut self, t: &Tissue, pinned_basal: bool, mobility: &[f64]) {
-        self.normal = std::cell::OnceCell::new();
-        self.volumes.clear();
+        self.normal = std::sync::OnceLock::new();
         self.offsets.clear();
-        self.vertices.clear();
-        self.apical.clear();
-        self.basal.clear();
-        let mut pts = CellPoints::new();
         self.offsets.push(0);
-        for c in 0..t.n_cells() {
-            pts.load(t, c);
-            let start = self.apical.len();
-            let n = pts.apical.len();
-            self.apical.resize(start + n, V3::zeros());
-            self.basal.resize(start + n, V3::zeros());
-            let v = cell_volume_grad(
-                &pts.apical,
-                &pts.basal,
-                &mut self.apical[start..],
-                &mut self.basal[start..],
-            );
-            if pinned_basal {
-                for g in &mut self.basal[start..] {
-                    g.z = 0.0;
-                }
-            }
-            if !mobility.is_empty() {
-                for (k, &v) in t.cells[c].iter().enumerate() {
-                    let s = mobility[v as usize].sqrt();
-                    self.apical[start + k] *= s;
-                    self.basal[start + k] *= s;
-                }
-            }
-            self.volumes.push(v);
-            self.vertices.extend_from_slice(&t.cells[c]);
-            self.offsets.push(start + n);
+        self.vertices.clear();
+        for ring in &t.cells {
+            self.vertices.extend_from_slice(ring);
+            self.offsets.push(self.vertices.len());
         }
+        let entries = self.vertices.len();
+        self.volumes.clear();
+        self.volumes.resize(t.n_cells(), 0.0);
+        self.apical.clear();
+        self.apical.resize(entries, V3::zeros());
+        self.basal.clear();
+        self.basal.resize(entries, V3::zeros());
+        let offsets = &self.offsets;
+        let apical = crate::par::split_by_blocks(&mut self.apical, offsets);
+        let basal = crate::par::split_by_blocks(&mut self.basal, offsets);
+        let volumes = self.volumes.chunks_mut(crate::par::BLOCK);
+        let parts: Vec<_> = apical.into_iter().zip(basal).zip(volumes).collect();
+        crate::par::for_each_part(parts, |(((cells, ga), (_, gb)), volumes)| {
+            let mut pts = CellPoints::new();
+            let base = offsets[cells.start];
+            for (c, volume) in cells.zip(volumes) {
+                pts.load(t, c);
+                let range = offsets[c] - base..offsets[c + 1] - base;
+                let (ga, gb) = (&mut ga[range.clone()], &mut gb[range]);
+                *volume = cell_volume_grad(&pts.apical, &pts.basal, ga, gb);
+                if pinned_basal {
+                    for g in gb.iter_mut() {
+                        g.z = 0.0;
+                    }
+                }
+                if !mobility.is_empty() {
+                    for ((&v, a), b) in t.cells[c].iter().zip(ga).zip(gb) {
+                        let s = mobility[v as usize].sqrt();
+                        *a *= s;
+                        *b *= s;
+                    }
+                }
+            }
+        });
         if !self.pattern.is_for(&self.offsets, &self.vertices) {
             self.pattern = Pattern::build(&self.offsets, &self.vertices, t.n_vertices());
         }
@@ -281,14 +293,16 @@ impl VolumeJacobian {
 
     /// out = J x.
     fn apply(&self, x: &Gradient, out: &mut [f64]) {
-        for (c, o) in out.iter_mut().enumerate() {
-            let mut s = 0.0;
-            for k in self.offsets[c]..self.offsets[c + 1] {
-                let v = self.vertices[k] as usize;
-                s += self.apical[k].dot(&x.apical[v]) + self.basal[k].dot(&x.basal[v]);
+        crate::par::for_each_block(out, |first, out| {
+            for (c, o) in (first..).zip(out) {
+                let mut s = 0.0;
+                for k in self.offsets[c]..self.offsets[c + 1] {
+                    let v = self.vertices[k] as usize;
+                    s += self.apical[k].dot(&x.apical[v]) + self.basal[k].dot(&x.basal[v]);
+                }
+                *o = s;
             }
-            *o = s;
-        }
+        });
     }
 
     /// J Jᵀ: entry (c, d) = Σ_v ∇_v V_c · ∇_v V_d over the vertices v that cells c
@@ -296,11 +310,17 @@ impl VolumeJacobian {
     fn assemble(&self) -> CellMatrix {
         let p = &self.pattern;
         let mut vals = vec![0.0; p.cols.len()];
-        for &(k, k2, slot) in &p.pairs {
-            let (k, k2) = (k as usize, k2 as usize);
-            vals[slot as usize] +=
-                self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
-        }
+        // Row c's pairs land in row c's slots only: rows assemble independently.
+        let parts = crate::par::split_by_blocks(&mut vals, &p.start);
+        crate::par::for_each_part(parts, |(rows, vals)| {
+            let base = p.start[rows.start];
+            let pairs = &p.pairs[p.pair_start[rows.start]..p.pair_start[rows.end]];
+            for &(k, k2, slot) in pairs {
+                let (k, k2) = (k as usize, k2 as usize);
+                vals[slot as usize - base] +=
+                    self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
+            }
+        });
         CellMatrix {
             start: p.start.clone(),
             cols: p.cols.clone(),

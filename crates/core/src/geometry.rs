@@ -290,12 +290,15 @@ pub fn cell_volumes(t: &Tissue) -> Vec<f64> {
 
 /// [`cell_volumes`] into a reused buffer.
 pub fn cell_volumes_into(t: &Tissue, out: &mut Vec<f64>) {
-    let mut pts = CellPoints::new();
     out.clear();
-    out.extend((0..t.n_cells()).map(|c| {
-        pts.load(t, c);
-        cell_volume(&pts.apical, &pts.basal)
-    }));
+    out.resize(t.n_cells(), 0.0);
+    crate::par::for_each_block(out, |first, volumes| {
+        let mut pts = CellPoints::new();
+        for (c, v) in (first..).zip(volumes) {
+            pts.load(t, c);
+            *v = cell_volume(&pts.apical, &pts.basal);
+        }
+    });
 }
 
 /// Whether cell `c`'s ring on one layer (`pos` = apical or basal positions) is a

@@ -14,6 +14,7 @@ pub mod energy;
 pub mod generate;
 pub mod geometry;
 pub mod observe;
+pub mod par;
 pub mod rng;
 pub mod simulation;
 pub mod state;

@@ -1,18 +1,19 @@
-//! Runs a plan's runs across a thread pool into one results folder: a lock, the
-//! resolved plan and manifest, progress, and `summary.csv` rewritten atomically
-//! after every finished run.
+//! Runs a plan's runs across worker threads into one results folder: a lock,
+//! the resolved plan and manifest, progress, and `summary.csv` rewritten
+//! atomically after every finished run. When fewer runs are left than threads,
+//! each run steps on a rayon pool of its share of them (see
+//! `epimorph_core::par`: the results do not depend on it).
 
 use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use epimorph_classify::features::COLUMNS;
 use epimorph_core::state::write_atomic;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::expand::{RUN_FORMAT, Run};
@@ -105,6 +106,8 @@ struct Manifest<'a> {
     started_unix_s: u64,
     finished_unix_s: Option<u64>,
     threads: usize,
+    /// Threads inside each run (the rest of `threads` runs runs side by side).
+    threads_per_run: usize,
     runs: usize,
 }
 
@@ -183,8 +186,16 @@ pub fn sweep(
         started_unix_s: unix_now(),
         finished_unix_s: None,
         threads: opts.threads,
+        threads_per_run: 1,
         runs: runs.len(),
     };
+    let pending = runs
+        .iter()
+        .filter(|r| finished_status(&out.join("runs").join(&r.id)).map_or(true, |s| s.is_none()))
+        .count();
+    let threads = opts.threads.max(1);
+    let workers = threads.min(pending.max(1));
+    manifest.threads_per_run = threads / workers;
     let manifest_path = out.join(match opts.shard {
         None => "manifest.json".to_string(),
         Some((i, n)) => format!("manifest.shard-{i}-of-{n}.json"),
@@ -198,10 +209,6 @@ pub fn sweep(
     };
     write_manifest(&manifest)?;
 
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.max(1))
-        .build()
-        .expect("a thread pool");
     let bars = MultiProgress::new();
     let overall = if opts.bars {
         let b = bars.add(ProgressBar::new(runs.len() as u64));
@@ -216,80 +223,104 @@ pub fn sweep(
     let summary_lock = Mutex::new(());
     let tally = Mutex::new(Tally::default());
     let begun = Instant::now();
-    let results: Vec<Result<(), SweepError>> = pool.install(|| {
-        runs.par_iter()
-            .map(|run| {
-                let dir = out.join("runs").join(&run.id);
-                let line = overall.as_ref().map(|_| {
-                    let b = bars.add(ProgressBar::new_spinner());
-                    b.set_style(ProgressStyle::with_template("  {prefix} {msg}").unwrap());
-                    b.set_prefix(run.id.clone());
-                    b
+    let work = |run: &Run| -> Result<(), SweepError> {
+        let dir = out.join("runs").join(&run.id);
+        let line = overall.as_ref().map(|_| {
+            let b = bars.add(ProgressBar::new_spinner());
+            b.set_style(ProgressStyle::with_template("  {prefix} {msg}").unwrap());
+            b.set_prefix(run.id.clone());
+            b
+        });
+        let mut last_log = Instant::now();
+        // Rate since the first report, so that a resumed run counts only
+        // the steps of this process.
+        let mut first: Option<(f64, Instant)> = None;
+        let ended = execute_run(run, &dir, stop, |t| {
+            let (t0, since) = *first.get_or_insert((t, Instant::now()));
+            let rate = (t - t0) / run.params.dt / since.elapsed().as_secs_f64().max(1e-9);
+            match &line {
+                Some(b) => {
+                    b.set_message(format!("t = {t:.1} / {:.0}  {rate:.0} steps/s", run.t_end))
+                }
+                None if last_log.elapsed().as_secs() >= 30 => {
+                    eprintln!(
+                        "[{:6.0} s] run {}: t = {t:.1} / {:.0}, {rate:.0} steps/s",
+                        begun.elapsed().as_secs_f64(),
+                        run.id,
+                        run.t_end
+                    );
+                    last_log = Instant::now();
+                }
+                None => {}
+            }
+        })?;
+        if let Some(b) = line {
+            b.finish_and_clear();
+        }
+        {
+            let mut t = tally.lock().unwrap();
+            match &ended {
+                Ended::Finished(s) if s.status == "done" => t.done += 1,
+                Ended::Finished(_) => t.failed += 1,
+                Ended::Interrupted => t.interrupted += 1,
+            }
+        }
+        match &ended {
+            Ended::Finished(s) => {
+                let what = s
+                    .reason
+                    .as_deref()
+                    .map_or(String::from("done"), |r| format!("FAILED: {r}"));
+                let msg = format!(
+                    "run {} (σ = {}, β−α = {:.3}, {}): {what}",
+                    run.id, run.params.sigma, run.beta_minus_alpha, run.strain_mode
+                );
+                match &overall {
+                    Some(b) => b.println(msg),
+                    None => eprintln!("[{:6.0} s] {msg}", begun.elapsed().as_secs_f64()),
+                }
+            }
+            Ended::Interrupted => {}
+        }
+        if let Some(b) = &overall {
+            b.inc(1);
+        }
+        let _guard = summary_lock.lock().unwrap();
+        write_summary(plan, out).map(|_| ())
+    };
+    // Workers take the runs in plan order; each steps its runs on a pool of
+    // its share of the threads (none for a share of one).
+    let next = AtomicUsize::new(0);
+    let results: Vec<Mutex<Option<Result<(), SweepError>>>> =
+        runs.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                let pool = (manifest.threads_per_run > 1).then(|| {
+                    rayon::ThreadPoolBuilder::new()
+                        .num_threads(manifest.threads_per_run)
+                        .build()
+                        .expect("a thread pool")
                 });
-                let mut last_log = Instant::now();
-                // Rate since the first report, so that a resumed run counts only
-                // the steps of this process.
-                let mut first: Option<(f64, Instant)> = None;
-                let ended = execute_run(run, &dir, stop, |t| {
-                    let (t0, since) = *first.get_or_insert((t, Instant::now()));
-                    let rate = (t - t0) / run.params.dt / since.elapsed().as_secs_f64().max(1e-9);
-                    match &line {
-                        Some(b) => b.set_message(format!(
-                            "t = {t:.1} / {:.0}  {rate:.0} steps/s",
-                            run.t_end
-                        )),
-                        None if last_log.elapsed().as_secs() >= 30 => {
-                            eprintln!(
-                                "[{:6.0} s] run {}: t = {t:.1} / {:.0}, {rate:.0} steps/s",
-                                begun.elapsed().as_secs_f64(),
-                                run.id,
-                                run.t_end
-                            );
-                            last_log = Instant::now();
-                        }
-                        None => {}
-                    }
-                })?;
-                if let Some(b) = line {
-                    b.finish_and_clear();
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(run) = runs.get(i) else { break };
+                    let result = match &pool {
+                        Some(pool) => pool.install(|| work(run)),
+                        None => work(run),
+                    };
+                    *results[i].lock().unwrap() = Some(result);
                 }
-                {
-                    let mut t = tally.lock().unwrap();
-                    match &ended {
-                        Ended::Finished(s) if s.status == "done" => t.done += 1,
-                        Ended::Finished(_) => t.failed += 1,
-                        Ended::Interrupted => t.interrupted += 1,
-                    }
-                }
-                match &ended {
-                    Ended::Finished(s) => {
-                        let what = s
-                            .reason
-                            .as_deref()
-                            .map_or(String::from("done"), |r| format!("FAILED: {r}"));
-                        let msg = format!(
-                            "run {} (σ = {}, β−α = {:.3}, {}): {what}",
-                            run.id, run.params.sigma, run.beta_minus_alpha, run.strain_mode
-                        );
-                        match &overall {
-                            Some(b) => b.println(msg),
-                            None => eprintln!("[{:6.0} s] {msg}", begun.elapsed().as_secs_f64()),
-                        }
-                    }
-                    Ended::Interrupted => {}
-                }
-                if let Some(b) = &overall {
-                    b.inc(1);
-                }
-                let _guard = summary_lock.lock().unwrap();
-                write_summary(plan, out).map(|_| ())
-            })
-            .collect()
+            });
+        }
     });
+    let results = results
+        .into_iter()
+        .map(|r| r.into_inner().unwrap().expect("every run was taken"));
     if let Some(b) = overall {
         b.finish_and_clear();
     }
-    results.into_iter().collect::<Result<Vec<()>, _>>()?;
+    results.collect::<Result<Vec<()>, _>>()?;
     manifest.finished_unix_s = Some(unix_now());
     write_manifest(&manifest)?;
     Ok(*tally.lock().unwrap())

@@ -30,7 +30,8 @@ struct Cli {
     /// List the runs and their estimated cost; run nothing.
     #[arg(long)]
     dry_run: bool,
-    /// Runs in parallel (default: all cores).
+    /// Threads (default: all cores): runs side by side, and when fewer runs
+    /// are left than threads, threads inside each run (same results).
     #[arg(long)]
     threads: Option<usize>,
     /// Results folder (default: results/PLAN_NAME).

@@ -223,6 +223,38 @@ fn a_sweep_writes_its_outputs_and_summary_and_is_the_same_on_any_thread_count() 
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// One active run of 24 × 24 cells (several blocks of cells) on two threads
+/// steps on both, and its outputs are those of one thread.
+#[test]
+fn a_lone_run_uses_threads_inside_and_gives_the_same_bits() {
+    let dir = scratch("threads-in-run");
+    let text = TINY
+        .replace("replicas = 2", "replicas = 1")
+        .replace("rows = 4\ncols = 4", "rows = 24\ncols = 24")
+        .replace("sigma = [0.0, 0.3]", "sigma = [0.3]")
+        .replace("t_end = 5.0", "t_end = 2.0")
+        .replace("checkpoint_every = 2.0", "checkpoint_every = 0.5");
+    let plan = write_plan(&dir, &text);
+    let one = dir.join("one");
+    let two = dir.join("two");
+    for (out, threads) in [(&one, "1"), (&two, "2")] {
+        let o = sweep(&[
+            plan.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--threads".as_ref(),
+            threads.as_ref(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let manifest: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+        assert_eq!(manifest["threads_per_run"].as_u64().unwrap().to_string(), threads);
+    }
+    assert_eq!(summary(&one), summary(&two));
+    assert_eq!(outputs(&one), outputs(&two));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
     killed_and_resumed_sweep_matches("kill", &long_enough_to_interrupt());

@@ -108,37 +108,74 @@ impl Energy {
 
 /// Σ over cells of `f(area)` for one layer, adding `f'(area) ∂area/∂r` to `grad`.
 ///
-/// `f` returns the energy and its derivative for a cell's face area.
+/// `f` returns the energy and its derivative for a cell's face area. The area
+/// gradients are computed in blocks of cells (in parallel where
+/// [`crate::par::enabled`]) and added to the vertices in cell order.
 pub(crate) fn layer_area_term(
     t: &Tissue,
     layer: Layer,
     grad: Option<&mut [V3]>,
     f: impl Fn(f64) -> (f64, f64),
 ) -> f64 {
-    let mut local: Vec<V3> = Vec::with_capacity(12);
-    let mut pts: Vec<V3> = Vec::with_capacity(12);
-    let mut energy = 0.0;
-    let mut grad = grad;
-    for ring in &t.cells {
+    let face = |c: usize, pts: &mut Vec<V3>| {
+        let ring = &t.cells[c];
         let o = ring[0] as usize;
         pts.clear();
         pts.extend(ring.iter().map(|&v| t.seen_from(o, v as usize, layer)));
-        match grad.as_deref_mut() {
-            None => energy += f(crate::geometry::polygon_area(&pts)).0,
-            Some(g) => {
-                local.clear();
-                local.resize(ring.len(), V3::zeros());
-                // The area is needed before its derivative: evaluate with weight 1
-                // and scale, since the area gradient is linear in the weight.
-                let area = crate::geometry::polygon_area_grad(&pts, 1.0, &mut local);
-                let (e, de) = f(area);
-                energy += e;
-                if de != 0.0 {
-                    for (&v, l) in ring.iter().zip(&local) {
-                        g[v as usize] += de * l;
-                    }
-                }
+    };
+    let Some(g) = grad else {
+        let mut pts = Vec::with_capacity(12);
+        return (0..t.n_cells())
+            .map(|c| {
+                face(c, &mut pts);
+                f(crate::geometry::polygon_area(&pts)).0
+            })
+            .sum();
+    };
+    // The area is needed before its derivative: the gradients are evaluated
+    // with weight 1 and scaled, since the area gradient is linear in the weight.
+    let area_grad = |c: usize, pts: &mut Vec<V3>, local: &mut Vec<V3>| {
+        face(c, pts);
+        let start = local.len();
+        local.resize(start + pts.len(), V3::zeros());
+        crate::geometry::polygon_area_grad(pts, 1.0, &mut local[start..])
+    };
+    let add = |g: &mut [V3], c: usize, area: f64, local: &[V3]| {
+        let (e, de) = f(area);
+        if de != 0.0 {
+            for (&v, l) in t.cells[c].iter().zip(local) {
+                g[v as usize] += de * l;
             }
+        }
+        e
+    };
+    let mut pts = Vec::with_capacity(12);
+    if !crate::par::enabled() {
+        // One cell at a time, without the blocks' buffers (the same sums).
+        let mut local = Vec::with_capacity(12);
+        let mut energy = 0.0;
+        for c in 0..t.n_cells() {
+            local.clear();
+            let area = area_grad(c, &mut pts, &mut local);
+            energy += add(g, c, area, &local);
+        }
+        return energy;
+    }
+    let blocks = crate::par::map_blocks(t.n_cells(), |cells| {
+        let mut pts = Vec::with_capacity(12);
+        let mut local: Vec<V3> = Vec::with_capacity(7 * cells.len());
+        let areas: Vec<f64> = cells
+            .clone()
+            .map(|c| area_grad(c, &mut pts, &mut local))
+            .collect();
+        (cells, areas, local)
+    });
+    let mut energy = 0.0;
+    for (cells, areas, local) in &blocks {
+        let mut local = local.as_slice();
+        for (c, &area) in cells.clone().zip(areas) {
+            energy += add(g, c, area, local);
+            local = &local[t.cells[c].len()..];
         }
     }
     energy

@@ -59,16 +59,33 @@ impl EnergyTerm for LateralTension {
             .sum()
     }
     fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
-        let mut energy = 0.0;
-        for (j, junction) in t.live_junctions() {
+        let quad_grad = |j: usize| {
             let (_, quad) = lateral_quad(t, j);
             let mut g = [V3::zeros(); 4];
-            energy += polygon_area_grad(&quad, 1.0, &mut g);
-            let [v0, v1] = junction.vertices.map(|v| v as usize);
+            let area = polygon_area_grad(&quad, 1.0, &mut g);
+            (j, area, g)
+        };
+        let mut energy = 0.0;
+        let add = |(j, area, g): (usize, f64, [V3; 4])| {
+            energy += area;
+            let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
             grad.apical[v0] += g[0];
             grad.apical[v1] += g[1];
             grad.basal[v1] += g[2];
             grad.basal[v0] += g[3];
+        };
+        let live = |&j: &usize| !t.junctions[j].is_collapsed();
+        if crate::par::enabled() {
+            // Quad gradients in blocks of junctions, added in junction order.
+            let blocks = crate::par::map_blocks(t.junctions.len(), |js| {
+                js.filter(live).map(quad_grad).collect::<Vec<_>>()
+            });
+            blocks.into_iter().flatten().for_each(add);
+        } else {
+            (0..t.junctions.len())
+                .filter(live)
+                .map(quad_grad)
+                .for_each(add);
         }
         energy
     }
