@@ -1,8 +1,8 @@
 //! Runs a plan's runs across worker threads into one results folder: a lock,
 //! the resolved plan and manifest, progress, and `summary.csv` rewritten
-//! atomically after every finished run. When fewer runs are left than threads,
-//! each run steps on a rayon pool of its share of them (see
-//! `epimorph_core::par`: the results do not depend on it).
+//! atomically after every finished run. With `threads_per_run` > 1 each run
+//! steps on a rayon pool of that many threads (see `epimorph_core::par`: the
+//! results do not depend on it).
 
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -106,7 +106,7 @@ struct Manifest<'a> {
     started_unix_s: u64,
     finished_unix_s: Option<u64>,
     threads: usize,
-    /// Threads inside each run (the rest of `threads` runs runs side by side).
+    /// Threads inside each run.
     threads_per_run: usize,
     runs: usize,
 }
@@ -138,7 +138,10 @@ pub struct Tally {
 
 /// Options of one sweep invocation.
 pub struct Options {
+    /// Runs side by side.
     pub threads: usize,
+    /// Threads inside each run.
+    pub threads_per_run: usize,
     pub force: bool,
     /// Draw indicatif bars (when stderr is a terminal) rather than log lines.
     pub bars: bool,
@@ -150,6 +153,7 @@ impl Options {
     pub fn new(threads: usize, force: bool, shard: Option<(u64, u64)>) -> Self {
         Self {
             threads,
+            threads_per_run: 1,
             force,
             bars: std::io::stderr().is_terminal(),
             shard,
@@ -186,16 +190,14 @@ pub fn sweep(
         started_unix_s: unix_now(),
         finished_unix_s: None,
         threads: opts.threads,
-        threads_per_run: 1,
+        threads_per_run: opts.threads_per_run.max(1),
         runs: runs.len(),
     };
     let pending = runs
         .iter()
         .filter(|r| finished_status(&out.join("runs").join(&r.id)).map_or(true, |s| s.is_none()))
         .count();
-    let threads = opts.threads.max(1);
-    let workers = threads.min(pending.max(1));
-    manifest.threads_per_run = threads / workers;
+    let workers = opts.threads.max(1).min(pending.max(1));
     let manifest_path = out.join(match opts.shard {
         None => "manifest.json".to_string(),
         Some((i, n)) => format!("manifest.shard-{i}-of-{n}.json"),
@@ -289,7 +291,7 @@ pub fn sweep(
         write_summary(plan, out).map(|_| ())
     };
     // Workers take the runs in plan order; each steps its runs on a pool of
-    // its share of the threads (none for a share of one).
+    // `threads_per_run` threads (none for one).
     let next = AtomicUsize::new(0);
     let results: Vec<Mutex<Option<Result<(), SweepError>>>> =
         runs.iter().map(|_| Mutex::new(None)).collect();

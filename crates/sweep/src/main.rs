@@ -30,10 +30,13 @@ struct Cli {
     /// List the runs and their estimated cost; run nothing.
     #[arg(long)]
     dry_run: bool,
-    /// Threads (default: all cores): runs side by side, and when fewer runs
-    /// are left than threads, threads inside each run (same results).
+    /// Runs side by side (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Threads inside each run (default 1); the results are the same on any
+    /// count, the speed-up depends on the machine (README, Performance).
+    #[arg(long, default_value_t = 1)]
+    threads_per_run: usize,
     /// Results folder (default: results/PLAN_NAME).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -238,6 +241,10 @@ fn run() -> anyhow::Result<ExitCode> {
     let threads = cli
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    anyhow::ensure!(
+        threads > 0 && cli.threads_per_run > 0,
+        "--threads and --threads-per-run: expected at least 1"
+    );
     ctrlc::set_handler(|| {
         if STOP.swap(true, Ordering::SeqCst) {
             eprintln!("second interrupt: exiting without waiting for checkpoints");
@@ -250,7 +257,10 @@ fn run() -> anyhow::Result<ExitCode> {
         &plan,
         &runs,
         &out,
-        &Options::new(threads, cli.force, shard),
+        &Options {
+            threads_per_run: cli.threads_per_run,
+            ..Options::new(threads, cli.force, shard)
+        },
         &STOP,
     )?;
     if tally.interrupted == 0 {

@@ -224,9 +224,9 @@ fn a_sweep_writes_its_outputs_and_summary_and_is_the_same_on_any_thread_count() 
 }
 
 /// One active run of 24 × 24 cells (several blocks of cells) on two threads
-/// steps on both, and its outputs are those of one thread.
+/// inside the run gives the outputs of one thread.
 #[test]
-fn a_lone_run_uses_threads_inside_and_gives_the_same_bits() {
+fn a_run_on_two_threads_inside_gives_the_bits_of_one() {
     let dir = scratch("threads-in-run");
     let text = TINY
         .replace("replicas = 2", "replicas = 1")
@@ -242,13 +242,16 @@ fn a_lone_run_uses_threads_inside_and_gives_the_same_bits() {
             plan.as_os_str(),
             "--out".as_ref(),
             out.as_os_str(),
-            "--threads".as_ref(),
+            "--threads-per-run".as_ref(),
             threads.as_ref(),
         ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let manifest: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
-        assert_eq!(manifest["threads_per_run"].as_u64().unwrap().to_string(), threads);
+        assert_eq!(
+            manifest["threads_per_run"].as_u64().unwrap().to_string(),
+            threads
+        );
     }
     assert_eq!(summary(&one), summary(&two));
     assert_eq!(outputs(&one), outputs(&two));
