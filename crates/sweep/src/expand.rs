@@ -138,3 +138,67 @@ impl Run {
         2 * self.rows * self.cols
     }
 }
+
+/// A `KEY=VALUE` condition on a run's grid point (`sweep --only`), e.g.
+/// `sigma=0` to run the solid runs of a plan before its active ones.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Only {
+    key: OnlyKey,
+    value: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum OnlyKey {
+    Sigma,
+    BetaMinusAlpha,
+    AlphaPlusBeta,
+    Duration,
+    Replica,
+    Strain,
+}
+
+/// The keys `--only` knows.
+pub const ONLY_KEYS: &str = "sigma, beta_minus_alpha, alpha_plus_beta, duration, replica, strain";
+
+impl std::str::FromStr for Only {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (key, value) = s
+            .split_once('=')
+            .ok_or_else(|| format!("`{s}`: expected KEY=VALUE, e.g. sigma=0"))?;
+        let key = match key.trim() {
+            "sigma" => OnlyKey::Sigma,
+            "beta_minus_alpha" => OnlyKey::BetaMinusAlpha,
+            "alpha_plus_beta" => OnlyKey::AlphaPlusBeta,
+            "duration" => OnlyKey::Duration,
+            "replica" => OnlyKey::Replica,
+            "strain" => OnlyKey::Strain,
+            other => {
+                return Err(format!(
+                    "unknown key `{other}`: expected one of {ONLY_KEYS}"
+                ));
+            }
+        };
+        let value = value.trim().to_string();
+        if key != OnlyKey::Strain && value.parse::<f64>().is_err() {
+            return Err(format!("`{s}`: expected a number after `=`"));
+        }
+        Ok(Self { key, value })
+    }
+}
+
+impl Only {
+    /// Whether `run` meets the condition.
+    pub fn matches(&self, run: &Run) -> bool {
+        let number = |x: f64| self.value.parse::<f64>().is_ok_and(|v| v == x);
+        match self.key {
+            OnlyKey::Sigma => number(run.params.sigma),
+            OnlyKey::BetaMinusAlpha => number(run.beta_minus_alpha),
+            OnlyKey::AlphaPlusBeta => number(run.alpha_plus_beta),
+            OnlyKey::Duration => run.duration.is_some_and(number),
+            OnlyKey::Replica => number(f64::from(run.replica)),
+            OnlyKey::Strain => run.strain_mode == self.value,
+        }
+    }
+}

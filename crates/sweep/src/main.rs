@@ -11,7 +11,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use epimorph_core::state::SimState;
 use epimorph_sweep::executor::{Options, sweep, write_summary};
-use epimorph_sweep::expand::{Run, expand, fnv1a};
+use epimorph_sweep::expand::{Only, Run, expand, fnv1a};
 use epimorph_sweep::inspect::Inspection;
 use epimorph_sweep::plan::{Plan, PlanError};
 use epimorph_sweep::slurm;
@@ -46,6 +46,11 @@ struct Cli {
     /// Run only shard I of N (`I/N`, I from 0); Slurm's array variables set it.
     #[arg(long)]
     shard: Option<String>,
+    /// Run only the runs with KEY=VALUE (repeatable; keys: sigma,
+    /// beta_minus_alpha, alpha_plus_beta, duration, replica, strain), e.g.
+    /// `--only sigma=0` for a plan's solid runs first.
+    #[arg(long)]
+    only: Vec<Only>,
 }
 
 #[derive(Subcommand)]
@@ -224,13 +229,20 @@ fn run() -> anyhow::Result<ExitCode> {
         message,
     })?;
     let shard = shard_of(cli.shard.as_deref())?;
-    let runs: Vec<Run> = match shard {
-        None => all,
-        Some((i, n)) => all
-            .into_iter()
-            .filter(|r| fnv1a(r.id.as_bytes()) % n == i)
-            .collect(),
-    };
+    let runs: Vec<Run> = all
+        .into_iter()
+        .filter(|r| shard.is_none_or(|(i, n)| fnv1a(r.id.as_bytes()) % n == i))
+        .filter(|r| cli.only.iter().all(|o| o.matches(r)))
+        .collect();
+    if !cli.only.is_empty() && runs.is_empty() {
+        return Err(PlanError {
+            path: plan_path,
+            line: None,
+            key: "--only".into(),
+            message: "--only: no run of this plan meets every condition".into(),
+        }
+        .into());
+    }
     if cli.dry_run {
         print_dry_run(&plan, &runs);
         return Ok(ExitCode::SUCCESS);

@@ -258,6 +258,61 @@ fn a_run_on_two_threads_inside_gives_the_bits_of_one() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `--only sigma=0` runs the solid half of a plan, lists the rest as pending,
+/// and then the full sweep finishes the rest with the same results as a sweep
+/// run in one go; a condition that no run meets, or an unknown key, is refused.
+#[test]
+fn only_runs_a_subset_and_the_rest_follows() {
+    let dir = scratch("only");
+    let plan = write_plan(&dir, TINY);
+    let parts = dir.join("parts");
+    let whole = dir.join("whole");
+    fn out(o: &Path) -> [&std::ffi::OsStr; 2] {
+        ["--out".as_ref(), o.as_os_str()]
+    }
+    let o = sweep(
+        &[
+            &[plan.as_os_str()][..],
+            &out(&parts),
+            &["--only".as_ref(), "sigma=0".as_ref()],
+        ]
+        .concat(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&parts);
+    let header = std::fs::read_to_string(parts.join("summary.csv")).unwrap();
+    let cols: Vec<&str> = header.lines().next().unwrap().split(',').collect();
+    let (sigma, status) = (
+        cols.iter().position(|c| *c == "sigma").unwrap(),
+        cols.iter().position(|c| *c == "status").unwrap(),
+    );
+    assert_eq!(s.len(), 4);
+    for row in s.values() {
+        let expected = if row[sigma] == "0" { "done" } else { "pending" };
+        assert_eq!(row[status], expected);
+    }
+    for args in [&out(&parts)[..], &out(&whole)[..]] {
+        let o = sweep(&[&[plan.as_os_str()][..], args].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(summary(&parts), summary(&whole));
+    assert_eq!(outputs(&parts), outputs(&whole));
+    for bad in ["strain=none", "sigmx=0", "sigma=zero"] {
+        let o = sweep(
+            &[
+                &[plan.as_os_str()][..],
+                &out(&dir.join("bad")),
+                &["--only".as_ref(), bad.as_ref()],
+            ]
+            .concat(),
+        );
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--only"), "{bad}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
     killed_and_resumed_sweep_matches("kill", &long_enough_to_interrupt());
