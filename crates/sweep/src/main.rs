@@ -244,7 +244,7 @@ fn run() -> anyhow::Result<ExitCode> {
         .into());
     }
     if cli.dry_run {
-        print_dry_run(&plan, &runs);
+        print_dry_run(&plan, &runs)?;
         return Ok(ExitCode::SUCCESS);
     }
     let out = cli
@@ -300,19 +300,23 @@ fn run() -> anyhow::Result<ExitCode> {
     })
 }
 
-fn print_dry_run(plan: &Plan, runs: &[Run]) {
-    println!("plan {}: {} runs", plan.name, runs.len());
+/// Writes the dry-run table to stdout; a reader that closes the pipe early
+/// (`sweep PLAN --dry-run | head`) ends it quietly.
+fn print_dry_run(plan: &Plan, runs: &[Run]) -> anyhow::Result<()> {
+    use std::fmt::Write as _;
+    let mut out = format!("plan {}: {} runs\n", plan.name, runs.len());
     if runs.iter().any(|r| r.params.dt_max.is_some()) {
-        println!("(step control: steps and cost are lower bounds, every step dt_max long)");
+        out.push_str("(step control: steps and cost are lower bounds, every step dt_max long)\n");
     }
-    println!(
-        "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s"
+    out.push_str(
+        "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\n",
     );
     let mut total = 0.0;
     for r in runs {
         let cost = r.steps() as f64 * r.vertices() as f64 * NS_PER_VERTEX_STEP * 1e-9;
         total += cost;
-        println!(
+        writeln!(
+            out,
             "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}",
             r.id,
             r.replica,
@@ -325,11 +329,19 @@ fn print_dry_run(plan: &Plan, runs: &[Run]) {
             r.t_end,
             r.steps(),
             cost
-        );
+        )?;
     }
-    println!(
+    writeln!(
+        out,
         "estimated total: {:.0} CPU s ({:.1} CPU h)",
         total,
         total / 3600.0
-    );
+    )?;
+    let mut stdout = std::io::stdout().lock();
+    match std::io::Write::write_all(&mut stdout, out.as_bytes())
+        .and_then(|()| std::io::Write::flush(&mut stdout))
+    {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
+        _ => Ok(()),
+    }
 }

@@ -313,6 +313,27 @@ fn only_runs_a_subset_and_the_rest_follows() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `sweep PLAN --dry-run | head -1`: a reader that closes the pipe at once
+/// ends the listing quietly (no panic, exit 0).
+#[test]
+fn a_dry_run_into_a_closed_pipe_ends_quietly() {
+    let dir = scratch("dry-pipe");
+    let plan = write_plan(&dir, &TINY.replace("replicas = 2", "replicas = 2000"));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .arg(&plan)
+        .arg("--dry-run")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
     killed_and_resumed_sweep_matches("kill", &long_enough_to_interrupt());
