@@ -334,6 +334,37 @@ fn a_dry_run_into_a_closed_pipe_ends_quietly() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A fresh clone holds only the small records git keeps of each run
+/// (`status.json`, `params.json`, `timeseries.csv`): the sweep skips the runs
+/// they mark finished and rewrites the same summary.
+#[test]
+fn a_folder_with_only_the_kept_records_is_skipped() {
+    let dir = scratch("kept");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    let go = || sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert!(go().status.success());
+    let before = summary(&out);
+    for run in std::fs::read_dir(out.join("runs")).unwrap() {
+        for f in std::fs::read_dir(run.unwrap().path()).unwrap() {
+            let f = f.unwrap().path();
+            let name = f.file_name().unwrap().to_string_lossy().into_owned();
+            if !["status.json", "params.json", "timeseries.csv"].contains(&name.as_str()) {
+                std::fs::remove_file(f).unwrap();
+            }
+        }
+    }
+    std::fs::remove_file(out.join("summary.csv")).unwrap();
+    assert!(go().status.success());
+    assert_eq!(summary(&out), before);
+    let states = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .filter(|r| r.as_ref().unwrap().path().join("final.state.json").exists())
+        .count();
+    assert_eq!(states, 0, "no run was redone");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
     killed_and_resumed_sweep_matches("kill", &long_enough_to_interrupt());
