@@ -32,6 +32,15 @@ clean:
 bench:
 	$(CARGO) bench -p epimorph-core --bench step
 
+# The issue's tyssue anchor on the same sizes (Python; not in CI). tyssue's pip
+# package leaves out its dependencies: they are named here.
+TYSSUE_VENV := target/tyssue-venv
+.PHONY: bench-tyssue
+bench-tyssue:
+	test -x $(TYSSUE_VENV)/bin/python || python3 -m venv $(TYSSUE_VENV)
+	$(TYSSUE_VENV)/bin/pip install -q tyssue==1.1.0 "numpy<2" "pandas<2.2" "quantities<0.17" scipy scikit-image
+	$(TYSSUE_VENV)/bin/python crates/core/benches/tyssue_anchor.py 16 32 64
+
 # Long stability runs (issue: activity), release mode, output kept in results/stability.log.
 .PHONY: stability
 stability:
