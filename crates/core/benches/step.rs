@@ -16,6 +16,9 @@
 //! `-- --threads N …` runs the whole bench on N threads inside each run (the
 //! results are bit-identical to one thread's; see `epimorph_core::par`).
 //!
+//! `-- --volume-tolerance X …` sets the volume projection's tolerance (default
+//! 1e-10) in every scene.
+//!
 //! `-- --state FILE [STEPS]` instead times STEPS (default 200) steps continuing a
 //! saved run state (a sweep's `checkpoint.state.json`), with the same stage
 //! breakdown: a developed active tissue has many more T1s per step than one
@@ -28,32 +31,40 @@ use epimorph_core::{SimParams, Simulation, StageTimings, Strain, honeycomb};
 
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let threads = match args.iter().position(|a| a == "--threads") {
-        Some(i) => {
-            let n = args.get(i + 1).and_then(|s| s.parse().ok());
-            let n: usize = n.expect("--threads needs a number");
-            args.drain(i..i + 2);
-            n
-        }
-        None => 1,
+    let mut take = |flag: &str| -> Option<String> {
+        let i = args.iter().position(|a| a == flag)?;
+        let value = args.get(i + 1).cloned();
+        args.drain(i..(i + 2).min(args.len()));
+        Some(value.unwrap_or_else(|| panic!("{flag} needs a value")))
     };
+    let threads: usize = take("--threads").map_or(1, |n| n.parse().expect("--threads N"));
+    let tolerance: Option<f64> =
+        take("--volume-tolerance").map(|x| x.parse().expect("--volume-tolerance X"));
     println!("threads in the run: {threads}");
+    if let Some(x) = tolerance {
+        println!("volume tolerance: {x:e}");
+    }
     if threads > 1 {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .expect("a thread pool")
-            .install(|| bench(&args));
+            .install(|| bench(&args, tolerance));
     } else {
-        bench(&args);
+        bench(&args, tolerance);
     }
 }
 
-fn bench(args: &[String]) {
+fn bench(args: &[String], tolerance: Option<f64>) {
+    let tolerance = |p: &mut SimParams| {
+        if let Some(x) = tolerance {
+            p.volume_tolerance = x;
+        }
+    };
     if let Some(i) = args.iter().position(|a| a == "--state") {
         let path = args.get(i + 1).expect("--state needs a file");
         let steps = args.get(i + 2).and_then(|s| s.parse().ok()).unwrap_or(200);
-        return from_state(std::path::Path::new(path), steps);
+        return from_state(std::path::Path::new(path), steps, tolerance);
     }
     let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
     let sizes = if sizes.is_empty() {
@@ -68,6 +79,7 @@ fn bench(args: &[String]) {
         let mut params = SimParams::new(2.0, 0.0);
         params.dt = 0.01;
         params.strain = Strain::PAPER_UNIAXIAL;
+        tolerance(&mut params);
         let mut sim = Simulation::new(honeycomb(n, n, 2.0).unwrap(), params, 1).unwrap();
         let nv = sim.tissue.n_vertices();
         // Enough steps for ~2 s of work per size, at least 20.
@@ -114,6 +126,7 @@ fn bench(args: &[String]) {
             params.dt_max = dt_max;
             params.sigma = sigma;
             params.strain = Strain::PAPER_UNIAXIAL;
+            tolerance(&mut params);
             let mut sim = Simulation::new(honeycomb(*n, *n, 2.0).unwrap(), params, 1).unwrap();
             let nv = sim.tissue.n_vertices();
             let steps = (4_000_000 / nv).clamp(20, 20_000) as u64;
@@ -163,8 +176,9 @@ fn report(
 }
 
 /// The stage table for `steps` steps from a saved run state.
-fn from_state(path: &std::path::Path, steps: u64) {
-    let state = epimorph_core::state::SimState::load(path).unwrap();
+fn from_state(path: &std::path::Path, steps: u64, tolerance: impl Fn(&mut SimParams)) {
+    let mut state = epimorph_core::state::SimState::load(path).unwrap();
+    tolerance(&mut state.params);
     let t_state = state.time;
     let mut sim = state.into_simulation().unwrap();
     let names: Vec<&str> = StageTimings::default()

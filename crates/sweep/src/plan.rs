@@ -103,6 +103,10 @@ pub struct SceneSpec {
     /// Start tracking the mean-square displacement at this time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub msd_from: Option<f64>,
+    /// Largest |V − 1| the volume projection leaves (default 1e-10; at most
+    /// 1e-6). 1e-8 saves 10–15 % of a step (README, Performance).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volume_tolerance: Option<f64>,
 }
 
 fn default_dt() -> f64 {
@@ -329,6 +333,9 @@ impl Plan {
         params.t_start = s.t_start;
         params.basal_penalty = s.basal_penalty;
         params.pinned_basal = s.pinned_basal;
+        if let Some(tolerance) = s.volume_tolerance {
+            params.volume_tolerance = tolerance;
+        }
         Ok(params)
     }
 
@@ -395,6 +402,14 @@ impl Plan {
             if !(v > 0.0 && v.is_finite()) {
                 return err(k, format!("must be positive, got {v}"));
             }
+        }
+        if let Some(v) = s.volume_tolerance
+            && !(v > 0.0 && v <= 1e-6)
+        {
+            return err(
+                "scene.volume_tolerance",
+                format!("must be in (0, 1e-6], got {v}"),
+            );
         }
         if !(s.initial_noise >= 0.0 && s.initial_noise.is_finite()) {
             return err(

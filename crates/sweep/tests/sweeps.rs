@@ -153,6 +153,15 @@ fn expansion_ids_and_seeds_are_stable() {
         assert_ne!(h.id, r.id);
     }
     assert_eq!(with_integrator("euler"), runs);
+    // A looser volume tolerance reaches the run: another run of the same seed.
+    let loose = TINY.replace("dt = 0.01", "dt = 0.01\nvolume_tolerance = 1e-8");
+    let loose = expand(&Plan::parse(&loose, &path).unwrap()).unwrap();
+    for (l, r) in loose.iter().zip(&runs) {
+        assert_eq!(l.params.volume_tolerance, 1e-8);
+        assert_eq!(r.params.volume_tolerance, 1e-10);
+        assert_eq!(l.seed, r.seed);
+        assert_ne!(l.id, r.id);
+    }
     // So is a run under step control.
     let controlled = TINY.replace("dt = 0.01", "dt = 0.01\ndt_max = 0.04");
     let controlled = expand(&Plan::parse(&controlled, &path).unwrap()).unwrap();
