@@ -41,6 +41,13 @@ bench-tyssue:
 	$(TYSSUE_VENV)/bin/pip install -q tyssue==1.1.0 "numpy<2" "pandas<2.2" "quantities<0.17" scipy scikit-image
 	$(TYSSUE_VENV)/bin/python crates/core/benches/tyssue_anchor.py 16 32 64
 
+# Run time against error of the volume tolerance (README, Performance).
+TOLERANCE_PLANS := tolerance_buckling tolerance_buckling_loose tolerance_fluid tolerance_fluid_loose
+.PHONY: tolerance-study
+tolerance-study: build
+	for p in $(TOLERANCE_PLANS); do ./target/release/sweep sweeps/$$p.toml || exit 1; done
+	python3 tests/tolerance_table.py tolerance_buckling tolerance_fluid | tee results/tolerance_table.tsv
+
 # Long stability runs (issue: activity), release mode, output kept in results/stability.log.
 .PHONY: stability
 stability:
