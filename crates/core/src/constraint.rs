@@ -575,7 +575,7 @@ impl Projector {
     /// Every other vertex keeps its position to the bit, so the cost is that of
     /// the neighbourhood, not of the tissue. It falls back to
     /// [`Projector::project_weighted`] (every vertex mobile) for a neighbourhood
-    /// of more than [`MAX_LOCAL_CELLS`] cells or a singular system.
+    /// of more than 400 cells or a singular system.
     pub fn project_near(
         &mut self,
         t: &mut Tissue,
