@@ -105,14 +105,9 @@ fn bench(args: &[String], tolerance: Option<f64>) {
             cg as f64 / steps as f64
         );
     }
-    let names: Vec<&str> = StageTimings::default()
-        .stages()
-        .iter()
-        .map(|s| s.0)
-        .collect();
     println!(
         "\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\tmean_dt\tms_per_time_unit\t(stages in ns per vertex per step)",
-        names.join("\t")
+        stage_names()
     );
     for n in &sizes {
         for (scene, sigma, beta_minus_alpha, dt, dt_max) in [
@@ -133,15 +128,32 @@ fn bench(args: &[String], tolerance: Option<f64>) {
             sim.timings = Some(StageTimings::default());
             let t0 = sim.time();
             let start = Instant::now();
-            let (mut newton, mut cg) = (0, 0);
-            for _ in 0..steps {
-                let s = sim.step().unwrap();
-                newton += s.newton_iterations;
-                cg += s.cg_iterations;
-            }
-            report(scene, n * n, &sim, (newton, cg), start, t0);
+            let iterations = timed_steps(&mut sim, steps);
+            report(scene, n * n, &sim, iterations, start, t0);
         }
     }
+}
+
+/// The stages' names, tab-separated, for a table header.
+fn stage_names() -> String {
+    let names: Vec<&str> = StageTimings::default()
+        .stages()
+        .iter()
+        .map(|s| s.0)
+        .collect();
+    names.join("\t")
+}
+
+/// Takes `steps` steps; returns the Newton (chord) corrections and CG
+/// iterations they needed.
+fn timed_steps(sim: &mut Simulation, steps: u64) -> (usize, usize) {
+    let (mut newton, mut cg) = (0, 0);
+    for _ in 0..steps {
+        let s = sim.step().unwrap();
+        newton += s.newton_iterations;
+        cg += s.cg_iterations;
+    }
+    (newton, cg)
 }
 
 /// Prints one row of the stage table for a run timed since `start` (at time `t0`).
@@ -181,26 +193,16 @@ fn from_state(path: &std::path::Path, steps: u64, tolerance: impl Fn(&mut SimPar
     tolerance(&mut state.params);
     let t_state = state.time;
     let mut sim = state.into_simulation().unwrap();
-    let names: Vec<&str> = StageTimings::default()
-        .stages()
-        .iter()
-        .map(|s| s.0)
-        .collect();
     println!(
         "# {} at t = {t_state}\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\tmean_dt\tms_per_time_unit",
         path.display(),
-        names.join("\t")
+        stage_names()
     );
     sim.timings = Some(StageTimings::default());
     let before = sim.dynamics.t1_counts;
     let t0 = sim.time();
     let start = Instant::now();
-    let (mut newton, mut cg) = (0, 0);
-    for _ in 0..steps {
-        let s = sim.step().unwrap();
-        newton += s.newton_iterations;
-        cg += s.cg_iterations;
-    }
+    let (newton, cg) = timed_steps(&mut sim, steps);
     let after = sim.dynamics.t1_counts;
     report("state", sim.tissue.n_cells(), &sim, (newton, cg), start, t0);
     println!(

@@ -60,6 +60,18 @@ fn sweep(args: &[&std::ffi::OsStr]) -> std::process::Output {
 }
 
 /// summary.csv as rows keyed by run id, without the wall-time column.
+/// Runs `plan` into `out` with one more option and its value; it must succeed.
+fn sweep_with(plan: &Path, out: &Path, option: &str, value: &str) {
+    let o = sweep(&[
+        plan.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        option.as_ref(),
+        value.as_ref(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 fn summary(dir: &Path) -> BTreeMap<String, Vec<String>> {
     let text = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
     let mut lines = text.lines();
@@ -180,14 +192,7 @@ fn a_sweep_writes_its_outputs_and_summary_and_is_the_same_on_any_thread_count() 
     let one = dir.join("one");
     let two = dir.join("two");
     for (out, threads) in [(&one, "1"), (&two, "2")] {
-        let o = sweep(&[
-            plan.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-            "--threads".as_ref(),
-            threads.as_ref(),
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        sweep_with(&plan, out, "--threads", threads);
     }
     let s = summary(&one);
     assert_eq!(s.len(), 4);
@@ -247,14 +252,7 @@ fn a_run_on_two_threads_inside_gives_the_bits_of_one() {
     let one = dir.join("one");
     let two = dir.join("two");
     for (out, threads) in [(&one, "1"), (&two, "2")] {
-        let o = sweep(&[
-            plan.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-            "--threads-per-run".as_ref(),
-            threads.as_ref(),
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        sweep_with(&plan, out, "--threads-per-run", threads);
         let manifest: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
         assert_eq!(
