@@ -83,6 +83,11 @@ pub fn buckling(dir: &Path) -> Result<Buckling, DiagramError> {
     let runs = done_runs(dir, &["beta_minus_alpha"])?;
     let mut groups: BTreeMap<OrdF64, Vec<Vec<(f64, f64)>>> = BTreeMap::new();
     for (k, r) in runs.iter().enumerate() {
+        // The buckling of Fig. 2b is the solid tissue's: active runs of the
+        // same folder (Fig. 2a's) are left out.
+        if r.get("sigma").is_some() && value(&summary, k + 2, r, "sigma")? != 0.0 {
+            continue;
+        }
         let b = value(&summary, k + 2, r, "beta_minus_alpha")?;
         groups
             .entry(OrdF64(b))
@@ -355,11 +360,17 @@ mod tests {
     #[test]
     fn buckling_curves_average_replicas_and_time_each() {
         let dir = scratch("buckling");
-        let mut summary = String::from("run_id,status,beta_minus_alpha\n");
-        // β−α = 0: two runs buckling (δz_a = 0.3) at t = 500 and 520; β−α =
-        // 0.8: one run at 450, and a failed run that must be left out.
-        for (id, b, at) in [("a", 0.0, 500.0), ("b", 0.0, 520.0), ("c", 0.8, 450.0)] {
-            summary.push_str(&format!("{id},done,{b}\n"));
+        let mut summary = String::from("run_id,status,beta_minus_alpha,sigma\n");
+        // β−α = 0: two runs buckling (δz_a = 0.3) at t = 500 and 520, and an
+        // active one (σ = 0.2) at 100; β−α = 0.8: one run at 450, and a failed
+        // run. The active and the failed runs must be left out.
+        for (id, b, at, sigma) in [
+            ("a", 0.0, 500.0, 0.0),
+            ("b", 0.0, 520.0, 0.0),
+            ("c", 0.8, 450.0, 0.0),
+            ("e", 0.0, 100.0, 0.2),
+        ] {
+            summary.push_str(&format!("{id},done,{b},{sigma}\n"));
             let run = dir.join("runs").join(id);
             std::fs::create_dir_all(&run).unwrap();
             let mut ts = String::from("t,delta_z_apical\n");
@@ -369,7 +380,7 @@ mod tests {
             }
             std::fs::write(run.join("timeseries.csv"), ts).unwrap();
         }
-        summary.push_str("d,failed,0.8\n");
+        summary.push_str("d,failed,0.8,0\n");
         std::fs::write(dir.join("summary.csv"), summary).unwrap();
         let b = buckling(&dir).unwrap();
         assert_eq!(b.times.len(), 2);

@@ -51,8 +51,8 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Fig. 2b: δz_a(t) averaged over replicas per β−α, and buckling times:
-    /// RESULTS_DIR/delta_z.csv, buckling.csv, delta_z.png.
+    /// Fig. 2b: δz_a(t) of the σ = 0 runs averaged over replicas per β−α, and
+    /// buckling times: RESULTS_DIR/delta_z.csv, buckling.csv, delta_z.png.
     Buckling { results_dir: PathBuf },
     /// Fig. 2c: folds across the compression axis against T per β−α:
     /// RESULTS_DIR/folds.csv, folds.png.
