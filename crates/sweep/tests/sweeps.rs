@@ -43,13 +43,13 @@ strain = { mode = "uniaxial-x", eps = 0.2 }
 sigma = [0.0, 0.3]
 "#;
 
-/// [`TINY`] grown so that a sweep of it lasts a few seconds: long enough to be
-/// killed or interrupted in the middle of its runs.
+/// [`TINY`] grown so that a sweep of it lasts several seconds even on a quiet
+/// machine: long enough to be killed or interrupted in the middle of its runs.
 fn long_enough_to_interrupt() -> String {
     TINY.replace("rows = 4\ncols = 4", "rows = 8\ncols = 8")
         .replace("dt = 0.01", "dt = 0.005")
-        .replace("t_end = 5.0", "t_end = 20.0")
-        .replace("duration = 4.0", "duration = 15.0")
+        .replace("t_end = 5.0", "t_end = 60.0")
+        .replace("duration = 4.0", "duration = 45.0")
 }
 
 fn sweep(args: &[&std::ffi::OsStr]) -> std::process::Output {
@@ -383,7 +383,7 @@ fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
 fn killed_and_resumed_controlled_sweeps_match_an_uninterrupted_one() {
     let text = long_enough_to_interrupt()
         .replace("dt = 0.005", "dt = 0.0003125\ndt_max = 0.01")
-        .replace("t_end = 20.0", "t_end = 40.0");
+        .replace("t_end = 60.0", "t_end = 40.0");
     killed_and_resumed_sweep_matches("kill-controlled", &text);
 }
 
