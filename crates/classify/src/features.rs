@@ -184,6 +184,50 @@ impl Features {
             self.t1_rate.map(f).unwrap_or_default(),
         ]
     }
+
+    /// The inverse of [`Features::values`]: the features from their columns,
+    /// `column(name)` giving each one's text (`t1_rate` may be empty). `Err`
+    /// names the first column that is missing or not a number.
+    pub fn from_columns<'a>(
+        column: impl Fn(&str) -> Option<&'a str>,
+    ) -> Result<Self, &'static str> {
+        let x = |name: &'static str| column(name).and_then(|v| v.parse::<f64>().ok()).ok_or(name);
+        let n = |name: &'static str| column(name).and_then(|v| v.parse::<u64>().ok()).ok_or(name);
+        Ok(Self {
+            roughness: x("roughness")?,
+            skewness: x("skewness")?,
+            excess_kurtosis: x("excess_kurtosis")?,
+            dominant_wavelength: x("dominant_wavelength")?,
+            folds_x: n("folds_x")? as u32,
+            folds_y: n("folds_y")? as u32,
+            anisotropy: x("anisotropy")?,
+            orientation: x("orientation")?,
+            coherence: x("coherence")?,
+            nematic_order: x("nematic_order")?,
+            zigzag_angle: x("zigzag_angle")?,
+            zigzag_order: x("zigzag_order")?,
+            bumps: n("bumps")? as usize,
+            bump_area: x("bump_area")?,
+            bump_elongation: x("bump_elongation")?,
+            bump_spanning: x("bump_spanning")?,
+            pits: n("pits")? as usize,
+            pit_area: x("pit_area")?,
+            pit_elongation: x("pit_elongation")?,
+            pit_spanning: x("pit_spanning")?,
+            sides4: x("sides4")?,
+            sides5: x("sides5")?,
+            sides6: x("sides6")?,
+            sides7: x("sides7")?,
+            sides8: x("sides8")?,
+            defect_height_correlation: x("defect_height_correlation")?,
+            thickness_amplitude: x("thickness_amplitude")?,
+            thickness_height_correlation: x("thickness_height_correlation")?,
+            t1_rate: match column("t1_rate") {
+                None | Some("") => None,
+                Some(_) => Some(x("t1_rate")?),
+            },
+        })
+    }
 }
 
 /// Pearson correlation; 0 when either sample is constant.
@@ -241,6 +285,21 @@ mod tests {
         assert_eq!(f.t1_rate, Some(0.02));
         assert_eq!(f.values().len(), COLUMNS.len());
         assert_eq!(f.values()[28], "0.02");
+        // The columns read back to the very same features, with or without a
+        // T1 rate; a missing or garbled column is named.
+        let values = f.values();
+        let column = |name: &str| {
+            let i = COLUMNS.iter().position(|c| *c == name)?;
+            Some(values[i].as_str())
+        };
+        assert_eq!(Features::from_columns(column), Ok(f));
+        let without = Features { t1_rate: None, ..f };
+        let values = without.values();
+        let column = |name: &str| Some(values[COLUMNS.iter().position(|c| *c == name)?].as_str());
+        assert_eq!(Features::from_columns(column), Ok(without));
+        let garbled = |name: &str| (name != "pits").then_some("1").or(Some("many"));
+        assert_eq!(Features::from_columns(garbled), Err("pits"));
+        assert_eq!(Features::from_columns(|_| None), Err("roughness"));
     }
 
     #[test]

@@ -5,18 +5,22 @@
 //! 2. otherwise it is *folded* if its crests and its grooves both span the box
 //!    or are both elongated (`ridge_spanning`, `ridge_elongation`; villi have
 //!    compact crests on a connected, branched table, so one side is not
-//!    enough), or if it is solid (T1
-//!    rate below `solid_t1_rate`, when known): the paper's fold morphologies are
-//!    those of the solid tissue (§3, Fig. 5a: σ ≲ σ*), whose buckling pattern on
-//!    a small patch may show only a couple of crests; else it has *bumps*;
+//!    enough), or if it is solid (T1 rate below `solid_t1_rate`, when known)
+//!    with large crests (mean crest area above `solid_log_crest_area`): the
+//!    paper's compressed solid morphologies are folds (§3, Fig. 5a: σ ≲ σ*),
+//!    whose buckling pattern on a small patch may show only a couple of crests,
+//!    but an unstrained solid tissue can instead break into small isolated
+//!    bumps (Fig. 5b); else it has *bumps*;
 //! 3. folds are `herringbone` if they zig-zag (deviation angle in
 //!    `zigzag_angle_min..max`, zig-zag order ≥ `zigzag_order`, coherence ≥
 //!    `zigzag_coherence`) along crests and grooves that span the box (≥
 //!    `ridge_spanning`: a labyrinth's bent ridges are finite), else `longitudinal` if their local directions are
 //!    aligned (nematic order ≥ `aligned_order`), else `labyrinth`;
 //! 4. bumps are `villi` if the heights are strongly skewed upward (skewness ≥
-//!    `villi_skewness`: tall bumps on a flat table, more bumps than pits), else
-//!    `previlli` (bumps and pits alike).
+//!    `villi_skewness`: tall bumps on a flat table, more bumps than pits) and
+//!    the tissue is not solid (villi grow by cell rearrangements, above σ*;
+//!    the paper calls the bumps of its solid Fig. 5b case previllous), else
+//!    `previlli` (bumps and pits alike, or the bumps of a solid tissue).
 //!
 //! Each label carries a confidence in [0.5, 1]: the logistic of the smallest
 //! margin, in units of each feature's scale, among the comparisons that decided
@@ -40,7 +44,12 @@ use crate::features::Features;
 ///   longitudinal (their connected table between villi is a branched region
 ///   below −δz) and an isotropic σ = 0, β−α = 0.8 labyrinth herringbone (its
 ///   bends zig-zag locally; its ridges do not span the box).
-pub const RULES_VERSION: u32 = 2;
+/// - 3: a solid tissue is folded only if its crests are large, and its bumps
+///   are previlli. v2 called the unstrained solid Fig. 5b state (α+β = 3,
+///   β−α = 2.4, 64 × 64: 104 isolated round bumps of 7.8 cells each on a
+///   connected table, skewness 0.77) a labyrinth, since every solid tissue
+///   went to the folded branch. Every other committed label is unchanged.
+pub const RULES_VERSION: u32 = 3;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -114,6 +123,8 @@ pub struct Thresholds {
     pub ridge_elongation: Threshold,
     /// log₁₀ of T1s per cell per unit time.
     pub solid_log_t1_rate: Threshold,
+    /// log₁₀ of the mean crest area (cells) that makes a solid tissue folded.
+    pub solid_log_crest_area: Threshold,
     pub aligned_order: Threshold,
     /// Zig-zag angle window, degrees.
     pub zigzag_angle_min: Threshold,
@@ -138,6 +149,9 @@ impl Thresholds {
     /// - solid: 0.01 T1s per cell per unit time. In the σ* pilot solid runs
     ///   (D_eff < 10⁻⁵) have ≤ 0.006 and fluid ones ≥ 0.013; σ = 0 runs have
     ///   none, σ = 0.2 ones 0.037–0.041;
+    /// - solid crests: 15 cells (log₁₀ 1.18), the geometric mean of the largest
+    ///   isolated bumps (Fig. 5b, 7.8) and the smallest fold crests (29.9 in
+    ///   the `fig2c` runs; 30–190 in every fold and labyrinth run);
     /// - aligned: 0.7, between straight folds (nematic order ≥ 0.985) and
     ///   labyrinths (0.34–0.51);
     /// - zig-zag: arms 15°–60° off the mean axis, ordered (≥ 0.4) and coherent
@@ -160,6 +174,10 @@ impl Thresholds {
         solid_log_t1_rate: Threshold {
             value: -2.0,
             scale: 0.5,
+        },
+        solid_log_crest_area: Threshold {
+            value: 1.18,
+            scale: 0.15,
         },
         aligned_order: Threshold {
             value: 0.7,
@@ -221,12 +239,13 @@ fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
     let solid = f.t1_rate.map_or(f64::NEG_INFINITY, |r| {
         -above(r.log10(), th.solid_log_t1_rate)
     });
-    let folded = spanning.max(elongated).max(solid);
+    let large_crests = above(f.bump_area.log10(), th.solid_log_crest_area);
+    let folded = spanning.max(elongated).max(solid.min(large_crests));
     margins.push(folded);
     if folded < 0.0 {
-        let skewed = above(f.skewness, th.villi_skewness);
-        margins.push(skewed);
-        return if skewed >= 0.0 {
+        let villi = above(f.skewness, th.villi_skewness).min(-solid);
+        margins.push(villi);
+        return if villi >= 0.0 {
             Morphology::Villi
         } else {
             Morphology::Previlli
@@ -358,6 +377,47 @@ mod tests {
         let f = features(|x, y| (q * x).cos() * (q * y).cos());
         assert!(f.skewness.abs() < 0.2, "{f:?}");
         assert_eq!(label(&f).morphology, Morphology::Previlli, "{f:?}");
+    }
+
+    #[test]
+    fn a_solid_tissue_folds_with_large_crests_and_has_previlli_with_small_ones() {
+        let solid = |mut f: Features| {
+            f.t1_rate = Some(0.0);
+            label(&f).morphology
+        };
+        // Isolated round bumps (Fig. 5b): previlli when solid, villi when fluid.
+        let centres = lattice(6.0);
+        let f = features(|x, y| {
+            centres
+                .iter()
+                .map(|&c| (-dist2((x, y), c, L, L) / (2.0 * 1.1 * 1.1)).exp())
+                .sum()
+        });
+        assert!(f.bump_area < 15.0 && f.skewness > 0.6, "{f:?}");
+        assert_eq!(solid(f), Morphology::Previlli, "{f:?}");
+        let fluid = Features {
+            t1_rate: Some(0.04),
+            ..f
+        };
+        assert_eq!(label(&fluid).morphology, Morphology::Villi);
+        // Broken folds whose crests neither span nor are elongated enough stay
+        // folds in a solid tissue: short stripes, staggered.
+        let f = features(|x, y| {
+            let shift = if (y / 12.0).rem_euclid(2.0) < 1.0 {
+                0.0
+            } else {
+                3.0
+            };
+            (TAU * 4.0 * (x + shift) / L).sin() * (TAU * y / 24.0).sin().abs().sqrt()
+        });
+        assert!(f.bump_area > 15.0, "{f:?}");
+        assert_eq!(solid(f), Morphology::Longitudinal, "{f:?}");
+        // Fluid, the same field is bumps: being solid is what makes it folded.
+        let fluid = Features {
+            t1_rate: Some(0.04),
+            ..f
+        };
+        assert_eq!(label(&fluid).morphology, Morphology::Previlli, "{f:?}");
     }
 
     #[test]

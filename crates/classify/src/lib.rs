@@ -14,6 +14,7 @@ pub mod labels;
 pub mod moments;
 pub mod orientation;
 pub mod plot;
+pub mod relabel;
 pub mod report;
 pub mod sigma_star;
 pub mod spectrum;

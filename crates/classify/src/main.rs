@@ -75,6 +75,10 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Labels of a sweep's finished runs redone under the current rules, from
+    /// the features in RESULTS_DIR/runs/*/status.json and summary.csv (no
+    /// states needed); then `classify diagram` redraws the diagram.
+    Relabel { results_dir: PathBuf },
     /// Features and label of one state file, as JSON on standard output.
     Label { state: PathBuf },
     /// Apical height map of one state file, titled with its label.
@@ -191,6 +195,19 @@ fn run(cli: Cli) -> Result<()> {
                     f.sigma_star_at_2_ci.0,
                     f.sigma_star_at_2_ci.1
                 );
+            }
+        }
+        Command::Relabel { results_dir } => {
+            let r = epimorph_classify::relabel::relabel(&results_dir)?;
+            println!(
+                "{}: {} summary rows and {} run statuses relabelled (rules version {})",
+                results_dir.display(),
+                r.summary_rows,
+                r.statuses,
+                epimorph_classify::labels::RULES_VERSION
+            );
+            for c in &r.changes {
+                println!("run {}: {} → {}", c.run_id, c.from, c.to);
             }
         }
         Command::Label { state } => {
