@@ -19,6 +19,11 @@
 //! `-- --volume-tolerance X …` sets the volume projection's tolerance (default
 //! 1e-10) in every scene.
 //!
+//! `-- --steps N …` times N steps at every size (default: about 2 s of work
+//! each, at least 20), after `--warmup W` untimed ones (default 0): a fresh
+//! honeycomb's first steps relax its initial noise and cost more, so sizes
+//! are compared fairly at equal step counts.
+//!
 //! `-- --state FILE [STEPS]` instead times STEPS (default 200) steps continuing a
 //! saved run state (a sweep's `checkpoint.state.json`), with the same stage
 //! breakdown: a developed active tissue has many more T1s per step than one
@@ -40,6 +45,10 @@ fn main() {
     let threads: usize = take("--threads").map_or(1, |n| n.parse().expect("--threads N"));
     let tolerance: Option<f64> =
         take("--volume-tolerance").map(|x| x.parse().expect("--volume-tolerance X"));
+    let counts = Counts {
+        steps: take("--steps").map(|n| n.parse().expect("--steps N")),
+        warmup: take("--warmup").map_or(0, |n| n.parse().expect("--warmup W")),
+    };
     println!("threads in the run: {threads}");
     if let Some(x) = tolerance {
         println!("volume tolerance: {x:e}");
@@ -49,13 +58,27 @@ fn main() {
             .num_threads(threads)
             .build()
             .expect("a thread pool")
-            .install(|| bench(&args, tolerance));
+            .install(|| bench(&args, tolerance, counts));
     } else {
-        bench(&args, tolerance);
+        bench(&args, tolerance, counts);
     }
 }
 
-fn bench(args: &[String], tolerance: Option<f64>) {
+/// Timed steps per size (`None`: about 2 s of work) after `warmup` untimed ones.
+#[derive(Clone, Copy)]
+struct Counts {
+    steps: Option<u64>,
+    warmup: u64,
+}
+
+impl Counts {
+    fn timed(&self, nv: usize) -> u64 {
+        self.steps
+            .unwrap_or((4_000_000 / nv as u64).clamp(20, 20_000))
+    }
+}
+
+fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
     let tolerance = |p: &mut SimParams| {
         if let Some(x) = tolerance {
             p.volume_tolerance = x;
@@ -82,8 +105,8 @@ fn bench(args: &[String], tolerance: Option<f64>) {
         tolerance(&mut params);
         let mut sim = Simulation::new(honeycomb(n, n, 2.0).unwrap(), params, 1).unwrap();
         let nv = sim.tissue.n_vertices();
-        // Enough steps for ~2 s of work per size, at least 20.
-        let steps = (4_000_000 / nv).clamp(20, 20_000);
+        timed_steps(&mut sim, counts.warmup);
+        let steps = counts.timed(nv) as usize;
         let (mut newton, mut cg) = (0, 0);
         let start = Instant::now();
         for _ in 0..steps {
@@ -124,7 +147,8 @@ fn bench(args: &[String], tolerance: Option<f64>) {
             tolerance(&mut params);
             let mut sim = Simulation::new(honeycomb(*n, *n, 2.0).unwrap(), params, 1).unwrap();
             let nv = sim.tissue.n_vertices();
-            let steps = (4_000_000 / nv).clamp(20, 20_000) as u64;
+            timed_steps(&mut sim, counts.warmup);
+            let steps = counts.timed(nv);
             sim.timings = Some(StageTimings::default());
             let t0 = sim.time();
             let start = Instant::now();
