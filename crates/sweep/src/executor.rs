@@ -4,6 +4,7 @@
 //! steps on a rayon pool of that many threads (see `epimorph_core::par`: the
 //! results do not depend on it).
 
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -193,9 +194,14 @@ pub fn sweep(
         threads_per_run: opts.threads_per_run.max(1),
         runs: runs.len(),
     };
+    let records = summary_records(out);
+    let unrecorded = |r: &Run| {
+        let status = finished_status(&out.join("runs").join(&r.id));
+        status.map_or(true, |s| s.is_none())
+    };
     let pending = runs
         .iter()
-        .filter(|r| finished_status(&out.join("runs").join(&r.id)).map_or(true, |s| s.is_none()))
+        .filter(|r| unrecorded(r) && !records.contains_key(&r.id))
         .count();
     let workers = opts.threads.max(1).min(pending.max(1));
     let manifest_path = out.join(match opts.shard {
@@ -227,6 +233,18 @@ pub fn sweep(
     let begun = Instant::now();
     let work = |run: &Run| -> Result<(), SweepError> {
         let dir = out.join("runs").join(&run.id);
+        if let Some(record) = records.get(&run.id).filter(|_| unrecorded(run)) {
+            let mut t = tally.lock().unwrap();
+            if record.done {
+                t.done += 1;
+            } else {
+                t.failed += 1;
+            }
+            if let Some(b) = &overall {
+                b.inc(1);
+            }
+            return Ok(());
+        }
         let line = overall.as_ref().map(|_| {
             let b = bars.add(ProgressBar::new_spinner());
             b.set_style(ProgressStyle::with_template("  {prefix} {msg}").unwrap());
@@ -343,22 +361,83 @@ pub fn summary_header() -> String {
     )
 }
 
+/// A finished run's row of an existing `summary.csv`, in the current columns.
+struct Record {
+    row: String,
+    done: bool,
+}
+
+/// The finished (done or failed) rows of the folder's `summary.csv`, by run
+/// id, rewritten in the current column order (columns an older table lacks
+/// stay empty). They are the record of runs whose folders keep no status
+/// file, such as results committed before the runs' records were kept: such
+/// a run is finished, not pending. No table, or an unreadable one: none.
+fn summary_records(out: &Path) -> HashMap<String, Record> {
+    let mut records = HashMap::new();
+    let Ok(mut reader) = csv::Reader::from_path(out.join("summary.csv")) else {
+        return records;
+    };
+    let Ok(header) = reader.headers().cloned() else {
+        return records;
+    };
+    let at = |name: &str| header.iter().position(|h| h == name);
+    let (Some(id), Some(status)) = (at("run_id"), at("status")) else {
+        return records;
+    };
+    let columns: Vec<Option<usize>> = summary_header().split(',').map(at).collect();
+    for record in reader.records() {
+        let Ok(record) = record else {
+            return HashMap::new();
+        };
+        let done = match &record[status] {
+            "done" => true,
+            "" | "pending" => continue,
+            _ => false,
+        };
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        let fields = columns.iter().map(|c| c.map_or("", |c| &record[c]));
+        if w.write_record(fields).is_err() {
+            return HashMap::new();
+        }
+        let bytes = w.into_inner().unwrap_or_default();
+        let row = String::from_utf8_lossy(&bytes).trim_end().to_string();
+        records.insert(record[id].to_string(), Record { row, done });
+    }
+    records
+}
+
 /// Rewrites `summary.csv` from the runs' folders: one row per run of the plan,
-/// `pending` for runs without a status yet. Shards sharing a folder each rewrite
-/// it whole (atomically); `sweep merge` writes the final one once all are done.
+/// the table's own row for a finished run whose folder keeps no status, and
+/// `pending` for runs without either. Shards sharing a folder each rewrite it
+/// whole (atomically); `sweep merge` writes the final one once all are done.
 pub fn write_summary(plan: &Plan, out: &Path) -> Result<Tally, SweepError> {
     let runs = crate::expand::expand(plan).expect("a checked plan expands");
+    let records = summary_records(out);
     let mut csv = summary_header();
     csv.push('\n');
     let mut tally = Tally::default();
     for run in &runs {
         let status = finished_status(&out.join("runs").join(&run.id))?;
-        match status.as_ref().map(|s| s.status.as_str()) {
-            Some("done") => tally.done += 1,
-            Some(_) => tally.failed += 1,
-            None => tally.interrupted += 1,
+        match (status.as_ref(), records.get(&run.id)) {
+            (None, Some(record)) => {
+                if record.done {
+                    tally.done += 1;
+                } else {
+                    tally.failed += 1;
+                }
+                csv.push_str(&record.row);
+            }
+            (status, _) => {
+                match status.map(|s| s.status.as_str()) {
+                    Some("done") => tally.done += 1,
+                    Some(_) => tally.failed += 1,
+                    None => tally.interrupted += 1,
+                }
+                csv.push_str(&summary_row(run, status));
+            }
         }
-        csv.push_str(&summary_row(run, status.as_ref()));
         csv.push('\n');
     }
     let path = out.join("summary.csv");

@@ -372,6 +372,65 @@ fn a_folder_with_only_the_kept_records_is_skipped() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Results committed before the runs' records were kept have only their
+/// `summary.csv`, some with an older header: its finished rows are their
+/// record, so nothing is redone and no row turns `pending`.
+#[test]
+fn a_folder_with_only_its_summary_is_skipped_and_keeps_its_rows() {
+    let dir = scratch("summary-only");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    let go = || sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert!(go().status.success());
+    let text = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    std::fs::remove_dir_all(out.join("runs")).unwrap();
+    // An older table without the `t1_reversed` column, and one run not in it.
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let gone = header.iter().position(|h| *h == "t1_reversed").unwrap();
+    let drop_column = |l: &str| {
+        let mut cells: Vec<&str> = l.split(',').collect();
+        cells.remove(gone);
+        cells.join(",")
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let older: Vec<String> = lines[..lines.len() - 1]
+        .iter()
+        .map(|l| drop_column(l))
+        .collect();
+    std::fs::write(out.join("summary.csv"), older.join("\n") + "\n").unwrap();
+    let missing = lines.last().unwrap().split(',').next().unwrap().to_string();
+
+    assert!(go().status.success());
+    let before = |l: &str| -> Vec<String> {
+        let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
+        cells[gone].clear();
+        cells
+    };
+    let after = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let after: Vec<&str> = after.lines().collect();
+    assert_eq!(after[0], lines[0], "the current header");
+    for (old, new) in lines[1..lines.len() - 1].iter().zip(&after[1..]) {
+        let new: Vec<String> = new.split(',').map(str::to_string).collect();
+        assert_eq!(
+            new,
+            before(old),
+            "the kept row, with the column it lacked empty"
+        );
+    }
+    let redone: Vec<String> = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .map(|r| r.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        redone,
+        std::slice::from_ref(&missing),
+        "only the run the table lacked ran"
+    );
+    assert!(after.last().unwrap().starts_with(&format!("{missing},")));
+    assert!(after.last().unwrap().contains(",done,"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
     killed_and_resumed_sweep_matches("kill", &long_enough_to_interrupt());
