@@ -10,8 +10,8 @@ use epimorph_classify::field::Scene;
 use epimorph_classify::labels::label;
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{
-    classify_state, write_buckling, write_diagram, write_dt_table, write_folds, write_montages,
-    write_profiles, write_sigma_star,
+    MontageSelection, classify_state, write_buckling, write_diagram, write_dt_table, write_folds,
+    write_montages, write_profiles, write_sigma_star,
 };
 use epimorph_classify::vtk::vtp;
 use epimorph_core::state::{SimState, write_atomic};
@@ -61,8 +61,20 @@ enum Command {
     /// apical height: RESULTS_DIR/height_profile.csv,
     /// height_profile_summary.csv, thickness_profile.png, polygon_profile.png.
     Profiles { results_dir: PathBuf },
-    /// Height-map montages of a sweep (σ across, β−α down): `montage-<mode>.png`.
-    Montage { results_dir: PathBuf },
+    /// Height-map montages of a sweep (σ across, β−α down, blank where a grid
+    /// point is not done yet): `<name>-<mode>.png`.
+    Montage {
+        results_dir: PathBuf,
+        /// Only these σ, comma-separated (default: all).
+        #[arg(long, value_delimiter = ',')]
+        sigma: Vec<f64>,
+        /// Only these β−α, comma-separated (default: all).
+        #[arg(long, value_delimiter = ',')]
+        beta_minus_alpha: Vec<f64>,
+        /// File name before `-<mode>.png`.
+        #[arg(long, default_value = "montage")]
+        name: String,
+    },
     /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png
     /// (and d_eff_map.png), written to RESULTS_DIR.
     SigmaStar {
@@ -158,8 +170,18 @@ fn run(cli: Cli) -> Result<()> {
         Command::Profiles { results_dir } => {
             print!("{}", write_profiles(&results_dir)?);
         }
-        Command::Montage { results_dir } => {
-            for path in write_montages(&results_dir)? {
+        Command::Montage {
+            results_dir,
+            sigma,
+            beta_minus_alpha,
+            name,
+        } => {
+            let select = MontageSelection {
+                sigma,
+                beta_minus_alpha,
+                name,
+            };
+            for path in write_montages(&results_dir, &select)? {
                 println!("wrote {}", path.display());
             }
         }

@@ -362,18 +362,27 @@ pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError>
     root.present().map_err(|e| err(e.to_string()))
 }
 
-/// Writes a montage of height maps, `columns` across, row by row in the order
-/// given, all on one colour scale (the largest |z − ⟨z⟩| of them all), each
-/// panel with its title (paper Fig. 2a: σ across, β−α down).
+/// One height map of a montage, at (row, column) of its grid.
+pub struct Panel<'a> {
+    pub row: usize,
+    pub column: usize,
+    pub title: String,
+    pub tissue: &'a Tissue,
+}
+
+/// Writes a montage of height maps on a grid of `rows` × `columns` (paper
+/// Fig. 2a: σ across, β−α down), each panel at its own place (a grid point
+/// without one stays blank), all on one colour scale (the largest
+/// |z − ⟨z⟩| of them all), each with its title.
 pub fn montage_png(
-    panels: &[(String, &Tissue)],
+    panels: &[Panel],
+    rows: usize,
     columns: usize,
     path: &Path,
 ) -> Result<(), PlotError> {
     register_font();
     let err = fail(path);
-    let columns = columns.max(1);
-    let rows = panels.len().div_ceil(columns).max(1);
+    let (rows, columns) = (rows.max(1), columns.max(1));
     let cell = 360u32;
     let (w, h) = (cell * columns as u32 + 120, cell * rows as u32);
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
@@ -381,11 +390,12 @@ pub fn montage_png(
     let (grid, bar) = root.split_horizontally(w - 120);
     let range = panels
         .iter()
-        .map(|(_, t)| heights_of(t).1)
+        .map(|p| heights_of(p.tissue).1)
         .fold(1e-9, f64::max);
     let areas = grid.split_evenly((rows, columns));
-    for ((title, t), area) in panels.iter().zip(&areas) {
-        draw_height_map(area, t, title, 15, Some(range)).map_err(&err)?;
+    for p in panels.iter().filter(|p| p.row < rows && p.column < columns) {
+        let area = &areas[p.row * columns + p.column];
+        draw_height_map(area, p.tissue, &p.title, 15, Some(range)).map_err(&err)?;
     }
     draw_colour_bar(&bar, "z − ⟨z⟩", &height_ticks(range), 60, h as i32 - 40).map_err(&err)?;
     root.present().map_err(|e| err(e.to_string()))
@@ -757,11 +767,19 @@ mod tests {
         height_png(&t, "test", &one).unwrap();
         let (w, h) = png_size(&one);
         assert!(w > 300 && h == 700, "{w} × {h}");
-        let panels: Vec<(String, &Tissue)> = (0..3).map(|k| (format!("panel {k}"), &t)).collect();
+        let panels: Vec<Panel> = [(0, 0), (1, 1), (0, 1)]
+            .iter()
+            .map(|&(row, column)| Panel {
+                row,
+                column,
+                title: format!("panel {row}, {column}"),
+                tissue: &t,
+            })
+            .collect();
         let m = dir.join("montage.png");
-        montage_png(&panels, 2, &m).unwrap();
-        // Two columns and two rows of 360-pixel panels, plus the colour bar.
-        assert_eq!(png_size(&m), (2 * 360 + 120, 2 * 360));
+        montage_png(&panels, 2, 3, &m).unwrap();
+        // Three columns and two rows of 360-pixel panels, plus the colour bar.
+        assert_eq!(png_size(&m), (3 * 360 + 120, 2 * 360));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

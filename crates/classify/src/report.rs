@@ -14,7 +14,7 @@ use crate::field::Scene;
 use crate::figures::ProfileClass;
 use crate::labels::{Label, label};
 use crate::plot::{
-    Axes, Curve, DeffCurve, PlotError, SigmaStarLine, curves_png, deff_map_png, deff_png,
+    Axes, Curve, DeffCurve, Panel, PlotError, SigmaStarLine, curves_png, deff_map_png, deff_png,
     diagram_png, height_png, montage_png,
 };
 use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, pool, read_series, sigma_star_csv};
@@ -156,11 +156,32 @@ pub fn classify_state(sim: &Simulation, path: &Path) -> Result<(Features, Label)
     Ok((features, label))
 }
 
+/// Which grid points a montage shows, and the name of its files.
+#[derive(Clone, Debug)]
+pub struct MontageSelection {
+    /// σ values to show (empty: all).
+    pub sigma: Vec<f64>,
+    /// β−α values to show (empty: all).
+    pub beta_minus_alpha: Vec<f64>,
+    /// File name before `-<mode>.png`.
+    pub name: String,
+}
+
+impl Default for MontageSelection {
+    fn default() -> Self {
+        Self {
+            sigma: Vec::new(),
+            beta_minus_alpha: Vec::new(),
+            name: "montage".into(),
+        }
+    }
+}
+
 /// Height-map montages of the sweep in `dir`, one per strain mode and α+β:
-/// `montage-<mode>.png` (`montage-<mode>-apb<α+β>.png` when α+β varies), σ
-/// across and β−α down, the first replica of every grid point that has a
-/// final state. Returns the files written.
-pub fn write_montages(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+/// `<name>-<mode>.png` (`<name>-<mode>-apb<α+β>.png` when α+β varies), σ
+/// across and β−α down, the first replica of every selected grid point that
+/// is done (a grid point not done yet stays blank). Returns the files written.
+pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathBuf>, ReportError> {
     let summary = dir.join("summary.csv");
     let rows = read_table(
         &summary,
@@ -175,11 +196,13 @@ pub fn write_montages(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         ],
     )?;
     let num = |r: &Row, c: &str| r[c].parse::<f64>().unwrap_or(f64::NAN);
+    let chosen = |values: &[f64], x: f64| values.is_empty() || values.contains(&x);
     let mut groups: Vec<((String, String), Vec<&Row>)> = Vec::new();
-    for r in rows
-        .iter()
-        .filter(|r| r["status"] == "done" && r["replica"] == "0")
-    {
+    for r in rows.iter().filter(|r| {
+        r["replica"] == "0"
+            && chosen(&select.sigma, num(r, "sigma"))
+            && chosen(&select.beta_minus_alpha, num(r, "beta_minus_alpha"))
+    }) {
         let key = (r["strain_mode"].clone(), r["alpha_plus_beta"].clone());
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, v)) => v.push(r),
@@ -193,21 +216,24 @@ pub fn write_montages(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         .len()
         > 1;
     let mut written = Vec::new();
-    for ((mode, apb), mut members) in groups {
-        let mut sigmas: Vec<f64> = members.iter().map(|r| num(r, "sigma")).collect();
-        sigmas.sort_by(f64::total_cmp);
-        sigmas.dedup();
-        members.sort_by(|a, b| {
-            num(a, "beta_minus_alpha")
-                .total_cmp(&num(b, "beta_minus_alpha"))
-                .then(num(a, "sigma").total_cmp(&num(b, "sigma")))
-        });
+    for ((mode, apb), members) in groups {
+        // The grid of every selected point, done or not; panels for the done.
+        let axis = |column: &str| {
+            let mut v: Vec<f64> = members.iter().map(|r| num(r, column)).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        let (sigmas, differences) = (axis("sigma"), axis("beta_minus_alpha"));
+        let place = |values: &[f64], x: f64| values.iter().position(|&v| v == x).unwrap_or(0);
         let mut states = Vec::new();
-        for r in &members {
+        for r in members.iter().filter(|r| r["status"] == "done") {
             let path = dir.join("runs").join(&r["run_id"]).join("final.state.json");
             let state = epimorph_core::state::SimState::load(&path)?;
             let label = r.get("label").map(String::as_str).unwrap_or("");
             states.push((
+                place(&differences, num(r, "beta_minus_alpha")),
+                place(&sigmas, num(r, "sigma")),
                 format!(
                     "σ = {}, β−α = {}: {label}",
                     r["sigma"], r["beta_minus_alpha"]
@@ -215,15 +241,25 @@ pub fn write_montages(dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
                 state.tissue,
             ));
         }
-        let panels: Vec<(String, &epimorph_core::Tissue)> =
-            states.iter().map(|(s, t)| (s.clone(), t)).collect();
+        let panels: Vec<Panel> = states
+            .iter()
+            .map(|(row, column, title, tissue)| Panel {
+                row: *row,
+                column: *column,
+                title: title.clone(),
+                tissue,
+            })
+            .collect();
+        let name = &select.name;
         let name = if several_apb {
-            format!("montage-{mode}-apb{apb}.png")
+            format!("{name}-{mode}-apb{apb}.png")
         } else {
-            format!("montage-{mode}.png")
+            format!("{name}-{mode}.png")
         };
         let path = dir.join(name);
-        png(&path, |p| montage_png(&panels, sigmas.len(), p))?;
+        png(&path, |p| {
+            montage_png(&panels, differences.len(), sigmas.len(), p)
+        })?;
         written.push(path);
     }
     Ok(written)

@@ -133,3 +133,64 @@ fn the_committed_calibration_labels_are_the_papers() {
         );
     }
 }
+
+/// A results folder of small solid tissues at σ ∈ {0, 0.1, 0.2} × β−α ∈ {0, 0.8}
+/// in which σ = 0.1, β−α = 0.8 is still pending; returns it.
+fn montage_folder() -> PathBuf {
+    use epimorph_core::state::SimState;
+    use epimorph_core::{SimParams, Simulation, honeycomb};
+    let dir =
+        std::env::temp_dir().join(format!("epimorph-classify-montage-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut csv = String::from(
+        "run_id,replica,status,strain_mode,alpha_plus_beta,sigma,beta_minus_alpha,label\n",
+    );
+    for (i, (sigma, db)) in [0.0, 0.1, 0.2]
+        .iter()
+        .flat_map(|&s| [0.0, 0.8].map(move |d| (s, d)))
+        .enumerate()
+    {
+        let id = format!("run{i}");
+        let pending = sigma == 0.1 && db == 0.8;
+        let status = if pending { "pending" } else { "done" };
+        let label = if pending { "" } else { "flat" };
+        csv.push_str(&format!("{id},0,{status},none,2,{sigma},{db},{label}\n"));
+        if !pending {
+            let mut t = honeycomb(4, 4, 2.0).unwrap();
+            t.apical[i].z += 0.1 * (i + 1) as f64;
+            let sim = Simulation::new(t, SimParams::new(2.0, db), 1).unwrap();
+            let path = dir.join("runs").join(&id).join("final.state.json");
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            SimState::of(&sim).save(&path).unwrap();
+        }
+    }
+    std::fs::write(dir.join("summary.csv"), csv).unwrap();
+    dir
+}
+
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
+    assert!(is_png(path), "{}", path.display());
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
+    use epimorph_classify::report::{MontageSelection, write_montages};
+    let dir = montage_folder();
+    // The whole grid, 3 σ across and 2 β−α down, the pending point blank.
+    let all = write_montages(&dir, &MontageSelection::default()).unwrap();
+    assert_eq!(all, [dir.join("montage-none.png")]);
+    assert_eq!(png_size(&all[0]), (3 * 360 + 120, 2 * 360));
+    // Two σ columns of it, under another name.
+    let select = MontageSelection {
+        sigma: vec![0.0, 0.2],
+        beta_minus_alpha: vec![],
+        name: "corners".into(),
+    };
+    let corners = write_montages(&dir, &select).unwrap();
+    assert_eq!(corners, [dir.join("corners-none.png")]);
+    assert_eq!(png_size(&corners[0]), (2 * 360 + 120, 2 * 360));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -142,12 +142,13 @@ impl Run {
     }
 }
 
-/// A `KEY=VALUE` condition on a run's grid point (`sweep --only`), e.g.
-/// `sigma=0` to run the solid runs of a plan before its active ones.
+/// A `KEY=VALUE[,VALUE…]` condition on a run's grid point (`sweep --only`),
+/// met by a run with any of the values: e.g. `sigma=0` to run the solid runs
+/// of a plan before its active ones, `sigma=0,0.15,0.2` for three columns.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Only {
     key: OnlyKey,
-    value: String,
+    values: Vec<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -183,25 +184,33 @@ impl std::str::FromStr for Only {
                 ));
             }
         };
-        let value = value.trim().to_string();
-        if key != OnlyKey::Strain && value.parse::<f64>().is_err() {
-            return Err(format!("`{s}`: expected a number after `=`"));
+        let values: Vec<String> = value.split(',').map(|v| v.trim().to_string()).collect();
+        if key != OnlyKey::Strain && values.iter().any(|v| v.parse::<f64>().is_err()) {
+            return Err(format!(
+                "`{s}`: expected a number, or numbers separated by commas, after `=`"
+            ));
         }
-        Ok(Self { key, value })
+        Ok(Self { key, values })
     }
 }
 
 impl Only {
-    /// Whether `run` meets the condition.
+    /// Whether `run` meets the condition (has one of its values).
     pub fn matches(&self, run: &Run) -> bool {
-        let number = |x: f64| self.value.parse::<f64>().is_ok_and(|v| v == x);
+        self.values
+            .iter()
+            .any(|value| self.matches_value(value, run))
+    }
+
+    fn matches_value(&self, value: &str, run: &Run) -> bool {
+        let number = |x: f64| value.parse::<f64>().is_ok_and(|v| v == x);
         match self.key {
             OnlyKey::Sigma => number(run.params.sigma),
             OnlyKey::BetaMinusAlpha => number(run.beta_minus_alpha),
             OnlyKey::AlphaPlusBeta => number(run.alpha_plus_beta),
             OnlyKey::Duration => run.duration.is_some_and(number),
             OnlyKey::Replica => number(f64::from(run.replica)),
-            OnlyKey::Strain => run.strain_mode == self.value,
+            OnlyKey::Strain => run.strain_mode == value,
         }
     }
 }

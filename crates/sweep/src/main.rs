@@ -46,9 +46,10 @@ struct Cli {
     /// Run only shard I of N (`I/N`, I from 0); Slurm's array variables set it.
     #[arg(long)]
     shard: Option<String>,
-    /// Run only the runs with KEY=VALUE (repeatable; keys: sigma,
-    /// beta_minus_alpha, alpha_plus_beta, duration, replica, strain), e.g.
-    /// `--only sigma=0` for a plan's solid runs first.
+    /// Run only the runs with KEY=VALUE, or any of KEY=V1,V2,… (repeatable,
+    /// all must hold; keys: sigma, beta_minus_alpha, alpha_plus_beta,
+    /// duration, replica, strain), e.g. `--only sigma=0` for a plan's solid
+    /// runs first, `--only sigma=0,0.15,0.2` for three of its columns.
     #[arg(long)]
     only: Vec<Only>,
 }

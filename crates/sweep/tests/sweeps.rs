@@ -304,7 +304,23 @@ fn only_runs_a_subset_and_the_rest_follows() {
     }
     assert_eq!(summary(&parts), summary(&whole));
     assert_eq!(outputs(&parts), outputs(&whole));
-    for bad in ["strain=none", "sigmx=0", "sigma=zero"] {
+    // Alternatives: both σ of the plan, one of its replicas.
+    let listed = |only: &[&str]| -> usize {
+        let mut args: Vec<&std::ffi::OsStr> = vec![plan.as_os_str(), "--dry-run".as_ref()];
+        for o in only {
+            args.extend(["--only".as_ref(), std::ffi::OsStr::new(o)]);
+        }
+        let o = sweep(&args);
+        assert!(o.status.success(), "{only:?}");
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .filter(|l| l.len() > 16 && l.as_bytes()[16] == b'\t')
+            .count()
+    };
+    assert_eq!(listed(&["sigma=0"]), 2);
+    assert_eq!(listed(&["sigma=0,0.3"]), 4);
+    assert_eq!(listed(&["sigma=0, 0.3", "replica=1"]), 2);
+    for bad in ["strain=none", "sigmx=0", "sigma=zero", "sigma=0,zero"] {
         let o = sweep(
             &[
                 &[plan.as_os_str()][..],
