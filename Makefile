@@ -124,6 +124,9 @@ $(PAPER_PLANS): build
 	./target/release/classify montage results/$@
 	./target/release/classify profiles results/$@
 	$(if $(ANALYSIS_$@),./target/release/classify $(ANALYSIS_$@))
+	$(if $(MONTAGE_$@),./target/release/classify montage results/$@ $(MONTAGE_$@))
 ANALYSIS_fig2b = buckling results/fig2b
 ANALYSIS_fig2c = folds results/fig2c
 ANALYSIS_fig5a = diagram results/fig5a --fit results/sigma_star/fit.json
+# Fig. 2a's 3 × 3 grid from the 24 × 24 runs of the state diagram.
+MONTAGE_fig5a = --sigma 0,0.15,0.2 --beta-minus-alpha 0,0.2,0.8 --name fig2a-montage
