@@ -180,7 +180,8 @@ impl Default for MontageSelection {
 /// Height-map montages of the sweep in `dir`, one per strain mode and α+β:
 /// `<name>-<mode>.png` (`<name>-<mode>-apb<α+β>.png` when α+β varies), σ
 /// across and β−α down, the first replica of every selected grid point that
-/// is done (a grid point not done yet stays blank). Returns the files written.
+/// is done (a grid point not done yet stays blank; a mode and α+β with none
+/// done gets no file). Returns the files written.
 pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathBuf>, ReportError> {
     let summary = dir.join("summary.csv");
     let rows = read_table(
@@ -217,6 +218,9 @@ pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathB
         > 1;
     let mut written = Vec::new();
     for ((mode, apb), members) in groups {
+        if !members.iter().any(|r| r["status"] == "done") {
+            continue;
+        }
         // The grid of every selected point, done or not; panels for the done.
         let axis = |column: &str| {
             let mut v: Vec<f64> = members.iter().map(|r| num(r, column)).collect();

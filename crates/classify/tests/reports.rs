@@ -192,5 +192,15 @@ fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
     let corners = write_montages(&dir, &select).unwrap();
     assert_eq!(corners, [dir.join("corners-none.png")]);
     assert_eq!(png_size(&corners[0]), (2 * 360 + 120, 2 * 360));
+    // Nothing done among the selection: no file.
+    let pending = MontageSelection {
+        sigma: vec![0.1],
+        beta_minus_alpha: vec![0.8],
+        name: "pending".into(),
+    };
+    assert_eq!(
+        write_montages(&dir, &pending).unwrap(),
+        Vec::<PathBuf>::new()
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
