@@ -205,9 +205,14 @@ pub fn diagram_png(
     if let Some(l) = sigma_star {
         legend
             .draw(&text(&format!("σ* = {:.3} (dashed)", l.value), (10, y)))
-            .and_then(|_| legend.draw(&text(&format!("from {}", l.source), (10, y + 18))))
             .map_err(|e| err(e.to_string()))?;
-        y += 44;
+        for line in wrap_path(&format!("from {}", l.source), 24) {
+            y += 18;
+            legend
+                .draw(&text(&line, (10, y)))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        y += 26;
     }
     legend
         .draw(&text("paper villi", (10, y)))
@@ -368,6 +373,21 @@ pub struct Panel<'a> {
     pub column: usize,
     pub title: String,
     pub tissue: &'a Tissue,
+}
+
+/// `s` in lines of at most `width` characters, broken after a `/` where it
+/// can be (a path in a narrow legend); a longer piece stays whole.
+fn wrap_path(s: &str, width: usize) -> Vec<String> {
+    let mut lines = vec![String::new()];
+    for piece in s.split_inclusive('/') {
+        let last = lines.last_mut().expect("one line at least");
+        if !last.is_empty() && last.chars().count() + piece.chars().count() > width {
+            lines.push(piece.to_string());
+        } else {
+            last.push_str(piece);
+        }
+    }
+    lines
 }
 
 /// Writes a montage of height maps on a grid of `rows` × `columns` (paper
@@ -720,6 +740,19 @@ mod tests {
         assert!(b.starts_with(b"\x89PNG\r\n\x1a\n"));
         let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
         (be(16), be(20))
+    }
+
+    #[test]
+    fn a_long_path_wraps_after_its_slashes() {
+        assert_eq!(
+            wrap_path("from results/sigma_star/fit.json", 24),
+            ["from results/sigma_star/", "fit.json"]
+        );
+        assert_eq!(wrap_path("from paper", 24), ["from paper"]);
+        assert_eq!(
+            wrap_path("a_very_long_name_without_slashes", 8),
+            ["a_very_long_name_without_slashes"]
+        );
     }
 
     #[test]
