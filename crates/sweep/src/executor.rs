@@ -361,6 +361,49 @@ pub fn summary_header() -> String {
     )
 }
 
+/// Where a run of a results folder stands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Standing {
+    Done,
+    Failed,
+    /// Started, with observations up to this time (its last checkpoint's).
+    At(f64),
+    Pending,
+}
+
+/// The standing of each of `runs` in the results folder `out`: its status, or
+/// its row in `summary.csv` (see [`write_summary`]), or the last time of its
+/// `timeseries.csv`, else pending.
+pub fn standings(out: &Path, runs: &[Run]) -> Result<Vec<Standing>, SweepError> {
+    let records = summary_records(out);
+    runs.iter()
+        .map(|run| {
+            let dir = out.join("runs").join(&run.id);
+            if let Some(status) = finished_status(&dir)? {
+                return Ok(if status.status == "done" {
+                    Standing::Done
+                } else {
+                    Standing::Failed
+                });
+            }
+            if let Some(record) = records.get(&run.id) {
+                return Ok(if record.done {
+                    Standing::Done
+                } else {
+                    Standing::Failed
+                });
+            }
+            let last_time = std::fs::read_to_string(dir.join("timeseries.csv"))
+                .ok()
+                .and_then(|text| {
+                    let line = text.lines().skip(1).last()?.to_string();
+                    line.split(',').next()?.parse::<f64>().ok()
+                });
+            Ok(last_time.map_or(Standing::Pending, Standing::At))
+        })
+        .collect()
+}
+
 /// A finished run's row of an existing `summary.csv`, in the current columns.
 struct Record {
     row: String,

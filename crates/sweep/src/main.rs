@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use epimorph_core::state::SimState;
-use epimorph_sweep::executor::{Options, sweep, write_summary};
+use epimorph_sweep::executor::{Options, Standing, standings, sweep, write_summary};
 use epimorph_sweep::expand::{Only, Run, expand, fnv1a};
 use epimorph_sweep::inspect::Inspection;
 use epimorph_sweep::plan::{Plan, PlanError};
@@ -244,13 +244,13 @@ fn run() -> anyhow::Result<ExitCode> {
         }
         .into());
     }
-    if cli.dry_run {
-        print_dry_run(&plan, &runs)?;
-        return Ok(ExitCode::SUCCESS);
-    }
     let out = cli
         .out
         .unwrap_or_else(|| Path::new("results").join(&plan.name));
+    if cli.dry_run {
+        print_dry_run(&plan, &runs, &out)?;
+        return Ok(ExitCode::SUCCESS);
+    }
     let threads = cli
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -303,22 +303,37 @@ fn run() -> anyhow::Result<ExitCode> {
 
 /// Writes the dry-run table to stdout; a reader that closes the pipe early
 /// (`sweep PLAN --dry-run | head`) ends it quietly.
-fn print_dry_run(plan: &Plan, runs: &[Run]) -> anyhow::Result<()> {
+/// The runs with their estimated cost and, where `folder` holds results of
+/// the plan, where each stands (done, failed, at its last time, pending) and
+/// the cost still to come.
+fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()> {
     use std::fmt::Write as _;
+    let standings = standings(folder, runs)?;
     let mut out = format!("plan {}: {} runs\n", plan.name, runs.len());
     if runs.iter().any(|r| r.params.dt_max.is_some()) {
         out.push_str("(step control: steps and cost are lower bounds, every step dt_max long)\n");
     }
     out.push_str(
-        "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\n",
+        "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\tstatus\n",
     );
-    let mut total = 0.0;
-    for r in runs {
+    let (mut total, mut remaining) = (0.0, 0.0);
+    for (r, standing) in runs.iter().zip(&standings) {
         let cost = r.steps() as f64 * r.vertices() as f64 * NS_PER_VERTEX_STEP * 1e-9;
         total += cost;
+        let t_start = r.params.t_start;
+        let (status, left) = match *standing {
+            Standing::Done => ("done".to_string(), 0.0),
+            Standing::Failed => ("failed".to_string(), 0.0),
+            Standing::At(t) => (
+                format!("at t = {t}"),
+                cost * ((r.t_end - t) / (r.t_end - t_start)).clamp(0.0, 1.0),
+            ),
+            Standing::Pending => ("pending".to_string(), cost),
+        };
+        remaining += left;
         writeln!(
             out,
-            "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}",
+            "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}\t{status}",
             r.id,
             r.replica,
             r.seed,
@@ -334,9 +349,12 @@ fn print_dry_run(plan: &Plan, runs: &[Run]) -> anyhow::Result<()> {
     }
     writeln!(
         out,
-        "estimated total: {:.0} CPU s ({:.1} CPU h)",
+        "estimated total: {:.0} CPU s ({:.1} CPU h); still to run in {}: {:.0} CPU s ({:.1} CPU h)",
         total,
-        total / 3600.0
+        total / 3600.0,
+        folder.display(),
+        remaining,
+        remaining / 3600.0
     )?;
     let mut stdout = std::io::stdout().lock();
     match std::io::Write::write_all(&mut stdout, out.as_bytes())

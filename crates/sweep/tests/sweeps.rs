@@ -298,6 +298,12 @@ fn only_runs_a_subset_and_the_rest_follows() {
         let expected = if row[sigma] == "0" { "done" } else { "pending" };
         assert_eq!(row[status], expected);
     }
+    // The dry run tells the same, run by run, and what is left.
+    let o = sweep(&[&[plan.as_os_str(), "--dry-run".as_ref()][..], &out(&parts)].concat());
+    let listing = String::from_utf8_lossy(&o.stdout);
+    let ending = |word: &str| listing.lines().filter(|l| l.ends_with(word)).count();
+    assert_eq!((ending("\tdone"), ending("\tpending")), (2, 2), "{listing}");
+    assert!(listing.contains("still to run in"), "{listing}");
     for args in [&out(&parts)[..], &out(&whole)[..]] {
         let o = sweep(&[&[plan.as_os_str()][..], args].concat());
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
