@@ -323,6 +323,11 @@ pub fn sweep(
                         .expect("a thread pool")
                 });
                 loop {
+                    // After a stop request no run is begun (beginning one
+                    // would only write its t = 0 checkpoint).
+                    if stop.load(Ordering::Relaxed) {
+                        break;
+                    }
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(run) = runs.get(i) else { break };
                     let result = match &pool {
@@ -334,13 +339,29 @@ pub fn sweep(
             });
         }
     });
-    let results = results
-        .into_iter()
-        .map(|r| r.into_inner().unwrap().expect("every run was taken"));
+    let results: Vec<Option<Result<(), SweepError>>> =
+        results.into_iter().map(|r| r.into_inner().unwrap()).collect();
     if let Some(b) = overall {
         b.finish_and_clear();
     }
-    results.collect::<Result<Vec<()>, _>>()?;
+    // The runs a stop left untaken: finished earlier, or interrupted.
+    let untaken: Vec<Run> = runs
+        .iter()
+        .zip(&results)
+        .filter(|(_, r)| r.is_none())
+        .map(|(run, _)| run.clone())
+        .collect();
+    {
+        let mut t = tally.lock().unwrap();
+        for standing in standings(out, &untaken)? {
+            match standing {
+                Standing::Done => t.done += 1,
+                Standing::Failed => t.failed += 1,
+                Standing::At(_) | Standing::Pending => t.interrupted += 1,
+            }
+        }
+    }
+    results.into_iter().flatten().collect::<Result<Vec<()>, _>>()?;
     manifest.finished_unix_s = Some(unix_now());
     write_manifest(&manifest)?;
     Ok(*tally.lock().unwrap())

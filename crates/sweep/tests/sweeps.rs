@@ -576,6 +576,7 @@ fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
         .arg(&plan)
         .arg("--out")
         .arg(&out)
+        .args(["--threads", "2"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -609,6 +610,9 @@ fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
         })
         .count();
     assert!(checkpoints > 0, "no checkpoint written on interrupt");
+    // Only the runs in progress (two workers) checkpoint; none is begun after
+    // the interrupt.
+    assert!(checkpoints <= 2, "{checkpoints} checkpoints from 2 workers");
     assert!(!out.join(".lock").exists(), "the lock outlived the sweep");
     assert!(
         sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()])
