@@ -130,3 +130,13 @@ ANALYSIS_fig2c = folds results/fig2c
 ANALYSIS_fig5a = diagram results/fig5a --fit results/sigma_star/fit.json
 # Fig. 2a's 3 × 3 grid from the 24 × 24 runs of the state diagram.
 MONTAGE_fig5a = --sigma 0,0.15,0.2 --beta-minus-alpha 0,0.2,0.8 --name fig2a-montage
+
+# Unfinished runs' checkpoints are not kept in git (.gitignore); a machine
+# that loses its untracked files loses their progress. Before such a machine
+# goes, this stages the checkpoints (and their wall-time records) of the runs
+# still in progress, so that a fresh clone resumes them; the runner deletes a
+# checkpoint when its run finishes, and the next commit drops it.
+.PHONY: keep-progress
+keep-progress:
+	@files=$$(ls results/*/runs/*/checkpoint.state.json results/*/runs/*/progress.json 2>/dev/null); \
+	if [ -n "$$files" ]; then git add -f $$files && echo "staged:" && echo "$$files"; else echo "no run in progress"; fi
