@@ -339,8 +339,10 @@ pub fn sweep(
             });
         }
     });
-    let results: Vec<Option<Result<(), SweepError>>> =
-        results.into_iter().map(|r| r.into_inner().unwrap()).collect();
+    let results: Vec<Option<Result<(), SweepError>>> = results
+        .into_iter()
+        .map(|r| r.into_inner().unwrap())
+        .collect();
     if let Some(b) = overall {
         b.finish_and_clear();
     }
@@ -361,7 +363,10 @@ pub fn sweep(
             }
         }
     }
-    results.into_iter().flatten().collect::<Result<Vec<()>, _>>()?;
+    results
+        .into_iter()
+        .flatten()
+        .collect::<Result<Vec<()>, _>>()?;
     manifest.finished_unix_s = Some(unix_now());
     write_manifest(&manifest)?;
     Ok(*tally.lock().unwrap())
