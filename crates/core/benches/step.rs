@@ -24,6 +24,11 @@
 //! honeycomb's first steps relax its initial noise and cost more, so sizes
 //! are compared fairly at equal step counts.
 //!
+//! `-- --repeat K …` times the whole step K times in turn (K blocks of the
+//! timed steps, one after another on the same run) and reports the median and
+//! the fastest and slowest block: on a shared virtual machine one block can be
+//! 20–30 % off another, so a single number says little.
+//!
 //! `-- --state FILE [STEPS]` instead times STEPS (default 200) steps continuing a
 //! saved run state (a sweep's `checkpoint.state.json`), with the same stage
 //! breakdown: a developed active tissue has many more T1s per step than one
@@ -48,7 +53,9 @@ fn main() {
     let counts = Counts {
         steps: take("--steps").map(|n| n.parse().expect("--steps N")),
         warmup: take("--warmup").map_or(0, |n| n.parse().expect("--warmup W")),
+        repeat: take("--repeat").map_or(1, |n| n.parse().expect("--repeat K")),
     };
+    assert!(counts.repeat >= 1, "--repeat K: K must be at least 1");
     println!("threads in the run: {threads}");
     if let Some(x) = tolerance {
         println!("volume tolerance: {x:e}");
@@ -64,11 +71,13 @@ fn main() {
     }
 }
 
-/// Timed steps per size (`None`: about 2 s of work) after `warmup` untimed ones.
+/// Timed steps per size (`None`: about 2 s of work) after `warmup` untimed ones,
+/// in `repeat` blocks.
 #[derive(Clone, Copy)]
 struct Counts {
     steps: Option<u64>,
     warmup: u64,
+    repeat: usize,
 }
 
 impl Counts {
@@ -96,7 +105,7 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
         sizes
     };
     println!(
-        "cells\tvertices\tsteps\tstep_ns_per_vertex\tenergy_ns_per_vertex\tnewton_per_step\tcg_per_step"
+        "cells\tvertices\tsteps\tstep_ns_per_vertex\tfastest\tslowest\tenergy_ns_per_vertex\tnewton_per_step\tcg_per_step"
     );
     for &n in &sizes {
         let mut params = SimParams::new(2.0, 0.0);
@@ -108,13 +117,19 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
         timed_steps(&mut sim, counts.warmup);
         let steps = counts.timed(nv) as usize;
         let (mut newton, mut cg) = (0, 0);
-        let start = Instant::now();
-        for _ in 0..steps {
-            let s = sim.step().unwrap();
-            newton += s.newton_iterations;
-            cg += s.cg_iterations;
-        }
-        let step_ns = start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64;
+        let mut blocks: Vec<f64> = (0..counts.repeat)
+            .map(|_| {
+                let start = Instant::now();
+                let (n, c) = timed_steps(&mut sim, steps as u64);
+                newton += n;
+                cg += c;
+                start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64
+            })
+            .collect();
+        blocks.sort_by(f64::total_cmp);
+        let step_ns = median(&blocks);
+        let (fastest, slowest) = (blocks[0], blocks[blocks.len() - 1]);
+        let all_steps = steps * counts.repeat;
         let mut g = Gradient::zeros(nv);
         let start = Instant::now();
         for _ in 0..steps {
@@ -122,10 +137,10 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
         }
         let energy_ns = start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64;
         println!(
-            "{}\t{nv}\t{steps}\t{step_ns:.0}\t{energy_ns:.0}\t{:.2}\t{:.2}",
+            "{}\t{nv}\t{all_steps}\t{step_ns:.0}\t{fastest:.0}\t{slowest:.0}\t{energy_ns:.0}\t{:.2}\t{:.2}",
             n * n,
-            newton as f64 / steps as f64,
-            cg as f64 / steps as f64
+            newton as f64 / all_steps as f64,
+            cg as f64 / all_steps as f64
         );
     }
     println!(
@@ -155,6 +170,16 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
             let iterations = timed_steps(&mut sim, steps);
             report(scene, n * n, &sim, iterations, start, t0);
         }
+    }
+}
+
+/// The median of sorted values.
+fn median(sorted: &[f64]) -> f64 {
+    let m = sorted.len() / 2;
+    if sorted.len() % 2 == 1 {
+        sorted[m]
+    } else {
+        0.5 * (sorted[m - 1] + sorted[m])
     }
 }
 
