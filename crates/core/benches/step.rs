@@ -32,7 +32,11 @@
 //! `-- --state FILE [STEPS]` instead times STEPS (default 200) steps continuing a
 //! saved run state (a sweep's `checkpoint.state.json`), with the same stage
 //! breakdown: a developed active tissue has many more T1s per step than one
-//! that starts from a honeycomb.
+//! that starts from a honeycomb. With it, `--for T` runs T time units instead
+//! of a number of steps, `--fixed-step` drops the state's step control (every
+//! step one tick) and `--rosette-timing exact|nearest-step-end` sets when
+//! controlled steps resolve rosettes; the T1s of the timed stretch are
+//! reported (merged, of them undoing a fresh T1, and the rest).
 
 use std::time::Instant;
 
@@ -96,7 +100,27 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
     if let Some(i) = args.iter().position(|a| a == "--state") {
         let path = args.get(i + 1).expect("--state needs a file");
         let steps = args.get(i + 2).and_then(|s| s.parse().ok()).unwrap_or(200);
-        return from_state(std::path::Path::new(path), steps, tolerance);
+        let flag = |name: &str| args.iter().position(|a| a == name).map(|k| args.get(k + 1));
+        let stretch = match flag("--for") {
+            Some(t) => Stretch::Time(t.and_then(|t| t.parse().ok()).expect("--for T")),
+            None => Stretch::Steps(steps),
+        };
+        let fixed = args.iter().any(|a| a == "--fixed-step");
+        let timing = flag("--rosette-timing").map(|v| {
+            let v = v.expect("--rosette-timing exact|nearest-step-end");
+            serde_json::from_value(serde_json::Value::String(v.clone()))
+                .expect("--rosette-timing exact|nearest-step-end")
+        });
+        let adjust = |p: &mut SimParams| {
+            tolerance(p);
+            if fixed {
+                p.dt_max = None;
+            }
+            if let Some(t) = timing {
+                p.t1.timing = t;
+            }
+        };
+        return from_state(std::path::Path::new(path), stretch, adjust);
     }
     let sizes: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
     let sizes = if sizes.is_empty() {
@@ -236,10 +260,16 @@ fn report(
     );
 }
 
-/// The stage table for `steps` steps from a saved run state.
-fn from_state(path: &std::path::Path, steps: u64, tolerance: impl Fn(&mut SimParams)) {
+/// How long to continue a saved state: a number of steps, or of time units.
+enum Stretch {
+    Steps(u64),
+    Time(f64),
+}
+
+/// The stage table for a stretch of steps from a saved run state.
+fn from_state(path: &std::path::Path, stretch: Stretch, adjust: impl Fn(&mut SimParams)) {
     let mut state = epimorph_core::state::SimState::load(path).unwrap();
-    tolerance(&mut state.params);
+    adjust(&mut state.params);
     let t_state = state.time;
     let mut sim = state.into_simulation().unwrap();
     println!(
@@ -251,12 +281,27 @@ fn from_state(path: &std::path::Path, steps: u64, tolerance: impl Fn(&mut SimPar
     let before = sim.dynamics.t1_counts;
     let t0 = sim.time();
     let start = Instant::now();
-    let (newton, cg) = timed_steps(&mut sim, steps);
+    let (newton, cg) = match stretch {
+        Stretch::Steps(steps) => timed_steps(&mut sim, steps),
+        Stretch::Time(duration) => {
+            let (mut newton, mut cg) = (0, 0);
+            let end = sim.step_index_at(t0 + duration);
+            while sim.step < end {
+                let s = sim.step_within(end).unwrap();
+                newton += s.newton_iterations;
+                cg += s.cg_iterations;
+            }
+            (newton, cg)
+        }
+    };
     let after = sim.dynamics.t1_counts;
     report("state", sim.tissue.n_cells(), &sim, (newton, cg), start, t0);
+    let reversed = after.reversed - before.reversed;
+    let merged = after.merged - before.merged;
     println!(
-        "# T1s in the timed steps: {} merged, {} resolved",
-        after.merged - before.merged,
-        after.resolved - before.resolved
+        "# T1s in the timed stretch (t = {t0} to {}): {merged} merged, {} resolved, {reversed} of them undoing a fresh T1, {} others",
+        sim.time(),
+        after.resolved - before.resolved,
+        merged - reversed,
     );
 }

@@ -13,7 +13,7 @@ use crate::geometry::junction_lengths;
 use crate::observe::MsdTracker;
 use crate::rng::{Purpose, stream};
 use crate::stepcontrol;
-use crate::topology::{T1Counts, T1Params, merge_junction, split_rosette};
+use crate::topology::{RosetteTiming, T1Counts, T1Params, merge_junction, split_rosette};
 use crate::{PeriodicBox, Strain, Tissue, V3};
 
 /// How a step advances the constrained overdamped flow ṙ = P(r) F(r).
@@ -562,7 +562,7 @@ impl Simulation {
         // geometry the next step starts from. They move vertices, so the volumes
         // are projected again, but only in the steps that had topology changes.
         self.touched.clear();
-        if self.transitions() {
+        if self.transitions(ticks) {
             let again = self
                 .project_after_transitions()
                 .map_err(|e| self.explain(e))?;
@@ -622,8 +622,10 @@ impl Simulation {
             }
         };
         cap(limit);
-        for r in &self.tissue.rosettes {
-            cap(r.resolve_step);
+        if self.params.t1.timing.is_exact() {
+            for r in &self.tissue.rosettes {
+                cap(r.resolve_step);
+            }
         }
         if self.dynamics.msd.is_some() {
             let stride = self.msd_stride();
@@ -769,15 +771,21 @@ impl Simulation {
     /// Resolves the rosettes that are due, then merges every junction that is
     /// shorter than l0 and shrinking, in junction order, recording every
     /// junction's length for the next step. Returns whether the topology changed.
-    fn transitions(&mut self) -> bool {
+    /// With [`RosetteTiming::NearestStepEnd`], a rosette is due once its
+    /// resolution lies no more than half the step just taken (`ticks`) ahead.
+    fn transitions(&mut self, ticks: u64) -> bool {
         let t1 = self.params.t1;
         let before = (
             self.dynamics.t1_counts.merged,
             self.dynamics.t1_counts.resolved,
         );
+        let due = match t1.timing {
+            RosetteTiming::Exact => self.step,
+            RosetteTiming::NearestStepEnd => self.step + ticks / 2,
+        };
         let mut i = 0;
         while i < self.tissue.rosettes.len() {
-            if self.tissue.rosettes[i].resolve_step > self.step {
+            if self.tissue.rosettes[i].resolve_step > due {
                 i += 1;
                 continue;
             }

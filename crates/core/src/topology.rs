@@ -22,6 +22,32 @@ pub struct T1Params {
     pub hold: f64,
     /// Each new vertex is placed this far from the rosette.
     pub displacement: f64,
+    /// When a controlled step (steps of several ticks) resolves a rosette
+    /// (absent from older plans and states: exactly).
+    #[serde(default, skip_serializing_if = "RosetteTiming::is_exact")]
+    pub timing: RosetteTiming,
+}
+
+/// When a rosette is resolved under step control. Without step control every
+/// step is one tick and both resolve it exactly after its hold.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RosetteTiming {
+    /// Steps are cut to end on the resolution (the hold is exact); in a fluid
+    /// tissue about half of all steps end on one.
+    #[default]
+    Exact,
+    /// Steps are not cut; a rosette resolves at the end of the first step that
+    /// brings its due time within half that step, so its hold is off by less
+    /// than one step (less than half a step, early or late, where successive
+    /// steps are alike) and right on average.
+    NearestStepEnd,
+}
+
+impl RosetteTiming {
+    pub fn is_exact(&self) -> bool {
+        *self == RosetteTiming::Exact
+    }
 }
 
 impl Default for T1Params {
@@ -30,6 +56,7 @@ impl Default for T1Params {
             l0: 0.01,
             hold: 0.02,
             displacement: 0.0005,
+            timing: RosetteTiming::Exact,
         }
     }
 }

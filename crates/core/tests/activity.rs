@@ -7,7 +7,7 @@ use epimorph_core::constraint::{Projector, VolumeConstraint};
 use epimorph_core::energy::{BasalAreaPenalty, Gradient};
 use epimorph_core::geometry::cell_volumes;
 use epimorph_core::state::SimState;
-use epimorph_core::topology::{merge_junction, split_rosette};
+use epimorph_core::topology::{RosetteTiming, merge_junction, split_rosette};
 use epimorph_core::{Energy, Integrator, SimParams, Simulation, Strain, Tissue, V3, honeycomb};
 
 fn neighbours(t: &Tissue, a: u32, b: u32) -> bool {
@@ -307,4 +307,72 @@ fn step_control_sees_a_fresh_junction_shrink_back() {
         sim.steps_taken(),
         sim.step
     );
+}
+
+/// Rosette timing under step control: `Exact` cuts steps to end on every
+/// resolution (each rosette resolves at its due tick), `NearestStepEnd` does
+/// not (each resolves less than the step that resolved it away from its due
+/// tick, some early and some late, in fewer steps); without step control both
+/// are the same run, bit for bit.
+#[test]
+fn rosettes_resolve_on_time_or_at_the_nearest_step_end() {
+    let params = |timing: RosetteTiming, control: bool| {
+        let mut p = SimParams::new(2.0, 0.8);
+        p.sigma = 0.4;
+        p.t1.timing = timing;
+        if control {
+            p.dt = 0.0003125;
+            p.dt_max = Some(0.01);
+        }
+        p
+    };
+    // (worst |resolution tick − due tick| in steps of the resolving step,
+    // rosettes resolved, of them early, late, steps taken), and the end state.
+    let run = |timing: RosetteTiming, control: bool| {
+        let mut sim =
+            Simulation::new(honeycomb(6, 6, 2.0).unwrap(), params(timing, control), 3).unwrap();
+        let (mut worst, mut resolved, mut early, mut late) = (0.0_f64, 0, 0, 0);
+        while sim.time() < 4.0 {
+            let (before, due): (u64, Vec<(u32, u64)>) = (
+                sim.step,
+                sim.tissue
+                    .rosettes
+                    .iter()
+                    .map(|r| (r.vertex, r.resolve_step))
+                    .collect(),
+            );
+            sim.step().unwrap();
+            let ticks = sim.step - before;
+            for (vertex, at) in due {
+                if !sim.tissue.rosettes.iter().any(|r| r.vertex == vertex) {
+                    let off = sim.step as f64 - at as f64;
+                    resolved += 1;
+                    early += usize::from(off < 0.0);
+                    late += usize::from(off > 0.0);
+                    worst = worst.max(off.abs() / ticks as f64);
+                }
+            }
+        }
+        (
+            (worst, resolved, early, late, sim.steps_taken()),
+            SimState::of(&sim),
+        )
+    };
+    let (exact, _) = run(RosetteTiming::Exact, true);
+    let (near, _) = run(RosetteTiming::NearestStepEnd, true);
+    assert!(
+        exact.1 > 10 && near.1 > 10,
+        "too few T1s: {exact:?}, {near:?}"
+    );
+    assert_eq!((exact.0, exact.2, exact.3), (0.0, 0, 0), "exact: {exact:?}");
+    assert!(
+        near.2 > 0 && near.3 > 0,
+        "nearest step end: {near:?}, some early and some late"
+    );
+    assert!(near.0 < 1.0, "off by {} steps", near.0);
+    assert!(near.4 < exact.4, "{near:?} vs {exact:?}");
+    let (_, fixed_exact) = run(RosetteTiming::Exact, false);
+    let (_, mut fixed_near) = run(RosetteTiming::NearestStepEnd, false);
+    fixed_near.params.t1.timing = RosetteTiming::Exact;
+    assert_eq!(fixed_near, fixed_exact);
 }

@@ -6,6 +6,7 @@
 //! together with the seed and [`RUN_FORMAT`].
 
 use epimorph_core::rng::mix64;
+use epimorph_core::topology::{RosetteTiming, T1Params};
 use epimorph_core::{Integrator, SimParams};
 use serde::Serialize;
 
@@ -84,15 +85,20 @@ fn resolve(plan: &Plan, point: &Point, params: SimParams, t_end: f64, replica: u
     };
     let key_json = serde_json::to_vec(&key).expect("a run key serialises");
     // The seed is that of the scene's time step whatever the grid's `dt`, of
-    // fixed steps whatever the step control, of explicit Euler whatever the
-    // integrator, and of the default volume tolerance whatever the plan's: the
-    // runs of a dt axis, and a plan run with another integrator, step control
-    // or tolerance, are one physical run (same initial noise, same streams) at
-    // several resolutions. Their ids differ, as their parameters do.
+    // fixed steps whatever the step control or rosette timing, of explicit
+    // Euler whatever the integrator, and of the default volume tolerance
+    // whatever the plan's: the runs of a dt axis, and a plan run with another
+    // integrator, step control, rosette timing or tolerance, are one physical
+    // run (same initial noise, same streams) at several resolutions. Their ids
+    // differ, as their parameters do.
     let seed_params = SimParams {
         dt: s.dt,
         dt_max: None,
         integrator: Integrator::Euler,
+        t1: T1Params {
+            timing: RosetteTiming::Exact,
+            ..params.t1
+        },
         volume_tolerance: SimParams::new(point.alpha_plus_beta, point.beta_minus_alpha)
             .volume_tolerance,
         ..params.clone()

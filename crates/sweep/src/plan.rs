@@ -22,6 +22,7 @@
 
 use std::path::{Path, PathBuf};
 
+use epimorph_core::topology::RosetteTiming;
 use epimorph_core::{Integrator, SimParams, Strain, StrainStage};
 use serde::{Deserialize, Serialize};
 
@@ -77,6 +78,10 @@ pub struct SceneSpec {
     /// Time integrator: `euler` (default) or `heun`.
     #[serde(default, skip_serializing_if = "Integrator::is_euler")]
     pub integrator: Integrator,
+    /// Under step control, when rosettes resolve: `exact` (default; steps are
+    /// cut to end on each resolution) or `nearest-step-end` (README, Performance).
+    #[serde(default, skip_serializing_if = "RosetteTiming::is_exact")]
+    pub rosette_timing: RosetteTiming,
     #[serde(default = "default_noise")]
     pub initial_noise: f64,
     #[serde(default)]
@@ -257,11 +262,17 @@ impl Plan {
     pub fn parse(text: &str, path: &Path) -> Result<Plan, PlanError> {
         let plan: Plan = toml::from_str(text).map_err(|e| {
             let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
+            let key = line.and_then(|l| key_at(text, l)).unwrap_or_default();
+            let message = e.message().trim();
             PlanError {
                 path: path.into(),
                 line,
-                key: String::new(),
-                message: e.message().trim().to_string(),
+                message: if key.is_empty() {
+                    message.to_string()
+                } else {
+                    format!("`{key}`: {message}")
+                },
+                key,
             }
         })?;
         plan.check().map_err(|(key, message)| PlanError {
@@ -328,6 +339,7 @@ impl Plan {
         params.dt = p.dt;
         params.dt_max = p.dt_max;
         params.integrator = s.integrator;
+        params.t1.timing = s.rosette_timing;
         params.initial_noise = s.initial_noise;
         params.strain = p.strain()?;
         params.t_start = s.t_start;
@@ -497,6 +509,28 @@ impl Plan {
 
 /// The line of `key` (dotted: `scene.dt`, `grid.sigma`) in plan text, found by
 /// its table header and its `name =` line.
+/// The dotted key that line `line` (1-based) of a plan sets, if it sets one:
+/// the inverse of [`find_key`], to name the key of a value TOML rejects.
+fn key_at(text: &str, line: usize) -> Option<String> {
+    let mut table = String::new();
+    for l in text.lines().take(line - 1) {
+        let l = l.trim();
+        if let Some(h) = l.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
+            table = h.trim().to_string();
+        }
+    }
+    let (name, _) = text.lines().nth(line - 1)?.split_once('=')?;
+    let name = name.trim();
+    if name.is_empty() || name.starts_with('[') {
+        return None;
+    }
+    Some(if table.is_empty() {
+        name.to_string()
+    } else {
+        format!("{table}.{name}")
+    })
+}
+
 fn find_key(text: &str, key: &str) -> Option<usize> {
     let (table, name) = match key.rsplit_once('.') {
         Some((t, n)) => (t, n),

@@ -1,6 +1,7 @@
 //! End-to-end runs of tiny plans: expansion, ids and seeds, summaries,
 //! determinism across thread counts, kill-and-resume, lock and plan checks.
 
+use epimorph_core::topology::RosetteTiming;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -182,6 +183,27 @@ fn expansion_ids_and_seeds_are_stable() {
         assert_eq!(c.seed, r.seed);
         assert_ne!(c.id, r.id);
     }
+    // And one whose rosettes resolve at the nearest step end; an explicit
+    // `exact` is the default, the very same runs; another value is refused.
+    let timing = |value: &str| {
+        let text = TINY.replace(
+            "dt = 0.01",
+            &format!("dt = 0.01\ndt_max = 0.04\nrosette_timing = \"{value}\""),
+        );
+        Plan::parse(&text, &path).map(|p| expand(&p).unwrap())
+    };
+    let nearest = timing("nearest-step-end").unwrap();
+    for (n, c) in nearest.iter().zip(&controlled) {
+        assert_eq!(n.params.t1.timing, RosetteTiming::NearestStepEnd);
+        assert_eq!(n.seed, c.seed);
+        assert_ne!(n.id, c.id);
+    }
+    assert_eq!(timing("exact").unwrap(), controlled);
+    let err = timing("late").unwrap_err().to_string();
+    assert!(
+        err.contains("rosette_timing") && err.contains("nearest-step-end"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
