@@ -82,6 +82,9 @@ impl SigmaStarLine {
     }
 }
 
+/// The colour of a grid point whose runs all failed.
+const FAILED_GREY: RGBColor = RGBColor(150, 150, 150);
+
 /// Draws the marker of a strain mode at `at` (circle uniaxial, triangle
 /// isotropic, cross sequential, square none) on any drawing area.
 fn draw_marker<DB: DrawingBackend, C: CoordTranslate>(
@@ -166,15 +169,20 @@ pub fn diagram_png(
     modes.dedup();
     let shift = 0.012 * xmax;
     for p in points {
-        let (Some(s), Some(db), Some(m)) =
-            (p.number("sigma"), p.number("beta_minus_alpha"), p.majority)
-        else {
+        let (Some(s), Some(db)) = (p.number("sigma"), p.number("beta_minus_alpha")) else {
             continue;
+        };
+        // A point whose runs all failed is drawn grey; one with nothing
+        // finished yet is left out.
+        let c = match p.majority {
+            Some(m) => colour(m),
+            None if p.failed > 0 => FAILED_GREY,
+            None => continue,
         };
         let mode = p.text("strain_mode").unwrap_or("");
         let k = modes.iter().position(|x| *x == mode).unwrap_or(0) as f64;
         let x = s + shift * (k - (modes.len() as f64 - 1.0) / 2.0);
-        draw_marker(chart.plotting_area(), mode, (x, db), colour(m)).map_err(&err)?;
+        draw_marker(chart.plotting_area(), mode, (x, db), c).map_err(&err)?;
     }
     let text = |s: &str, at: (i32, i32)| Text::new(s.to_string(), at, (FONT, 15).into_font());
     let mut y = 60;
@@ -182,6 +190,13 @@ pub fn diagram_png(
         legend
             .draw(&Circle::new((20, y), 7, colour(m).filled()))
             .and_then(|_| legend.draw(&text(m.name(), (35, y - 9))))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    if points.iter().any(|p| p.majority.is_none() && p.failed > 0) {
+        legend
+            .draw(&Circle::new((20, y), 7, FAILED_GREY.filled()))
+            .and_then(|_| legend.draw(&text("failed, none done", (35, y - 9))))
             .map_err(|e| err(e.to_string()))?;
         y += 28;
     }

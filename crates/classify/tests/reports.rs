@@ -204,3 +204,36 @@ fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Pixels of exactly the colour (150, 150, 150) in a PNG.
+fn grey_pixels(path: &Path) -> usize {
+    let img = image::open(path).unwrap().to_rgb8();
+    img.pixels().filter(|p| p.0 == [150, 150, 150]).count()
+}
+
+#[test]
+fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
+    let dir = copy_of("quickstart");
+    write_diagram(&dir, None).unwrap();
+    let before = grey_pixels(&dir.join("diagram.png"));
+    let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
+    let failed = summary.replacen(
+        "uniaxial-x,0.2775,0,200,0.005,240,done",
+        "uniaxial-x,0.2775,0,200,0.005,240,failed",
+        1,
+    );
+    assert_ne!(failed, summary);
+    std::fs::write(dir.join("summary.csv"), failed).unwrap();
+    let (points, _) = write_diagram(&dir, None).unwrap();
+    assert_eq!(
+        points
+            .iter()
+            .filter(|p| p.majority.is_none() && p.failed == 1)
+            .count(),
+        1
+    );
+    // The marker (radius 7) and its legend entry.
+    let after = grey_pixels(&dir.join("diagram.png"));
+    assert!(after >= before + 200, "{before} → {after} grey pixels");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
