@@ -116,7 +116,7 @@ dt-study: build
 # The paper's figures (issue: reproduction), plan by plan; resumable, each
 # followed by its analyses (montages, δz_a curves, fold counts, height
 # profiles, state diagram). `sweep PLAN --dry-run` lists the runs.
-PAPER_PLANS := fig2a fig2b fig2c fig4a fig4bc fig5a fig5b fig5de
+PAPER_PLANS := fig2a fig2b fig2c fig4a fig4bc fig5a fig5b fig5de fig5de_small
 .PHONY: reproduce $(PAPER_PLANS)
 reproduce: $(PAPER_PLANS)
 $(PAPER_PLANS): build
