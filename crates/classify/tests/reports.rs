@@ -8,12 +8,16 @@ use epimorph_classify::labels::{Morphology, RULES_VERSION};
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{write_diagram, write_sigma_star};
 
-/// A fresh copy of `tests/data/<name>` in a temporary folder.
-fn copy_of(name: &str) -> PathBuf {
+/// A fresh copy of `tests/data/<name>` in a temporary folder of the test `test`
+/// (tests run in parallel in one process, so each needs its own).
+fn copy_of(name: &str, test: &str) -> PathBuf {
     let src = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data")
         .join(name);
-    let dst = std::env::temp_dir().join(format!("epimorph-classify-{name}-{}", std::process::id()));
+    let dst = std::env::temp_dir().join(format!(
+        "epimorph-classify-{name}-{test}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dst);
     std::fs::create_dir_all(&dst).unwrap();
     std::fs::copy(src.join("summary.csv"), dst.join("summary.csv")).unwrap();
@@ -26,7 +30,7 @@ fn is_png(path: &Path) -> bool {
 
 #[test]
 fn the_quickstart_diagram_has_one_labelled_point_per_grid_point() {
-    let dir = copy_of("quickstart");
+    let dir = copy_of("quickstart", "labels");
     let (points, text) = write_diagram(&dir, Some(&SigmaStarLine::paper())).unwrap();
     assert_eq!(points.len(), 4);
     let label_at = |sigma: f64, db: f64| {
@@ -55,7 +59,7 @@ fn the_quickstart_diagram_has_one_labelled_point_per_grid_point() {
 
 #[test]
 fn the_sigma_star_pilot_gives_the_transition_and_its_law() {
-    let dir = copy_of("sigma_star_pilot");
+    let dir = copy_of("sigma_star_pilot", "sigma-star");
     let a = write_sigma_star(std::slice::from_ref(&dir), &dir).unwrap();
     assert_eq!(a.transitions.len(), 5);
     for t in &a.transitions {
@@ -213,7 +217,7 @@ fn grey_pixels(path: &Path) -> usize {
 
 #[test]
 fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
-    let dir = copy_of("quickstart");
+    let dir = copy_of("quickstart", "failed");
     write_diagram(&dir, None).unwrap();
     let before = grey_pixels(&dir.join("diagram.png"));
     let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
