@@ -250,15 +250,31 @@ pub fn cell_geometry(t: &Tissue) -> Vec<CellGeometry> {
         .collect()
 }
 
-/// Cells whose apical face normal points into the cell, i.e. whose apical and
-/// basal faces have passed through each other.
+/// The cosine between a cell's apical normal and its axis (basal to apical
+/// centroid) at or below which the cell counts as inverted: its apical face
+/// then faces into the cell, at 120° or more from the axis.
+///
+/// Not 0: a cell with a basal spike (paper §3, Fig. S4: a basal vertex drawn
+/// far out, the basal face nearly gone) has its basal centroid pulled out
+/// sideways, and its axis can lie in the apical plane while the cell is whole.
+/// In a `fig5a` run (σ = 0.3, β−α = 1, 24 × 24) replayed from its checkpoint
+/// such a cell read as inverted at 3 % of the steps, flickering with the T1s
+/// it went through, at cosines between −0.10 and 0, and recovered for 45 time
+/// units in between; with 0 as the bound, a health check that fell on one of
+/// those steps failed the run.
+pub const INVERTED_COSINE: f64 = -0.5;
+
+/// Cells whose apical face normal points into the cell (cosine with the cell's
+/// axis at most [`INVERTED_COSINE`]), i.e. whose apical and basal faces have
+/// passed through each other.
 pub fn inverted_cells(t: &Tissue) -> Vec<usize> {
     let mut pts = CellPoints::new();
     (0..t.n_cells())
         .filter(|&c| {
             pts.load(t, c);
             let axis = centroid(&pts.apical) - centroid(&pts.basal);
-            vector_area(&pts.apical).dot(&axis) <= 0.0
+            let normal = vector_area(&pts.apical);
+            normal.dot(&axis) <= INVERTED_COSINE * normal.norm() * axis.norm()
         })
         .collect()
 }

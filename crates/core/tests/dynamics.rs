@@ -193,6 +193,30 @@ fn health_check_catches_an_inverted_cell() {
     assert!(cell == 5 || sim.tissue.cells[cell].iter().any(|v| ring.contains(v)));
 }
 
+/// A cell counts as inverted only when its apical face faces into it (at 120° or
+/// more from its axis): a cell sheared until its axis lies in the apical plane,
+/// as a basal spike leaves one, is whole.
+#[test]
+fn a_sheared_cell_is_not_inverted_until_its_apical_face_faces_into_it() {
+    let t0 = honeycomb(4, 4, 2.0).unwrap();
+    let c = 5;
+    // Every lateral edge of cell 5 set to `d` (apical to basal): its axis is −d
+    // against the apical normal +z.
+    let with_lateral = |d: V3| {
+        let mut t = t0.clone();
+        for &v in &t0.cells[c] {
+            t.basal[v as usize] = t.apical[v as usize] + d;
+        }
+        epimorph_core::geometry::inverted_cells(&t).contains(&c)
+    };
+    assert!(!with_lateral(V3::new(0.0, 0.0, -1.3)), "upright");
+    // cos = −0.10 (the axis 96° from the normal): sheared, not inverted.
+    assert!(!with_lateral(V3::new(-5.0, 0.0, 0.5)), "sheared");
+    // cos = −0.45 and −0.89: the first still whole, the second inverted.
+    assert!(!with_lateral(V3::new(-1.0, 0.0, 0.5)), "cos −0.45");
+    assert!(with_lateral(V3::new(-0.5, 0.0, 1.0)), "cos −0.89");
+}
+
 /// Explicit Euler is first order and Heun second order in dt: the largest vertex
 /// distance at t = 1 from a Heun run at dt = 0.000625 (a noisy 6 × 6 patch under
 /// uniaxial strain, so the box moves too) halves per halving of dt for Euler and
