@@ -392,7 +392,7 @@ pub fn summary_header() -> String {
 pub enum Standing {
     Done,
     Failed,
-    /// Started, with observations up to this time (its last checkpoint's).
+    /// Started: it resumes from its checkpoint at this time.
     At(f64),
     Pending,
 }
@@ -419,15 +419,20 @@ pub fn standings(out: &Path, runs: &[Run]) -> Result<Vec<Standing>, SweepError> 
                     Standing::Failed
                 });
             }
-            let last_time = std::fs::read_to_string(dir.join("timeseries.csv"))
-                .ok()
-                .and_then(|text| {
-                    let line = text.lines().skip(1).last()?.to_string();
-                    line.split(',').next()?.parse::<f64>().ok()
-                });
-            Ok(last_time.map_or(Standing::Pending, Standing::At))
+            Ok(checkpoint_time(&dir).map_or(Standing::Pending, Standing::At))
         })
         .collect()
+}
+
+/// The time of a run's checkpoint, where it resumes (its time series may run
+/// further, as a failed run's does when it is reset to be run again).
+fn checkpoint_time(dir: &Path) -> Option<f64> {
+    #[derive(serde::Deserialize)]
+    struct Time {
+        time: f64,
+    }
+    let text = std::fs::read(dir.join("checkpoint.state.json")).ok()?;
+    serde_json::from_slice::<Time>(&text).ok().map(|t| t.time)
 }
 
 /// A finished run's row of an existing `summary.csv`, in the current columns.
@@ -594,4 +599,27 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
         }
     }
     row
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run reset after a failure keeps its time series to the failure; it
+    /// resumes, and so stands, at its checkpoint.
+    #[test]
+    fn a_run_stands_at_its_checkpoint_not_at_its_last_observation() {
+        let dir = std::env::temp_dir().join(format!("epimorph-standing-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(checkpoint_time(&dir), None);
+        std::fs::write(dir.join("timeseries.csv"), "t,x\n0,1\n10,1\n20,1\n").unwrap();
+        assert_eq!(checkpoint_time(&dir), None);
+        std::fs::write(
+            dir.join("checkpoint.state.json"),
+            r#"{"format": "f", "time": 10.0, "tissue": {"cells": []}}"#,
+        )
+        .unwrap();
+        assert_eq!(checkpoint_time(&dir), Some(10.0));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
