@@ -113,6 +113,19 @@ dt-study: build
 	./target/release/classify dt-table results/dt_fluid_controlled --with results/dt_fluid
 	./target/release/classify dt-table results/dt_t1_controlled --with results/dt_t1
 
+# Rosette timing under step control (README, Performance): 32 paired 12 × 12
+# runs with each timing, then ten time units of the developed fig2a villi
+# (its final state, which `make fig2a` leaves; states are not kept in git)
+# with each timing and at the finest fixed step.
+DEVELOPED_VILLI := results/fig2a/runs/6a554378e81b1bbd/final.state.json
+.PHONY: rosette-timing
+rosette-timing: build
+	./target/release/sweep sweeps/rosette_exact.toml
+	./target/release/sweep sweeps/rosette_nearest.toml
+	test -f $(DEVELOPED_VILLI) || { echo "$(DEVELOPED_VILLI) missing: run make fig2a first"; exit 1; }
+	for o in "--rosette-timing exact" "--rosette-timing nearest-step-end" "--fixed-step"; do \
+		$(CARGO) bench -p epimorph-core --bench step -- --state $(DEVELOPED_VILLI) --for 10 $$o; done
+
 # The paper's figures (issue: reproduction), plan by plan; resumable, each
 # followed by its analyses (montages, δz_a curves, fold counts, height
 # profiles, state diagram). `sweep PLAN --dry-run` lists the runs.
