@@ -5,7 +5,8 @@
 //! 2. otherwise it is *folded* if its crests and its grooves both span the box
 //!    or are both elongated (`ridge_spanning`, `ridge_elongation`; villi have
 //!    compact crests on a connected, branched table, so one side is not
-//!    enough), or if it is solid (T1 rate below `solid_t1_rate`, when known)
+//!    enough; elongation counts only where the heights are not skewed as
+//!    villi's, since touching villi make elongated crests), or if it is solid (T1 rate below `solid_t1_rate`, when known)
 //!    with large crests (mean crest area above `solid_log_crest_area`): the
 //!    paper's compressed solid morphologies are folds (§3, Fig. 5a: σ ≲ σ*),
 //!    whose buckling pattern on a small patch may show only a couple of crests,
@@ -49,7 +50,15 @@ use crate::features::Features;
 ///   β−α = 2.4, 64 × 64: 104 isolated round bumps of 7.8 cells each on a
 ///   connected table, skewness 0.77) a labyrinth, since every solid tissue
 ///   went to the folded branch. Every other committed label is unchanged.
-pub const RULES_VERSION: u32 = 3;
+/// - 4: elongated crests and grooves make folds only if the heights are not
+///   skewed as villi's (skewness below `villi_skewness`). v3 called the
+///   `fig5a` uniaxial σ = 0.3, β−α = 1 state (24 × 24: nine round villi
+///   touching along y on a flat table, skewness 1.04, T1 rate 0.54)
+///   longitudinal, its segmented crests and grooves being elongated (2.96,
+///   3.36) though neither spans the box; every fold folded by elongation alone
+///   in the committed results has skewness ≤ 0.28. Every other committed
+///   label is unchanged.
+pub const RULES_VERSION: u32 = 4;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -235,7 +244,10 @@ fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
         return Morphology::Flat;
     }
     let spanning = above(f.bump_spanning.min(f.pit_spanning), th.ridge_spanning);
-    let elongated = above(f.bump_elongation.min(f.pit_elongation), th.ridge_elongation);
+    // Elongated crests and grooves are folds unless the heights are skewed as
+    // villi's: touching villi make elongated crests without folds.
+    let elongated = above(f.bump_elongation.min(f.pit_elongation), th.ridge_elongation)
+        .min(-above(f.skewness, th.villi_skewness));
     let solid = f.t1_rate.map_or(f64::NEG_INFINITY, |r| {
         -above(r.log10(), th.solid_log_t1_rate)
     });
@@ -377,6 +389,35 @@ mod tests {
         let f = features(|x, y| (q * x).cos() * (q * y).cos());
         assert!(f.skewness.abs() < 0.2, "{f:?}");
         assert_eq!(label(&f).morphology, Morphology::Previlli, "{f:?}");
+    }
+
+    /// Villi that touch make elongated crests and grooves (the `fig5a`
+    /// σ = 0.3, β−α = 1 state: 2.96 and 3.36, spanning 0, skewness 1.04, fluid):
+    /// still villi; the same elongation without the skew is a fold.
+    #[test]
+    fn touching_villi_are_villi_though_their_crests_are_elongated() {
+        let centres = lattice(8.0);
+        let mut f = features(|x, y| {
+            centres
+                .iter()
+                .map(|&c| (-dist2((x, y), c, L, L) / (2.0 * 1.5 * 1.5)).exp())
+                .sum()
+        });
+        f.bump_elongation = 2.96;
+        f.pit_elongation = 3.36;
+        f.bump_spanning = 0.0;
+        f.pit_spanning = 0.0;
+        f.skewness = 1.04;
+        f.t1_rate = Some(0.54);
+        assert_eq!(label(&f).morphology, Morphology::Villi, "{f:?}");
+        f.skewness = 0.2;
+        assert!(
+            matches!(
+                label(&f).morphology,
+                Morphology::Longitudinal | Morphology::Labyrinth | Morphology::Herringbone
+            ),
+            "{f:?}"
+        );
     }
 
     #[test]
