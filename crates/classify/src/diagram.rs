@@ -155,6 +155,11 @@ pub struct Point {
 }
 
 impl Point {
+    /// Whether every finished run of the point failed (none done, some failed).
+    pub fn all_failed(&self) -> bool {
+        self.majority.is_none() && self.failed > 0
+    }
+
     /// The value of a key column, as a number.
     pub fn number(&self, column: &str) -> Option<f64> {
         let i = KEY_COLUMNS.iter().position(|c| *c == column)?;

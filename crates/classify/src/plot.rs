@@ -176,7 +176,7 @@ pub fn diagram_png(
         // finished yet is left out.
         let c = match p.majority {
             Some(m) => colour(m),
-            None if p.failed > 0 => FAILED_GREY,
+            None if p.all_failed() => FAILED_GREY,
             None => continue,
         };
         let mode = p.text("strain_mode").unwrap_or("");
@@ -193,7 +193,7 @@ pub fn diagram_png(
             .map_err(|e| err(e.to_string()))?;
         y += 28;
     }
-    if points.iter().any(|p| p.majority.is_none() && p.failed > 0) {
+    if points.iter().any(Point::all_failed) {
         legend
             .draw(&Circle::new((20, y), 7, FAILED_GREY.filled()))
             .and_then(|_| legend.draw(&text("failed, none done", (35, y - 9))))

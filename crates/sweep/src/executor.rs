@@ -398,8 +398,8 @@ pub enum Standing {
 }
 
 /// The standing of each of `runs` in the results folder `out`: its status, or
-/// its row in `summary.csv` (see [`write_summary`]), or the last time of its
-/// `timeseries.csv`, else pending.
+/// its row in `summary.csv` (see [`write_summary`]), or the time of its
+/// checkpoint, else pending.
 pub fn standings(out: &Path, runs: &[Run]) -> Result<Vec<Standing>, SweepError> {
     let records = summary_records(out);
     runs.iter()

@@ -301,11 +301,10 @@ fn run() -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Writes the dry-run table to stdout; a reader that closes the pipe early
-/// (`sweep PLAN --dry-run | head`) ends it quietly.
-/// The runs with their estimated cost and, where `folder` holds results of
-/// the plan, where each stands (done, failed, at its last time, pending) and
-/// the cost still to come.
+/// Writes the dry-run table to stdout: the runs with their estimated cost and,
+/// where `folder` holds results of the plan, where each stands (done, failed,
+/// at its checkpoint's time, pending) and the cost still to come. A reader
+/// that closes the pipe early (`sweep PLAN --dry-run | head`) ends it quietly.
 fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()> {
     use std::fmt::Write as _;
     let standings = standings(folder, runs)?;
