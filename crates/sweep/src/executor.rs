@@ -20,6 +20,7 @@ use serde::Serialize;
 use crate::expand::{RUN_FORMAT, Run};
 use crate::plan::Plan;
 use crate::runner::{Ended, RunError, Status, execute_run, finished_status};
+use crate::schedule::{Pace, longest_first, lower_bound_s};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
@@ -308,8 +309,9 @@ pub fn sweep(
         let _guard = summary_lock.lock().unwrap();
         write_summary(plan, out).map(|_| ())
     };
-    // Workers take the runs in plan order; each steps its runs on a pool of
-    // `threads_per_run` threads (none for one).
+    // Workers take the runs longest expected first (`schedule`); each steps
+    // its runs on a pool of `threads_per_run` threads (none for one).
+    let order = longest_first(&expected_s(plan, runs, out)?);
     let next = AtomicUsize::new(0);
     let results: Vec<Mutex<Option<Result<(), SweepError>>>> =
         runs.iter().map(|_| Mutex::new(None)).collect();
@@ -328,8 +330,10 @@ pub fn sweep(
                     if stop.load(Ordering::Relaxed) {
                         break;
                     }
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(run) = runs.get(i) else { break };
+                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                        break;
+                    };
+                    let run = &runs[i];
                     let result = match &pool {
                         Some(pool) => pool.install(|| work(run)),
                         None => work(run),
@@ -422,6 +426,29 @@ pub fn standings(out: &Path, runs: &[Run]) -> Result<Vec<Standing>, SweepError> 
             Ok(checkpoint_time(&dir).map_or(Standing::Pending, Standing::At))
         })
         .collect()
+}
+
+/// The expected cost still to come of each of `runs` in `out`: at the pace
+/// of the plan's done runs there ([`Pace`]), from where each stands; without
+/// done runs, the a-priori lower bound. Finished runs cost nothing.
+pub fn expected_s(plan: &Plan, runs: &[Run], out: &Path) -> Result<Vec<f64>, SweepError> {
+    let all = crate::expand::expand(plan).expect("a checked plan expands");
+    let pace = Pace::of_folder(out, &all);
+    Ok(runs
+        .iter()
+        .zip(standings(out, runs)?)
+        .map(|(run, standing)| {
+            let from = match standing {
+                Standing::Done | Standing::Failed => return 0.0,
+                Standing::At(t) => t,
+                Standing::Pending => run.params.t_start,
+            };
+            pace.expected_s(run, from).unwrap_or_else(|| {
+                let whole = run.t_end - run.params.t_start;
+                lower_bound_s(run) * ((run.t_end - from) / whole).clamp(0.0, 1.0)
+            })
+        })
+        .collect())
 }
 
 /// The time of a run's checkpoint, where it resumes (its time series may run

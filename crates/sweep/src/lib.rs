@@ -9,4 +9,5 @@ pub mod expand;
 pub mod inspect;
 pub mod plan;
 pub mod runner;
+pub mod schedule;
 pub mod slurm;

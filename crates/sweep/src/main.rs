@@ -10,10 +10,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use epimorph_core::state::SimState;
-use epimorph_sweep::executor::{Options, Standing, standings, sweep, write_summary};
+use epimorph_sweep::executor::{Options, Standing, expected_s, standings, sweep, write_summary};
 use epimorph_sweep::expand::{Only, Run, expand, fnv1a};
 use epimorph_sweep::inspect::Inspection;
 use epimorph_sweep::plan::{Plan, PlanError};
+use epimorph_sweep::schedule::{Pace, lower_bound_s};
 use epimorph_sweep::slurm;
 
 #[derive(Parser)]
@@ -93,10 +94,6 @@ enum Command {
         out: Option<PathBuf>,
     },
 }
-
-/// Measured cost of a step per network vertex (README, Performance), for the
-/// dry-run estimate.
-const NS_PER_VERTEX_STEP: f64 = 1200.0;
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
@@ -301,23 +298,27 @@ fn run() -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Writes the dry-run table to stdout: the runs with their estimated cost and,
+/// Writes the dry-run table to stdout: the runs with their a-priori cost and,
 /// where `folder` holds results of the plan, where each stands (done, failed,
-/// at its checkpoint's time, pending) and the cost still to come. A reader
-/// that closes the pipe early (`sweep PLAN --dry-run | head`) ends it quietly.
+/// at its checkpoint's time, pending), the cost still to come, and what that
+/// comes to at the pace of the plan's done runs there (the order a sweep
+/// takes them in, longest first). A reader that closes the pipe early
+/// (`sweep PLAN --dry-run | head`) ends it quietly.
 fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()> {
     use std::fmt::Write as _;
     let standings = standings(folder, runs)?;
+    let expected = expected_s(plan, runs, folder)?;
+    let paced = Pace::of_folder(folder, &expand(plan).map_err(anyhow::Error::msg)?).runs();
     let mut out = format!("plan {}: {} runs\n", plan.name, runs.len());
     if runs.iter().any(|r| r.params.dt_max.is_some()) {
         out.push_str("(step control: steps and cost are lower bounds, every step dt_max long)\n");
     }
     out.push_str(
-        "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\tstatus\n",
+        "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\texpected_left_s\tstatus\n",
     );
     let (mut total, mut remaining) = (0.0, 0.0);
-    for (r, standing) in runs.iter().zip(&standings) {
-        let cost = r.steps() as f64 * r.vertices() as f64 * NS_PER_VERTEX_STEP * 1e-9;
+    for ((r, standing), expected) in runs.iter().zip(&standings).zip(&expected) {
+        let cost = lower_bound_s(r);
         total += cost;
         let t_start = r.params.t_start;
         let (status, left) = match *standing {
@@ -332,7 +333,7 @@ fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()>
         remaining += left;
         writeln!(
             out,
-            "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}\t{status}",
+            "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}\t{expected:.0}\t{status}",
             r.id,
             r.replica,
             r.seed,
@@ -355,6 +356,14 @@ fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()>
         remaining,
         remaining / 3600.0
     )?;
+    if paced > 0 {
+        let paced_s: f64 = expected.iter().sum();
+        writeln!(
+            out,
+            "at the pace of its {paced} done runs there: {paced_s:.0} s ({:.1} h) on one worker",
+            paced_s / 3600.0
+        )?;
+    }
     let mut stdout = std::io::stdout().lock();
     match std::io::Write::write_all(&mut stdout, out.as_bytes())
         .and_then(|()| std::io::Write::flush(&mut stdout))

@@ -364,6 +364,61 @@ fn only_runs_a_subset_and_the_rest_follows() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A sweep takes its runs longest expected first, by the pace of the plan's
+/// done runs in the folder: here the twins of the replica-0 runs, whose
+/// recorded wall times are set to make σ = 0.3 the long one (plan order puts
+/// σ = 0 first).
+#[test]
+fn runs_are_taken_longest_expected_first() {
+    let dir = scratch("order");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    sweep_with(&plan, &out, "--only", "replica=0");
+    let runs = expand(&Plan::load(&plan).unwrap()).unwrap();
+    for run in runs.iter().filter(|r| r.replica == 0) {
+        let path = out.join("runs").join(&run.id).join("status.json");
+        let mut status: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        status["wall_s"] = (if run.params.sigma > 0.0 { 100.0 } else { 1.0 }).into();
+        std::fs::write(&path, status.to_string()).unwrap();
+    }
+    let o = sweep(&[
+        plan.as_os_str(),
+        "--dry-run".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    let listing = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        listing.contains("at the pace of its 2 done runs there: 101 s"),
+        "{listing}"
+    );
+    let o = sweep(&[
+        plan.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--threads".as_ref(),
+        "1".as_ref(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = String::from_utf8_lossy(&o.stderr);
+    let finished: Vec<&str> = log
+        .lines()
+        .filter_map(|l| l.split("run ").nth(1)?.split(' ').next())
+        .collect();
+    let id = |sigma: f64| {
+        let r = runs
+            .iter()
+            .find(|r| r.replica == 1 && r.params.sigma == sigma)
+            .unwrap();
+        r.id.as_str()
+    };
+    // The done runs cost nothing and come last (they are only reported).
+    assert_eq!(finished.len(), 4, "{log}");
+    assert_eq!(finished[..2], [id(0.3), id(0.0)], "{log}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `sweep PLAN --dry-run | head -1`: a reader that closes the pipe at once
 /// ends the listing quietly (no panic, exit 0).
 #[test]
