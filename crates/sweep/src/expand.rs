@@ -28,6 +28,9 @@ pub struct Run {
     pub cadence: f64,
     pub checkpoint_every: f64,
     pub msd_from: Option<f64>,
+    /// Classify the state every this many time units (not part of the id).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub morphology_every: Option<f64>,
     /// The grid point's tensions as written in the plan (α, β are derived).
     pub alpha_plus_beta: f64,
     pub beta_minus_alpha: f64,
@@ -125,6 +128,7 @@ fn resolve(plan: &Plan, point: &Point, params: SimParams, t_end: f64, replica: u
         cadence: s.cadence,
         checkpoint_every: s.checkpoint_every,
         msd_from: s.msd_from,
+        morphology_every: s.morphology_every,
         alpha_plus_beta: point.alpha_plus_beta,
         beta_minus_alpha: point.beta_minus_alpha,
         strain_mode: point.strain.mode.name().to_string(),

@@ -98,6 +98,12 @@ pub struct SceneSpec {
     /// Observables are recorded every `cadence` time units.
     #[serde(default = "default_cadence")]
     pub cadence: f64,
+    /// Features and label of the state every `morphology_every` time units (a
+    /// multiple of the cadence), with its height map: how a morphology comes
+    /// about, e.g. between the stages of a sequential strain. Outputs only:
+    /// the run's id, seed and trajectory are those without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub morphology_every: Option<f64>,
     /// A checkpoint is written every `checkpoint_every` time units of simulation.
     #[serde(default = "default_checkpoint")]
     pub checkpoint_every: f64,
@@ -413,6 +419,18 @@ impl Plan {
         for (k, v) in positive {
             if !(v > 0.0 && v.is_finite()) {
                 return err(k, format!("must be positive, got {v}"));
+            }
+        }
+        if let Some(v) = s.morphology_every {
+            let k = v / s.cadence;
+            if !(v.is_finite() && k >= 1.0 - 1e-9 && (k - k.round()).abs() < 1e-9) {
+                return err(
+                    "scene.morphology_every",
+                    format!(
+                        "must be a positive multiple of the cadence {}, got {v}",
+                        s.cadence
+                    ),
+                );
             }
         }
         if let Some(v) = s.volume_tolerance

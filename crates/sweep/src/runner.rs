@@ -18,7 +18,7 @@ use epimorph_core::{SimError, Simulation, Tissue, flat_height, honeycomb};
 use serde::{Deserialize, Serialize};
 
 use crate::expand::Run;
-use epimorph_classify::features::Features;
+use epimorph_classify::features::{COLUMNS, Features};
 use epimorph_classify::labels::Label;
 use epimorph_classify::report::{ReportError, classify_state};
 
@@ -204,6 +204,7 @@ pub fn execute_run(
     let started = Instant::now();
     let checkpoint = dir.join("checkpoint.state.json");
     let series = dir.join("timeseries.csv");
+    let morphology = dir.join("morphology.csv");
     let (mut sim, mut rows, wall_before) = if checkpoint.exists() {
         let state = SimState::load(&checkpoint)?;
         let time = state.time;
@@ -212,17 +213,7 @@ pub fn execute_run(
             message: e.to_string(),
         })?;
         let text = std::fs::read_to_string(&series).map_err(io(&series))?;
-        let rows: Vec<String> = text
-            .lines()
-            .skip(1)
-            .filter(|l| {
-                l.split(',')
-                    .next()
-                    .and_then(|t| t.parse::<f64>().ok())
-                    .is_some_and(|t| t <= time)
-            })
-            .map(str::to_string)
-            .collect();
+        let rows = rows_until(&text, time);
         let wall = std::fs::read(dir.join("progress.json"))
             .ok()
             .and_then(|b| serde_json::from_slice::<Progress>(&b).ok())
@@ -247,18 +238,31 @@ pub fn execute_run(
             }
         }
     };
+    // The morphology rows up to the checkpoint's time (none for a fresh run).
+    let mut shapes = match std::fs::read_to_string(&morphology) {
+        Ok(text) if run.morphology_every.is_some() => rows_until(&text, sim.time()),
+        _ => Vec::new(),
+    };
     let head = header(&sim);
     let wall = |wall_before: f64| wall_before + started.elapsed().as_secs_f64();
-    let save_checkpoint =
-        |sim: &Simulation, rows: &[String], wall_s: f64| -> Result<(), RunError> {
-            write(&series, &timeseries(&head, rows))?;
-            write(
-                &dir.join("progress.json"),
-                &serde_json::to_string(&Progress { wall_s }).unwrap(),
-            )?;
-            SimState::of(sim).save(&checkpoint)?;
-            Ok(())
-        };
+    let save_shapes = |shapes: &[String]| match run.morphology_every {
+        Some(_) => write(&morphology, &timeseries(&morphology_header(), shapes)),
+        None => Ok(()),
+    };
+    let save_checkpoint = |sim: &Simulation,
+                           rows: &[String],
+                           shapes: &[String],
+                           wall_s: f64|
+     -> Result<(), RunError> {
+        write(&series, &timeseries(&head, rows))?;
+        save_shapes(shapes)?;
+        write(
+            &dir.join("progress.json"),
+            &serde_json::to_string(&Progress { wall_s }).unwrap(),
+        )?;
+        SimState::of(sim).save(&checkpoint)?;
+        Ok(())
+    };
 
     let dt = run.params.dt;
     let t0 = run.params.t_start;
@@ -280,7 +284,7 @@ pub fn execute_run(
         let mut msd_target = run.msd_from.filter(|_| sim.dynamics.msd.is_none());
         while sim.time() < target - 0.5 * dt {
             if stop.load(Ordering::Relaxed) {
-                save_checkpoint(&sim, &rows, wall(wall_before))?;
+                save_checkpoint(&sim, &rows, &shapes, wall(wall_before))?;
                 return Ok(Ended::Interrupted);
             }
             if let Some(m) = msd_target
@@ -308,16 +312,25 @@ pub fn execute_run(
             }
         };
         on_observe(sim.time());
+        if let Some(every) = run.morphology_every {
+            let k = (sim.time() - t0) / every;
+            if k > 0.5 && (k - k.round()).abs() * every < 0.5 * dt {
+                let png = dir.join(format!("height-t{:.0}.png", sim.time()));
+                let (features, label) = classify_state(&sim, &png)?;
+                shapes.push(morphology_row(sim.time(), &features, &label));
+            }
+        }
         if sim.time() >= run.t_end - 0.5 * dt {
             break (snapshot, msd);
         }
         if sim.time() - last_checkpoint >= run.checkpoint_every - 0.5 * dt {
-            save_checkpoint(&sim, &rows, wall(wall_before))?;
+            save_checkpoint(&sim, &rows, &shapes, wall(wall_before))?;
             last_checkpoint = sim.time();
         }
         next_obs += 1;
     };
     write(&series, &timeseries(&head, &rows))?;
+    save_shapes(&shapes)?;
     SimState::of(&sim).save(&dir.join("final.state.json"))?;
     write(
         &dir.join("height_field.csv"),
@@ -400,6 +413,40 @@ fn finish_failed(
         &serde_json::to_string_pretty(&status).unwrap(),
     )?;
     Ok(Ended::Finished(Box::new(status)))
+}
+
+/// The data lines of a CSV text whose first column is a time, up to `time`
+/// (a resumed run's rows up to its checkpoint).
+fn rows_until(text: &str, time: f64) -> Vec<String> {
+    text.lines()
+        .skip(1)
+        .filter(|l| {
+            l.split(',')
+                .next()
+                .and_then(|t| t.parse::<f64>().ok())
+                .is_some_and(|t| t <= time)
+        })
+        .map(str::to_string)
+        .collect()
+}
+
+/// Columns of `morphology.csv`: the time, the features, the label.
+fn morphology_header() -> String {
+    format!("t,{},label,confidence,rules_version", COLUMNS.join(","))
+}
+
+fn morphology_row(t: f64, features: &Features, label: &Label) -> String {
+    let mut row = t.to_string();
+    for v in features.values() {
+        write!(row, ",{v}").unwrap();
+    }
+    write!(
+        row,
+        ",{},{},{}",
+        label.morphology, label.confidence, label.rules_version
+    )
+    .unwrap();
+    row
 }
 
 fn height_field_csv(t: &Tissue) -> String {

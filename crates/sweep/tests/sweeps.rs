@@ -88,7 +88,8 @@ fn summary(dir: &Path) -> BTreeMap<String, Vec<String>> {
         .collect()
 }
 
-/// Every run's final state and time series, by run id.
+/// Every run's final state and time series (with its morphology series, if
+/// any), by run id.
 fn outputs(dir: &Path) -> BTreeMap<String, (Vec<u8>, Vec<u8>)> {
     std::fs::read_dir(dir.join("runs"))
         .unwrap()
@@ -96,7 +97,8 @@ fn outputs(dir: &Path) -> BTreeMap<String, (Vec<u8>, Vec<u8>)> {
             let p = e.unwrap().path();
             let id = p.file_name().unwrap().to_string_lossy().into_owned();
             let state = std::fs::read(p.join("final.state.json")).unwrap();
-            let series = std::fs::read(p.join("timeseries.csv")).unwrap();
+            let mut series = std::fs::read(p.join("timeseries.csv")).unwrap();
+            series.extend(std::fs::read(p.join("morphology.csv")).unwrap_or_default());
             (id, (state, series))
         })
         .collect()
@@ -419,6 +421,81 @@ fn runs_are_taken_longest_expected_first() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `morphology_every` classifies the state along the way: rows at its
+/// multiples, the last one the run's final features and label, a height map
+/// for each; the run's id and every other output are those without it.
+#[test]
+fn a_morphology_series_adds_rows_and_changes_nothing_else() {
+    let dir = scratch("morphology");
+    let plain = write_plan(&dir, TINY);
+    let with = dir.join("with.toml");
+    std::fs::write(
+        &with,
+        TINY.replace("cadence = 1.0", "cadence = 1.0\nmorphology_every = 2.0"),
+    )
+    .unwrap();
+    let ids = |p: &Path| -> Vec<String> {
+        expand(&Plan::load(p).unwrap())
+            .unwrap()
+            .into_iter()
+            .map(|r| r.id)
+            .collect()
+    };
+    assert_eq!(ids(&plain), ids(&with));
+    let (a, b) = (dir.join("plain"), dir.join("with"));
+    for (p, o) in [(&plain, &a), (&with, &b)] {
+        let o = sweep(&[p.as_os_str(), "--out".as_ref(), o.as_os_str()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(summary(&a), summary(&b));
+    assert_eq!(outputs(&a).len(), 4);
+    for (id, (state, series)) in outputs(&a) {
+        let run = b.join("runs").join(&id);
+        assert_eq!(std::fs::read(run.join("final.state.json")).unwrap(), state);
+        assert_eq!(std::fs::read(run.join("timeseries.csv")).unwrap(), series);
+        assert!(!a.join("runs").join(&id).join("morphology.csv").exists());
+        let text = std::fs::read_to_string(run.join("morphology.csv")).unwrap();
+        let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+        let times: Vec<&str> = rows[1..].iter().map(|r| r[0]).collect();
+        assert_eq!(times, ["2", "4"], "t_end = 5 is not a multiple of 2");
+        for t in ["2", "4"] {
+            assert!(run.join(format!("height-t{t}.png")).exists());
+        }
+        assert_eq!(rows[0][0], "t");
+        assert_eq!(rows[0].last(), Some(&"rules_version"));
+    }
+    // At a multiple that is the end, the last row is the run's summary.
+    let every_five = dir.join("five.toml");
+    std::fs::write(
+        &every_five,
+        TINY.replace("cadence = 1.0", "cadence = 1.0\nmorphology_every = 5.0"),
+    )
+    .unwrap();
+    let c = dir.join("five");
+    let o = sweep(&[every_five.as_os_str(), "--out".as_ref(), c.as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let header = std::fs::read_to_string(c.join("summary.csv")).unwrap();
+    let columns: Vec<&str> = header.lines().next().unwrap().split(',').collect();
+    for (id, row) in summary(&c) {
+        let text =
+            std::fs::read_to_string(c.join("runs").join(&id).join("morphology.csv")).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 2, "{text}");
+        let names: Vec<&str> = lines[0].split(',').collect();
+        let last: Vec<&str> = lines[1].split(',').collect();
+        for (name, value) in names.iter().zip(&last).skip(1) {
+            // `summary` drops the wall-time column: find by name among the rest.
+            let at = columns
+                .iter()
+                .filter(|c| **c != "wall_s")
+                .position(|c| c == name)
+                .unwrap();
+            assert_eq!(&row[at], value, "{name}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `sweep PLAN --dry-run | head -1`: a reader that closes the pipe at once
 /// ends the listing quietly (no panic, exit 0).
 #[test]
@@ -537,10 +614,14 @@ fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
 
 /// The same under step control: a controlled run's steps depend on its state
 /// and on the observation times only, so a resumed run takes the same steps.
+/// Its morphology series too resumes where its checkpoint was.
 #[test]
 fn killed_and_resumed_controlled_sweeps_match_an_uninterrupted_one() {
     let text = long_enough_to_interrupt()
-        .replace("dt = 0.005", "dt = 0.0003125\ndt_max = 0.01")
+        .replace(
+            "dt = 0.005",
+            "dt = 0.0003125\ndt_max = 0.01\nmorphology_every = 5.0",
+        )
         .replace("t_end = 60.0", "t_end = 40.0");
     killed_and_resumed_sweep_matches("kill-controlled", &text);
 }
