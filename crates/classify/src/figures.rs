@@ -2,7 +2,7 @@
 //! over replicas with the buckling times (Fig. 2b), the fold count against the
 //! compression time (Fig. 2c), and profiles over the apical height of the cell
 //! thickness modulation (Fig. 3b) and of the pentagon and heptagon fractions
-//! (Fig. 1h).
+//! (Fig. 1h); and a run's morphology series (how a morphology comes about).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -10,6 +10,7 @@ use std::path::Path;
 
 use crate::accuracy::{BUCKLED, crossing_time};
 use crate::diagram::{DiagramError, Row, read_table};
+use crate::labels::Morphology;
 use crate::sigma_star::OrdF64;
 
 /// One group's curve: the group's value (e.g. β−α) and its (x, mean, sd) points.
@@ -336,6 +337,122 @@ pub fn profiles_summary_csv(profiles: &[Profile]) -> String {
         .unwrap();
     }
     csv
+}
+
+/// One observation of a run's morphology series (`morphology.csv`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeriesPoint {
+    pub t: f64,
+    pub label: Morphology,
+    pub confidence: f64,
+    pub nematic_order: f64,
+    pub zigzag_angle: f64,
+    pub zigzag_order: f64,
+    pub coherence: f64,
+    pub bump_spanning: f64,
+    pub pit_spanning: f64,
+    pub folds_x: f64,
+}
+
+/// The morphology series of one done run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MorphologySeries {
+    pub run_id: String,
+    pub replica: String,
+    /// σ, β−α and strain mode, for the picture's title.
+    pub title: String,
+    pub points: Vec<SeriesPoint>,
+}
+
+/// The columns of `morphology_series.csv` after run_id and replica.
+const SERIES_COLUMNS: [&str; 10] = [
+    "t",
+    "label",
+    "confidence",
+    "nematic_order",
+    "zigzag_angle",
+    "zigzag_order",
+    "coherence",
+    "bump_spanning",
+    "pit_spanning",
+    "folds_x",
+];
+
+/// The morphology series of the done runs of the sweep in `dir` that have
+/// one (`morphology_every` in their plan), in the summary's order.
+pub fn morphology_series(dir: &Path) -> Result<Vec<MorphologySeries>, DiagramError> {
+    let runs = done_runs(
+        dir,
+        &["replica", "sigma", "beta_minus_alpha", "strain_mode"],
+    )?;
+    let mut out = Vec::new();
+    for run in runs {
+        let path = dir.join("runs").join(&run["run_id"]).join("morphology.csv");
+        if !path.exists() {
+            continue;
+        }
+        let rows = read_table(&path, &SERIES_COLUMNS)?;
+        let mut points = Vec::with_capacity(rows.len());
+        for (k, r) in rows.iter().enumerate() {
+            let x = |c: &str| value(&path, k + 2, r, c);
+            let label = r["label"].parse().map_err(|_| DiagramError::Value {
+                path: path.clone(),
+                row: k + 2,
+                column: "label".into(),
+                value: r["label"].clone(),
+                expected: "a morphology",
+            })?;
+            points.push(SeriesPoint {
+                t: x("t")?,
+                label,
+                confidence: x("confidence")?,
+                nematic_order: x("nematic_order")?,
+                zigzag_angle: x("zigzag_angle")?,
+                zigzag_order: x("zigzag_order")?,
+                coherence: x("coherence")?,
+                bump_spanning: x("bump_spanning")?,
+                pit_spanning: x("pit_spanning")?,
+                folds_x: x("folds_x")?,
+            });
+        }
+        out.push(MorphologySeries {
+            title: format!(
+                "σ = {}, β−α = {}, {}, replica {}",
+                run["sigma"], run["beta_minus_alpha"], run["strain_mode"], run["replica"]
+            ),
+            run_id: run["run_id"].clone(),
+            replica: run["replica"].clone(),
+            points,
+        });
+    }
+    Ok(out)
+}
+
+/// `morphology_series.csv`: every run's series, one row per observation.
+pub fn series_csv(series: &[MorphologySeries]) -> String {
+    let mut out = format!("run_id,replica,{}\n", SERIES_COLUMNS.join(","));
+    for s in series {
+        for p in &s.points {
+            writeln!(
+                out,
+                "{},{},{},{},{},{},{},{},{},{},{},{}",
+                s.run_id,
+                s.replica,
+                p.t,
+                p.label,
+                p.confidence,
+                p.nematic_order,
+                p.zigzag_angle,
+                p.zigzag_order,
+                p.coherence,
+                p.bump_spanning,
+                p.pit_spanning,
+                p.folds_x
+            )
+            .unwrap();
+        }
+    }
+    out
 }
 
 #[cfg(test)]

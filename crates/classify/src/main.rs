@@ -11,7 +11,7 @@ use epimorph_classify::labels::label;
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{
     MontageSelection, classify_state, write_buckling, write_diagram, write_dt_table, write_folds,
-    write_montages, write_profiles, write_sigma_star,
+    write_montages, write_profiles, write_series, write_sigma_star,
 };
 use epimorph_classify::vtk::vtp;
 use epimorph_core::state::{SimState, write_atomic};
@@ -61,6 +61,9 @@ enum Command {
     /// apical height: RESULTS_DIR/height_profile.csv,
     /// height_profile_summary.csv, thickness_profile.png, polygon_profile.png.
     Profiles { results_dir: PathBuf },
+    /// Morphology series of a sweep's runs with `morphology_every`:
+    /// RESULTS_DIR/morphology_series.csv and morphology-<run_id>.png.
+    Series { results_dir: PathBuf },
     /// Height-map montages of a sweep (σ across, β−α down, blank where a grid
     /// point is not done yet): `<name>-<mode>.png`.
     Montage {
@@ -169,6 +172,13 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Profiles { results_dir } => {
             print!("{}", write_profiles(&results_dir)?);
+        }
+        Command::Series { results_dir } => {
+            let n = write_series(&results_dir)?;
+            println!(
+                "{n} morphology series: {}",
+                results_dir.join("morphology_series.csv").display()
+            );
         }
         Command::Montage {
             results_dir,

@@ -15,6 +15,7 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::diagram::Point;
+use crate::figures::{MorphologySeries, SeriesPoint};
 use crate::labels::Morphology;
 
 #[derive(Debug, thiserror::Error)]
@@ -743,6 +744,90 @@ pub fn deff_map_png(
         .collect();
     draw_colour_bar(&bar, "D_eff", &ticks, 60, 480).map_err(&err)?;
     root.present().map_err(|e| err(e.to_string()))
+}
+
+/// Writes a run's morphology series: the orientation and excursion features
+/// the fold labels rest on against time, with the label of each observation
+/// as a coloured band along the bottom.
+pub fn series_png(series: &MorphologySeries, path: &Path) -> Result<(), PlotError> {
+    register_font();
+    let err = fail(path);
+    let p = &series.points;
+    if p.is_empty() {
+        return Err(err("no observations".into()));
+    }
+    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| err(x.to_string()))?;
+    let (t0, t1) = (p[0].t, p[p.len() - 1].t);
+    let half = if p.len() > 1 {
+        0.5 * (t1 - t0) / (p.len() - 1) as f64
+    } else {
+        0.5
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("Morphology along the run: {}", series.title),
+            (FONT, 18),
+        )
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(t0 - half..t1 + half, -0.15..1.05)
+        .map_err(|x| err(x.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("t")
+        .y_desc("order, coherence, spanning, angle / 45°")
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 15))
+        .draw()
+        .map_err(|x| err(x.to_string()))?;
+    type Feature = fn(&SeriesPoint) -> f64;
+    let curves: [(&str, Feature); 5] = [
+        ("nematic order", |q| q.nematic_order),
+        ("zig-zag order", |q| q.zigzag_order),
+        ("zig-zag angle / 45°", |q| q.zigzag_angle / 45.0),
+        ("coherence", |q| q.coherence),
+        ("crest spanning", |q| q.bump_spanning),
+    ];
+    for (k, (name, f)) in curves.iter().enumerate() {
+        let colour = Palette99::pick(k).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                p.iter().map(|q| (q.t, f(q))),
+                colour.stroke_width(2),
+            ))
+            .map_err(|x| err(x.to_string()))?
+            .label(*name)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+    }
+    let mut shown = Vec::new();
+    for q in p {
+        let c = colour(q.label);
+        let band = Rectangle::new([(q.t - half, -0.13), (q.t + half, -0.05)], c.filled());
+        let series = chart
+            .draw_series(std::iter::once(band))
+            .map_err(|x| err(x.to_string()))?;
+        if !shown.contains(&q.label) {
+            shown.push(q.label);
+            series
+                .label(format!("label: {}", q.label))
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], c.filled()));
+        }
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 13))
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(|x| err(x.to_string()))?;
+    root.present().map_err(|x| err(x.to_string()))
 }
 
 #[cfg(test)]

@@ -417,6 +417,22 @@ pub fn write_profiles(dir: &Path) -> Result<String, ReportError> {
     Ok(summary)
 }
 
+/// The morphology series of the sweep in `dir` (runs with a `morphology.csv`):
+/// `morphology_series.csv` and one `morphology-<run_id>.png` per run; returns
+/// how many runs had one.
+pub fn write_series(dir: &Path) -> Result<usize, ReportError> {
+    let series = crate::figures::morphology_series(dir)?;
+    write(
+        &dir.join("morphology_series.csv"),
+        &crate::figures::series_csv(&series),
+    )?;
+    for s in &series {
+        let path = dir.join(format!("morphology-{}.png", s.run_id));
+        png(&path, |p| crate::plot::series_png(s, p))?;
+    }
+    Ok(series.len())
+}
+
 /// The curves of `dt_table.png` from the text of `dt_table.csv`: per
 /// observable with errors, (wall s, relative error) of the fixed-step and of
 /// the step-controlled settings.

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use epimorph_classify::diagram::read_table;
 use epimorph_classify::labels::{Morphology, RULES_VERSION};
 use epimorph_classify::plot::SigmaStarLine;
-use epimorph_classify::report::{write_diagram, write_sigma_star};
+use epimorph_classify::report::{write_diagram, write_series, write_sigma_star};
 
 /// A fresh copy of `tests/data/<name>` in a temporary folder of the test `test`
 /// (tests run in parallel in one process, so each needs its own).
@@ -239,5 +239,54 @@ fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
     // The marker (radius 7) and its legend entry.
     let after = grey_pixels(&dir.join("diagram.png"));
     assert!(after >= before + 200, "{before} → {after} grey pixels");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Pixels of exactly `rgb` in a PNG.
+fn pixels_of(path: &Path, rgb: [u8; 3]) -> usize {
+    let img = image::open(path).unwrap().to_rgb8();
+    img.pixels().filter(|p| p.0 == rgb).count()
+}
+
+#[test]
+fn a_morphology_series_is_tabled_and_drawn_with_its_labels() {
+    let dir = copy_of("quickstart", "series");
+    let run = dir.join("runs/acd58aa3f66d7ef6");
+    std::fs::create_dir_all(&run).unwrap();
+    let header = "t,nematic_order,zigzag_angle,zigzag_order,coherence,bump_spanning,pit_spanning,folds_x,label,confidence";
+    let rows = [
+        "100,0.95,6,0.8,0.96,0.4,0.6,5,longitudinal,0.9",
+        "200,0.6,20,0.4,0.8,0.4,0.6,5,longitudinal,0.6",
+        "300,0.3,35,0.1,0.5,0.3,0.3,3,labyrinth,0.95",
+    ];
+    std::fs::write(
+        run.join("morphology.csv"),
+        format!("{header}\n{}\n", rows.join("\n")),
+    )
+    .unwrap();
+    assert_eq!(write_series(&dir).unwrap(), 1, "the one run with a series");
+    let table = std::fs::read_to_string(dir.join("morphology_series.csv")).unwrap();
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 4, "{table}");
+    assert!(
+        lines[3].starts_with("acd58aa3f66d7ef6,0,300,labyrinth,0.95,0.3,35,0.1,"),
+        "{table}"
+    );
+    let png = dir.join("morphology-acd58aa3f66d7ef6.png");
+    assert!(is_png(&png));
+    // The label band: longitudinal for two observations, labyrinth for one.
+    let longitudinal = pixels_of(&png, [0, 114, 178]);
+    let labyrinth = pixels_of(&png, [0, 158, 115]);
+    assert!(labyrinth > 500, "{labyrinth}");
+    assert!(longitudinal > labyrinth, "{longitudinal} vs {labyrinth}");
+    assert_eq!(pixels_of(&png, [213, 94, 0]), 0, "no villi");
+    // A label the rules do not know is refused, naming the file.
+    std::fs::write(
+        run.join("morphology.csv"),
+        format!("{header}\n{}\n", rows[0].replace("longitudinal", "wiggly")),
+    )
+    .unwrap();
+    let e = write_series(&dir).unwrap_err().to_string();
+    assert!(e.contains("morphology.csv") && e.contains("wiggly"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
