@@ -29,32 +29,56 @@ fn same_number(a: &str, b: &str) -> bool {
     matches!((a.parse::<f64>(), b.parse::<f64>()), (Ok(x), Ok(y)) if x == y)
 }
 
+/// `ours` is a label that every done run of the row's grid point carries, or
+/// `label (k of n)`: k of its n done runs carry it; the replicas column ends
+/// with n, the number of done runs.
 #[test]
 fn the_morphology_table_matches_the_committed_summaries() {
     let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
     let rows = table(&text, "| claim | strain |");
     assert!(rows.len() >= 9);
     for row in rows {
-        let [_, strain, sigma, db, _, ours, _, results] = &row[..] else {
+        let [_, strain, sigma, db, _, ours, patch, results] = &row[..] else {
             panic!("row {row:?} does not have 8 columns");
         };
         let summary = read_table(&repo().join(results).join("summary.csv"), &["label"]).unwrap();
-        let run = summary
+        let labels: Vec<&str> = summary
             .iter()
-            .find(|r| {
+            .filter(|r| {
                 r["strain_mode"] == *strain
                     && same_number(&r["sigma"], sigma)
                     && same_number(&r["beta_minus_alpha"], db)
+                    && r["status"] == "done"
             })
-            .unwrap_or_else(|| panic!("{results}: no run {strain} σ = {sigma} β−α = {db}"));
+            .map(|r| r["label"].as_str())
+            .collect();
+        let what = format!("{results}: {strain} σ = {sigma} β−α = {db}");
+        assert!(!labels.is_empty(), "{what}: no done run");
+        let (label, k) = match ours.split_once(" (") {
+            Some((label, count)) => {
+                let (k, n) = count
+                    .trim_end_matches(')')
+                    .split_once(" of ")
+                    .unwrap_or_else(|| panic!("{what}: `{ours}` is not `label (k of n)`"));
+                assert_eq!(n.parse::<usize>().unwrap(), labels.len(), "{what}: runs");
+                (label, k.parse::<usize>().unwrap())
+            }
+            None => (ours.as_str(), labels.len()),
+        };
+        let carrying = labels.iter().filter(|l| **l == label).count();
         assert_eq!(
-            &run["label"], ours,
-            "{results}: {strain} σ = {sigma} β−α = {db}"
+            carrying, k,
+            "{what}: runs labelled {label} among {labels:?}"
+        );
+        let replicas = patch.rsplit(", ").next().unwrap();
+        assert_eq!(
+            replicas.parse::<usize>().ok(),
+            Some(labels.len()),
+            "{what}: `{patch}`"
         );
     }
 }
 
-/// The numbers of a cell like `0.166 [0.155, 0.175]`, as written.
 fn numbers(cell: &str) -> Vec<&str> {
     cell.split(|c: char| c == '[' || c == ']' || c == ',' || c.is_whitespace())
         .filter(|s| !s.is_empty())
