@@ -143,6 +143,8 @@ ANALYSIS_fig2c = folds results/fig2c
 ANALYSIS_fig5a = diagram results/fig5a --fit results/sigma_star/fit.json
 # Fig. 4b,c: the fold features and labels along the sequential strain.
 ANALYSIS_fig4bc = series results/fig4bc
+# Fig. 5d,e: the villi along the way.
+ANALYSIS_fig5de = series results/fig5de
 # Fig. 2a's 3 × 3 grid from the 24 × 24 runs of the state diagram.
 MONTAGE_fig5a = --sigma 0,0.15,0.2 --beta-minus-alpha 0,0.2,0.8 --name fig2a-montage
 
