@@ -443,10 +443,8 @@ pub fn expected_s(plan: &Plan, runs: &[Run], out: &Path) -> Result<Vec<f64>, Swe
                 Standing::At(t) => t,
                 Standing::Pending => run.params.t_start,
             };
-            pace.expected_s(run, from).unwrap_or_else(|| {
-                let whole = run.t_end - run.params.t_start;
-                lower_bound_s(run) * ((run.t_end - from) / whole).clamp(0.0, 1.0)
-            })
+            pace.expected_s(run, from)
+                .unwrap_or_else(|| lower_bound_s(run, from))
         })
         .collect())
 }

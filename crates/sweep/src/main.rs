@@ -318,16 +318,12 @@ fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()>
     );
     let (mut total, mut remaining) = (0.0, 0.0);
     for ((r, standing), expected) in runs.iter().zip(&standings).zip(&expected) {
-        let cost = lower_bound_s(r);
+        let cost = lower_bound_s(r, r.params.t_start);
         total += cost;
-        let t_start = r.params.t_start;
         let (status, left) = match *standing {
             Standing::Done => ("done".to_string(), 0.0),
             Standing::Failed => ("failed".to_string(), 0.0),
-            Standing::At(t) => (
-                format!("at t = {t}"),
-                cost * ((r.t_end - t) / (r.t_end - t_start)).clamp(0.0, 1.0),
-            ),
+            Standing::At(t) => (format!("at t = {t}"), lower_bound_s(r, t)),
             Standing::Pending => ("pending".to_string(), cost),
         };
         remaining += left;

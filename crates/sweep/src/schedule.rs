@@ -83,10 +83,13 @@ impl Pace {
     }
 }
 
-/// The a-priori cost of a whole run: its fixed steps (every step dt_max long
-/// under step control) at the measured cost per vertex and step.
-pub fn lower_bound_s(run: &Run) -> f64 {
-    run.steps() as f64 * run.vertices() as f64 * NS_PER_VERTEX_STEP * 1e-9
+/// The a-priori cost of a run from time `from` to its end: its fixed steps
+/// (every step dt_max long under step control) at the measured cost per
+/// vertex and step.
+pub fn lower_bound_s(run: &Run, from: f64) -> f64 {
+    let whole = run.steps() as f64 * run.vertices() as f64 * NS_PER_VERTEX_STEP * 1e-9;
+    let span = run.t_end - run.params.t_start;
+    whole * ((run.t_end - from) / span).clamp(0.0, 1.0)
 }
 
 /// The order to take runs in: by `costs` (each run's expected cost still to
