@@ -129,7 +129,7 @@ rosette-timing: build
 # The paper's figures (issue: reproduction), plan by plan; resumable, each
 # followed by its analyses (montages, δz_a curves, fold counts, height
 # profiles, state diagram). `sweep PLAN --dry-run` lists the runs.
-PAPER_PLANS := fig2a fig2b fig2c fig4a fig4bc fig5a fig5b fig5de fig5de_small
+PAPER_PLANS := fig2a fig2b fig2c fig2c_full fig4a fig4bc fig5a fig5b fig5de fig5de_small
 .PHONY: reproduce $(PAPER_PLANS)
 reproduce: $(PAPER_PLANS)
 $(PAPER_PLANS): build
@@ -140,6 +140,7 @@ $(PAPER_PLANS): build
 	$(if $(MONTAGE_$@),./target/release/classify montage results/$@ $(MONTAGE_$@))
 ANALYSIS_fig2b = buckling results/fig2b
 ANALYSIS_fig2c = folds results/fig2c
+ANALYSIS_fig2c_full = folds results/fig2c_full
 ANALYSIS_fig5a = diagram results/fig5a --fit results/sigma_star/fit.json
 # Fig. 4b,c: the fold features and labels along the sequential strain.
 ANALYSIS_fig4bc = series results/fig4bc
