@@ -220,9 +220,23 @@ fn stage_names() -> String {
 /// Takes `steps` steps; returns the Newton (chord) corrections and CG
 /// iterations they needed.
 fn timed_steps(sim: &mut Simulation, steps: u64) -> (usize, usize) {
+    let mut taken = 0;
+    steps_while(sim, u64::MAX, |_| {
+        taken += 1;
+        taken <= steps
+    })
+}
+
+/// Steps, none past step index `limit`, while `more` says so; returns the
+/// Newton (chord) corrections and CG iterations they needed.
+fn steps_while(
+    sim: &mut Simulation,
+    limit: u64,
+    mut more: impl FnMut(&Simulation) -> bool,
+) -> (usize, usize) {
     let (mut newton, mut cg) = (0, 0);
-    for _ in 0..steps {
-        let s = sim.step().unwrap();
+    while more(sim) {
+        let s = sim.step_within(limit).unwrap();
         newton += s.newton_iterations;
         cg += s.cg_iterations;
     }
@@ -284,14 +298,8 @@ fn from_state(path: &std::path::Path, stretch: Stretch, adjust: impl Fn(&mut Sim
     let (newton, cg) = match stretch {
         Stretch::Steps(steps) => timed_steps(&mut sim, steps),
         Stretch::Time(duration) => {
-            let (mut newton, mut cg) = (0, 0);
             let end = sim.step_index_at(t0 + duration);
-            while sim.step < end {
-                let s = sim.step_within(end).unwrap();
-                newton += s.newton_iterations;
-                cg += s.cg_iterations;
-            }
-            (newton, cg)
+            steps_while(&mut sim, end, |sim| sim.step < end)
         }
     };
     let after = sim.dynamics.t1_counts;
