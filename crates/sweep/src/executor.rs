@@ -149,7 +149,14 @@ pub struct Options {
     pub bars: bool,
     /// This invocation runs shard I of N.
     pub shard: Option<(u64, u64)>,
+    /// Run failed runs again from their last checkpoint ([`RETRIED_STATUS`]).
+    pub retry_failed: bool,
 }
+
+/// Where a failed run's status goes when `--retry-failed` runs it again: the
+/// record of the earlier failure. A folder with it and no `status.json` holds
+/// a run being retried, whatever `summary.csv` still says of it.
+pub const RETRIED_STATUS: &str = "status.failed.json";
 
 impl Options {
     pub fn new(threads: usize, force: bool, shard: Option<(u64, u64)>) -> Self {
@@ -159,6 +166,7 @@ impl Options {
             force,
             bars: std::io::stderr().is_terminal(),
             shard,
+            retry_failed: false,
         }
     }
 }
@@ -179,6 +187,15 @@ pub fn sweep(
         Ok(old) if old != text && !opts.force => return Err(SweepError::PlanMismatch(out.into())),
         Ok(old) if old == text => {}
         _ => write_atomic(&plan_path, text.as_bytes()).map_err(io(&plan_path))?,
+    }
+    if opts.retry_failed {
+        for run in runs {
+            let dir = out.join("runs").join(&run.id);
+            if finished_status(&dir)?.is_some_and(|s| s.status == "failed") {
+                let (from, to) = (dir.join("status.json"), dir.join(RETRIED_STATUS));
+                std::fs::rename(&from, &to).map_err(io(&from))?;
+            }
+        }
     }
     let host = std::fs::read_to_string("/etc/hostname")
         .ok()
@@ -470,7 +487,8 @@ struct Record {
 /// id, rewritten in the current column order (columns an older table lacks
 /// stay empty). They are the record of runs whose folders keep no status
 /// file, such as results committed before the runs' records were kept: such
-/// a run is finished, not pending. No table, or an unreadable one: none.
+/// a run is finished, not pending. A run being retried ([`RETRIED_STATUS`])
+/// has no record. No table, or an unreadable one: none.
 fn summary_records(out: &Path) -> HashMap<String, Record> {
     let mut records = HashMap::new();
     let Ok(mut reader) = csv::Reader::from_path(out.join("summary.csv")) else {
@@ -493,6 +511,10 @@ fn summary_records(out: &Path) -> HashMap<String, Record> {
             "" | "pending" => continue,
             _ => false,
         };
+        let run = out.join("runs").join(&record[id]);
+        if run.join(RETRIED_STATUS).exists() && !run.join("status.json").exists() {
+            continue;
+        }
         let mut w = csv::WriterBuilder::new()
             .has_headers(false)
             .from_writer(Vec::new());

@@ -53,6 +53,11 @@ struct Cli {
     /// runs first, `--only sigma=0,0.15,0.2` for three of its columns.
     #[arg(long)]
     only: Vec<Only>,
+    /// Run the failed runs (of those selected) again from their last
+    /// checkpoint, e.g. after a fix of what failed them; each earlier failed
+    /// status is kept as `status.failed.json`.
+    #[arg(long)]
+    retry_failed: bool,
 }
 
 #[derive(Subcommand)]
@@ -269,6 +274,7 @@ fn run() -> anyhow::Result<ExitCode> {
         &out,
         &Options {
             threads_per_run: cli.threads_per_run,
+            retry_failed: cli.retry_failed,
             ..Options::new(threads, cli.force, shard)
         },
         &STOP,

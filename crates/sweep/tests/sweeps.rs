@@ -716,6 +716,77 @@ fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `--retry-failed` runs a failed run again from its last checkpoint: with
+/// nothing changed it fails again at the same time with the same reason,
+/// its earlier status kept beside. A run whose retry was cut short (its
+/// failed status moved aside, no new one yet) is resumed by a plain sweep,
+/// not taken for failed by its old summary row.
+#[test]
+fn a_failed_run_is_retried_from_its_checkpoint() {
+    let dir = scratch("retry");
+    let text = TINY
+        .replace("dt = 0.01", "dt = 0.5")
+        .replace("t_end = 5.0", "t_end = 50.0");
+    let plan = write_plan(&dir, &text);
+    let out = dir.join("out");
+    let go = |extra: &[&str]| {
+        let mut args: Vec<&std::ffi::OsStr> =
+            vec![plan.as_os_str(), "--out".as_ref(), out.as_os_str()];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        sweep(&args)
+    };
+    assert_eq!(go(&[]).status.code(), Some(1));
+    let statuses = || -> BTreeMap<String, serde_json::Value> {
+        std::fs::read_dir(out.join("runs"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter_map(|p| {
+                let s: serde_json::Value =
+                    serde_json::from_slice(&std::fs::read(p.join("status.json")).ok()?).unwrap();
+                Some((p.file_name().unwrap().to_string_lossy().into_owned(), s))
+            })
+            .collect()
+    };
+    let before = statuses();
+    let failed: Vec<&String> = before
+        .keys()
+        .filter(|k| before[*k]["status"] == "failed")
+        .collect();
+    assert!(!failed.is_empty(), "no failure to retry");
+    let rows = summary(&out);
+    let o = go(&["--retry-failed"]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let after = statuses();
+    for id in &failed {
+        let run = out.join("runs").join(id);
+        let kept: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(run.join("status.failed.json")).unwrap())
+                .unwrap();
+        assert_eq!(kept, before[*id], "the earlier status, kept");
+        for key in ["status", "reason", "failed_at", "steps", "t"] {
+            assert_eq!(after[*id][key], before[*id][key], "{id}: {key}");
+        }
+    }
+    assert_eq!(summary(&out).len(), rows.len());
+    // A retry cut short: the status moved aside and nothing new yet.
+    let id = failed[0];
+    let run = out.join("runs").join(id);
+    std::fs::rename(run.join("status.json"), run.join("status.failed.json")).unwrap();
+    let o = go(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        run.join("status.json").exists(),
+        "the cut-short retry was run"
+    );
+    assert_eq!(statuses()[id]["failed_at"], before[id]["failed_at"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
     let dir = scratch("sigint");
