@@ -315,9 +315,11 @@ pub fn execute_run(
         if let Some(every) = run.morphology_every {
             let k = (sim.time() - t0) / every;
             if k > 0.5 && (k - k.round()).abs() * every < 0.5 * dt {
-                let png = dir.join(format!("height-t{:.0}.png", sim.time()));
+                // The time as written in the plan (no float noise, decimals kept).
+                let t = (sim.time() * 1e6).round() / 1e6;
+                let png = dir.join(format!("height-t{t}.png"));
                 let (features, label) = classify_state(&sim, &png)?;
-                shapes.push(morphology_row(sim.time(), &features, &label));
+                shapes.push(morphology_row(t, &features, &label));
             }
         }
         if sim.time() >= run.t_end - 0.5 * dt {
