@@ -274,6 +274,7 @@ pub fn execute_run(
         match observe(&mut sim) {
             Ok((line, _, _)) => rows.push(line),
             Err(e) => {
+                save_shapes(&shapes)?;
                 return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
             }
         }
@@ -296,6 +297,7 @@ pub fn execute_run(
             // Controlled steps end on the next observation or the MSD start.
             let until = msd_target.map_or(target, |m| m.min(target));
             if let Err(e) = sim.step_within(sim.step_index_at(until)) {
+                save_shapes(&shapes)?;
                 return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
             }
         }
@@ -308,6 +310,7 @@ pub fn execute_run(
                 (s, m)
             }
             Err(e) => {
+                save_shapes(&shapes)?;
                 return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
             }
         };
@@ -397,8 +400,9 @@ fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> St
     }
 }
 
-/// Records a failed run: its time series so far and a `failed` status; the last
-/// checkpoint (the last good state) stays.
+/// Records a failed run: its time series so far (the caller writes its
+/// morphology series) and a `failed` status; the last checkpoint (the last
+/// good state) stays.
 fn finish_failed(
     dir: &Path,
     series: &Path,

@@ -702,7 +702,9 @@ fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
     // dt far beyond stability makes the explicit step blow up at σ = 0.3.
     let text = TINY
         .replace("dt = 0.01", "dt = 0.5")
-        .replace("t_end = 5.0", "t_end = 50.0");
+        .replace("t_end = 5.0", "t_end = 50.0")
+        .replace("cadence = 1.0", "cadence = 1.0\nmorphology_every = 1.0")
+        .replace("checkpoint_every = 2.0", "checkpoint_every = 10.0");
     let plan = write_plan(&dir, &text);
     let out = dir.join("out");
     let o = sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
@@ -713,6 +715,29 @@ fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains(&format!("{failed} of 4 runs failed")), "{err}");
     assert_eq!(s.lines().count(), 5, "every run has its row");
+    // A failed run's series, observables and morphology alike, run to its
+    // last observation.
+    for run in std::fs::read_dir(out.join("runs")).unwrap() {
+        let run = run.unwrap().path();
+        let last = |name: &str| {
+            let text = std::fs::read_to_string(run.join(name)).unwrap();
+            text.lines()
+                .last()
+                .unwrap()
+                .split(',')
+                .next()
+                .unwrap()
+                .to_string()
+        };
+        // (none at t = 0: the series starts at its first multiple)
+        let observed = last("timeseries.csv");
+        let expected = if observed == "0" {
+            "t".to_string()
+        } else {
+            observed
+        };
+        assert_eq!(last("morphology.csv"), expected, "{}", run.display());
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
