@@ -272,11 +272,19 @@ pub fn inverted_cells(t: &Tissue) -> Vec<usize> {
     (0..t.n_cells())
         .filter(|&c| {
             pts.load(t, c);
-            let axis = centroid(&pts.apical) - centroid(&pts.basal);
-            let normal = vector_area(&pts.apical);
-            normal.dot(&axis) <= INVERTED_COSINE * normal.norm() * axis.norm()
+            // A cell without height (no axis) counts as inverted too.
+            let cos = axis_cosine(&pts);
+            cos.is_nan() || cos <= INVERTED_COSINE
         })
         .collect()
+}
+
+/// The cosine between a loaded cell's apical normal and its axis (basal to
+/// apical centroid): 1 upright, −1 turned inside out.
+pub fn axis_cosine(pts: &CellPoints) -> f64 {
+    let axis = centroid(&pts.apical) - centroid(&pts.basal);
+    let normal = vector_area(&pts.apical);
+    normal.dot(&axis) / (normal.norm() * axis.norm())
 }
 
 /// The first cell whose apical ring spans half the box or more along x or y, with

@@ -191,8 +191,17 @@ pub enum SimError {
     },
     #[error("t = {time}: non-finite position at vertex {vertex}")]
     NonFinite { time: f64, vertex: usize },
-    #[error("t = {time}: cell {cell} is inverted (apical face turned into the cell)")]
-    InvertedCell { time: f64, cell: usize },
+    #[error(
+        "t = {time}: cell {cell} is inverted (apical face turned into the cell: normal at cos {cosine:.2} to its axis; apical area {apical_area:.3}, basal {basal_area:.3})"
+    )]
+    InvertedCell {
+        time: f64,
+        cell: usize,
+        /// The cosine between its apical normal and its axis.
+        cosine: f64,
+        apical_area: f64,
+        basal_area: f64,
+    },
     #[error(
         "t = {time}: cell {cell} spans {span:.2} of the box, which the minimum image cannot unwrap (a blow-up, or a patch too small for this deformation)"
     )]
@@ -881,7 +890,17 @@ impl Simulation {
             return Err(SimError::CellTooWide { time, cell, span });
         }
         match crate::geometry::inverted_cells(&self.tissue).first() {
-            Some(&cell) => Err(SimError::InvertedCell { time, cell }),
+            Some(&cell) => {
+                let mut pts = crate::geometry::CellPoints::new();
+                pts.load(&self.tissue, cell);
+                Err(SimError::InvertedCell {
+                    time,
+                    cell,
+                    cosine: crate::geometry::axis_cosine(&pts),
+                    apical_area: crate::geometry::polygon_area(&pts.apical),
+                    basal_area: crate::geometry::polygon_area(&pts.basal),
+                })
+            }
             None => Ok(()),
         }
     }

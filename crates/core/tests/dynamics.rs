@@ -184,9 +184,24 @@ fn health_check_catches_an_inverted_cell() {
         sim.tissue.apical[v as usize].z = -1.0;
     }
     let err = sim.check_health().unwrap_err();
-    let epimorph_core::SimError::InvertedCell { cell, .. } = err else {
+    let message = err.to_string();
+    let epimorph_core::SimError::InvertedCell {
+        cell,
+        cosine,
+        apical_area,
+        basal_area,
+        ..
+    } = err
+    else {
         panic!("expected an inverted cell, got {err}");
     };
+    // The diagnostic tells how far the cell has turned and its faces' areas.
+    assert!(
+        cosine <= epimorph_core::geometry::INVERTED_COSINE,
+        "{message}"
+    );
+    assert!(apical_area > 0.0 && basal_area > 0.0, "{message}");
+    assert!(message.contains(&format!("cos {cosine:.2}")), "{message}");
     // The cell itself (all of its apical vertices moved) is the first one found
     // or one of its neighbours, which share some of those vertices.
     let ring = &sim.tissue.cells[5];
