@@ -328,7 +328,11 @@ pub fn sweep(
     };
     // Workers take the runs longest expected first (`schedule`); each steps
     // its runs on a pool of `threads_per_run` threads (none for one).
-    let order = longest_first(&expected_s(plan, runs, out)?);
+    let pace = Pace::of_folder(
+        out,
+        &crate::expand::expand(plan).expect("a checked plan expands"),
+    );
+    let order = longest_first(&expected_s(runs, &standings(out, runs)?, &pace));
     let next = AtomicUsize::new(0);
     let results: Vec<Mutex<Option<Result<(), SweepError>>>> =
         runs.iter().map(|_| Mutex::new(None)).collect();
@@ -445,17 +449,14 @@ pub fn standings(out: &Path, runs: &[Run]) -> Result<Vec<Standing>, SweepError> 
         .collect()
 }
 
-/// The expected cost still to come of each of `runs` in `out`: at the pace
-/// of the plan's done runs there ([`Pace`]), from where each stands; without
-/// done runs, the a-priori lower bound. Finished runs cost nothing.
-pub fn expected_s(plan: &Plan, runs: &[Run], out: &Path) -> Result<Vec<f64>, SweepError> {
-    let all = crate::expand::expand(plan).expect("a checked plan expands");
-    let pace = Pace::of_folder(out, &all);
-    Ok(runs
-        .iter()
-        .zip(standings(out, runs)?)
+/// The expected cost still to come of each of `runs`, standing as
+/// `standings` says: at the pace of the plan's done runs ([`Pace`]), else the
+/// a-priori lower bound. Finished runs cost nothing.
+pub fn expected_s(runs: &[Run], standings: &[Standing], pace: &Pace) -> Vec<f64> {
+    runs.iter()
+        .zip(standings)
         .map(|(run, standing)| {
-            let from = match standing {
+            let from = match *standing {
                 Standing::Done | Standing::Failed => return 0.0,
                 Standing::At(t) => t,
                 Standing::Pending => run.params.t_start,
@@ -463,7 +464,7 @@ pub fn expected_s(plan: &Plan, runs: &[Run], out: &Path) -> Result<Vec<f64>, Swe
             pace.expected_s(run, from)
                 .unwrap_or_else(|| lower_bound_s(run, from))
         })
-        .collect())
+        .collect()
 }
 
 /// The time of a run's checkpoint, where it resumes (its time series may run

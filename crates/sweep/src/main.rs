@@ -313,8 +313,9 @@ fn run() -> anyhow::Result<ExitCode> {
 fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()> {
     use std::fmt::Write as _;
     let standings = standings(folder, runs)?;
-    let expected = expected_s(plan, runs, folder)?;
-    let paced = Pace::of_folder(folder, &expand(plan).map_err(anyhow::Error::msg)?).runs();
+    let pace = Pace::of_folder(folder, &expand(plan).map_err(anyhow::Error::msg)?);
+    let expected = expected_s(runs, &standings, &pace);
+    let paced = pace.runs();
     let mut out = format!("plan {}: {} runs\n", plan.name, runs.len());
     if runs.iter().any(|r| r.params.dt_max.is_some()) {
         out.push_str("(step control: steps and cost are lower bounds, every step dt_max long)\n");

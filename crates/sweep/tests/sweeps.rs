@@ -53,6 +53,13 @@ fn long_enough_to_interrupt() -> String {
         .replace("duration = 4.0", "duration = 45.0")
 }
 
+/// [`TINY`] with a dt far beyond stability: the explicit step blows up at
+/// σ = 0.3, so some runs fail.
+fn blowing_up() -> String {
+    TINY.replace("dt = 0.01", "dt = 0.5")
+        .replace("t_end = 5.0", "t_end = 50.0")
+}
+
 fn sweep(args: &[&std::ffi::OsStr]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_sweep"))
         .args(args)
@@ -699,10 +706,7 @@ fn a_locked_folder_and_a_changed_plan_are_refused() {
 #[test]
 fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
     let dir = scratch("fail");
-    // dt far beyond stability makes the explicit step blow up at σ = 0.3.
-    let text = TINY
-        .replace("dt = 0.01", "dt = 0.5")
-        .replace("t_end = 5.0", "t_end = 50.0")
+    let text = blowing_up()
         .replace("cadence = 1.0", "cadence = 1.0\nmorphology_every = 1.0")
         .replace("checkpoint_every = 2.0", "checkpoint_every = 10.0");
     let plan = write_plan(&dir, &text);
@@ -749,10 +753,7 @@ fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
 #[test]
 fn a_failed_run_is_retried_from_its_checkpoint() {
     let dir = scratch("retry");
-    let text = TINY
-        .replace("dt = 0.01", "dt = 0.5")
-        .replace("t_end = 5.0", "t_end = 50.0");
-    let plan = write_plan(&dir, &text);
+    let plan = write_plan(&dir, &blowing_up());
     let out = dir.join("out");
     let go = |extra: &[&str]| {
         let mut args: Vec<&std::ffi::OsStr> =
