@@ -483,6 +483,26 @@ impl Simulation {
         self.step - self.dynamics.ticks_saved
     }
 
+    /// Halves the tick dt from now on: every step is half as long without
+    /// step control, and steps may be as short as the new tick with it (the
+    /// cure of a mode that the old tick left unstable). The clock, the steps
+    /// taken and the times at which rosettes resolve stay as they were: the
+    /// step index and the rosettes' resolve steps double, exactly (a power of
+    /// two). Fails if the halved tick is no longer a usable dt.
+    pub fn halve_tick(&mut self) -> Result<(), SimError> {
+        let taken = self.steps_taken();
+        let mut params = self.params.clone();
+        params.dt *= 0.5;
+        params.validate().map_err(SimError::Params)?;
+        self.params = params;
+        self.step *= 2;
+        self.dynamics.ticks_saved = self.step - taken;
+        for r in &mut self.tissue.rosettes {
+            r.resolve_step *= 2;
+        }
+        Ok(())
+    }
+
     pub fn energy(&self) -> &Energy {
         &self.energy
     }

@@ -310,3 +310,85 @@ fn version_two_states_load_with_lateral_edges_joined() {
         assert!((a - b).abs() < 1e-12);
     }
 }
+
+/// An active 8 × 8 patch at dt = 0.4, beyond the explicit step's stability:
+/// good at t = 1.6, blown up by t = 2.4 (a cell grown too wide for the box).
+fn unstable_at_its_tick() -> Simulation {
+    let mut p = SimParams::new(2.0, 0.0);
+    p.dt = 0.4;
+    p.sigma = 0.3;
+    Simulation::new(honeycomb(8, 8, 2.0).unwrap(), p, 5).unwrap()
+}
+
+#[test]
+fn a_run_unstable_at_its_tick_goes_on_from_its_last_good_state_at_half_the_tick() {
+    let mut sim = unstable_at_its_tick();
+    sim.run_until(1.6).unwrap();
+    sim.check_health().unwrap();
+    let good = SimState::of(&sim);
+    let failed = sim
+        .run_until(3.2)
+        .and_then(|()| sim.check_health())
+        .expect_err("dt = 0.4 is beyond the explicit step's stability");
+    assert!(failed.time().is_some_and(|t| t > 1.6), "{failed}");
+
+    let mut sim = good.clone().into_simulation().unwrap();
+    sim.halve_tick().unwrap();
+    assert_eq!(sim.params.dt, 0.2);
+    assert_eq!(sim.time().to_bits(), good.time.to_bits());
+    assert_eq!(sim.steps_taken(), good.step);
+    let taken = sim.steps_taken();
+    sim.run_until(3.2).unwrap();
+    sim.check_health().unwrap();
+    assert_eq!(
+        sim.steps_taken() - taken,
+        8,
+        "eight steps of 0.2 to t = 3.2"
+    );
+    assert!(max_volume_error(&sim) <= 1e-6);
+}
+
+/// Halving the tick under step control with a rosette held: the clock and the
+/// steps taken stay, and the rosette resolves when it was due, to the bit.
+#[test]
+fn halving_the_tick_keeps_the_rosettes_resolving_on_time() {
+    let mut p = SimParams::new(2.0, 0.0);
+    p.dt = 0.005;
+    p.dt_max = Some(0.04);
+    p.sigma = 0.3;
+    let mut sim = Simulation::new(honeycomb(8, 8, 2.0).unwrap(), p, 3).unwrap();
+    while sim.tissue.rosettes.is_empty() {
+        sim.step().unwrap();
+    }
+    let due = |sim: &Simulation| -> Vec<u64> {
+        sim.tissue
+            .rosettes
+            .iter()
+            .map(|r| (sim.params.t_start + r.resolve_step as f64 * sim.params.dt).to_bits())
+            .collect()
+    };
+    let before = due(&sim);
+    let (time, taken) = (sim.time(), sim.steps_taken());
+    sim.halve_tick().unwrap();
+    assert_eq!(sim.params.dt, 0.0025);
+    assert_eq!(sim.time().to_bits(), time.to_bits());
+    assert_eq!(sim.steps_taken(), taken);
+    assert_eq!(due(&sim), before);
+    let first = sim
+        .tissue
+        .rosettes
+        .iter()
+        .map(|r| r.resolve_step)
+        .min()
+        .unwrap();
+    let resolved = sim.dynamics.t1_counts.resolved;
+    while sim.dynamics.t1_counts.resolved == resolved {
+        sim.step().unwrap();
+    }
+    assert_eq!(sim.step, first, "resolved at its resolve step");
+    let earliest = before
+        .iter()
+        .map(|&b| f64::from_bits(b))
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(sim.time(), earliest);
+}

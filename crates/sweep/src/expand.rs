@@ -31,6 +31,9 @@ pub struct Run {
     /// Classify the state every this many time units (not part of the id).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub morphology_every: Option<f64>,
+    /// Halvings of the tick a numerical failure may call for (not part of the id).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub tick_halvings: u32,
     /// The grid point's tensions as written in the plan (α, β are derived).
     pub alpha_plus_beta: f64,
     pub beta_minus_alpha: f64,
@@ -40,6 +43,10 @@ pub struct Run {
     pub duration: Option<f64>,
     /// The strain ε_x, ε_y reached at the end of the protocol.
     pub eps: (f64, f64),
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 /// What a run's results depend on, hashed for its seed and id.
@@ -129,6 +136,7 @@ fn resolve(plan: &Plan, point: &Point, params: SimParams, t_end: f64, replica: u
         checkpoint_every: s.checkpoint_every,
         msd_from: s.msd_from,
         morphology_every: s.morphology_every,
+        tick_halvings: s.tick_halvings,
         alpha_plus_beta: point.alpha_plus_beta,
         beta_minus_alpha: point.beta_minus_alpha,
         strain_mode: point.strain.mode.name().to_string(),

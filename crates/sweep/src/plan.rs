@@ -104,6 +104,14 @@ pub struct SceneSpec {
     /// the run's id, seed and trajectory are those without it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub morphology_every: Option<f64>,
+    /// On a numerical failure (a blown-up step, an inverted cell, a failed
+    /// volume projection), go back to the last observation and go on with the
+    /// tick dt halved, at most this many times in a run; the tick stays halved
+    /// to the end (under step control that shortens only the steps that were
+    /// one tick long). 0 (the default): the first failure fails the run. The
+    /// id and seed are those without it: it changes only runs that would fail.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub tick_halvings: u32,
     /// A checkpoint is written every `checkpoint_every` time units of simulation.
     #[serde(default = "default_checkpoint")]
     pub checkpoint_every: f64,
@@ -119,6 +127,13 @@ pub struct SceneSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub volume_tolerance: Option<f64>,
 }
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
+}
+
+/// The most halvings a plan may ask for: a tick 1024 times finer.
+pub const MAX_TICK_HALVINGS: u32 = 10;
 
 fn default_dt() -> f64 {
     SimParams::new(2.0, 0.0).dt
@@ -432,6 +447,15 @@ impl Plan {
                     ),
                 );
             }
+        }
+        if s.tick_halvings > MAX_TICK_HALVINGS {
+            return err(
+                "scene.tick_halvings",
+                format!(
+                    "must be at most {MAX_TICK_HALVINGS}, got {}",
+                    s.tick_halvings
+                ),
+            );
         }
         if let Some(v) = s.volume_tolerance
             && !(v > 0.0 && v <= 1e-6)

@@ -65,6 +65,22 @@ pub struct Status {
     /// Morphology features of the final state, and its label (done runs).
     pub features: Option<Features>,
     pub label: Option<Label>,
+    /// The numerical failures the run went back from (plan key `tick_halvings`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rewinds: Vec<Rewind>,
+}
+
+/// A numerical failure a run went back from, to its last observation, and
+/// went on from with the tick halved.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rewind {
+    pub failed_at: Option<f64>,
+    pub reason: String,
+    /// The time of the observation it went back to.
+    pub to: f64,
+    /// The tick from there on.
+    pub dt: f64,
 }
 
 /// What [`execute_run`] came to.
@@ -78,6 +94,9 @@ pub enum Ended {
 #[derive(Serialize, Deserialize)]
 struct Progress {
     wall_s: f64,
+    /// The rewinds so far, for the status at the end.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    rewinds: Vec<Rewind>,
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
@@ -205,7 +224,7 @@ pub fn execute_run(
     let checkpoint = dir.join("checkpoint.state.json");
     let series = dir.join("timeseries.csv");
     let morphology = dir.join("morphology.csv");
-    let (mut sim, mut rows, wall_before) = if checkpoint.exists() {
+    let (mut sim, mut rows, progress) = if checkpoint.exists() {
         let state = SimState::load(&checkpoint)?;
         let time = state.time;
         let sim = state.into_simulation().map_err(|e| RunError::Corrupt {
@@ -214,11 +233,10 @@ pub fn execute_run(
         })?;
         let text = std::fs::read_to_string(&series).map_err(io(&series))?;
         let rows = rows_until(&text, time);
-        let wall = std::fs::read(dir.join("progress.json"))
+        let progress = std::fs::read(dir.join("progress.json"))
             .ok()
-            .and_then(|b| serde_json::from_slice::<Progress>(&b).ok())
-            .map_or(0.0, |p| p.wall_s);
-        (sim, rows, wall)
+            .and_then(|b| serde_json::from_slice::<Progress>(&b).ok());
+        (sim, rows, progress)
     } else {
         let tissue = honeycomb(run.rows, run.cols, run.params.alpha_plus_beta()).map_err(|e| {
             RunError::Corrupt {
@@ -227,9 +245,9 @@ pub fn execute_run(
             }
         })?;
         match Simulation::new(tissue, run.params.clone(), run.seed) {
-            Ok(sim) => (sim, Vec::new(), 0.0),
+            Ok(sim) => (sim, Vec::new(), None),
             Err(e) => {
-                let status = failed(&e, 0, 0.0, None);
+                let status = failed(&e, 0.0, None, Vec::new());
                 write(
                     &dir.join("status.json"),
                     &serde_json::to_string_pretty(&status).unwrap(),
@@ -238,6 +256,12 @@ pub fn execute_run(
             }
         }
     };
+    let (wall_before, mut rewinds) = progress.map_or((0.0, Vec::new()), |p| (p.wall_s, p.rewinds));
+    // One rewind per halving of the state's tick: the progress file is
+    // written before the state, so after a crash between the two it may list
+    // a rewind the state has not had.
+    let halvings = (run.params.dt / sim.params.dt).log2().round() as usize;
+    rewinds.truncate(halvings);
     // The morphology rows up to the checkpoint's time (none for a fresh run).
     let mut shapes = match std::fs::read_to_string(&morphology) {
         Ok(text) if run.morphology_every.is_some() => rows_until(&text, sim.time()),
@@ -249,22 +273,26 @@ pub fn execute_run(
         Some(_) => write(&morphology, &timeseries(&morphology_header(), shapes)),
         None => Ok(()),
     };
-    let save_checkpoint = |sim: &Simulation,
+    let save_checkpoint = |state: &SimState,
                            rows: &[String],
                            shapes: &[String],
-                           wall_s: f64|
+                           wall_s: f64,
+                           rewinds: &[Rewind]|
      -> Result<(), RunError> {
         write(&series, &timeseries(&head, rows))?;
         save_shapes(shapes)?;
+        let progress = Progress {
+            wall_s,
+            rewinds: rewinds.to_vec(),
+        };
         write(
             &dir.join("progress.json"),
-            &serde_json::to_string(&Progress { wall_s }).unwrap(),
+            &serde_json::to_string(&progress).unwrap(),
         )?;
-        SimState::of(sim).save(&checkpoint)?;
+        state.save(&checkpoint)?;
         Ok(())
     };
 
-    let dt = run.params.dt;
     let t0 = run.params.t_start;
     // Observations fall on t_start + k·cadence; the first is the initial state.
     let index_of = |t: f64| ((t - t0) / run.cadence + 1e-9).floor() as i64;
@@ -275,17 +303,25 @@ pub fn execute_run(
             Ok((line, _, _)) => rows.push(line),
             Err(e) => {
                 save_shapes(&shapes)?;
-                return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
+                let status = failed(&e, wall(wall_before), Some(&sim), rewinds);
+                return finish_failed(dir, &series, &head, &rows, status);
             }
         }
     }
+    // With halvings allowed, the state of the last observation, to go back
+    // to. A run resumes from an observation too (its checkpoint), so an
+    // interrupted run goes back to the same states as an uninterrupted one.
+    let mut anchor = (run.tick_halvings > 0).then(|| SimState::of(&sim));
     let mut next_obs = index_of(sim.time()) + 1;
     let (snapshot, msd) = loop {
+        let dt = sim.params.dt;
         let target = time_of(next_obs).min(run.t_end);
         let mut msd_target = run.msd_from.filter(|_| sim.dynamics.msd.is_none());
+        let mut failure = None;
         while sim.time() < target - 0.5 * dt {
             if stop.load(Ordering::Relaxed) {
-                save_checkpoint(&sim, &rows, &shapes, wall(wall_before))?;
+                let state = anchor.take().unwrap_or_else(|| SimState::of(&sim));
+                save_checkpoint(&state, &rows, &shapes, wall(wall_before), &rewinds)?;
                 return Ok(Ended::Interrupted);
             }
             if let Some(m) = msd_target
@@ -297,21 +333,42 @@ pub fn execute_run(
             // Controlled steps end on the next observation or the MSD start.
             let until = msd_target.map_or(target, |m| m.min(target));
             if let Err(e) = sim.step_within(sim.step_index_at(until)) {
-                save_shapes(&shapes)?;
-                return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
+                failure = Some(e);
+                break;
             }
         }
-        if msd_target.is_some_and(|m| sim.time() >= m - 0.5 * dt) {
-            sim.start_msd();
-        }
-        let (snapshot, msd) = match observe(&mut sim) {
+        let observed = match failure {
+            Some(e) => Err(e),
+            None => {
+                if msd_target.is_some_and(|m| sim.time() >= m - 0.5 * dt) {
+                    sim.start_msd();
+                }
+                observe(&mut sim)
+            }
+        };
+        let (snapshot, msd) = match observed {
             Ok((line, s, m)) => {
                 rows.push(line);
                 (s, m)
             }
             Err(e) => {
+                if rewinds.len() < run.tick_halvings as usize
+                    && let Some(state) = &anchor
+                    && let Some(halved) = halved(state, &checkpoint)?
+                {
+                    rewinds.push(Rewind {
+                        failed_at: e.time(),
+                        reason: e.to_string(),
+                        to: halved.time(),
+                        dt: halved.params.dt,
+                    });
+                    sim = halved;
+                    anchor = Some(SimState::of(&sim));
+                    continue;
+                }
                 save_shapes(&shapes)?;
-                return finish_failed(dir, &series, &head, &rows, &e, &sim, wall(wall_before));
+                let status = failed(&e, wall(wall_before), Some(&sim), rewinds);
+                return finish_failed(dir, &series, &head, &rows, status);
             }
         };
         on_observe(sim.time());
@@ -325,11 +382,15 @@ pub fn execute_run(
                 shapes.push(morphology_row(t, &features, &label));
             }
         }
+        if anchor.is_some() {
+            anchor = Some(SimState::of(&sim));
+        }
         if sim.time() >= run.t_end - 0.5 * dt {
             break (snapshot, msd);
         }
         if sim.time() - last_checkpoint >= run.checkpoint_every - 0.5 * dt {
-            save_checkpoint(&sim, &rows, &shapes, wall(wall_before))?;
+            let state = SimState::of(&sim);
+            save_checkpoint(&state, &rows, &shapes, wall(wall_before), &rewinds)?;
             last_checkpoint = sim.time();
         }
         next_obs += 1;
@@ -368,6 +429,7 @@ pub fn execute_run(
             .map(|(m, t)| m / (4.0 * t)),
         features: Some(features),
         label: Some(label),
+        rewinds,
     };
     write(
         &dir.join("status.json"),
@@ -378,13 +440,26 @@ pub fn execute_run(
     Ok(Ended::Finished(Box::new(status)))
 }
 
-fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> Status {
+/// The simulation of `state` with its tick halved; `None` if it cannot be
+/// halved (the failure then stands).
+fn halved(state: &SimState, path: &Path) -> Result<Option<Simulation>, RunError> {
+    let mut sim = state
+        .clone()
+        .into_simulation()
+        .map_err(|e| RunError::Corrupt {
+            path: path.into(),
+            message: e.to_string(),
+        })?;
+    Ok(sim.halve_tick().is_ok().then_some(sim))
+}
+
+fn failed(e: &SimError, wall_s: f64, sim: Option<&Simulation>, rewinds: Vec<Rewind>) -> Status {
     Status {
         status: "failed".into(),
         reason: Some(e.to_string()),
         failed_at: e.time(),
         wall_s,
-        steps,
+        steps: sim.map_or(0, Simulation::steps_taken),
         t: sim.map_or(0.0, |s| s.time()),
         delta_z_apical: None,
         energy: None,
@@ -397,23 +472,21 @@ fn failed(e: &SimError, steps: u64, wall_s: f64, sim: Option<&Simulation>) -> St
         d_eff: None,
         features: None,
         label: None,
+        rewinds,
     }
 }
 
 /// Records a failed run: its time series so far (the caller writes its
-/// morphology series) and a `failed` status; the last checkpoint (the last
+/// morphology series) and its `failed` status; the last checkpoint (the last
 /// good state) stays.
 fn finish_failed(
     dir: &Path,
     series: &Path,
     head: &str,
     rows: &[String],
-    e: &SimError,
-    sim: &Simulation,
-    wall_s: f64,
+    status: Status,
 ) -> Result<Ended, RunError> {
     write(series, &timeseries(head, rows))?;
-    let status = failed(e, sim.steps_taken(), wall_s, Some(sim));
     write(
         &dir.join("status.json"),
         &serde_json::to_string_pretty(&status).unwrap(),

@@ -815,9 +815,21 @@ fn a_failed_run_is_retried_from_its_checkpoint() {
 
 #[test]
 fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
-    let dir = scratch("sigint");
-    let text =
-        long_enough_to_interrupt().replace("checkpoint_every = 2.0", "checkpoint_every = 1000.0");
+    interrupted_sweep_matches("sigint", &long_enough_to_interrupt(), false);
+}
+
+/// With halvings allowed, what an interrupt saves is the state of the last
+/// observation (the one a failure would go back to), not that of the step it
+/// came in: observations are every 1.0, and 200 steps apart.
+#[test]
+fn an_interrupt_with_halvings_allowed_checkpoints_the_last_observation() {
+    let text = long_enough_to_interrupt().replace("cadence", "tick_halvings = 1\ncadence");
+    interrupted_sweep_matches("sigint-halvings", &text, true);
+}
+
+fn interrupted_sweep_matches(name: &str, text: &str, on_observations: bool) {
+    let dir = scratch(name);
+    let text = text.replace("checkpoint_every = 2.0", "checkpoint_every = 1000.0");
     let plan = write_plan(&dir, &text);
     let straight = dir.join("straight");
     assert!(
@@ -854,16 +866,27 @@ fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
     );
     // With checkpoints only every 1000 time units, any checkpoint here was
     // written by the interrupt.
-    let checkpoints = std::fs::read_dir(out.join("runs"))
+    let checkpoints: Vec<PathBuf> = std::fs::read_dir(out.join("runs"))
         .unwrap()
-        .filter(|e| {
-            e.as_ref()
-                .unwrap()
-                .path()
-                .join("checkpoint.state.json")
-                .exists()
+        .map(|e| e.unwrap().path().join("checkpoint.state.json"))
+        .filter(|p| p.exists())
+        .collect();
+    let off_grid = checkpoints
+        .iter()
+        .filter(|p| {
+            let state: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+            let t = state["time"].as_f64().unwrap();
+            (t - t.round()).abs() > 1e-9
         })
         .count();
+    if on_observations {
+        assert_eq!(
+            off_grid, 0,
+            "an interrupt saved a state between observations"
+        );
+    }
+    let checkpoints = checkpoints.len();
     assert!(checkpoints > 0, "no checkpoint written on interrupt");
     // Only the runs in progress (two workers) checkpoint; none is begun after
     // the interrupt.
@@ -876,5 +899,136 @@ fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
     );
     assert_eq!(summary(&out), summary(&straight));
     assert_eq!(outputs(&out), outputs(&straight));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// An active 8 × 8 patch at dt = 0.8, far beyond the explicit step's
+/// stability (0.2 holds it): observed every 0.8 time units, on its tick.
+const UNSTABLE: &str = r#"
+version = 1
+name = "unstable"
+seed = 11
+replicas = 1
+
+[scene]
+rows = 8
+cols = 8
+alpha_plus_beta = 2.0
+sigma = 0.3
+dt = 0.8
+t_end = 8.0
+cadence = 0.8
+checkpoint_every = 1.6
+strain = { mode = "none" }
+"#;
+
+/// The one run of a plan text, and the run's folder under `dir`.
+fn only_run(text: &str) -> epimorph_sweep::expand::Run {
+    let plan = Plan::parse(text, Path::new("plan.toml")).unwrap();
+    let mut runs = expand(&plan).unwrap();
+    assert_eq!(runs.len(), 1);
+    runs.remove(0)
+}
+
+/// Runs `run` in `dir` to its end, raising the stop flag at the observation
+/// at `stop_at` (then resuming); the status it ends with.
+fn run_to_end(
+    run: &epimorph_sweep::expand::Run,
+    dir: &Path,
+    stop_at: Option<f64>,
+) -> epimorph_sweep::runner::Status {
+    use epimorph_sweep::runner::{Ended, execute_run};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = AtomicBool::new(false);
+    let first = execute_run(run, dir, &stop, |t| {
+        if stop_at.is_some_and(|s| (t - s).abs() < 1e-9) {
+            stop.store(true, Ordering::Relaxed);
+        }
+    })
+    .unwrap();
+    let ended = match first {
+        Ended::Interrupted => {
+            stop.store(false, Ordering::Relaxed);
+            execute_run(run, dir, &stop, |_| {}).unwrap()
+        }
+        done => done,
+    };
+    match ended {
+        Ended::Finished(status) => *status,
+        Ended::Interrupted => panic!("not interrupted the second time"),
+    }
+}
+
+/// With `tick_halvings`, a run that blows up goes back to its last
+/// observation and on with the tick halved, as often as it must and the plan
+/// allows; interrupted at any observation, before or after its rewinds, and
+/// resumed, it ends bit for bit as the uninterrupted run.
+#[test]
+fn a_blown_up_run_goes_back_to_its_last_observation_and_on_at_half_the_tick() {
+    let dir = scratch("halve");
+    let plain = only_run(UNSTABLE);
+    let failed = run_to_end(&plain, &dir.join("plain"), None);
+    assert_eq!(failed.status, "failed");
+    assert!(failed.rewinds.is_empty());
+
+    // One halving is not enough at dt = 0.8: the run fails at dt = 0.4.
+    let once = only_run(&UNSTABLE.replace("cadence", "tick_halvings = 1\ncadence"));
+    assert_eq!(once.id, plain.id, "the key is not part of the id");
+    let still = run_to_end(&once, &dir.join("once"), None);
+    assert_eq!(still.status, "failed");
+    assert_eq!(still.rewinds.len(), 1);
+    assert_eq!(still.rewinds[0].dt, 0.4);
+
+    let run = only_run(&UNSTABLE.replace("cadence", "tick_halvings = 3\ncadence"));
+    let out = dir.join("straight");
+    let straight = run_to_end(&run, &out, None);
+    assert_eq!(straight.status, "done", "{:?}", straight.reason);
+    assert_eq!(straight.t, 8.0);
+    let ticks: Vec<f64> = straight.rewinds.iter().map(|r| r.dt).collect();
+    assert_eq!(ticks, [0.4, 0.2], "two halvings, the third not needed");
+    for r in &straight.rewinds {
+        let at = r.failed_at.unwrap();
+        let k = r.to / 0.8;
+        assert!(
+            (k - k.round()).abs() < 1e-9,
+            "back to an observation: {r:?}"
+        );
+        assert!(r.to < at && at <= r.to + 0.8 + 1e-9, "the last one: {r:?}");
+    }
+    let state = |dir: &Path| std::fs::read(dir.join("final.state.json")).unwrap();
+    let final_state: serde_json::Value = serde_json::from_slice(&state(&out)).unwrap();
+    assert_eq!(final_state["params"]["dt"], 0.2, "the tick stays halved");
+    let series = |dir: &Path| std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let times: Vec<f64> = series(&out)
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let expected: Vec<f64> = (0..=10).map(|k| k as f64 * 0.8).collect();
+    assert_eq!(
+        times.len(),
+        expected.len(),
+        "one row per observation: {times:?}"
+    );
+    for (t, e) in times.iter().zip(&expected) {
+        assert!((t - e).abs() < 1e-9, "{times:?}");
+    }
+
+    let without_wall = |mut s: epimorph_sweep::runner::Status| {
+        s.wall_s = 0.0;
+        s
+    };
+    for k in 1..10 {
+        let stop_at = k as f64 * 0.8;
+        let resumed = dir.join(format!("stopped-at-{k}"));
+        let status = run_to_end(&run, &resumed, Some(stop_at));
+        assert_eq!(
+            without_wall(status),
+            without_wall(straight.clone()),
+            "{stop_at}"
+        );
+        assert_eq!(state(&resumed), state(&out), "{stop_at}");
+        assert_eq!(series(&resumed), series(&out), "{stop_at}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
