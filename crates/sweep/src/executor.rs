@@ -305,10 +305,20 @@ pub fn sweep(
         }
         match &ended {
             Ended::Finished(s) => {
-                let what = s
+                let mut what = s
                     .reason
                     .as_deref()
                     .map_or(String::from("done"), |r| format!("FAILED: {r}"));
+                if let Some(last) = s.rewinds.last() {
+                    let n = s.rewinds.len();
+                    let plural = if n == 1 { "" } else { "s" };
+                    write!(
+                        what,
+                        " ({n} rewind{plural} on numerical failures; tick now {})",
+                        last.dt
+                    )
+                    .unwrap();
+                }
                 let msg = format!(
                     "run {} (σ = {}, β−α = {:.3}, {}): {what}",
                     run.id, run.params.sigma, run.beta_minus_alpha, run.strain_mode
