@@ -61,6 +61,14 @@ stress:
 	mkdir -p results
 	$(CARGO) test --release -p epimorph-core --test stress -- --ignored --nocapture --test-threads=1 2>&1 | tee results/stress.log
 
+# tick_halvings under stress (README, stress tests): a solid run at twice its
+# largest stable dt recovers; strongly active runs at the model's limit still
+# fail after their halvings (the sweep then exits 1, which is expected here).
+.PHONY: stress-halvings
+stress-halvings: build
+	./target/release/sweep sweeps/stress_halvings_solid.toml
+	-./target/release/sweep sweeps/stress_halvings_active.toml
+
 # A 4-task Slurm job array on a local single-node Slurm (root; installs slurm-wlm).
 .PHONY: slurm-test
 slurm-test: build
