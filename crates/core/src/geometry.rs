@@ -264,18 +264,9 @@ pub fn cell_geometry(t: &Tissue) -> Vec<CellGeometry> {
 /// those steps failed the run.
 pub const INVERTED_COSINE: f64 = -0.5;
 
-/// Cells whose apical and basal faces have passed through each other: the
-/// apical normal points into the cell (cosine with the cell's axis at most
-/// [`INVERTED_COSINE`]) *and* the two faces overlap seen along that normal
-/// (their centroids closer in the apical plane than the sum of the faces'
-/// radii, the largest distances of their vertices from their centroids).
-///
-/// The second condition tells a cell turned inside out from a needle: at
-/// strong activity a cell can grow a basal spike ten times its height (a
-/// `fig5a` run at σ = 0.3, β−α = 1: lateral edges 11.5–14.4 long, basal face
-/// below 0.1), whose axis tilts smoothly past 120° and back while the cell is
-/// whole, its tip far beside its apical face; at every tick down to 1/16 of
-/// the plan's, a check that fell on such a tilt failed the run.
+/// Cells whose apical face normal points into the cell (cosine with the cell's
+/// axis at most [`INVERTED_COSINE`]), i.e. whose apical and basal faces have
+/// passed through each other.
 pub fn inverted_cells(t: &Tissue) -> Vec<usize> {
     let mut pts = CellPoints::new();
     (0..t.n_cells())
@@ -283,20 +274,9 @@ pub fn inverted_cells(t: &Tissue) -> Vec<usize> {
             pts.load(t, c);
             // A cell without height (no axis) counts as inverted too.
             let cos = axis_cosine(&pts);
-            cos.is_nan() || (cos <= INVERTED_COSINE && faces_overlap(&pts))
+            cos.is_nan() || cos <= INVERTED_COSINE
         })
         .collect()
-}
-
-/// Whether a loaded cell's apical and basal faces overlap seen along the
-/// apical normal, to within their bounding circles.
-fn faces_overlap(pts: &CellPoints) -> bool {
-    let normal = vector_area(&pts.apical).normalize();
-    let (a, b) = (centroid(&pts.apical), centroid(&pts.basal));
-    let radius = |p: &[V3], c: V3| p.iter().map(|q| (q - c).norm()).fold(0.0, f64::max);
-    let d = b - a;
-    let offset = (d - normal * d.dot(&normal)).norm();
-    offset <= radius(&pts.apical, a) + radius(&pts.basal, b)
 }
 
 /// The cosine between a loaded cell's apical normal and its axis (basal to

@@ -209,9 +209,8 @@ fn health_check_catches_an_inverted_cell() {
 }
 
 /// A cell counts as inverted only when its apical face faces into it (at 120° or
-/// more from its axis) with its basal centroid over that face: a cell sheared
-/// until its axis lies in the apical plane, as a basal spike leaves one, is
-/// whole, and so is a needle tilted past 120° with its tip beside the face.
+/// more from its axis): a cell sheared until its axis lies in the apical plane,
+/// as a basal spike leaves one, is whole.
 #[test]
 fn a_sheared_cell_is_not_inverted_until_its_apical_face_faces_into_it() {
     let t0 = honeycomb(4, 4, 2.0).unwrap();
@@ -231,14 +230,6 @@ fn a_sheared_cell_is_not_inverted_until_its_apical_face_faces_into_it() {
     // cos = −0.45 and −0.89: the first still whole, the second inverted.
     assert!(!with_lateral(V3::new(-1.0, 0.0, 0.5)), "cos −0.45");
     assert!(with_lateral(V3::new(-0.5, 0.0, 1.0)), "cos −0.89");
-    // A needle 12.8 long at cos −0.62, its tip 10 beside the apical face
-    // (about 0.6 across): tilted, not inverted; the same tilt with the tip
-    // over the face (0.3 beside it) is.
-    assert!(!with_lateral(V3::new(-10.0, 0.0, 8.0)), "needle");
-    assert!(
-        with_lateral(V3::new(-0.3, 0.0, 0.24)),
-        "short, over the face"
-    );
 }
 
 /// Explicit Euler is first order and Heun second order in dt: the largest vertex
