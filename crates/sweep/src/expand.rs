@@ -10,7 +10,7 @@ use epimorph_core::topology::{RosetteTiming, T1Params};
 use epimorph_core::{Integrator, SimParams};
 use serde::Serialize;
 
-use crate::plan::{Plan, Point};
+use crate::plan::{Plan, Point, is_zero};
 
 /// Bumped whenever the meaning of a run's outputs changes.
 pub const RUN_FORMAT: u32 = 1;
@@ -43,10 +43,6 @@ pub struct Run {
     pub duration: Option<f64>,
     /// The strain ε_x, ε_y reached at the end of the protocol.
     pub eps: (f64, f64),
-}
-
-fn is_zero(n: &u32) -> bool {
-    *n == 0
 }
 
 /// What a run's results depend on, hashed for its seed and id.

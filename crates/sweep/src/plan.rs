@@ -128,7 +128,7 @@ pub struct SceneSpec {
     pub volume_tolerance: Option<f64>,
 }
 
-fn is_zero(n: &u32) -> bool {
+pub(crate) fn is_zero(n: &u32) -> bool {
     *n == 0
 }
 

@@ -389,8 +389,16 @@ pub fn execute_run(
             break (snapshot, msd);
         }
         if sim.time() - last_checkpoint >= run.checkpoint_every - 0.5 * dt {
-            let state = SimState::of(&sim);
-            save_checkpoint(&state, &rows, &shapes, wall(wall_before), &rewinds)?;
+            // The anchor, when kept, is this very state: no second copy.
+            let fresh;
+            let state = match &anchor {
+                Some(state) => state,
+                None => {
+                    fresh = SimState::of(&sim);
+                    &fresh
+                }
+            };
+            save_checkpoint(state, &rows, &shapes, wall(wall_before), &rewinds)?;
             last_checkpoint = sim.time();
         }
         next_obs += 1;
