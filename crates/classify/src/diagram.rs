@@ -160,6 +160,12 @@ impl Point {
         self.majority.is_none() && self.failed > 0
     }
 
+    /// Whether the done runs of the point carry more than one label: its
+    /// majority is then a vote, and the diagram marks it.
+    pub fn split(&self) -> bool {
+        self.fractions.iter().filter(|&&f| f > 0.0).count() > 1
+    }
+
     /// The value of a key column, as a number.
     pub fn number(&self, column: &str) -> Option<f64> {
         let i = KEY_COLUMNS.iter().position(|c| *c == column)?;
@@ -286,7 +292,8 @@ pub fn diagram_csv(points: &[Point]) -> String {
 }
 
 /// A text state diagram per strain mode and α+β: β−α down (largest first), σ
-/// across, the majority label of each grid point (`-` none done yet).
+/// across, the majority label of each grid point (`-` none done yet, `*`
+/// after a label whose replicas disagree).
 pub fn diagram_text(points: &[Point]) -> String {
     let mut panels: BTreeMap<(String, String), Vec<&Point>> = BTreeMap::new();
     for p in points {
@@ -321,10 +328,10 @@ pub fn diagram_text(points: &[Point]) -> String {
                     .filter(|p| {
                         p.number("sigma") == Some(*s) && p.number("beta_minus_alpha") == Some(*db)
                     })
-                    .map(|p| {
-                        p.majority
-                            .map(|m| m.name().to_string())
-                            .unwrap_or_else(|| "-".into())
+                    .map(|p| match p.majority {
+                        Some(m) if p.split() => format!("{}*", m.name()),
+                        Some(m) => m.name().to_string(),
+                        None => "-".into(),
                     })
                     .collect();
                 let cell = if cell.is_empty() {
@@ -337,6 +344,9 @@ pub fn diagram_text(points: &[Point]) -> String {
             out.push('\n');
         }
         out.push('\n');
+    }
+    if points.iter().any(Point::split) {
+        out.push_str("* the replicas of this point disagree; diagram.csv has the fractions\n");
     }
     out
 }
@@ -383,9 +393,10 @@ mod tests {
         let csv = diagram_csv(&pts);
         assert_eq!(csv.lines().count(), 3);
         assert!(csv.lines().nth(1).unwrap().contains(",4,3,1,villi,"));
+        assert!(p.split() && !pts[1].split());
         let text = diagram_text(&pts);
         assert!(
-            text.contains("villi") && text.contains("longitudinal"),
+            text.contains("villi*") && text.contains("longitudinal ") && text.contains("disagree"),
             "{text}"
         );
     }

@@ -108,8 +108,8 @@ where
 
 /// Writes the state diagram: σ across, β−α up, colour = majority label,
 /// marker = strain mode (circle uniaxial, triangle isotropic, cross sequential,
-/// square none); `sigma_star` is drawn as a dashed vertical line, the paper's
-/// villi boundary as a dotted line.
+/// square none), ringed where the point's replicas disagree; `sigma_star` is
+/// drawn as a dashed vertical line, the paper's villi boundary as a dotted line.
 pub fn diagram_png(
     points: &[Point],
     sigma_star: Option<&SigmaStarLine>,
@@ -184,6 +184,12 @@ pub fn diagram_png(
         let k = modes.iter().position(|x| *x == mode).unwrap_or(0) as f64;
         let x = s + shift * (k - (modes.len() as f64 - 1.0) / 2.0);
         draw_marker(chart.plotting_area(), mode, (x, db), c).map_err(&err)?;
+        if p.split() {
+            chart
+                .plotting_area()
+                .draw(&Circle::new((x, db), 10, BLACK.stroke_width(2)))
+                .map_err(|e| err(e.to_string()))?;
+        }
     }
     let text = |s: &str, at: (i32, i32)| Text::new(s.to_string(), at, (FONT, 15).into_font());
     let mut y = 60;
@@ -198,6 +204,13 @@ pub fn diagram_png(
         legend
             .draw(&Circle::new((20, y), 7, FAILED_GREY.filled()))
             .and_then(|_| legend.draw(&text("failed, none done", (35, y - 9))))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    if points.iter().any(Point::split) {
+        legend
+            .draw(&Circle::new((20, y), 10, BLACK.stroke_width(2)))
+            .and_then(|_| legend.draw(&text("replicas disagree", (38, y - 9))))
             .map_err(|e| err(e.to_string()))?;
         y += 28;
     }
