@@ -146,6 +146,7 @@ $(PAPER_PLANS): build
 	./target/release/classify profiles results/$@
 	$(if $(ANALYSIS_$@),./target/release/classify $(ANALYSIS_$@))
 	$(if $(MONTAGE_$@),./target/release/classify montage results/$@ $(MONTAGE_$@))
+	$(if $(MONTAGE2_$@),./target/release/classify montage results/$@ $(MONTAGE2_$@))
 ANALYSIS_fig2b = buckling results/fig2b
 ANALYSIS_fig2c = folds results/fig2c
 ANALYSIS_fig2c_full = folds results/fig2c_full
@@ -156,6 +157,9 @@ ANALYSIS_fig4bc = series results/fig4bc
 ANALYSIS_fig5de = series results/fig5de
 # Fig. 2a's 3 × 3 grid from the 24 × 24 runs of the state diagram.
 MONTAGE_fig5a = --sigma 0,0.15,0.2 --beta-minus-alpha 0,0.2,0.8 --name fig2a-montage
+# Its second replicas' montages, beside the first replicas' (the diagram rings
+# the points where they differ).
+MONTAGE2_fig5a = --replica 1
 
 # Unfinished runs' checkpoints are not kept in git (.gitignore); a machine
 # that loses its untracked files loses their progress. Before such a machine

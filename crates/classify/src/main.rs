@@ -77,6 +77,10 @@ enum Command {
         /// File name before `-<mode>.png`.
         #[arg(long, default_value = "montage")]
         name: String,
+        /// The replica to show; files of a replica other than 0 end in
+        /// `-replica<k>.png`.
+        #[arg(long, default_value_t = 0)]
+        replica: u32,
     },
     /// σ* from a σ*-protocol sweep: d_eff.csv, sigma_star.csv, fit.json, d_eff.png
     /// (and d_eff_map.png), written to RESULTS_DIR.
@@ -185,11 +189,13 @@ fn run(cli: Cli) -> Result<()> {
             sigma,
             beta_minus_alpha,
             name,
+            replica,
         } => {
             let select = MontageSelection {
                 sigma,
                 beta_minus_alpha,
                 name,
+                replica,
             };
             for path in write_montages(&results_dir, &select)? {
                 println!("wrote {}", path.display());

@@ -165,6 +165,9 @@ pub struct MontageSelection {
     pub beta_minus_alpha: Vec<f64>,
     /// File name before `-<mode>.png`.
     pub name: String,
+    /// The replica shown (files of a replica other than 0 end in
+    /// `-replica<k>.png`, beside the first replica's).
+    pub replica: u32,
 }
 
 impl Default for MontageSelection {
@@ -173,13 +176,14 @@ impl Default for MontageSelection {
             sigma: Vec::new(),
             beta_minus_alpha: Vec::new(),
             name: "montage".into(),
+            replica: 0,
         }
     }
 }
 
 /// Height-map montages of the sweep in `dir`, one per strain mode and α+β:
 /// `<name>-<mode>.png` (`<name>-<mode>-apb<α+β>.png` when α+β varies), σ
-/// across and β−α down, the first replica of every selected grid point that
+/// across and β−α down, the chosen replica of every selected grid point that
 /// is done (a grid point not done yet stays blank; a mode and α+β with none
 /// done gets no file). Returns the files written.
 pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathBuf>, ReportError> {
@@ -198,9 +202,10 @@ pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathB
     )?;
     let num = |r: &Row, c: &str| r[c].parse::<f64>().unwrap_or(f64::NAN);
     let chosen = |values: &[f64], x: f64| values.is_empty() || values.contains(&x);
+    let replica = select.replica.to_string();
     let mut groups: Vec<((String, String), Vec<&Row>)> = Vec::new();
     for r in rows.iter().filter(|r| {
-        r["replica"] == "0"
+        r["replica"] == replica
             && chosen(&select.sigma, num(r, "sigma"))
             && chosen(&select.beta_minus_alpha, num(r, "beta_minus_alpha"))
     }) {
@@ -254,12 +259,14 @@ pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathB
                 tissue,
             })
             .collect();
-        let name = &select.name;
-        let name = if several_apb {
-            format!("{name}-{mode}-apb{apb}.png")
-        } else {
-            format!("{name}-{mode}.png")
-        };
+        let mut name = format!("{}-{mode}", select.name);
+        if several_apb {
+            name.push_str(&format!("-apb{apb}"));
+        }
+        if select.replica > 0 {
+            name.push_str(&format!("-replica{}", select.replica));
+        }
+        let name = format!("{name}.png");
         let path = dir.join(name);
         png(&path, |p| {
             montage_png(&panels, differences.len(), sigmas.len(), p)

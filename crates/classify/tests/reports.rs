@@ -149,6 +149,14 @@ fn montage_folder() -> PathBuf {
     let mut csv = String::from(
         "run_id,replica,status,strain_mode,alpha_plus_beta,sigma,beta_minus_alpha,label\n",
     );
+    let save = |id: &str, i: usize, db: f64| {
+        let mut t = honeycomb(4, 4, 2.0).unwrap();
+        t.apical[i].z += 0.1 * (i + 1) as f64;
+        let sim = Simulation::new(t, SimParams::new(2.0, db), 1).unwrap();
+        let path = dir.join("runs").join(id).join("final.state.json");
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        SimState::of(&sim).save(&path).unwrap();
+    };
     for (i, (sigma, db)) in [0.0, 0.1, 0.2]
         .iter()
         .flat_map(|&s| [0.0, 0.8].map(move |d| (s, d)))
@@ -160,12 +168,15 @@ fn montage_folder() -> PathBuf {
         let label = if pending { "" } else { "flat" };
         csv.push_str(&format!("{id},0,{status},none,2,{sigma},{db},{label}\n"));
         if !pending {
-            let mut t = honeycomb(4, 4, 2.0).unwrap();
-            t.apical[i].z += 0.1 * (i + 1) as f64;
-            let sim = Simulation::new(t, SimParams::new(2.0, db), 1).unwrap();
-            let path = dir.join("runs").join(&id).join("final.state.json");
-            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-            SimState::of(&sim).save(&path).unwrap();
+            save(&id, i, db);
+        }
+        // A second replica of the σ = 0.2 points, done at β−α = 0 only.
+        if sigma == 0.2 {
+            let status = if db == 0.0 { "done" } else { "failed" };
+            csv.push_str(&format!("{id}-1,1,{status},none,2,{sigma},{db},flat\n"));
+            if db == 0.0 {
+                save(&format!("{id}-1"), i, db);
+            }
         }
     }
     std::fs::write(dir.join("summary.csv"), csv).unwrap();
@@ -192,6 +203,7 @@ fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
         sigma: vec![0.0, 0.2],
         beta_minus_alpha: vec![],
         name: "corners".into(),
+        replica: 0,
     };
     let corners = write_montages(&dir, &select).unwrap();
     assert_eq!(corners, [dir.join("corners-none.png")]);
@@ -201,11 +213,21 @@ fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
         sigma: vec![0.1],
         beta_minus_alpha: vec![0.8],
         name: "pending".into(),
+        replica: 0,
     };
     assert_eq!(
         write_montages(&dir, &pending).unwrap(),
         Vec::<PathBuf>::new()
     );
+    // The second replica: its own file, one σ column and two β−α rows (the
+    // failed point blank).
+    let second = MontageSelection {
+        replica: 1,
+        ..MontageSelection::default()
+    };
+    let second = write_montages(&dir, &second).unwrap();
+    assert_eq!(second, [dir.join("montage-none-replica1.png")]);
+    assert_eq!(png_size(&second[0]), (360 + 120, 2 * 360));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
