@@ -210,3 +210,27 @@ fn the_figure_tables_match_the_committed_analyses() {
         }
     }
 }
+
+/// Every results file or folder that `REPRODUCTION.md` names (pictures
+/// included) is in the repository; names with a placeholder (`<run>`, `*`)
+/// are left out.
+#[test]
+fn every_results_path_the_table_names_exists() {
+    let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
+    let allowed = |c: char| c.is_ascii_alphanumeric() || "_./-".contains(c);
+    let mut checked = 0;
+    for (at, _) in text.match_indices("results/") {
+        let rest = &text[at..];
+        let end = rest.find(|c: char| !allowed(c)).unwrap_or(rest.len());
+        if rest[end..].starts_with(['<', '*', '{']) {
+            continue;
+        }
+        let path = rest[..end].trim_end_matches('.');
+        assert!(
+            repo().join(path).exists(),
+            "REPRODUCTION.md names `{path}`, which is not in the repository"
+        );
+        checked += 1;
+    }
+    assert!(checked > 50, "only {checked} results paths found");
+}
