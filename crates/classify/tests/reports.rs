@@ -264,6 +264,41 @@ fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+#[test]
+fn a_grid_point_whose_replicas_disagree_is_ringed() {
+    let dir = copy_of("quickstart", "split");
+    write_diagram(&dir, None).unwrap();
+    let black = [0, 0, 0];
+    let before = pixels_of(&dir.join("diagram.png"), black);
+    // A second replica of the first run's grid point, with another label.
+    let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
+    let mut lines = summary.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let mut second: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    assert_eq!(second.len(), header.len());
+    second[column("run_id")] = "second".into();
+    second[column("replica")] = "1".into();
+    let other = match second[column("label")].as_str() {
+        "villi" => "previlli",
+        _ => "villi",
+    };
+    second[column("label")] = other.into();
+    std::fs::write(
+        dir.join("summary.csv"),
+        format!("{summary}{}\n", second.join(",")),
+    )
+    .unwrap();
+    let (points, text) = write_diagram(&dir, None).unwrap();
+    assert_eq!(points.iter().filter(|p| p.split()).count(), 1);
+    assert!(text.contains("disagree"), "{text}");
+    // The ring (radius 10, 2 px: ≈ 130 black pixels) around the marker, and
+    // its legend entry (≈ 150).
+    let after = pixels_of(&dir.join("diagram.png"), black);
+    assert!(after >= before + 250, "{before} → {after} black pixels");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Pixels of exactly `rgb` in a PNG.
 fn pixels_of(path: &Path, rgb: [u8; 3]) -> usize {
     let img = image::open(path).unwrap().to_rgb8();
