@@ -172,8 +172,12 @@ fn montage_folder() -> PathBuf {
         }
         // A second replica of the σ = 0.2 points, done at β−α = 0 only.
         if sigma == 0.2 {
-            let status = if db == 0.0 { "done" } else { "failed" };
-            csv.push_str(&format!("{id}-1,1,{status},none,2,{sigma},{db},flat\n"));
+            let (status, label) = if db == 0.0 {
+                ("done", "flat")
+            } else {
+                ("failed", "")
+            };
+            csv.push_str(&format!("{id}-1,1,{status},none,2,{sigma},{db},{label}\n"));
             if db == 0.0 {
                 save(&format!("{id}-1"), i, db);
             }
