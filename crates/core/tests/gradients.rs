@@ -7,7 +7,8 @@ use common::{max_gradient_error, perturbed_mesh};
 use epimorph_core::energy::{
     ApicalTension, BasalAreaPenalty, BasalTension, EnergyTerm, Gradient, LateralTension,
 };
-use epimorph_core::geometry::cell_volumes;
+use epimorph_core::geometry::{cell_volumes, lateral_quad, polygon_area};
+use epimorph_core::topology::{merge_junction, split_rosette};
 use epimorph_core::{Energy, Tissue, V3, flat_area};
 
 fn check_term(term: &dyn EnergyTerm, t: &Tissue) {
@@ -72,6 +73,37 @@ fn volume_gradient_matches_finite_differences() {
             "cell {c}: relative volume-gradient error {err:e}"
         );
     }
+}
+
+/// The lateral term counts each live junction's quad once, by one of its two
+/// cells: its energy is the sum of the quads taken junction by junction, on a
+/// fresh mesh, at a four-fold rosette and after the T1 resolves it.
+#[test]
+fn the_lateral_term_counts_every_junction_quad_once() {
+    let mut t = perturbed_mesh(6, 6, 2.0, 0.03, 21);
+    let by_junction = |t: &Tissue| -> f64 {
+        t.live_junctions()
+            .map(|(j, _)| polygon_area(&lateral_quad(t, j).1))
+            .sum()
+    };
+    let check = |t: &Tissue, what: &str| {
+        let (cells, junctions) = (LateralTension.energy(t), by_junction(t));
+        assert!(
+            (cells - junctions).abs() <= 1e-12 * junctions,
+            "{what}: {cells} counted by cells, {junctions} by junctions"
+        );
+    };
+    check(&t, "fresh mesh");
+    let k = 50;
+    let [u, v] = t.junctions[k].vertices.map(|x| x as usize);
+    for pos in [&mut t.apical, &mut t.basal] {
+        let d = t.bbox.min_image(pos[v] - pos[u]);
+        pos[v] = t.bbox.wrap(pos[u] + d * (0.008 / d.norm()));
+    }
+    merge_junction(&mut t, k, 0).unwrap();
+    check(&t, "rosette");
+    split_rosette(&mut t, 0, 0.0005);
+    check(&t, "after the T1");
 }
 
 #[test]

@@ -3,9 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{EnergyTerm, Gradient, layer_area_term};
-use crate::Tissue;
-use crate::tissue::Layer;
+use super::EnergyTerm;
+use crate::V3;
+use crate::geometry::{CellPoints, polygon_area, polygon_area_grad};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BasalAreaPenalty {
@@ -38,10 +38,21 @@ impl EnergyTerm for BasalAreaPenalty {
     fn name(&self) -> &'static str {
         "basal_penalty"
     }
-    fn energy(&self, t: &Tissue) -> f64 {
-        layer_area_term(t, Layer::Basal, None, |a| self.of_area(a))
+    fn cell_energy(&self, cell: &CellPoints, _: &[u32]) -> f64 {
+        self.of_area(polygon_area(&cell.basal)).0
     }
-    fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
-        layer_area_term(t, Layer::Basal, Some(&mut grad.basal), |a| self.of_area(a))
+    fn add_cell_gradient(
+        &self,
+        cell: &CellPoints,
+        _: &[u32],
+        _: &mut [V3],
+        basal: &mut [V3],
+    ) -> f64 {
+        // The weight depends on the area: the gradient only where it acts.
+        let (e, de) = self.of_area(polygon_area(&cell.basal));
+        if de != 0.0 {
+            polygon_area_grad(&cell.basal, de, basal);
+        }
+        e
     }
 }

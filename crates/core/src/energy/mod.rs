@@ -9,7 +9,7 @@ pub use surface::{ApicalTension, BasalTension, LateralTension};
 
 use serde::{Deserialize, Serialize};
 
-use crate::tissue::Layer;
+use crate::geometry::CellPoints;
 use crate::{Tissue, V3};
 
 /// ∂w/∂r for every apical and basal vertex position.
@@ -61,14 +61,41 @@ impl Gradient {
     }
 }
 
-/// One energy term: its value and its gradient, side by side.
+/// One energy term: its value and its gradient, side by side, cell by cell.
+///
+/// Every term is a sum over cells of a function of the cell's unwrapped points
+/// ([`CellPoints`]), so that the energy's gradient is one pass over the cells
+/// that loads each ring once for all terms ([`Energy::gradient`]).
 pub trait EnergyTerm: Send + Sync {
     /// Short name used in outputs (`apical`, `basal`, `lateral`, …).
     fn name(&self) -> &'static str;
+    /// The term's energy in one cell, from its points and its ring of vertices.
+    fn cell_energy(&self, cell: &CellPoints, ring: &[u32]) -> f64;
+    /// [`EnergyTerm::cell_energy`], adding its gradient with respect to the
+    /// cell's apical and basal points to `apical[k]` and `basal[k]` (ring order).
+    fn add_cell_gradient(
+        &self,
+        cell: &CellPoints,
+        ring: &[u32],
+        apical: &mut [V3],
+        basal: &mut [V3],
+    ) -> f64;
     /// The term's energy.
-    fn energy(&self, t: &Tissue) -> f64;
+    fn energy(&self, t: &Tissue) -> f64 {
+        let mut pts = CellPoints::new();
+        (0..t.n_cells())
+            .map(|c| {
+                pts.load(t, c);
+                self.cell_energy(&pts, &t.cells[c])
+            })
+            .sum()
+    }
     /// Adds the term's gradient to `grad` and returns its energy.
-    fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64;
+    fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
+        cell_pass(t, grad, |pts, ring, a, b| {
+            self.add_cell_gradient(pts, ring, a, b)
+        })
+    }
 }
 
 /// The sum of the model's energy terms.
@@ -99,83 +126,79 @@ impl Energy {
         self.terms.iter().map(|e| (e.name(), e.energy(t))).collect()
     }
 
-    /// Overwrites `grad` with ∇w and returns w.
+    /// Overwrites `grad` with ∇w and returns w: one pass over the cells for all
+    /// terms.
     pub fn gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
         grad.reset(t.n_vertices());
-        self.terms.iter().map(|e| e.add_gradient(t, grad)).sum()
+        cell_pass(t, grad, |pts, ring, a, b| {
+            self.terms
+                .iter()
+                .map(|e| e.add_cell_gradient(pts, ring, a, b))
+                .sum()
+        })
     }
 }
 
-/// Σ over cells of `f(area)` for one layer, adding `f'(area) ∂area/∂r` to `grad`.
+/// Σ over cells of `f(points, ring, apical gradient, basal gradient)`, where `f`
+/// adds the cell's gradient in ring order to the two (zeroed) slices and returns
+/// the cell's energy; the cells' gradients are added to `grad`, and their
+/// energies summed, in cell order.
 ///
-/// `f` returns the energy and its derivative for a cell's face area. The area
-/// gradients are computed in blocks of cells (in parallel where
-/// [`crate::par::enabled`]) and added to the vertices in cell order.
-pub(crate) fn layer_area_term(
+/// The cells are worked in blocks (in parallel where [`crate::par::enabled`]),
+/// whose gradients are added afterwards, so the sums are the same on any number
+/// of threads.
+pub(crate) fn cell_pass(
     t: &Tissue,
-    layer: Layer,
-    grad: Option<&mut [V3]>,
-    f: impl Fn(f64) -> (f64, f64),
+    grad: &mut Gradient,
+    f: impl Fn(&CellPoints, &[u32], &mut [V3], &mut [V3]) -> f64 + Sync,
 ) -> f64 {
-    let face = |c: usize, pts: &mut Vec<V3>| {
-        let ring = &t.cells[c];
-        let o = ring[0] as usize;
-        pts.clear();
-        pts.extend(ring.iter().map(|&v| t.seen_from(o, v as usize, layer)));
-    };
-    let Some(g) = grad else {
-        let mut pts = Vec::with_capacity(12);
-        return (0..t.n_cells())
-            .map(|c| {
-                face(c, &mut pts);
-                f(crate::geometry::polygon_area(&pts)).0
-            })
-            .sum();
-    };
-    // The area is needed before its derivative: the gradients are evaluated
-    // with weight 1 and scaled, since the area gradient is linear in the weight.
-    let area_grad = |c: usize, pts: &mut Vec<V3>, local: &mut Vec<V3>| {
-        face(c, pts);
-        let start = local.len();
-        local.resize(start + pts.len(), V3::zeros());
-        crate::geometry::polygon_area_grad(pts, 1.0, &mut local[start..])
-    };
-    let add = |g: &mut [V3], c: usize, area: f64, local: &[V3]| {
-        let (e, de) = f(area);
-        if de != 0.0 {
-            for (&v, l) in t.cells[c].iter().zip(local) {
-                g[v as usize] += de * l;
-            }
+    let add = |grad: &mut Gradient, ring: &[u32], la: &[V3], lb: &[V3]| {
+        for ((&v, a), b) in ring.iter().zip(la).zip(lb) {
+            grad.apical[v as usize] += a;
+            grad.basal[v as usize] += b;
         }
-        e
     };
-    let mut pts = Vec::with_capacity(12);
     if !crate::par::enabled() {
         // One cell at a time, without the blocks' buffers (the same sums).
-        let mut local = Vec::with_capacity(12);
+        let mut pts = CellPoints::new();
+        let (mut la, mut lb) = (Vec::with_capacity(12), Vec::with_capacity(12));
         let mut energy = 0.0;
-        for c in 0..t.n_cells() {
-            local.clear();
-            let area = area_grad(c, &mut pts, &mut local);
-            energy += add(g, c, area, &local);
+        for (c, ring) in t.cells.iter().enumerate() {
+            pts.load(t, c);
+            la.clear();
+            la.resize(ring.len(), V3::zeros());
+            lb.clear();
+            lb.resize(ring.len(), V3::zeros());
+            energy += f(&pts, ring, &mut la, &mut lb);
+            add(grad, ring, &la, &lb);
         }
         return energy;
     }
     let blocks = crate::par::map_blocks(t.n_cells(), |cells| {
-        let mut pts = Vec::with_capacity(12);
-        let mut local: Vec<V3> = Vec::with_capacity(7 * cells.len());
-        let areas: Vec<f64> = cells
+        let mut pts = CellPoints::new();
+        let entries: usize = cells.clone().map(|c| t.cells[c].len()).sum();
+        let (mut la, mut lb) = (vec![V3::zeros(); entries], vec![V3::zeros(); entries]);
+        let mut start = 0;
+        let energies: Vec<f64> = cells
             .clone()
-            .map(|c| area_grad(c, &mut pts, &mut local))
+            .map(|c| {
+                pts.load(t, c);
+                let range = start..start + t.cells[c].len();
+                start = range.end;
+                f(&pts, &t.cells[c], &mut la[range.clone()], &mut lb[range])
+            })
             .collect();
-        (cells, areas, local)
+        (cells, energies, la, lb)
     });
     let mut energy = 0.0;
-    for (cells, areas, local) in &blocks {
-        let mut local = local.as_slice();
-        for (c, &area) in cells.clone().zip(areas) {
-            energy += add(g, c, area, local);
-            local = &local[t.cells[c].len()..];
+    for (cells, energies, la, lb) in &blocks {
+        let mut start = 0;
+        for (c, e) in cells.clone().zip(energies) {
+            let ring = &t.cells[c];
+            let range = start..start + ring.len();
+            start = range.end;
+            energy += e;
+            add(grad, ring, &la[range.clone()], &lb[range]);
         }
     }
     energy

@@ -1,9 +1,8 @@
 //! Surface tensions: α a_a, β a_b and the lateral term (each quad once, weight 1).
 
-use super::{EnergyTerm, Gradient, layer_area_term};
-use crate::geometry::{lateral_quad, polygon_area, polygon_area_grad};
-use crate::tissue::Layer;
-use crate::{Tissue, V3};
+use super::EnergyTerm;
+use crate::V3;
+use crate::geometry::{CellPoints, polygon_area, polygon_area_grad};
 
 /// α Σ_i a_a^(i): apical surface tension.
 #[derive(Clone, Copy, Debug)]
@@ -15,13 +14,17 @@ impl EnergyTerm for ApicalTension {
     fn name(&self) -> &'static str {
         "apical"
     }
-    fn energy(&self, t: &Tissue) -> f64 {
-        layer_area_term(t, Layer::Apical, None, |a| (self.alpha * a, self.alpha))
+    fn cell_energy(&self, cell: &CellPoints, _: &[u32]) -> f64 {
+        self.alpha * polygon_area(&cell.apical)
     }
-    fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
-        layer_area_term(t, Layer::Apical, Some(&mut grad.apical), |a| {
-            (self.alpha * a, self.alpha)
-        })
+    fn add_cell_gradient(
+        &self,
+        cell: &CellPoints,
+        _: &[u32],
+        apical: &mut [V3],
+        _: &mut [V3],
+    ) -> f64 {
+        self.alpha * polygon_area_grad(&cell.apical, self.alpha, apical)
     }
 }
 
@@ -35,57 +38,68 @@ impl EnergyTerm for BasalTension {
     fn name(&self) -> &'static str {
         "basal"
     }
-    fn energy(&self, t: &Tissue) -> f64 {
-        layer_area_term(t, Layer::Basal, None, |a| (self.beta * a, self.beta))
+    fn cell_energy(&self, cell: &CellPoints, _: &[u32]) -> f64 {
+        self.beta * polygon_area(&cell.basal)
     }
-    fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
-        layer_area_term(t, Layer::Basal, Some(&mut grad.basal), |a| {
-            (self.beta * a, self.beta)
-        })
+    fn add_cell_gradient(
+        &self,
+        cell: &CellPoints,
+        _: &[u32],
+        _: &mut [V3],
+        basal: &mut [V3],
+    ) -> f64 {
+        self.beta * polygon_area_grad(&cell.basal, self.beta, basal)
     }
 }
 
-/// ½ Σ_i a_l^(i) = Σ_junctions a_quad: every lateral quad is shared by two cells.
+/// ½ Σ_i a_l^(i) = Σ_junctions a_quad: every lateral quad is shared by two cells,
+/// which run along its junction in opposite directions; it is counted once, by
+/// the cell whose ring runs from the junction's lower vertex index to its higher.
 #[derive(Clone, Copy, Debug)]
 pub struct LateralTension;
+
+/// The ring positions (k, k + 1) of the junctions whose quads the cell counts.
+fn counted_quads(ring: &[u32]) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let n = ring.len();
+    (0..n)
+        .map(move |k| (k, if k + 1 == n { 0 } else { k + 1 }))
+        .filter(|&(k, k1)| ring[k] < ring[k1])
+}
+
+/// The lateral quad between ring positions k and k1, `[a_k, a_k1, b_k1, b_k]`.
+fn quad(cell: &CellPoints, k: usize, k1: usize) -> [V3; 4] {
+    [
+        cell.apical[k],
+        cell.apical[k1],
+        cell.basal[k1],
+        cell.basal[k],
+    ]
+}
 
 impl EnergyTerm for LateralTension {
     fn name(&self) -> &'static str {
         "lateral"
     }
-    fn energy(&self, t: &Tissue) -> f64 {
-        t.live_junctions()
-            .map(|(j, _)| polygon_area(&lateral_quad(t, j).1))
+    fn cell_energy(&self, cell: &CellPoints, ring: &[u32]) -> f64 {
+        counted_quads(ring)
+            .map(|(k, k1)| polygon_area(&quad(cell, k, k1)))
             .sum()
     }
-    fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
-        let quad_grad = |j: usize| {
-            let (_, quad) = lateral_quad(t, j);
-            let mut g = [V3::zeros(); 4];
-            let area = polygon_area_grad(&quad, 1.0, &mut g);
-            (j, area, g)
-        };
+    fn add_cell_gradient(
+        &self,
+        cell: &CellPoints,
+        ring: &[u32],
+        apical: &mut [V3],
+        basal: &mut [V3],
+    ) -> f64 {
         let mut energy = 0.0;
-        let add = |(j, area, g): (usize, f64, [V3; 4])| {
-            energy += area;
-            let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
-            grad.apical[v0] += g[0];
-            grad.apical[v1] += g[1];
-            grad.basal[v1] += g[2];
-            grad.basal[v0] += g[3];
-        };
-        let live = |&j: &usize| !t.junctions[j].is_collapsed();
-        if crate::par::enabled() {
-            // Quad gradients in blocks of junctions, added in junction order.
-            let blocks = crate::par::map_blocks(t.junctions.len(), |js| {
-                js.filter(live).map(quad_grad).collect::<Vec<_>>()
-            });
-            blocks.into_iter().flatten().for_each(add);
-        } else {
-            (0..t.junctions.len())
-                .filter(live)
-                .map(quad_grad)
-                .for_each(add);
+        for (k, k1) in counted_quads(ring) {
+            let mut g = [V3::zeros(); 4];
+            energy += polygon_area_grad(&quad(cell, k, k1), 1.0, &mut g);
+            apical[k] += g[0];
+            apical[k1] += g[1];
+            basal[k1] += g[2];
+            basal[k] += g[3];
         }
         energy
     }
