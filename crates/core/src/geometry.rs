@@ -93,6 +93,21 @@ pub fn polygon_area(p: &[V3]) -> f64 {
 
 /// [`polygon_area`], adding `weight · ∂A/∂p_k` to `grad[k]` (centroid included).
 pub fn polygon_area_grad(p: &[V3], weight: f64, grad: &mut [V3]) -> f64 {
+    assert_eq!(p.len(), grad.len(), "one gradient entry a point");
+    // The usual sizes (lateral quads, cells of five to seven sides) get the loop
+    // compiled for their length: unrolled, without bounds checks; the same
+    // arithmetic, so the same bits.
+    match p.len() {
+        4 => area_grad(&p[..4], weight, &mut grad[..4]),
+        5 => area_grad(&p[..5], weight, &mut grad[..5]),
+        6 => area_grad(&p[..6], weight, &mut grad[..6]),
+        7 => area_grad(&p[..7], weight, &mut grad[..7]),
+        _ => area_grad(p, weight, grad),
+    }
+}
+
+#[inline(always)]
+fn area_grad(p: &[V3], weight: f64, grad: &mut [V3]) -> f64 {
     let n = p.len();
     let c = centroid(p);
     let mut area = 0.0;
