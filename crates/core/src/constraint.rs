@@ -421,14 +421,19 @@ const MAX_CHORD: usize = 4;
 /// A hash of every position's bits, the rosette count and the pinning: equal
 /// fingerprints mean the same geometry (T1 primitives always move vertices).
 fn fingerprint(t: &Tissue, pinned_basal: bool) -> u64 {
-    let mut h: u64 =
-        0xcbf2_9ce4_8422_2325 ^ (pinned_basal as u64) ^ ((t.rosettes.len() as u64) << 1);
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let h: u64 = 0xcbf2_9ce4_8422_2325 ^ (pinned_basal as u64) ^ ((t.rosettes.len() as u64) << 1);
+    // One FNV-1a stream per coordinate, so that the three multiplication chains
+    // run side by side.
+    let mut lanes = [h, h.rotate_left(21), h.rotate_left(42)];
     for p in t.apical.iter().chain(&t.basal) {
-        for x in p.iter() {
-            h = (h ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
+        for (lane, x) in lanes.iter_mut().zip(p.iter()) {
+            *lane = (*lane ^ x.to_bits()).wrapping_mul(PRIME);
         }
     }
-    h
+    lanes
+        .iter()
+        .fold(0, |acc, &lane| (acc ^ lane).wrapping_mul(PRIME))
 }
 
 impl Projector {
@@ -492,7 +497,18 @@ impl Projector {
         let mut since_jacobian = 0;
         // Whether the Jacobian was computed at the current positions.
         let mut jacobian_here = false;
+        // The last two volume errors, for the chord's rate of convergence.
+        let mut errors: [Option<f64>; 2] = [None, None];
         loop {
+            // Where the last rate says this correction reaches the tolerance, its
+            // check computes the Jacobian rather than the volumes alone: the next
+            // force projection, at these very positions, then reuses it.
+            if let [Some(before), Some(after)] = errors
+                && mobility.is_empty()
+                && after * (after / before) <= settings.tolerance
+            {
+                need_jacobian = true;
+            }
             if need_jacobian {
                 self.jacobian
                     .compute_weighted(t, settings.pinned_basal, mobility);
@@ -505,6 +521,7 @@ impl Projector {
             }
             let (worst, err) = max_error(&self.volumes, settings.target)?;
             stats.max_error = err;
+            errors = [errors[1], Some(err)];
             if err <= settings.tolerance {
                 // A Jacobian at these very positions serves the next force projection.
                 self.jacobian_for = (jacobian_here && mobility.is_empty())
@@ -876,6 +893,20 @@ mod tests {
             gap < 10.0 * dt * moved_error,
             "gap {gap:e}, error {moved_error:e}"
         );
+        // The rate of the first correction foretold that the second would
+        // converge, so its check computed the Jacobian there: the next force
+        // projection reuses it and gets the bits of a fresh one.
+        assert!(stats.newton_iterations >= 2, "{stats:?}");
+        assert_eq!(chord.jacobian_for, Some(fingerprint(&t, false)));
+        let mut reused = Gradient::zeros(t.n_vertices());
+        energy.gradient(&t, &mut reused);
+        reused.iter_mut().for_each(|f| *f = -*f);
+        let mut fresh = reused.clone();
+        let (mut lambda_reused, mut lambda_fresh) = (lambda.clone(), lambda);
+        chord.constrain_force(&t, &mut reused, false, &mut lambda_reused, 1e-10, None);
+        Projector::default().constrain_force(&t, &mut fresh, false, &mut lambda_fresh, 1e-10, None);
+        assert_eq!(reused, fresh);
+        assert_eq!(lambda_reused, lambda_fresh);
     }
 
     /// Largest volume error over all cells.
