@@ -21,13 +21,13 @@ impl PeriodicBox {
     /// Stored positions lie in the box, so separations lie within one box length;
     /// a compare-and-shift is exact there and avoids a call to `round` (this sits in
     /// the innermost loop of every geometric quantity).
-    #[inline]
+    #[inline(always)]
     pub fn min_image(&self, d: V3) -> V3 {
         V3::new(image1(d.x, self.lx), image1(d.y, self.ly), d.z)
     }
 
     /// The image of a point inside `[0, lx) × [0, ly)`.
-    #[inline]
+    #[inline(always)]
     pub fn wrap(&self, p: V3) -> V3 {
         V3::new(wrap1(p.x, self.lx), wrap1(p.y, self.ly), p.z)
     }
@@ -37,7 +37,7 @@ impl PeriodicBox {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn image1(d: f64, l: f64) -> f64 {
     let h = 0.5 * l;
     if d > h {
@@ -57,7 +57,7 @@ fn image1(d: f64, l: f64) -> f64 {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn wrap1(x: f64, l: f64) -> f64 {
     // Positions move by far less than a box length per step: one shift is the
     // common case, and avoids `fmod`.

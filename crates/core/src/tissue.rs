@@ -176,7 +176,7 @@ impl Tissue {
     }
 
     /// Vertex `v`'s lateral edge, basal minus apical position.
-    #[inline]
+    #[inline(always)]
     pub fn lateral_edge(&self, v: usize) -> V3 {
         self.basal[v] - self.apical[v]
     }
@@ -184,7 +184,9 @@ impl Tissue {
     /// Where vertex `v`'s `layer` position lies relative to vertex `o`'s apical
     /// position: the minimum image of the apical separation, plus v's lateral
     /// edge on the basal layer.
-    #[inline]
+    // Always inlined, like the other small geometry helpers: as a call it returns
+    // its vector through memory, and the caller's wide reload of it stalls.
+    #[inline(always)]
     pub fn seen_from(&self, o: usize, v: usize, layer: Layer) -> V3 {
         let d = self.bbox.min_image(self.apical[v] - self.apical[o]);
         match layer {
@@ -194,7 +196,7 @@ impl Tissue {
     }
 
     /// The edge vector from vertex `u` to vertex `v` on `layer`.
-    #[inline]
+    #[inline(always)]
     pub fn edge(&self, u: usize, v: usize, layer: Layer) -> V3 {
         let d = self.bbox.min_image(self.apical[v] - self.apical[u]);
         match layer {
