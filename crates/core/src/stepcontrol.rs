@@ -23,10 +23,9 @@ use crate::{Tissue, V3};
 /// geometrically and enters it after a few steps.
 pub const T1_WINDOW_SAFETY: f64 = 0.5;
 
-/// The rate of change of an edge `e` of a vertex pair moving with velocities
-/// `v0`, `v1`, in a box deforming at the affine rate `(a_x, a_y)`.
-fn edge_rate(e: V3, v0: V3, v1: V3, affine_rate: (f64, f64)) -> f64 {
-    let len = e.norm();
+/// The rate of change of an edge `e` of length `len` of a vertex pair moving with
+/// velocities `v0`, `v1`, in a box deforming at the affine rate `(a_x, a_y)`.
+fn edge_rate(e: V3, len: f64, v0: V3, v1: V3, affine_rate: (f64, f64)) -> f64 {
     if len == 0.0 {
         return 0.0;
     }
@@ -45,10 +44,11 @@ pub fn t1_window_dt(t: &Tissue, velocity: &Gradient, affine_rate: (f64, f64), l0
     for (k, j) in t.live_junctions() {
         let [v0, v1] = j.vertices.map(|v| v as usize);
         let (ea, eb) = junction_edges(t, k);
-        let length = 0.5 * (ea.norm() + eb.norm());
+        let (la, lb) = (ea.norm(), eb.norm());
+        let length = 0.5 * (la + lb);
         let rate = 0.5
-            * (edge_rate(ea, velocity.apical[v0], velocity.apical[v1], affine_rate)
-                + edge_rate(eb, velocity.basal[v0], velocity.basal[v1], affine_rate));
+            * (edge_rate(ea, la, velocity.apical[v0], velocity.apical[v1], affine_rate)
+                + edge_rate(eb, lb, velocity.basal[v0], velocity.basal[v1], affine_rate));
         if length >= l0 && rate < 0.0 {
             dt = dt.min(T1_WINDOW_SAFETY * (length - 0.5 * l0) / -rate);
         } else if length < l0 && rate > 0.0 {
