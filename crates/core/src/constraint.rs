@@ -6,7 +6,8 @@
 //! constrained gradient flow ṙ = F − Jᵀλ; (2) after the explicit step, which leaves
 //! a volume error of O(dt²), the positions are projected back onto the manifold
 //! along the constraint normals, r ← r + Jᵀμ with (J Jᵀ) μ = 1 − V, reusing the J of
-//! (1) (the chord method: one Jacobian a step). J Jᵀ is symmetric positive definite
+//! (1) (the chord method: one Jacobian a step, mostly computed by the check of
+//! the last correction and reused by the next step's (1)). J Jᵀ is symmetric positive definite
 //! and couples only cells that share a vertex (about 7 per row); it is assembled
 //! once per Jacobian as a sparse cell-by-cell matrix on a sparsity pattern that is
 //! rebuilt only when T1s change the rings, and both systems are solved by
@@ -468,14 +469,18 @@ impl Projector {
     /// `guess` holds the last step's first correction μ and starts this one's
     /// solve (the O(dt²) volume error of a move changes slowly); it belongs to
     /// the run's state, so a resumed run solves from the same guess.
+    /// `first_rate` holds the rate (error after over error before) of the last
+    /// step's first correction, which forecasts this one's (it belongs to the run
+    /// state for the same reason).
     pub fn project_after_step(
         &mut self,
         t: &mut Tissue,
         settings: &VolumeConstraint,
         guess: &mut Vec<f64>,
+        first_rate: &mut Option<f64>,
     ) -> Result<ProjectionStats, ConstraintError> {
         let fresh = !std::mem::take(&mut self.chord_ready);
-        self.correct(t, settings, &[], fresh, Some(guess))
+        self.correct(t, settings, &[], fresh, Some((guess, first_rate)))
     }
 
     /// Moves the vertices along the (weighted) volume gradients until every volume
@@ -483,15 +488,20 @@ impl Projector {
     /// chord method) and refreshed only after [`MAX_CHORD`] corrections. A step
     /// leaves a volume error of O(dt²) and a Jacobian from its start is O(dt) off,
     /// so each correction shrinks the error by O(dt) (5e-6 → 4e-9 → 3e-12 at
-    /// dt = 0.005); convergence checks evaluate volumes only.
+    /// dt = 0.005). A check evaluates the volumes only, unless the rate of the
+    /// last correction says this one reached the tolerance: then it computes
+    /// the whole Jacobian, which the next step's force projection reuses (the
+    /// same bits as computing it there). A wrong forecast costs a Jacobian and
+    /// turns the next correction into a Newton one.
     fn correct(
         &mut self,
         t: &mut Tissue,
         settings: &VolumeConstraint,
         mobility: &[f64],
         mut need_jacobian: bool,
-        mut guess: Option<&mut Vec<f64>>,
+        memory: Option<(&mut Vec<f64>, &mut Option<f64>)>,
     ) -> Result<ProjectionStats, ConstraintError> {
+        let (mut guess, mut first_rate) = memory.unzip();
         let mut stats = ProjectionStats::default();
         let nv = t.n_vertices();
         let mut since_jacobian = 0;
@@ -500,12 +510,19 @@ impl Projector {
         // The last two volume errors, for the chord's rate of convergence.
         let mut errors: [Option<f64>; 2] = [None, None];
         loop {
-            // Where the last rate says this correction reaches the tolerance, its
-            // check computes the Jacobian rather than the volumes alone: the next
-            // force projection, at these very positions, then reuses it.
-            if let [Some(before), Some(after)] = errors
+            // Where the last rate (this projection's, or for its first correction
+            // the last step's) says this correction reached the tolerance with a
+            // factor 2 to spare, its check computes the Jacobian rather than the
+            // volumes alone: the next force projection, at these very positions,
+            // then reuses it.
+            let rate = match errors {
+                [Some(before), Some(after)] => Some(after / before),
+                [None, Some(_)] => first_rate.as_deref().copied().flatten(),
+                _ => None,
+            };
+            if let (Some(rate), Some(after)) = (rate, errors[1])
                 && mobility.is_empty()
-                && after * (after / before) <= settings.tolerance
+                && 2.0 * after * rate <= settings.tolerance
             {
                 need_jacobian = true;
             }
@@ -522,6 +539,11 @@ impl Projector {
             let (worst, err) = max_error(&self.volumes, settings.target)?;
             stats.max_error = err;
             errors = [errors[1], Some(err)];
+            if let (1, Some(r), [Some(before), Some(after)]) =
+                (stats.newton_iterations, first_rate.as_deref_mut(), errors)
+            {
+                *r = Some(after / before);
+            }
             if err <= settings.tolerance {
                 // A Jacobian at these very positions serves the next force projection.
                 self.jacobian_for = (jacobian_here && mobility.is_empty())
@@ -873,7 +895,7 @@ mod tests {
             .unwrap();
         let mut guess = Vec::new();
         let stats = chord
-            .project_after_step(&mut t, &settings, &mut guess)
+            .project_after_step(&mut t, &settings, &mut guess, &mut None)
             .unwrap();
         assert!(stats.max_error <= settings.tolerance);
         assert!(stats.newton_iterations <= 3, "{stats:?}");
@@ -907,6 +929,43 @@ mod tests {
         Projector::default().constrain_force(&t, &mut fresh, false, &mut lambda_fresh, 1e-10, None);
         assert_eq!(reused, fresh);
         assert_eq!(lambda_reused, lambda_fresh);
+    }
+
+    /// At a tolerance one correction meets, the rate of the last step's first
+    /// correction forecasts this step's: its check computes the Jacobian, which
+    /// the next force projection reuses.
+    #[test]
+    fn the_last_steps_rate_forecasts_a_single_correction() {
+        let settings = VolumeConstraint {
+            tolerance: 1e-8,
+            ..Default::default()
+        };
+        let mut t = noisy_honeycomb(&mut uniform(4));
+        let mut projector = Projector::default();
+        projector.project(&mut t, &settings).unwrap();
+        let energy = Energy::new(0.6, 1.4, None);
+        let (mut lambda, mut guess, mut rate) = (Vec::new(), Vec::new(), None);
+        for step in 0..2 {
+            let mut force = Gradient::zeros(t.n_vertices());
+            energy.gradient(&t, &mut force);
+            force.iter_mut().for_each(|f| *f = -*f);
+            projector.constrain_force(&t, &mut force, false, &mut lambda, 1e-10, None);
+            for (p, f) in t.apical.iter_mut().zip(&force.apical) {
+                *p += 0.002 * f;
+            }
+            for (p, f) in t.basal.iter_mut().zip(&force.basal) {
+                *p += 0.002 * f;
+            }
+            let stats = projector
+                .project_after_step(&mut t, &settings, &mut guess, &mut rate)
+                .unwrap();
+            assert_eq!(stats.newton_iterations, 1, "step {step}: {stats:?}");
+            let q = rate.expect("the first correction's rate is kept");
+            assert!(q > 0.0 && q < 0.1, "rate {q}");
+            // Without a forecast (the first step) the check evaluated volumes only.
+            let forecast = (step == 1).then(|| fingerprint(&t, false));
+            assert_eq!(projector.jacobian_for, forecast, "step {step}");
+        }
     }
 
     /// Largest volume error over all cells.

@@ -339,6 +339,11 @@ pub struct Dynamics {
     /// starting guess. Absent in states written before it existed.
     #[serde(default)]
     pub correction: Vec<f64>,
+    /// The rate (error after over before) of the last step's first volume
+    /// correction, which forecasts the next one's. Absent in older states and
+    /// before the first correction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correction_rate: Option<f64>,
     /// Per junction: created by a T1 and not longer than l0 since (a merge of
     /// it counts as [`T1Counts::reversed`]). Empty in older states: none.
     #[serde(default)]
@@ -413,6 +418,7 @@ impl Simulation {
             msd: None,
             pressures: Vec::new(),
             correction: Vec::new(),
+            correction_rate: None,
             since_t1: Vec::new(),
             ticks_saved: 0,
         };
@@ -584,7 +590,12 @@ impl Simulation {
         let time = self.time();
         let mut stats = self
             .projector
-            .project_after_step(&mut self.tissue, &settings, &mut self.dynamics.correction)
+            .project_after_step(
+                &mut self.tissue,
+                &settings,
+                &mut self.dynamics.correction,
+                &mut self.dynamics.correction_rate,
+            )
             .map_err(|source| self.explain(SimError::Constraint { time, source }))?;
         lap(&mut self.timings, &mut mark, |t| &mut t.project);
         // T1s act on the projected positions, so that what they test is the
