@@ -46,9 +46,10 @@ pub fn t1_window_dt(t: &Tissue, velocity: &Gradient, affine_rate: (f64, f64), l0
         let (ea, eb) = junction_edges(t, k);
         let (la, lb) = (ea.norm(), eb.norm());
         let length = 0.5 * (la + lb);
-        let rate = 0.5
-            * (edge_rate(ea, la, velocity.apical[v0], velocity.apical[v1], affine_rate)
-                + edge_rate(eb, lb, velocity.basal[v0], velocity.basal[v1], affine_rate));
+        let (va, vb) = (&velocity.apical, &velocity.basal);
+        let rate_a = edge_rate(ea, la, va[v0], va[v1], affine_rate);
+        let rate_b = edge_rate(eb, lb, vb[v0], vb[v1], affine_rate);
+        let rate = 0.5 * (rate_a + rate_b);
         if length >= l0 && rate < 0.0 {
             dt = dt.min(T1_WINDOW_SAFETY * (length - 0.5 * l0) / -rate);
         } else if length < l0 && rate > 0.0 {
