@@ -39,7 +39,8 @@ TYSSUE_VENV := target/tyssue-venv
 bench-tyssue:
 	test -x $(TYSSUE_VENV)/bin/python || python3 -m venv $(TYSSUE_VENV)
 	$(TYSSUE_VENV)/bin/pip install -q tyssue==1.1.0 "numpy<2" "pandas<2.2" "quantities<0.17" scipy scikit-image
-	$(TYSSUE_VENV)/bin/python crates/core/benches/tyssue_anchor.py 16 32 64
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+		taskset -c 0 $(TYSSUE_VENV)/bin/python crates/core/benches/tyssue_anchor.py 18 34 66
 
 # Run time against error of the volume tolerance (README, Performance).
 TOLERANCE_PLANS := tolerance_buckling tolerance_buckling_loose tolerance_fluid tolerance_fluid_loose

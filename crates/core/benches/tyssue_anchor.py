@@ -1,5 +1,6 @@
 """Issue 6's speed anchor, measured here: one explicit Euler step of tyssue on
-a 3D monolayer of hexagonal-prism cells, at the mesh sizes of `make bench`.
+a 3D monolayer of hexagonal-prism cells, at about the mesh sizes of `make bench`
+(arguments 18 34 66 give 272, 1056 and 4160 cells against its 256, 1024, 4096).
 
 A step is what one of our steps does at least: geometry update, the gradient
 of surface tensions plus a cell-volume term (tyssue's volume is elastic, not a
