@@ -170,26 +170,71 @@ impl Pattern {
     }
 }
 
-/// A sparse cell-by-cell matrix in compressed rows.
+/// Rows per slice of [`CellMatrix`]'s layout (a divisor of [`crate::par::BLOCK`]).
+const SLICE: usize = 8;
+
+/// A sparse cell-by-cell matrix, stored in slices of [`SLICE`] rows
+/// ("sliced ELL"): slice s holds its rows' entries column by column, entry j
+/// of its row r at `offset[s] + j · SLICE + r`, rows shorter than the slice's
+/// longest padded with zeros. A product then runs the slice's rows side by
+/// side, with no branch at a row's end; each row is still summed in its own
+/// order, and the padding adds zeros, so the sums are those of compressed rows.
 #[derive(Clone, Debug, Default)]
 struct CellMatrix {
-    start: Vec<usize>,
+    offset: Vec<usize>,
     cols: Vec<u32>,
     vals: Vec<f64>,
     diagonal: Vec<f64>,
 }
 
 impl CellMatrix {
+    /// The matrix whose row c has the entries `vals[start[c]..start[c + 1]]` in
+    /// the columns `cols[…]`.
+    fn from_rows(start: &[usize], cols: &[u32], vals: &[f64], diagonal: Vec<f64>) -> Self {
+        let n = start.len() - 1;
+        let slices = n.div_ceil(SLICE);
+        let rows = |s: usize| s * SLICE..((s + 1) * SLICE).min(n);
+        let mut offset = Vec::with_capacity(slices + 1);
+        offset.push(0);
+        for s in 0..slices {
+            let width = rows(s).map(|r| start[r + 1] - start[r]).max().unwrap_or(0);
+            offset.push(offset[s] + width * SLICE);
+        }
+        let mut m = CellMatrix {
+            cols: vec![0; offset[slices]],
+            vals: vec![0.0; offset[slices]],
+            offset,
+            diagonal,
+        };
+        for s in 0..slices {
+            for r in rows(s) {
+                for (j, slot) in (start[r]..start[r + 1]).enumerate() {
+                    let at = m.offset[s] + j * SLICE + (r - s * SLICE);
+                    m.cols[at] = cols[slot];
+                    m.vals[at] = vals[slot];
+                }
+            }
+        }
+        m
+    }
+
     /// out = A x.
     fn apply(&self, x: &[f64], out: &mut [f64]) {
         crate::par::for_each_block(out, |first, out| {
-            for (c, o) in (first..).zip(out) {
-                let range = self.start[c]..self.start[c + 1];
-                *o = self.cols[range.clone()]
-                    .iter()
-                    .zip(&self.vals[range])
-                    .map(|(&d, a)| a * x[d as usize])
-                    .sum();
+            for (i, rows) in out.chunks_mut(SLICE).enumerate() {
+                let s = first / SLICE + i;
+                let range = self.offset[s]..self.offset[s + 1];
+                // −0.0, the start of a sum of floats: the bits of `Iterator::sum`.
+                let mut sum = [-0.0f64; SLICE];
+                for (cols, vals) in self.cols[range.clone()]
+                    .chunks_exact(SLICE)
+                    .zip(self.vals[range].chunks_exact(SLICE))
+                {
+                    for r in 0..SLICE {
+                        sum[r] += vals[r] * x[cols[r] as usize];
+                    }
+                }
+                rows.copy_from_slice(&sum[..rows.len()]);
             }
         });
     }
@@ -322,16 +367,12 @@ impl VolumeJacobian {
                     self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
             }
         });
-        CellMatrix {
-            start: p.start.clone(),
-            cols: p.cols.clone(),
-            diagonal: p
-                .diagonal
-                .iter()
-                .map(|&i| if i == usize::MAX { 0.0 } else { vals[i] })
-                .collect(),
-            vals,
-        }
+        let diagonal = p
+            .diagonal
+            .iter()
+            .map(|&i| if i == usize::MAX { 0.0 } else { vals[i] })
+            .collect();
+        CellMatrix::from_rows(&p.start, &p.cols, &vals, diagonal)
     }
 
     /// Solves (J Jᵀ) μ = rhs by preconditioned conjugate gradients to a relative
@@ -1075,11 +1116,38 @@ mod tests {
         let mut fresh = VolumeJacobian::default();
         fresh.compute(&t, false);
         let (a, b) = (reused.assemble(), fresh.assemble());
-        assert_eq!(a.start, b.start);
+        assert_eq!(a.offset, b.offset);
         assert_eq!(a.cols, b.cols);
         assert_eq!(a.vals, b.vals);
         assert_eq!(a.diagonal, b.diagonal);
         assert_ne!(before.cols, a.cols, "the rosette couples two more cells");
+    }
+
+    /// The sliced layout's product has the bits of a product by compressed rows,
+    /// for rows of several lengths (an empty one too) and a last slice cut short.
+    #[test]
+    fn the_sliced_product_sums_each_row_as_compressed_rows_do() {
+        let mut rnd = uniform(29);
+        let n = 3 * SLICE + 5;
+        let mut start = vec![0];
+        let (mut cols, mut vals) = (Vec::new(), Vec::new());
+        for r in 0..n {
+            for _ in 0..(r * 7) % 11 {
+                cols.push(((rnd() + 0.5) * n as f64) as u32 % n as u32);
+                vals.push(rnd());
+            }
+            start.push(cols.len());
+        }
+        let a = CellMatrix::from_rows(&start, &cols, &vals, vec![1.0; n]);
+        let x: Vec<f64> = (0..n).map(|_| rnd()).collect();
+        let mut out = vec![f64::NAN; n];
+        a.apply(&x, &mut out);
+        for r in 0..n {
+            let expected: f64 = (start[r]..start[r + 1])
+                .map(|k| vals[k] * x[cols[k] as usize])
+                .sum();
+            assert_eq!(out[r].to_bits(), expected.to_bits(), "row {r}");
+        }
     }
 
     #[test]
