@@ -170,8 +170,10 @@ impl Pattern {
     }
 }
 
-/// Rows per slice of [`CellMatrix`]'s layout (a divisor of [`crate::par::BLOCK`]).
+/// Rows per slice of [`CellMatrix`]'s layout: a divisor of [`crate::par::BLOCK`],
+/// so that the blocks of a parallel product start at slices.
 const SLICE: usize = 8;
+const _: () = assert!(crate::par::BLOCK % SLICE == 0);
 
 /// A sparse cell-by-cell matrix, stored in slices of [`SLICE`] rows
 /// ("sliced ELL"): slice s holds its rows' entries column by column, entry j
