@@ -550,19 +550,19 @@ impl Projector {
         let mut since_jacobian = 0;
         // Whether the Jacobian was computed at the current positions.
         let mut jacobian_here = false;
-        // The last two volume errors, for the chord's rate of convergence.
+        // The last two volume errors, and the chord's rate of convergence they give.
         let mut errors: [Option<f64>; 2] = [None, None];
+        let rate_of = |errors: [Option<f64>; 2]| match errors {
+            [Some(before), Some(after)] => Some(after / before),
+            _ => None,
+        };
         loop {
             // Where the last rate (this projection's, or for its first correction
             // the last step's) says this correction reached the tolerance with a
             // factor 2 to spare, its check computes the Jacobian rather than the
             // volumes alone: the next force projection, at these very positions,
             // then reuses it.
-            let rate = match errors {
-                [Some(before), Some(after)] => Some(after / before),
-                [None, Some(_)] => first_rate.as_deref().copied().flatten(),
-                _ => None,
-            };
+            let rate = rate_of(errors).or(first_rate.as_deref().copied().flatten());
             if let (Some(rate), Some(after)) = (rate, errors[1])
                 && mobility.is_empty()
                 && 2.0 * after * rate <= settings.tolerance
@@ -582,10 +582,8 @@ impl Projector {
             let (worst, err) = max_error(&self.volumes, settings.target)?;
             stats.max_error = err;
             errors = [errors[1], Some(err)];
-            if let (1, Some(r), [Some(before), Some(after)]) =
-                (stats.newton_iterations, first_rate.as_deref_mut(), errors)
-            {
-                *r = Some(after / before);
+            if let (1, Some(r)) = (stats.newton_iterations, first_rate.as_deref_mut()) {
+                *r = rate_of(errors);
             }
             if err <= settings.tolerance {
                 // A Jacobian at these very positions serves the next force projection.

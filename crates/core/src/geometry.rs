@@ -47,17 +47,6 @@ impl Default for CellPoints {
     }
 }
 
-/// The four corners of junction `j`'s lateral quad, `[a0, a1, b1, b0]`, unwrapped
-/// relative to its first apical vertex (which is returned as well).
-pub fn lateral_quad(t: &Tissue, j: usize) -> (V3, [V3; 4]) {
-    let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);
-    let a1 = t.seen_from(v0, v1, Layer::Apical);
-    (
-        t.apical[v0],
-        [V3::zeros(), a1, a1 + t.lateral_edge(v1), t.lateral_edge(v0)],
-    )
-}
-
 /// Apical and basal edge vectors of junction `j` (minimum image, tail to head).
 pub fn junction_edges(t: &Tissue, j: usize) -> (V3, V3) {
     let [v0, v1] = t.junctions[j].vertices.map(|v| v as usize);

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{max_gradient_error, perturbed_mesh};
+use common::{max_gradient_error, perturbed_mesh, shorten_junction};
 use epimorph_core::constraint::{Projector, VolumeConstraint};
 use epimorph_core::energy::{BasalAreaPenalty, Gradient};
 use epimorph_core::geometry::cell_volumes;
@@ -40,11 +40,7 @@ fn hand_built_t1_exchanges_neighbours_with_invariants_intact() {
     let mut t = perturbed_mesh(6, 6, 2.0, 0.03, 21);
     // Make one junction short by pulling its ends together on both layers.
     let k = 50;
-    let [u, v] = t.junctions[k].vertices.map(|x| x as usize);
-    for pos in [&mut t.apical, &mut t.basal] {
-        let d = t.bbox.min_image(pos[v] - pos[u]);
-        pos[v] = t.bbox.wrap(pos[u] + d * (0.008 / d.norm()));
-    }
+    shorten_junction(&mut t, k, 0.008);
     check_volumes_and_gradient(&mut t, "short junction");
     let [c0, c1] = t.junctions[k].cells;
 

@@ -3,13 +3,13 @@
 
 mod common;
 
-use common::{max_gradient_error, perturbed_mesh};
+use common::{max_gradient_error, perturbed_mesh, shorten_junction};
 use epimorph_core::energy::{
     ApicalTension, BasalAreaPenalty, BasalTension, EnergyTerm, Gradient, LateralTension,
 };
-use epimorph_core::geometry::{cell_volumes, lateral_quad, polygon_area};
+use epimorph_core::geometry::{cell_volumes, polygon_area};
 use epimorph_core::topology::{merge_junction, split_rosette};
-use epimorph_core::{Energy, Tissue, V3, flat_area};
+use epimorph_core::{Energy, Layer, Tissue, V3, flat_area};
 
 fn check_term(term: &dyn EnergyTerm, t: &Tissue) {
     let mut g = Gradient::zeros(t.n_vertices());
@@ -81,9 +81,15 @@ fn volume_gradient_matches_finite_differences() {
 #[test]
 fn the_lateral_term_counts_every_junction_quad_once() {
     let mut t = perturbed_mesh(6, 6, 2.0, 0.03, 21);
+    // Junction by junction: the quad [a0, a1, b1, b0] seen from its first vertex.
     let by_junction = |t: &Tissue| -> f64 {
         t.live_junctions()
-            .map(|(j, _)| polygon_area(&lateral_quad(t, j).1))
+            .map(|(_, j)| {
+                let [v0, v1] = j.vertices.map(|v| v as usize);
+                let a1 = t.seen_from(v0, v1, Layer::Apical);
+                let quad = [V3::zeros(), a1, a1 + t.lateral_edge(v1), t.lateral_edge(v0)];
+                polygon_area(&quad)
+            })
             .sum()
     };
     let check = |t: &Tissue, what: &str| {
@@ -95,11 +101,7 @@ fn the_lateral_term_counts_every_junction_quad_once() {
     };
     check(&t, "fresh mesh");
     let k = 50;
-    let [u, v] = t.junctions[k].vertices.map(|x| x as usize);
-    for pos in [&mut t.apical, &mut t.basal] {
-        let d = t.bbox.min_image(pos[v] - pos[u]);
-        pos[v] = t.bbox.wrap(pos[u] + d * (0.008 / d.norm()));
-    }
+    shorten_junction(&mut t, k, 0.008);
     merge_junction(&mut t, k, 0).unwrap();
     check(&t, "rosette");
     split_rosette(&mut t, 0, 0.0005);

@@ -28,6 +28,16 @@ pub fn perturbed_mesh(
     t
 }
 
+/// Pulls junction `k`'s second vertex towards its first on both layers until
+/// the junction is `length` long (below l0, ready for a T1).
+pub fn shorten_junction(t: &mut Tissue, k: usize, length: f64) {
+    let [u, v] = t.junctions[k].vertices.map(|x| x as usize);
+    for pos in [&mut t.apical, &mut t.basal] {
+        let d = t.bbox.min_image(pos[v] - pos[u]);
+        pos[v] = t.bbox.wrap(pos[u] + d * (length / d.norm()));
+    }
+}
+
 fn coord(t: &mut Tissue, layer: usize, v: usize, d: usize) -> &mut f64 {
     if layer == 0 {
         &mut t.apical[v][d]
