@@ -20,6 +20,7 @@
 //! junction (0.001 long) and were seen to invert it. With (1) the excursion is
 //! O(dt²).
 
+use crate::boxdef::PeriodicBox;
 use crate::energy::Gradient;
 use crate::geometry::{CellPoints, cell_volume_grad, cell_volumes_into};
 use crate::tissue::NONE;
@@ -85,8 +86,52 @@ pub struct VolumeJacobian {
     basal: Vec<V3>,
     /// J Jᵀ, assembled on the first solve after a compute.
     normal: std::sync::OnceLock<CellMatrix>,
+    /// The positions the entries were computed at, for an unweighted compute.
+    at: Option<ComputedAt>,
+    /// The entries before the last update, kept to reuse their memory.
+    old: Entries,
     /// Sparsity of J Jᵀ for the current rings; rebuilt only when they change (T1s).
     pattern: Pattern,
+}
+
+/// What an unweighted Jacobian was computed at: a cell whose ring and vertex
+/// positions are as they were, in the same box and pinning, has the same
+/// entries to the bit, so an update recomputes only the others (those a T1 and
+/// its local projection moved).
+#[derive(Clone, Debug)]
+struct ComputedAt {
+    apical: Vec<V3>,
+    basal: Vec<V3>,
+    bbox: PeriodicBox,
+    pinned_basal: bool,
+}
+
+/// The ring-ordered entries of a Jacobian: offsets, vertices, volumes, gradients.
+#[derive(Clone, Debug, Default)]
+struct Entries {
+    offsets: Vec<usize>,
+    vertices: Vec<u32>,
+    volumes: Vec<f64>,
+    apical: Vec<V3>,
+    basal: Vec<V3>,
+}
+
+/// Whether two positions have the same bits.
+fn same_bits(a: &V3, b: &V3) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// Whether cell `c`'s entries in `old`, computed at `at`, are those of its
+/// current ring and vertex positions.
+fn is_current(old: &Entries, at: &ComputedAt, t: &Tissue, c: usize) -> bool {
+    let ring = &t.cells[c];
+    ring[..] == old.vertices[old.offsets[c]..old.offsets[c + 1]]
+        && ring.iter().all(|&v| {
+            let v = v as usize;
+            same_bits(&t.apical[v], &at.apical[v]) && same_bits(&t.basal[v], &at.basal[v])
+        })
 }
 
 /// Where every product ∇_v V_c · ∇_v V_d lands in J Jᵀ, for one set of cell rings:
@@ -110,8 +155,9 @@ struct Pattern {
 impl Pattern {
     fn build(offsets: &[usize], vertices: &[u32], nv: usize) -> Self {
         let n_cells = offsets.len() - 1;
-        // Ring entries of every vertex (CSR by vertex), and the cell of each entry.
-        let mut inc_start = vec![0usize; nv + 1];
+        // Ring entries of every vertex (CSR by vertex, in entry order), and the
+        // cell of each entry.
+        let mut inc_start = vec![0u32; nv + 1];
         for &v in vertices {
             inc_start[v as usize + 1] += 1;
         }
@@ -126,39 +172,51 @@ impl Pattern {
         }
         for (k, &v) in vertices.iter().enumerate() {
             let v = v as usize;
-            inc[fill[v]] = k as u32;
+            inc[fill[v] as usize] = k as u32;
             fill[v] += 1;
         }
+        // Σ_v (entries of v)²: the number of pairs.
+        let n_pairs: usize = vertices
+            .iter()
+            .map(|&v| (inc_start[v as usize + 1] - inc_start[v as usize]) as usize)
+            .sum();
         let mut p = Pattern {
             offsets: offsets.to_vec(),
             vertices: vertices.to_vec(),
-            ..Default::default()
+            start: Vec::with_capacity(n_cells + 1),
+            cols: Vec::with_capacity(8 * n_cells),
+            diagonal: Vec::with_capacity(n_cells),
+            pairs: Vec::with_capacity(n_pairs),
+            pair_start: Vec::with_capacity(n_cells + 1),
         };
         p.start.push(0);
         p.pair_start.push(0);
+        // Each column's slot in the row being built (NONE for the others): the
+        // columns in the order the row first meets them.
+        let mut slot_of = vec![NONE; n_cells];
         for c in 0..n_cells {
             let row = p.cols.len();
-            for (k, &v) in vertices
-                .iter()
-                .enumerate()
-                .take(offsets[c + 1])
-                .skip(offsets[c])
-            {
+            for (k, &v) in (offsets[c]..).zip(&vertices[offsets[c]..offsets[c + 1]]) {
                 let v = v as usize;
-                for &k2 in &inc[inc_start[v]..inc_start[v + 1]] {
+                for &k2 in &inc[inc_start[v] as usize..inc_start[v + 1] as usize] {
                     let d = cell_of[k2 as usize];
-                    let slot = match p.cols[row..].iter().position(|&e| e == d) {
-                        Some(i) => row + i,
-                        None => {
-                            p.cols.push(d);
-                            p.cols.len() - 1
-                        }
-                    };
-                    p.pairs.push((k as u32, k2, slot as u32));
+                    let slot = &mut slot_of[d as usize];
+                    if *slot == NONE {
+                        *slot = p.cols.len() as u32;
+                        p.cols.push(d);
+                    }
+                    p.pairs.push((k as u32, k2, *slot));
                 }
             }
-            let diag = p.cols[row..].iter().position(|&e| e == c as u32);
-            p.diagonal.push(diag.map_or(usize::MAX, |i| row + i));
+            let diag = slot_of[c];
+            p.diagonal.push(if diag == NONE {
+                usize::MAX
+            } else {
+                diag as usize
+            });
+            for &d in &p.cols[row..] {
+                slot_of[d as usize] = NONE;
+            }
             p.start.push(p.cols.len());
             p.pair_start.push(p.pairs.len());
         }
@@ -252,6 +310,77 @@ impl VolumeJacobian {
     /// by √m_v for a per-vertex mobility m (empty: all 1), so that J Jᵀ becomes
     /// J M Jᵀ.
     pub fn compute_weighted(&mut self, t: &Tissue, pinned_basal: bool, mobility: &[f64]) {
+        self.at = None;
+        self.fill(t, pinned_basal, mobility, None);
+        if mobility.is_empty() {
+            self.remember_positions(t, pinned_basal);
+        }
+    }
+
+    /// [`VolumeJacobian::compute`] for the cells whose ring or vertex positions
+    /// changed since the last unweighted compute (every cell after a weighted
+    /// one, or in another box or pinning); the others keep their entries, which
+    /// are the bits a compute would give them. Returns how many cells it
+    /// recomputed.
+    pub fn update(&mut self, t: &Tissue, pinned_basal: bool) -> usize {
+        let Some(at) = self.at.take().filter(|at| {
+            at.bbox == t.bbox
+                && at.pinned_basal == pinned_basal
+                && at.apical.len() == t.n_vertices()
+                && self.offsets.len() == t.n_cells() + 1
+        }) else {
+            self.compute(t, pinned_basal);
+            return t.n_cells();
+        };
+        let mut old = std::mem::take(&mut self.old);
+        std::mem::swap(&mut old.offsets, &mut self.offsets);
+        std::mem::swap(&mut old.vertices, &mut self.vertices);
+        std::mem::swap(&mut old.volumes, &mut self.volumes);
+        std::mem::swap(&mut old.apical, &mut self.apical);
+        std::mem::swap(&mut old.basal, &mut self.basal);
+        let stale = (0..t.n_cells())
+            .filter(|&c| !is_current(&old, &at, t, c))
+            .count();
+        if stale == 0 {
+            // Everything stands: swap back, and keep the assembled J Jᵀ too.
+            std::mem::swap(&mut old.offsets, &mut self.offsets);
+            std::mem::swap(&mut old.vertices, &mut self.vertices);
+            std::mem::swap(&mut old.volumes, &mut self.volumes);
+            std::mem::swap(&mut old.apical, &mut self.apical);
+            std::mem::swap(&mut old.basal, &mut self.basal);
+            self.at = Some(at);
+        } else {
+            self.fill(t, pinned_basal, &[], Some((&old, &at)));
+            self.remember_positions(t, pinned_basal);
+        }
+        self.old = old;
+        stale
+    }
+
+    fn remember_positions(&mut self, t: &Tissue, pinned_basal: bool) {
+        let mut at = self.at.take().unwrap_or_else(|| ComputedAt {
+            apical: Vec::new(),
+            basal: Vec::new(),
+            bbox: t.bbox,
+            pinned_basal,
+        });
+        at.apical.clone_from(&t.apical);
+        at.basal.clone_from(&t.basal);
+        at.bbox = t.bbox;
+        at.pinned_basal = pinned_basal;
+        self.at = Some(at);
+    }
+
+    /// Lays out the entries for the current rings and computes every cell's,
+    /// or, given the entries before and what they were computed at, copies
+    /// those of the cells that are current in them.
+    fn fill(
+        &mut self,
+        t: &Tissue,
+        pinned_basal: bool,
+        mobility: &[f64],
+        before: Option<(&Entries, &ComputedAt)>,
+    ) {
         self.normal = std::sync::OnceLock::new();
         self.offsets.clear();
         self.offsets.push(0);
@@ -276,9 +405,16 @@ impl VolumeJacobian {
             let mut pts = CellPoints::new();
             let base = offsets[cells.start];
             for (c, volume) in cells.zip(volumes) {
-                pts.load(t, c);
                 let range = offsets[c] - base..offsets[c + 1] - base;
                 let (ga, gb) = (&mut ga[range.clone()], &mut gb[range]);
+                if let Some((old, _)) = before.filter(|(old, at)| is_current(old, at, t, c)) {
+                    let kept = old.offsets[c]..old.offsets[c + 1];
+                    ga.copy_from_slice(&old.apical[kept.clone()]);
+                    gb.copy_from_slice(&old.basal[kept]);
+                    *volume = old.volumes[c];
+                    continue;
+                }
+                pts.load(t, c);
                 *volume = cell_volume_grad(&pts.apical, &pts.basal, ga, gb);
                 if pinned_basal {
                     for g in gb.iter_mut() {
@@ -428,11 +564,10 @@ impl VolumeJacobian {
 /// Scratch memory of the projection, kept between steps to avoid reallocation.
 #[derive(Clone, Debug, Default)]
 pub struct Projector {
+    /// The last Jacobian computed: a projection whose check computed it at
+    /// its final positions leaves it for the next force projection, which
+    /// recomputes only the cells that T1s have changed since.
     jacobian: VolumeJacobian,
-    /// Fingerprint of the positions (and pinning) the unweighted Jacobian was
-    /// computed for: a Newton projection ends with the Jacobian at the final
-    /// positions (its convergence check), which the next force projection reuses.
-    jacobian_for: Option<u64>,
     /// The Jacobian is the unweighted one of this step's force projection, for
     /// the current rings: the projection after the move may reuse it.
     chord_ready: bool,
@@ -461,24 +596,6 @@ struct LocalEntry {
 
 /// Corrections with one Jacobian before the projection computes a fresh one.
 const MAX_CHORD: usize = 4;
-
-/// A hash of every position's bits, the rosette count and the pinning: equal
-/// fingerprints mean the same geometry (T1 primitives always move vertices).
-fn fingerprint(t: &Tissue, pinned_basal: bool) -> u64 {
-    const PRIME: u64 = 0x0000_0100_0000_01b3;
-    let h: u64 = 0xcbf2_9ce4_8422_2325 ^ (pinned_basal as u64) ^ ((t.rosettes.len() as u64) << 1);
-    // One FNV-1a stream per coordinate, so that the three multiplication chains
-    // run side by side.
-    let mut lanes = [h, h.rotate_left(21), h.rotate_left(42)];
-    for p in t.apical.iter().chain(&t.basal) {
-        for (lane, x) in lanes.iter_mut().zip(p.iter()) {
-            *lane = (*lane ^ x.to_bits()).wrapping_mul(PRIME);
-        }
-    }
-    lanes
-        .iter()
-        .fold(0, |acc, &lane| (acc ^ lane).wrapping_mul(PRIME))
-}
 
 impl Projector {
     /// Moves the vertices along the volume gradients until every cell volume is
@@ -548,8 +665,6 @@ impl Projector {
         let mut stats = ProjectionStats::default();
         let nv = t.n_vertices();
         let mut since_jacobian = 0;
-        // Whether the Jacobian was computed at the current positions.
-        let mut jacobian_here = false;
         // The last two volume errors, and the chord's rate of convergence they give.
         let mut errors: [Option<f64>; 2] = [None, None];
         let rate_of = |errors: [Option<f64>; 2]| match errors {
@@ -575,7 +690,6 @@ impl Projector {
                 self.volumes.clone_from(&self.jacobian.volumes);
                 since_jacobian = 0;
                 need_jacobian = false;
-                jacobian_here = true;
             } else {
                 cell_volumes_into(t, &mut self.volumes);
             }
@@ -586,9 +700,6 @@ impl Projector {
                 *r = rate_of(errors);
             }
             if err <= settings.tolerance {
-                // A Jacobian at these very positions serves the next force projection.
-                self.jacobian_for = (jacobian_here && mobility.is_empty())
-                    .then(|| fingerprint(t, settings.pinned_basal));
                 return Ok(stats);
             }
             if stats.newton_iterations == settings.max_newton {
@@ -640,8 +751,6 @@ impl Projector {
                 *p += d;
             }
             t.wrap_positions();
-            self.jacobian_for = None;
-            jacobian_here = false;
             stats.newton_iterations += 1;
             since_jacobian += 1;
         }
@@ -722,7 +831,6 @@ impl Projector {
         mobility: &[f64],
     ) -> Option<Result<ProjectionStats, ConstraintError>> {
         self.chord_ready = false;
-        self.jacobian_for = None;
         let nr = cells.len();
         let mut stats = ProjectionStats::default();
         let mut pts = CellPoints::new();
@@ -833,14 +941,7 @@ impl Projector {
         if pinned_basal {
             force.pin_basal_z();
         }
-        // After a chord projection there is no Jacobian to reuse: skip the hash.
-        let reuse = self
-            .jacobian_for
-            .is_some_and(|key| key == fingerprint(t, pinned_basal));
-        if !reuse {
-            self.jacobian.compute(t, pinned_basal);
-        }
-        self.jacobian_for = None;
+        self.jacobian.update(t, pinned_basal);
         self.chord_ready = true;
         let n = t.n_cells();
         lambda.resize(n, 0.0);
@@ -960,7 +1061,11 @@ mod tests {
         // converge, so its check computed the Jacobian there: the next force
         // projection reuses it and gets the bits of a fresh one.
         assert!(stats.newton_iterations >= 2, "{stats:?}");
-        assert_eq!(chord.jacobian_for, Some(fingerprint(&t, false)));
+        assert_eq!(
+            chord.jacobian.clone().update(&t, false),
+            0,
+            "nothing to recompute"
+        );
         let mut reused = Gradient::zeros(t.n_vertices());
         energy.gradient(&t, &mut reused);
         reused.iter_mut().for_each(|f| *f = -*f);
@@ -1003,9 +1108,14 @@ mod tests {
             assert_eq!(stats.newton_iterations, 1, "step {step}: {stats:?}");
             let q = rate.expect("the first correction's rate is kept");
             assert!(q > 0.0 && q < 0.1, "rate {q}");
-            // Without a forecast (the first step) the check evaluated volumes only.
-            let forecast = (step == 1).then(|| fingerprint(&t, false));
-            assert_eq!(projector.jacobian_for, forecast, "step {step}");
+            // Without a forecast (the first step) the check evaluated volumes
+            // only, and the next force projection computes every cell.
+            let stale = projector.jacobian.clone().update(&t, false);
+            assert_eq!(
+                stale,
+                if step == 1 { 0 } else { t.n_cells() },
+                "step {step}"
+            );
         }
     }
 
@@ -1105,6 +1215,78 @@ mod tests {
 
     /// The sparsity pattern follows the rings: a Jacobian reused across a T1
     /// assembles the same J Jᵀ as a fresh one.
+    /// After a merge, a split and their local projections, an update of the
+    /// Jacobian recomputes only the cells that hold a moved vertex or a changed
+    /// ring, and its entries, volumes and J Jᵀ are those of a fresh compute.
+    #[test]
+    fn an_update_after_t1s_recomputes_only_the_cells_they_moved() {
+        let settings = VolumeConstraint::default();
+        for pinned in [false, true] {
+            let settings = VolumeConstraint {
+                pinned_basal: pinned,
+                ..settings
+            };
+            let mut t = noisy_honeycomb(&mut uniform(23));
+            if pinned {
+                t.basal.iter_mut().for_each(|p| p.z = 0.0);
+            }
+            let mut projector = Projector::default();
+            projector.project(&mut t, &settings).unwrap();
+            projector.jacobian.compute(&t, pinned);
+            assert_eq!(projector.jacobian.update(&t, pinned), 0);
+            let mut computed_at = t.clone();
+            let r = crate::topology::merge_junction(&mut t, 7, 1).unwrap();
+            for split in [false, true] {
+                let touched = if split {
+                    crate::topology::split_rosette(&mut t, 0, 0.0005);
+                    vec![r.vertex, r.spare_vertex]
+                } else {
+                    vec![r.vertex]
+                };
+                projector
+                    .project_near(&mut t, &settings, &touched, 1e-3)
+                    .unwrap();
+                // The cells whose ring or any vertex differs from the last compute.
+                let at = &computed_at;
+                let changed = (0..t.n_cells())
+                    .filter(|&c| {
+                        t.cells[c] != at.cells[c]
+                            || t.cells[c].iter().any(|&v| {
+                                let v = v as usize;
+                                t.apical[v] != at.apical[v] || t.basal[v] != at.basal[v]
+                            })
+                    })
+                    .count();
+                let stale = projector.jacobian.update(&t, pinned);
+                assert_eq!(stale, changed);
+                assert!(
+                    stale > 0 && stale < t.n_cells(),
+                    "{stale} of {}",
+                    t.n_cells()
+                );
+                computed_at = t.clone();
+                let mut fresh = VolumeJacobian::default();
+                fresh.compute(&t, pinned);
+                let kept = &projector.jacobian;
+                assert_eq!(kept.offsets, fresh.offsets);
+                assert_eq!(kept.vertices, fresh.vertices);
+                let bits = |v: &[V3]| -> Vec<u64> {
+                    v.iter()
+                        .flat_map(|p| p.iter().map(|x| x.to_bits()))
+                        .collect()
+                };
+                assert_eq!(bits(&kept.apical), bits(&fresh.apical));
+                assert_eq!(bits(&kept.basal), bits(&fresh.basal));
+                let volume_bits =
+                    |v: &[f64]| -> Vec<u64> { v.iter().map(|x| x.to_bits()).collect() };
+                assert_eq!(volume_bits(&kept.volumes), volume_bits(&fresh.volumes));
+                let (a, b) = (kept.assemble(), fresh.assemble());
+                assert_eq!(a.cols, b.cols);
+                assert_eq!(volume_bits(&a.vals), volume_bits(&b.vals));
+            }
+        }
+    }
+
     #[test]
     fn the_normal_matrix_pattern_is_rebuilt_when_a_t1_changes_the_rings() {
         let mut t = noisy_honeycomb(&mut uniform(11));
