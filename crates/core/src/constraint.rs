@@ -294,7 +294,11 @@ impl CellMatrix {
                         sum[r] += vals[r] * x[cols[r] as usize];
                     }
                 }
-                rows.copy_from_slice(&sum[..rows.len()]);
+                // Element by element: a copy of a length unknown to the compiler
+                // would call `memmove` for every slice.
+                for (out, sum) in rows.iter_mut().zip(sum) {
+                    *out = sum;
+                }
             }
         });
     }
