@@ -90,6 +90,8 @@ pub struct VolumeJacobian {
     at: Option<ComputedAt>,
     /// The entries before the last update, kept to reuse their memory.
     old: Entries,
+    /// Scratch of [`VolumeJacobian::update`]: which cells' entries are current.
+    current: Vec<bool>,
     /// Sparsity of J Jᵀ for the current rings; rebuilt only when they change (T1s).
     pattern: Pattern,
 }
@@ -121,17 +123,6 @@ fn same_bits(a: &V3, b: &V3) -> bool {
     a.iter()
         .zip(b.iter())
         .all(|(x, y)| x.to_bits() == y.to_bits())
-}
-
-/// Whether cell `c`'s entries in `old`, computed at `at`, are those of its
-/// current ring and vertex positions.
-fn is_current(old: &Entries, at: &ComputedAt, t: &Tissue, c: usize) -> bool {
-    let ring = &t.cells[c];
-    ring[..] == old.vertices[old.offsets[c]..old.offsets[c + 1]]
-        && ring.iter().all(|&v| {
-            let v = v as usize;
-            same_bits(&t.apical[v], &at.apical[v]) && same_bits(&t.basal[v], &at.basal[v])
-        })
 }
 
 /// Where every product ∇_v V_c · ∇_v V_d lands in J Jᵀ, for one set of cell rings:
@@ -336,29 +327,35 @@ impl VolumeJacobian {
             self.compute(t, pinned_basal);
             return t.n_cells();
         };
-        let mut old = std::mem::take(&mut self.old);
-        std::mem::swap(&mut old.offsets, &mut self.offsets);
-        std::mem::swap(&mut old.vertices, &mut self.vertices);
-        std::mem::swap(&mut old.volumes, &mut self.volumes);
-        std::mem::swap(&mut old.apical, &mut self.apical);
-        std::mem::swap(&mut old.basal, &mut self.basal);
-        let stale = (0..t.n_cells())
-            .filter(|&c| !is_current(&old, &at, t, c))
-            .count();
-        if stale == 0 {
-            // Everything stands: swap back, and keep the assembled J Jᵀ too.
+        let mut current = std::mem::take(&mut self.current);
+        current.clear();
+        current.extend((0..t.n_cells()).map(|c| self.is_current(&at, t, c)));
+        let stale = current.iter().filter(|&&kept| !kept).count();
+        self.at = Some(at);
+        if stale > 0 {
+            let mut old = std::mem::take(&mut self.old);
             std::mem::swap(&mut old.offsets, &mut self.offsets);
             std::mem::swap(&mut old.vertices, &mut self.vertices);
             std::mem::swap(&mut old.volumes, &mut self.volumes);
             std::mem::swap(&mut old.apical, &mut self.apical);
             std::mem::swap(&mut old.basal, &mut self.basal);
-            self.at = Some(at);
-        } else {
-            self.fill(t, pinned_basal, &[], Some((&old, &at)));
+            self.fill(t, pinned_basal, &[], Some((&old, &current)));
+            self.old = old;
             self.remember_positions(t, pinned_basal);
         }
-        self.old = old;
+        self.current = current;
         stale
+    }
+
+    /// Whether cell `c`'s entries, computed at `at`, are those of its current
+    /// ring and vertex positions.
+    fn is_current(&self, at: &ComputedAt, t: &Tissue, c: usize) -> bool {
+        let ring = &t.cells[c];
+        ring[..] == self.vertices[self.offsets[c]..self.offsets[c + 1]]
+            && ring.iter().all(|&v| {
+                let v = v as usize;
+                same_bits(&t.apical[v], &at.apical[v]) && same_bits(&t.basal[v], &at.basal[v])
+            })
     }
 
     fn remember_positions(&mut self, t: &Tissue, pinned_basal: bool) {
@@ -376,14 +373,14 @@ impl VolumeJacobian {
     }
 
     /// Lays out the entries for the current rings and computes every cell's,
-    /// or, given the entries before and what they were computed at, copies
-    /// those of the cells that are current in them.
+    /// or, given the entries before and which cells are current in them,
+    /// copies those cells' entries.
     fn fill(
         &mut self,
         t: &Tissue,
         pinned_basal: bool,
         mobility: &[f64],
-        before: Option<(&Entries, &ComputedAt)>,
+        before: Option<(&Entries, &[bool])>,
     ) {
         self.normal = std::sync::OnceLock::new();
         self.offsets.clear();
@@ -411,7 +408,7 @@ impl VolumeJacobian {
             for (c, volume) in cells.zip(volumes) {
                 let range = offsets[c] - base..offsets[c + 1] - base;
                 let (ga, gb) = (&mut ga[range.clone()], &mut gb[range]);
-                if let Some((old, _)) = before.filter(|(old, at)| is_current(old, at, t, c)) {
+                if let Some((old, _)) = before.filter(|(_, current)| current[c]) {
                     let kept = old.offsets[c]..old.offsets[c + 1];
                     ga.copy_from_slice(&old.apical[kept.clone()]);
                     gb.copy_from_slice(&old.basal[kept]);
