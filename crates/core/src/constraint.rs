@@ -128,6 +128,10 @@ fn same_bits(a: &V3, b: &V3) -> bool {
 /// Where every product ∇_v V_c · ∇_v V_d lands in J Jᵀ, for one set of cell rings:
 /// assembling is then one pass over `pairs`, in the order the rows were built,
 /// so values are bit-identical to a row-by-row assembly.
+///
+/// A pair names its entries by their places in their rings and its slot by its
+/// place in its row, so a row whose cell and neighbours keep their rings keeps
+/// its pairs when a T1 changes other rings (and shifts every entry after them).
 #[derive(Clone, Debug, Default)]
 struct Pattern {
     /// The rings (`offsets` and `vertices` of the Jacobian) it was built for.
@@ -137,14 +141,33 @@ struct Pattern {
     cols: Vec<u32>,
     /// Index into `cols` of each row's diagonal entry.
     diagonal: Vec<usize>,
-    /// (ring entry k, ring entry k2, destination in `cols`), row by row.
-    pairs: Vec<(u32, u32, u32)>,
+    /// The first ring entry of the cell in each column (`offsets[cols[i]]`).
+    col_first: Vec<u32>,
+    /// The pairs, row by row.
+    pairs: Vec<Pair>,
     /// Where each row's pairs start in `pairs` (one more entry than rows).
     pair_start: Vec<usize>,
 }
 
+/// One product of row c's J Jᵀ: ring place `k` of cell c times ring place `k2`
+/// of the cell in column `col` (counted from the row's start).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Pair {
+    k: u16,
+    col: u16,
+    k2: u16,
+}
+
+/// A ring place or a row's column count as a [`Pair`] field.
+fn small(i: usize) -> u16 {
+    u16::try_from(i).expect("rings and rows of fewer than 65 536 entries")
+}
+
 impl Pattern {
-    fn build(offsets: &[usize], vertices: &[u32], nv: usize) -> Self {
+    /// The pattern of the rings `offsets`, `vertices` (of `nv` vertices); the
+    /// rows of `old` whose cell and neighbours have the same rings in it are
+    /// copied, the others built.
+    fn build(offsets: &[usize], vertices: &[u32], nv: usize, old: Option<&Pattern>) -> Self {
         let n_cells = offsets.len() - 1;
         // Ring entries of every vertex (CSR by vertex, in entry order), and the
         // cell of each entry.
@@ -166,51 +189,90 @@ impl Pattern {
             inc[fill[v] as usize] = k as u32;
             fill[v] += 1;
         }
-        // Σ_v (entries of v)²: the number of pairs.
-        let n_pairs: usize = vertices
-            .iter()
-            .map(|&v| (inc_start[v as usize + 1] - inc_start[v as usize]) as usize)
-            .sum();
+        let incident =
+            |v: u32| &inc[inc_start[v as usize] as usize..inc_start[v as usize + 1] as usize];
+        let ring = |c: usize| &vertices[offsets[c]..offsets[c + 1]];
+        // The rows to build: all, or those of the cells whose ring changed and
+        // of their neighbours before and after.
+        let old = old.filter(|o| o.offsets.len() == offsets.len());
+        let mut build = vec![old.is_none(); n_cells];
+        if let Some(o) = old {
+            for c in 0..n_cells {
+                if o.vertices[o.offsets[c]..o.offsets[c + 1]] == *ring(c) {
+                    continue;
+                }
+                build[c] = true;
+                for &d in &o.cols[o.start[c]..o.start[c + 1]] {
+                    build[d as usize] = true;
+                }
+                for &v in ring(c) {
+                    for &k2 in incident(v) {
+                        build[cell_of[k2 as usize] as usize] = true;
+                    }
+                }
+            }
+        }
+        let n_pairs: usize = vertices.iter().map(|&v| incident(v).len()).sum();
         let mut p = Pattern {
             offsets: offsets.to_vec(),
             vertices: vertices.to_vec(),
             start: Vec::with_capacity(n_cells + 1),
             cols: Vec::with_capacity(8 * n_cells),
             diagonal: Vec::with_capacity(n_cells),
+            col_first: Vec::new(),
             pairs: Vec::with_capacity(n_pairs),
             pair_start: Vec::with_capacity(n_cells + 1),
         };
         p.start.push(0);
         p.pair_start.push(0);
-        // Each column's slot in the row being built (NONE for the others): the
+        // Each column's place in the row being built (NONE for the others): the
         // columns in the order the row first meets them.
         let mut slot_of = vec![NONE; n_cells];
         for c in 0..n_cells {
             let row = p.cols.len();
-            for (k, &v) in (offsets[c]..).zip(&vertices[offsets[c]..offsets[c + 1]]) {
-                let v = v as usize;
-                for &k2 in &inc[inc_start[v] as usize..inc_start[v + 1] as usize] {
-                    let d = cell_of[k2 as usize];
-                    let slot = &mut slot_of[d as usize];
-                    if *slot == NONE {
-                        *slot = p.cols.len() as u32;
-                        p.cols.push(d);
-                    }
-                    p.pairs.push((k as u32, k2, *slot));
+            match old.filter(|_| !build[c]) {
+                Some(o) => {
+                    p.cols
+                        .extend_from_slice(&o.cols[o.start[c]..o.start[c + 1]]);
+                    p.pairs
+                        .extend_from_slice(&o.pairs[o.pair_start[c]..o.pair_start[c + 1]]);
+                    p.diagonal.push(match o.diagonal[c] {
+                        usize::MAX => usize::MAX,
+                        i => i - o.start[c] + row,
+                    });
                 }
-            }
-            let diag = slot_of[c];
-            p.diagonal.push(if diag == NONE {
-                usize::MAX
-            } else {
-                diag as usize
-            });
-            for &d in &p.cols[row..] {
-                slot_of[d as usize] = NONE;
+                None => {
+                    for (k, &v) in ring(c).iter().enumerate() {
+                        for &k2 in incident(v) {
+                            let d = cell_of[k2 as usize] as usize;
+                            if slot_of[d] == NONE {
+                                slot_of[d] = (p.cols.len() - row) as u32;
+                                p.cols.push(d as u32);
+                            }
+                            p.pairs.push(Pair {
+                                k: small(k),
+                                col: small(slot_of[d] as usize),
+                                k2: small(k2 as usize - offsets[d]),
+                            });
+                        }
+                    }
+                    p.diagonal.push(match slot_of[c] {
+                        NONE => usize::MAX,
+                        i => row + i as usize,
+                    });
+                    for &d in &p.cols[row..] {
+                        slot_of[d as usize] = NONE;
+                    }
+                }
             }
             p.start.push(p.cols.len());
             p.pair_start.push(p.pairs.len());
         }
+        p.col_first = p
+            .cols
+            .iter()
+            .map(|&d| u32::try_from(offsets[d as usize]).expect("fewer than 2³² ring entries"))
+            .collect();
         p
     }
 
@@ -432,7 +494,12 @@ impl VolumeJacobian {
             }
         });
         if !self.pattern.is_for(&self.offsets, &self.vertices) {
-            self.pattern = Pattern::build(&self.offsets, &self.vertices, t.n_vertices());
+            self.pattern = Pattern::build(
+                &self.offsets,
+                &self.vertices,
+                t.n_vertices(),
+                Some(&self.pattern),
+            );
         }
     }
 
@@ -499,11 +566,15 @@ impl VolumeJacobian {
         let parts = crate::par::split_by_blocks(&mut vals, &p.start);
         crate::par::for_each_part(parts, |(rows, vals)| {
             let base = p.start[rows.start];
-            let pairs = &p.pairs[p.pair_start[rows.start]..p.pair_start[rows.end]];
-            for &(k, k2, slot) in pairs {
-                let (k, k2) = (k as usize, k2 as usize);
-                vals[slot as usize - base] +=
-                    self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
+            for c in rows {
+                let (first, row) = (self.offsets[c], p.start[c]);
+                for pair in &p.pairs[p.pair_start[c]..p.pair_start[c + 1]] {
+                    let slot = row + pair.col as usize;
+                    let k = first + pair.k as usize;
+                    let k2 = p.col_first[slot] as usize + pair.k2 as usize;
+                    vals[slot - base] +=
+                        self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
+                }
             }
         });
         let diagonal = p
@@ -1285,6 +1356,42 @@ mod tests {
                 assert_eq!(a.cols, b.cols);
                 assert_eq!(volume_bits(&a.vals), volume_bits(&b.vals));
             }
+        }
+    }
+
+    /// A pattern built from the last one after T1s, copying the rows they left
+    /// alone, is the pattern built afresh.
+    #[test]
+    fn a_pattern_built_from_the_last_is_the_fresh_one() {
+        let mut t = noisy_honeycomb(&mut uniform(5));
+        let rings = |t: &Tissue| {
+            let mut offsets = vec![0];
+            let mut vertices = Vec::new();
+            for ring in &t.cells {
+                vertices.extend_from_slice(ring);
+                offsets.push(vertices.len());
+            }
+            (offsets, vertices)
+        };
+        let (o, v) = rings(&t);
+        let mut last = Pattern::build(&o, &v, t.n_vertices(), None);
+        let first = crate::topology::merge_junction(&mut t, 7, 1).unwrap();
+        let second = crate::topology::merge_junction(&mut t, 40, 1).unwrap();
+        assert_ne!(first.cells, second.cells);
+        for split in [false, true] {
+            if split {
+                crate::topology::split_rosette(&mut t, 0, 0.0005);
+            }
+            let (o, v) = rings(&t);
+            let fresh = Pattern::build(&o, &v, t.n_vertices(), None);
+            let built = Pattern::build(&o, &v, t.n_vertices(), Some(&last));
+            assert_eq!(built.start, fresh.start);
+            assert_eq!(built.cols, fresh.cols);
+            assert_eq!(built.diagonal, fresh.diagonal);
+            assert_eq!(built.pairs, fresh.pairs);
+            assert_eq!(built.pair_start, fresh.pair_start);
+            assert_ne!(last.cols, fresh.cols, "the T1s change the sparsity");
+            last = built;
         }
     }
 
