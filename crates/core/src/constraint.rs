@@ -1199,6 +1199,31 @@ mod tests {
             .fold(0.0, f64::max)
     }
 
+    /// The default settings and a noisy honeycomb from `seed`, with a free basal
+    /// plane and then with a pinned one (basal vertices at z = 0).
+    fn free_and_pinned(seed: u64) -> impl Iterator<Item = (VolumeConstraint, Tissue)> {
+        [false, true].into_iter().map(move |pinned| {
+            let mut t = noisy_honeycomb(&mut uniform(seed));
+            if pinned {
+                t.basal.iter_mut().for_each(|p| p.z = 0.0);
+            }
+            let settings = VolumeConstraint {
+                pinned_basal: pinned,
+                ..VolumeConstraint::default()
+            };
+            (settings, t)
+        })
+    }
+
+    /// Merges junction 7, calls `f` with the tissue and the vertices the merge
+    /// moved, splits the rosette and calls `f` again with the split's vertices.
+    fn merge_then_split(t: &mut Tissue, mut f: impl FnMut(&mut Tissue, &[u32])) {
+        let r = crate::topology::merge_junction(t, 7, 1).unwrap();
+        f(t, &[r.vertex]);
+        crate::topology::split_rosette(t, 0, 0.0005);
+        f(t, &[r.vertex, r.spare_vertex]);
+    }
+
     /// After a merge and after a split, the local projection brings every cell
     /// back to volume 1 while every vertex outside the cells that hold the T1's
     /// vertices keeps its position to the bit, and the T1's own vertices (at low
@@ -1206,32 +1231,17 @@ mod tests {
     /// pinned, no basal vertex leaves z = 0.
     #[test]
     fn the_local_projection_after_a_t1_moves_only_the_cells_around_it() {
-        let settings = VolumeConstraint::default();
-        for pinned in [false, true] {
-            let settings = VolumeConstraint {
-                pinned_basal: pinned,
-                ..settings
-            };
-            let mut t = noisy_honeycomb(&mut uniform(17));
-            if pinned {
-                t.basal.iter_mut().for_each(|p| p.z = 0.0);
-            }
+        for (settings, mut t) in free_and_pinned(17) {
+            let pinned = settings.pinned_basal;
             Projector::default().project(&mut t, &settings).unwrap();
-            let r = crate::topology::merge_junction(&mut t, 7, 1).unwrap();
-            for split in [false, true] {
-                let touched = if split {
-                    crate::topology::split_rosette(&mut t, 0, 0.0005);
-                    vec![r.vertex, r.spare_vertex]
-                } else {
-                    vec![r.vertex]
-                };
-                assert!(worst_volume_error(&t) > 1e3 * settings.tolerance);
+            merge_then_split(&mut t, |t, touched| {
+                assert!(worst_volume_error(t) > 1e3 * settings.tolerance);
                 let before = t.clone();
                 let stats = Projector::default()
-                    .project_near(&mut t, &settings, &touched, 1e-3)
+                    .project_near(t, &settings, touched, 1e-3)
                     .unwrap();
                 assert!(stats.newton_iterations <= 4, "{stats:?}");
-                assert!(worst_volume_error(&t) <= settings.tolerance);
+                assert!(worst_volume_error(t) <= settings.tolerance);
                 let near: Vec<bool> = (0..t.n_vertices())
                     .map(|v| {
                         t.cells.iter().any(|ring| {
@@ -1255,14 +1265,14 @@ mod tests {
                         assert_eq!(t.basal[v].z, 0.0);
                     }
                 }
-                for &v in &touched {
+                for &v in touched {
                     assert!(
                         moved(v as usize) < 1e-2 * largest,
                         "{} vs {largest}",
                         moved(v as usize)
                     );
                 }
-            }
+            });
         }
     }
 
@@ -1285,39 +1295,20 @@ mod tests {
         assert!(worst_volume_error(&t) <= settings.tolerance);
     }
 
-    /// The sparsity pattern follows the rings: a Jacobian reused across a T1
-    /// assembles the same J Jᵀ as a fresh one.
     /// After a merge, a split and their local projections, an update of the
     /// Jacobian recomputes only the cells that hold a moved vertex or a changed
     /// ring, and its entries, volumes and J Jᵀ are those of a fresh compute.
     #[test]
     fn an_update_after_t1s_recomputes_only_the_cells_they_moved() {
-        let settings = VolumeConstraint::default();
-        for pinned in [false, true] {
-            let settings = VolumeConstraint {
-                pinned_basal: pinned,
-                ..settings
-            };
-            let mut t = noisy_honeycomb(&mut uniform(23));
-            if pinned {
-                t.basal.iter_mut().for_each(|p| p.z = 0.0);
-            }
+        for (settings, mut t) in free_and_pinned(23) {
+            let pinned = settings.pinned_basal;
             let mut projector = Projector::default();
             projector.project(&mut t, &settings).unwrap();
             projector.jacobian.compute(&t, pinned);
             assert_eq!(projector.jacobian.update(&t, pinned), 0);
             let mut computed_at = t.clone();
-            let r = crate::topology::merge_junction(&mut t, 7, 1).unwrap();
-            for split in [false, true] {
-                let touched = if split {
-                    crate::topology::split_rosette(&mut t, 0, 0.0005);
-                    vec![r.vertex, r.spare_vertex]
-                } else {
-                    vec![r.vertex]
-                };
-                projector
-                    .project_near(&mut t, &settings, &touched, 1e-3)
-                    .unwrap();
+            merge_then_split(&mut t, |t, touched| {
+                projector.project_near(t, &settings, touched, 1e-3).unwrap();
                 // The cells whose ring or any vertex differs from the last compute.
                 let at = &computed_at;
                 let changed = (0..t.n_cells())
@@ -1329,7 +1320,7 @@ mod tests {
                             })
                     })
                     .count();
-                let stale = projector.jacobian.update(&t, pinned);
+                let stale = projector.jacobian.update(t, pinned);
                 assert_eq!(stale, changed);
                 assert!(
                     stale > 0 && stale < t.n_cells(),
@@ -1338,7 +1329,7 @@ mod tests {
                 );
                 computed_at = t.clone();
                 let mut fresh = VolumeJacobian::default();
-                fresh.compute(&t, pinned);
+                fresh.compute(t, pinned);
                 let kept = &projector.jacobian;
                 assert_eq!(kept.offsets, fresh.offsets);
                 assert_eq!(kept.vertices, fresh.vertices);
@@ -1355,7 +1346,7 @@ mod tests {
                 let (a, b) = (kept.assemble(), fresh.assemble());
                 assert_eq!(a.cols, b.cols);
                 assert_eq!(volume_bits(&a.vals), volume_bits(&b.vals));
-            }
+            });
         }
     }
 
@@ -1395,6 +1386,8 @@ mod tests {
         }
     }
 
+    /// The sparsity pattern follows the rings: a Jacobian reused across a T1
+    /// assembles the same J Jᵀ as a fresh one.
     #[test]
     fn the_normal_matrix_pattern_is_rebuilt_when_a_t1_changes_the_rings() {
         let mut t = noisy_honeycomb(&mut uniform(11));
