@@ -7,10 +7,11 @@
 //! a volume error of O(dt²), the positions are projected back onto the manifold
 //! along the constraint normals, r ← r + Jᵀμ with (J Jᵀ) μ = 1 − V, reusing the J of
 //! (1) (the chord method: one Jacobian a step, mostly computed by the check of
-//! the last correction and reused by the next step's (1)). J Jᵀ is symmetric positive definite
+//! the last correction and reused by the next step's (1), which recomputes only
+//! the cells that T1s changed in between). J Jᵀ is symmetric positive definite
 //! and couples only cells that share a vertex (about 7 per row); it is assembled
 //! once per Jacobian as a sparse cell-by-cell matrix on a sparsity pattern that is
-//! rebuilt only when T1s change the rings, and both systems are solved by
+//! rebuilt, row by row, only where T1s change the rings, and both systems are solved by
 //! Jacobi-preconditioned conjugate gradients on it (a matrix-free product J(Jᵀx)
 //! costs about ten times more per iteration).
 //!
@@ -195,19 +196,19 @@ impl Pattern {
         // The rows to build: all, or those of the cells whose ring changed and
         // of their neighbours before and after.
         let old = old.filter(|o| o.offsets.len() == offsets.len());
-        let mut build = vec![old.is_none(); n_cells];
+        let mut rebuild = vec![old.is_none(); n_cells];
         if let Some(o) = old {
             for c in 0..n_cells {
                 if o.vertices[o.offsets[c]..o.offsets[c + 1]] == *ring(c) {
                     continue;
                 }
-                build[c] = true;
+                rebuild[c] = true;
                 for &d in &o.cols[o.start[c]..o.start[c + 1]] {
-                    build[d as usize] = true;
+                    rebuild[d as usize] = true;
                 }
                 for &v in ring(c) {
                     for &k2 in incident(v) {
-                        build[cell_of[k2 as usize] as usize] = true;
+                        rebuild[cell_of[k2 as usize] as usize] = true;
                     }
                 }
             }
@@ -230,7 +231,7 @@ impl Pattern {
         let mut slot_of = vec![NONE; n_cells];
         for c in 0..n_cells {
             let row = p.cols.len();
-            match old.filter(|_| !build[c]) {
+            match old.filter(|_| !rebuild[c]) {
                 Some(o) => {
                     p.cols
                         .extend_from_slice(&o.cols[o.start[c]..o.start[c + 1]]);
