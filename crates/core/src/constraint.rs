@@ -80,11 +80,7 @@ pub struct ProjectionStats {
 /// (`offsets[c]..offsets[c+1]` indexes cell c's vertices).
 #[derive(Clone, Debug, Default)]
 pub struct VolumeJacobian {
-    pub volumes: Vec<f64>,
-    offsets: Vec<usize>,
-    vertices: Vec<u32>,
-    apical: Vec<V3>,
-    basal: Vec<V3>,
+    entries: Entries,
     /// J Jᵀ, assembled on the first solve after a compute.
     normal: std::sync::OnceLock<CellMatrix>,
     /// The positions the entries were computed at, for an unweighted compute.
@@ -385,7 +381,7 @@ impl VolumeJacobian {
             at.bbox == t.bbox
                 && at.pinned_basal == pinned_basal
                 && at.apical.len() == t.n_vertices()
-                && self.offsets.len() == t.n_cells() + 1
+                && self.entries.offsets.len() == t.n_cells() + 1
         }) else {
             self.compute(t, pinned_basal);
             return t.n_cells();
@@ -397,11 +393,7 @@ impl VolumeJacobian {
         self.at = Some(at);
         if stale > 0 {
             let mut old = std::mem::take(&mut self.old);
-            std::mem::swap(&mut old.offsets, &mut self.offsets);
-            std::mem::swap(&mut old.vertices, &mut self.vertices);
-            std::mem::swap(&mut old.volumes, &mut self.volumes);
-            std::mem::swap(&mut old.apical, &mut self.apical);
-            std::mem::swap(&mut old.basal, &mut self.basal);
+            std::mem::swap(&mut old, &mut self.entries);
             self.fill(t, pinned_basal, &[], Some((&old, &current)));
             self.old = old;
             self.remember_positions(t, pinned_basal);
@@ -414,7 +406,7 @@ impl VolumeJacobian {
     /// ring and vertex positions.
     fn is_current(&self, at: &ComputedAt, t: &Tissue, c: usize) -> bool {
         let ring = &t.cells[c];
-        ring[..] == self.vertices[self.offsets[c]..self.offsets[c + 1]]
+        ring[..] == self.entries.vertices[self.entries.offsets[c]..self.entries.offsets[c + 1]]
             && ring.iter().all(|&v| {
                 let v = v as usize;
                 same_bits(&t.apical[v], &at.apical[v]) && same_bits(&t.basal[v], &at.basal[v])
@@ -446,24 +438,24 @@ impl VolumeJacobian {
         before: Option<(&Entries, &[bool])>,
     ) {
         self.normal = std::sync::OnceLock::new();
-        self.offsets.clear();
-        self.offsets.push(0);
-        self.vertices.clear();
+        self.entries.offsets.clear();
+        self.entries.offsets.push(0);
+        self.entries.vertices.clear();
         for ring in &t.cells {
-            self.vertices.extend_from_slice(ring);
-            self.offsets.push(self.vertices.len());
+            self.entries.vertices.extend_from_slice(ring);
+            self.entries.offsets.push(self.entries.vertices.len());
         }
-        let entries = self.vertices.len();
-        self.volumes.clear();
-        self.volumes.resize(t.n_cells(), 0.0);
-        self.apical.clear();
-        self.apical.resize(entries, V3::zeros());
-        self.basal.clear();
-        self.basal.resize(entries, V3::zeros());
-        let offsets = &self.offsets;
-        let apical = crate::par::split_by_blocks(&mut self.apical, offsets);
-        let basal = crate::par::split_by_blocks(&mut self.basal, offsets);
-        let volumes = self.volumes.chunks_mut(crate::par::BLOCK);
+        let entries = self.entries.vertices.len();
+        self.entries.volumes.clear();
+        self.entries.volumes.resize(t.n_cells(), 0.0);
+        self.entries.apical.clear();
+        self.entries.apical.resize(entries, V3::zeros());
+        self.entries.basal.clear();
+        self.entries.basal.resize(entries, V3::zeros());
+        let offsets = &self.entries.offsets;
+        let apical = crate::par::split_by_blocks(&mut self.entries.apical, offsets);
+        let basal = crate::par::split_by_blocks(&mut self.entries.basal, offsets);
+        let volumes = self.entries.volumes.chunks_mut(crate::par::BLOCK);
         let parts: Vec<_> = apical.into_iter().zip(basal).zip(volumes).collect();
         crate::par::for_each_part(parts, |(((cells, ga), (_, gb)), volumes)| {
             let mut pts = CellPoints::new();
@@ -494,10 +486,13 @@ impl VolumeJacobian {
                 }
             }
         });
-        if !self.pattern.is_for(&self.offsets, &self.vertices) {
+        if !self
+            .pattern
+            .is_for(&self.entries.offsets, &self.entries.vertices)
+        {
             self.pattern = Pattern::build(
-                &self.offsets,
-                &self.vertices,
+                &self.entries.offsets,
+                &self.entries.vertices,
                 t.n_vertices(),
                 Some(&self.pattern),
             );
@@ -505,7 +500,7 @@ impl VolumeJacobian {
     }
 
     fn n_cells(&self) -> usize {
-        self.volumes.len()
+        self.entries.volumes.len()
     }
 
     /// out = Jᵀ μ = Σ_c μ_c ∇V_c (overwrites `out`).
@@ -514,10 +509,10 @@ impl VolumeJacobian {
             *g = V3::zeros();
         }
         for (c, &m) in mu.iter().enumerate() {
-            for k in self.offsets[c]..self.offsets[c + 1] {
-                let v = self.vertices[k] as usize;
-                out.apical[v] += m * self.apical[k];
-                out.basal[v] += m * self.basal[k];
+            for k in self.entries.offsets[c]..self.entries.offsets[c + 1] {
+                let v = self.entries.vertices[k] as usize;
+                out.apical[v] += m * self.entries.apical[k];
+                out.basal[v] += m * self.entries.basal[k];
             }
         }
     }
@@ -533,12 +528,12 @@ impl VolumeJacobian {
             let ring = &t.cells[c];
             let origin = t.apical[ring[0] as usize];
             let mut s = 0.0;
-            for (k, &v) in (self.offsets[c]..self.offsets[c + 1]).zip(ring) {
+            for (k, &v) in (self.entries.offsets[c]..self.entries.offsets[c + 1]).zip(ring) {
                 let pa = t.apical[v as usize];
                 // Both layers of a vertex use the same image (lateral edges are
                 // stored whole).
                 let shift = rate(pa, origin + t.bbox.min_image(pa - origin));
-                s += (self.apical[k] + self.basal[k]).dot(&shift);
+                s += (self.entries.apical[k] + self.entries.basal[k]).dot(&shift);
             }
             *o += s;
         }
@@ -549,9 +544,10 @@ impl VolumeJacobian {
         crate::par::for_each_block(out, |first, out| {
             for (c, o) in (first..).zip(out) {
                 let mut s = 0.0;
-                for k in self.offsets[c]..self.offsets[c + 1] {
-                    let v = self.vertices[k] as usize;
-                    s += self.apical[k].dot(&x.apical[v]) + self.basal[k].dot(&x.basal[v]);
+                for k in self.entries.offsets[c]..self.entries.offsets[c + 1] {
+                    let v = self.entries.vertices[k] as usize;
+                    s += self.entries.apical[k].dot(&x.apical[v])
+                        + self.entries.basal[k].dot(&x.basal[v]);
                 }
                 *o = s;
             }
@@ -568,13 +564,13 @@ impl VolumeJacobian {
         crate::par::for_each_part(parts, |(rows, vals)| {
             let base = p.start[rows.start];
             for c in rows {
-                let (first, row) = (self.offsets[c], p.start[c]);
+                let (first, row) = (self.entries.offsets[c], p.start[c]);
                 for pair in &p.pairs[p.pair_start[c]..p.pair_start[c + 1]] {
                     let slot = row + pair.col as usize;
                     let k = first + pair.k as usize;
                     let k2 = p.col_first[slot] as usize + pair.k2 as usize;
-                    vals[slot - base] +=
-                        self.apical[k].dot(&self.apical[k2]) + self.basal[k].dot(&self.basal[k2]);
+                    vals[slot - base] += self.entries.apical[k].dot(&self.entries.apical[k2])
+                        + self.entries.basal[k].dot(&self.entries.basal[k2]);
                 }
             }
         });
@@ -760,7 +756,7 @@ impl Projector {
             if need_jacobian {
                 self.jacobian
                     .compute_weighted(t, settings.pinned_basal, mobility);
-                self.volumes.clone_from(&self.jacobian.volumes);
+                self.volumes.clone_from(&self.jacobian.entries.volumes);
                 since_jacobian = 0;
                 need_jacobian = false;
             } else {
@@ -1332,18 +1328,21 @@ mod tests {
                 let mut fresh = VolumeJacobian::default();
                 fresh.compute(t, pinned);
                 let kept = &projector.jacobian;
-                assert_eq!(kept.offsets, fresh.offsets);
-                assert_eq!(kept.vertices, fresh.vertices);
+                assert_eq!(kept.entries.offsets, fresh.entries.offsets);
+                assert_eq!(kept.entries.vertices, fresh.entries.vertices);
                 let bits = |v: &[V3]| -> Vec<u64> {
                     v.iter()
                         .flat_map(|p| p.iter().map(|x| x.to_bits()))
                         .collect()
                 };
-                assert_eq!(bits(&kept.apical), bits(&fresh.apical));
-                assert_eq!(bits(&kept.basal), bits(&fresh.basal));
+                assert_eq!(bits(&kept.entries.apical), bits(&fresh.entries.apical));
+                assert_eq!(bits(&kept.entries.basal), bits(&fresh.entries.basal));
                 let volume_bits =
                     |v: &[f64]| -> Vec<u64> { v.iter().map(|x| x.to_bits()).collect() };
-                assert_eq!(volume_bits(&kept.volumes), volume_bits(&fresh.volumes));
+                assert_eq!(
+                    volume_bits(&kept.entries.volumes),
+                    volume_bits(&fresh.entries.volumes)
+                );
                 let (a, b) = (kept.assemble(), fresh.assemble());
                 assert_eq!(a.cols, b.cols);
                 assert_eq!(volume_bits(&a.vals), volume_bits(&b.vals));
