@@ -1,0 +1,88 @@
+"""The blind sheets behind crates/classify/tests/data/eye_labels.csv.
+
+Cuts every tile out of the committed height-map montages named below, drops
+its title (which holds the rules' label), shuffles the tiles with a fixed seed
+and draws them 16 to a sheet, numbered; the numbers are the `tile` column of
+eye_labels.csv. The labels were given by eye from these sheets before the
+rules of version 5 were run on any state.
+
+    python3 tests/eye_sheets.py OUT_DIR     (needs pandas and matplotlib)
+"""
+
+import random
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.image as mpimg  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+# (sweep, montage, strain mode, replica); tiles are 360 px, titles 30 px.
+MONTAGES = [
+    ("fig5a", "montage-isotropic.png", "isotropic", 0),
+    ("fig5a", "montage-uniaxial-x.png", "uniaxial-x", 0),
+    ("fig5a", "montage-isotropic-replica1.png", "isotropic", 1),
+    ("fig5a", "montage-uniaxial-x-replica1.png", "uniaxial-x", 1),
+    ("fig2a", "montage-uniaxial-x.png", "uniaxial-x", 0),
+    ("fig4a", "montage-isotropic.png", "isotropic", 0),
+    ("fig4bc", "montage-sequential.png", "sequential", 0),
+    ("fig5b", "montage-none.png", "none", 0),
+    ("fig5de", "montage-none.png", "none", 0),
+    ("fig5de_small", "montage-none.png", "none", 0),
+    ("calibration", "montage-isotropic.png", "isotropic", 0),
+    ("calibration", "montage-uniaxial-x.png", "uniaxial-x", 0),
+    ("herringbone_small", "montage-sequential.png", "sequential", 0),
+]
+TILE, TITLE, PER_SHEET, SEED = 360, 30, 16, 22
+
+
+def tiles(results):
+    out = []
+    for sweep, png, mode, replica in MONTAGES:
+        d = pd.read_csv(results / sweep / "summary.csv")
+        d = d[(d.replica == replica) & (d.strain_mode == mode)]
+        sigmas = sorted(d.sigma.unique())
+        differences = sorted(d.beta_minus_alpha.unique())
+        img = mpimg.imread(results / sweep / png)
+        for _, r in d[d.status == "done"].iterrows():
+            i, j = differences.index(r.beta_minus_alpha), sigmas.index(r.sigma)
+            out.append(
+                dict(
+                    sweep=sweep,
+                    run_id=r.run_id,
+                    montage=f"results/{sweep}/{png}",
+                    montage_row=i,
+                    montage_column=j,
+                    img=img[i * TILE + TITLE : (i + 1) * TILE, j * TILE : (j + 1) * TILE],
+                )
+            )
+    random.Random(SEED).shuffle(out)
+    return out
+
+
+def main():
+    root = Path(__file__).resolve().parent.parent
+    out_dir = Path(sys.argv[1])
+    out_dir.mkdir(parents=True, exist_ok=True)
+    all_tiles = tiles(root / "results")
+    for s in range(0, len(all_tiles), PER_SHEET):
+        fig, axs = plt.subplots(4, 4, figsize=(16, 16))
+        for k, ax in enumerate(axs.flat):
+            ax.axis("off")
+            if s + k < len(all_tiles):
+                ax.imshow(all_tiles[s + k]["img"])
+                ax.set_title(f"#{s + k}", fontsize=16)
+        fig.tight_layout()
+        fig.savefig(out_dir / f"sheet{s // PER_SHEET:02d}.png", dpi=60)
+        plt.close(fig)
+    key = pd.DataFrame([{k: v for k, v in t.items() if k != "img"} for t in all_tiles])
+    key.index.name = "tile"
+    key.to_csv(out_dir / "key.csv")
+    print(f"{len(all_tiles)} tiles, {len(range(0, len(all_tiles), PER_SHEET))} sheets in {out_dir}")
+
+
+if __name__ == "__main__":
+    main()
