@@ -1,6 +1,8 @@
 //! The state diagram of a sweep: its runs grouped by grid point (every
 //! parameter but the replica and seed), with the majority label, the fraction of
-//! each label, and mean ± standard deviation of the continuous order parameters.
+//! each label, the majority phase (solid or fluid, measured apart from the
+//! label) with its fraction of fluid runs, and mean ± standard deviation of the
+//! continuous order parameters.
 //!
 //! It reads the sweep's tidy `summary.csv` (one row per run) by column name, so
 //! it works on any plan's axes.
@@ -10,6 +12,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::labels::Morphology;
+use crate::phase::Phase;
 
 /// Columns that identify a grid point.
 pub const KEY_COLUMNS: [&str; 11] = [
@@ -28,8 +31,9 @@ pub const KEY_COLUMNS: [&str; 11] = [
 
 /// Order parameters averaged over replicas: the features the labels are decided
 /// from, and the activity observables.
-pub const ORDER_COLUMNS: [&str; 11] = [
+pub const ORDER_COLUMNS: [&str; 13] = [
     "confidence",
+    "phase_confidence",
     "roughness",
     "skewness",
     "excess_kurtosis",
@@ -40,6 +44,7 @@ pub const ORDER_COLUMNS: [&str; 11] = [
     "pits",
     "d_eff",
     "t1_merged",
+    "t1_rate_late",
 ];
 
 #[derive(Debug, thiserror::Error)]
@@ -150,6 +155,10 @@ pub struct Point {
     pub majority: Option<Morphology>,
     /// Fraction of done runs with each label, in [`Morphology::ALL`] order.
     pub fractions: [f64; 6],
+    /// Phase of most done runs with one (ties: fluid), and the fraction of
+    /// them that are fluid; `None` when no done run has a phase.
+    pub phase: Option<Phase>,
+    pub fraction_fluid: Option<f64>,
     /// Mean ± std of each of [`ORDER_COLUMNS`] over done runs.
     pub order: Vec<Option<MeanStd>>,
 }
@@ -221,6 +230,22 @@ pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> 
                 )
             })
             .map(|k| Morphology::ALL[k]);
+        let mut phases = Vec::new();
+        for &(i, r) in &done {
+            match r.get("phase").map(String::as_str) {
+                None | Some("") => {}
+                Some(v) => phases.push(v.parse::<Phase>().map_err(|_| DiagramError::Value {
+                    path: path.into(),
+                    row: i + 2,
+                    column: "phase".into(),
+                    value: v.into(),
+                    expected: "phase (solid or fluid)",
+                })?),
+            }
+        }
+        let fluid = phases.iter().filter(|p| **p == Phase::Fluid).count();
+        let fraction_fluid = (!phases.is_empty()).then(|| fluid as f64 / phases.len() as f64);
+        let phase = fraction_fluid.map(|f| if f >= 0.5 { Phase::Fluid } else { Phase::Solid });
         let n_done = done.len().max(1) as f64;
         let mut order = Vec::new();
         for column in ORDER_COLUMNS {
@@ -249,6 +274,8 @@ pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> 
                 .count(),
             majority,
             fractions: counts.map(|c| c as f64 / n_done),
+            phase,
+            fraction_fluid,
             order,
         });
     }
@@ -262,6 +289,7 @@ pub fn diagram_csv(points: &[Point]) -> String {
     for m in Morphology::ALL {
         write!(out, ",fraction_{m}").unwrap();
     }
+    out.push_str(",phase,fraction_fluid");
     for c in ORDER_COLUMNS {
         write!(out, ",{c}_mean,{c}_std").unwrap();
     }
@@ -280,6 +308,13 @@ pub fn diagram_csv(points: &[Point]) -> String {
         for f in p.fractions {
             write!(out, ",{f}").unwrap();
         }
+        write!(
+            out,
+            ",{},{}",
+            p.phase.map(Phase::name).unwrap_or(""),
+            p.fraction_fluid.map(|f| f.to_string()).unwrap_or_default()
+        )
+        .unwrap();
         for o in &p.order {
             match o {
                 Some(ms) => write!(out, ",{},{}", ms.mean, ms.std).unwrap(),
@@ -293,7 +328,8 @@ pub fn diagram_csv(points: &[Point]) -> String {
 
 /// A text state diagram per strain mode and α+β: β−α down (largest first), σ
 /// across, the majority label of each grid point (`-` none done yet, `*`
-/// after a label whose replicas disagree).
+/// after a label whose replicas disagree) and its majority phase (`S` solid,
+/// `F` fluid, `?` unmeasured; `S/F` where its replicas disagree).
 pub fn diagram_text(points: &[Point]) -> String {
     let mut panels: BTreeMap<(String, String), Vec<&Point>> = BTreeMap::new();
     for p in points {
@@ -317,7 +353,7 @@ pub fn diagram_text(points: &[Point]) -> String {
         writeln!(out, "{mode}, α+β = {apb}  (rows β−α, columns σ)").unwrap();
         write!(out, "{:>8}", "β−α \\ σ").unwrap();
         for s in &sigmas {
-            write!(out, " {s:>13}").unwrap();
+            write!(out, " {s:>17}").unwrap();
         }
         out.push('\n');
         for db in &dbetas {
@@ -328,10 +364,18 @@ pub fn diagram_text(points: &[Point]) -> String {
                     .filter(|p| {
                         p.number("sigma") == Some(*s) && p.number("beta_minus_alpha") == Some(*db)
                     })
-                    .map(|p| match p.majority {
-                        Some(m) if p.split() => format!("{}*", m.name()),
-                        Some(m) => m.name().to_string(),
-                        None => "-".into(),
+                    .map(|p| {
+                        let phase = match p.fraction_fluid {
+                            None => "?",
+                            Some(f) if f > 0.0 && f < 1.0 => "S/F",
+                            Some(_) if p.phase == Some(Phase::Fluid) => "F",
+                            Some(_) => "S",
+                        };
+                        match p.majority {
+                            Some(m) if p.split() => format!("{}* {phase}", m.name()),
+                            Some(m) => format!("{} {phase}", m.name()),
+                            None => "-".into(),
+                        }
                     })
                     .collect();
                 let cell = if cell.is_empty() {
@@ -339,7 +383,7 @@ pub fn diagram_text(points: &[Point]) -> String {
                 } else {
                     cell.join("/")
                 };
-                write!(out, " {cell:>13}").unwrap();
+                write!(out, " {cell:>17}").unwrap();
             }
             out.push('\n');
         }
@@ -348,6 +392,7 @@ pub fn diagram_text(points: &[Point]) -> String {
     if points.iter().any(Point::split) {
         out.push_str("* the replicas of this point disagree; diagram.csv has the fractions\n");
     }
+    out.push_str("S solid, F fluid (the phase, measured apart from the label: phase_measure in summary.csv)\n");
     out
 }
 
@@ -367,6 +412,8 @@ mod tests {
         r.insert("label".into(), label.into());
         r.insert("confidence".into(), "0.9".into());
         r.insert("skewness".into(), skew.into());
+        let phase = if label == "villi" { "fluid" } else { "solid" };
+        r.insert("phase".into(), phase.into());
         r
     }
 
@@ -390,13 +437,23 @@ mod tests {
         assert!((skew.mean - 1.0).abs() < 1e-12);
         assert!((skew.std - (2.0f64 / 3.0).sqrt()).abs() < 1e-12);
         assert_eq!(skew.n, 3);
+        // Two of the three done runs are fluid; the failed one has no phase.
+        assert_eq!(p.phase, Some(Phase::Fluid));
+        assert!((p.fraction_fluid.unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(
+            (pts[1].phase, pts[1].fraction_fluid),
+            (Some(Phase::Solid), Some(0.0))
+        );
         let csv = diagram_csv(&pts);
         assert_eq!(csv.lines().count(), 3);
         assert!(csv.lines().nth(1).unwrap().contains(",4,3,1,villi,"));
+        assert!(csv.lines().nth(2).unwrap().contains(",solid,0,"), "{csv}");
         assert!(p.split() && !pts[1].split());
         let text = diagram_text(&pts);
         assert!(
-            text.contains("villi*") && text.contains("longitudinal ") && text.contains("disagree"),
+            text.contains("villi* S/F")
+                && text.contains("longitudinal S")
+                && text.contains("disagree"),
             "{text}"
         );
     }

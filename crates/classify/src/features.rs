@@ -1,5 +1,8 @@
 //! The scalar features of one tissue state: what the labels are decided from and
-//! what the sweep records per run (one column each in `summary.csv`).
+//! what the sweep records per run (one column each in `summary.csv`). They are
+//! measurements of the state's shape alone: nothing of the run's history (T1s,
+//! D_eff, time, σ, strain) is among them, so a label cannot borrow it; the
+//! run's solid or fluid phase is measured apart ([`crate::phase`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -14,8 +17,9 @@ pub const MAX_MODE: i32 = 8;
 
 /// Features of one state. Heights are apical face centres; "bumps" and "pits"
 /// are the excursion sets above +δz and below −δz of the resampled field.
+/// Statuses written under rules ≤ 4 also hold the run's `t1_rate` here; it is
+/// not a feature and is ignored when read.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Features {
     /// δz_a, skewness and excess kurtosis of the apical heights.
     pub roughness: f64,
@@ -57,13 +61,10 @@ pub struct Features {
     /// the height (positive: thick crests, thin grooves; paper Fig. 3b).
     pub thickness_amplitude: f64,
     pub thickness_height_correlation: f64,
-    /// T1 transitions per cell per unit time over the run (fluid vs solid), if
-    /// the state came with its run.
-    pub t1_rate: Option<f64>,
 }
 
 /// Column names, in the order of [`Features::values`].
-pub const COLUMNS: [&str; 29] = [
+pub const COLUMNS: [&str; 28] = [
     "roughness",
     "skewness",
     "excess_kurtosis",
@@ -92,7 +93,6 @@ pub const COLUMNS: [&str; 29] = [
     "defect_height_correlation",
     "thickness_amplitude",
     "thickness_height_correlation",
-    "t1_rate",
 ];
 
 impl Features {
@@ -143,14 +143,13 @@ impl Features {
             defect_height_correlation: correlation(&charge, &z),
             thickness_amplitude: 2f64.sqrt() * HeightMoments::of(&rho).roughness,
             thickness_height_correlation: correlation(&rho, &z),
-            t1_rate: scene.t1_rate,
         }
     }
 }
 
 impl Features {
     /// The values as text, in the order of [`COLUMNS`].
-    pub fn values(&self) -> [String; 29] {
+    pub fn values(&self) -> [String; 28] {
         let f = |x: f64| x.to_string();
         [
             f(self.roughness),
@@ -181,13 +180,13 @@ impl Features {
             f(self.defect_height_correlation),
             f(self.thickness_amplitude),
             f(self.thickness_height_correlation),
-            self.t1_rate.map(f).unwrap_or_default(),
         ]
     }
 
     /// The inverse of [`Features::values`]: the features from their columns,
-    /// `column(name)` giving each one's text (`t1_rate` may be empty). `Err`
-    /// names the first column that is missing or not a number.
+    /// `column(name)` giving each one's text (other columns of the row, such as
+    /// its T1 rate, are not read). `Err` names the first column that is
+    /// missing or not a number.
     pub fn from_columns<'a>(
         column: impl Fn(&str) -> Option<&'a str>,
     ) -> Result<Self, &'static str> {
@@ -222,10 +221,6 @@ impl Features {
             defect_height_correlation: x("defect_height_correlation")?,
             thickness_amplitude: x("thickness_amplitude")?,
             thickness_height_correlation: x("thickness_height_correlation")?,
-            t1_rate: match column("t1_rate") {
-                None | Some("") => None,
-                Some(_) => Some(x("t1_rate")?),
-            },
         })
     }
 }
@@ -271,7 +266,6 @@ mod tests {
             };
             c.rho = 0.1 * c.z;
         }
-        scene.t1_rate = Some(0.02);
         let f = Features::of(&scene);
         let frac = |k: u32| {
             scene.cells.iter().filter(|c| c.neighbours == k).count() as f64 / (n * n) as f64
@@ -282,21 +276,19 @@ mod tests {
         assert!((f.thickness_height_correlation - 1.0).abs() < 1e-9);
         // √2·std(0.1 sin) = 0.1.
         assert!((f.thickness_amplitude - 0.1).abs() < 0.005, "{f:?}");
-        assert_eq!(f.t1_rate, Some(0.02));
         assert_eq!(f.values().len(), COLUMNS.len());
-        assert_eq!(f.values()[28], "0.02");
-        // The columns read back to the very same features, with or without a
-        // T1 rate; a missing or garbled column is named.
+        // The columns read back to the very same features; a missing or
+        // garbled column is named.
         let values = f.values();
         let column = |name: &str| {
             let i = COLUMNS.iter().position(|c| *c == name)?;
             Some(values[i].as_str())
         };
         assert_eq!(Features::from_columns(column), Ok(f));
-        let without = Features { t1_rate: None, ..f };
-        let values = without.values();
-        let column = |name: &str| Some(values[COLUMNS.iter().position(|c| *c == name)?].as_str());
-        assert_eq!(Features::from_columns(column), Ok(without));
+        // A status of rules ≤ 4 holds the run's T1 rate among its features.
+        let mut old = serde_json::to_value(f).unwrap();
+        old["t1_rate"] = serde_json::json!(0.02);
+        assert_eq!(serde_json::from_value::<Features>(old).unwrap(), f);
         let garbled = |name: &str| (name != "pits").then_some("1").or(Some("many"));
         assert_eq!(Features::from_columns(garbled), Err("pits"));
         assert_eq!(Features::from_columns(|_| None), Err("roughness"));

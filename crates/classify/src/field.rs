@@ -29,8 +29,6 @@ pub struct Scene {
     pub lx: f64,
     pub ly: f64,
     pub cells: Vec<CellSample>,
-    /// T1 transitions per cell per unit time over the run so far, if known.
-    pub t1_rate: Option<f64>,
 }
 
 impl Scene {
@@ -55,18 +53,12 @@ impl Scene {
             lx: t.bbox.lx,
             ly: t.bbox.ly,
             cells,
-            t1_rate: None,
         }
     }
 
-    /// The scene of a simulation state, with the T1 rate of its run so far.
+    /// The scene of a simulation state.
     pub fn of_simulation(sim: &Simulation) -> Self {
-        let elapsed = sim.time() - sim.params.t_start;
-        let merged = sim.dynamics.t1_counts.merged as f64;
-        Self {
-            t1_rate: (elapsed > 0.0).then(|| merged / (sim.tissue.n_cells() as f64 * elapsed)),
-            ..Self::of(&sim.tissue, sim.params.alpha_plus_beta())
-        }
+        Self::of(&sim.tissue, sim.params.alpha_plus_beta())
     }
 
     /// A scene of heights only (every cell hexagonal, ρ = 0): synthetic fields.
@@ -87,7 +79,6 @@ impl Scene {
                     rho: 0.0,
                 })
                 .collect(),
-            t1_rate: None,
         }
     }
 

@@ -1,32 +1,33 @@
-//! Morphology labels from explicit, versioned rules over [`Features`].
+//! Morphology labels from explicit, versioned rules over [`Features`]: the
+//! shape of the state alone (heights, excursion sets, orientation), never the
+//! run's history: the solid or fluid phase is its own column ([`crate::phase`]).
 //!
 //! The rules (version [`RULES_VERSION`]) are a short decision list:
 //! 1. `flat` if the apical roughness δz_a is below `flat_roughness`;
-//! 2. otherwise it is *folded* if its crests and its grooves both span the box
-//!    or are both elongated (`ridge_spanning`, `ridge_elongation`; villi have
-//!    compact crests on a connected, branched table, so one side is not
-//!    enough; elongation counts only where the heights are not skewed as
-//!    villi's, since touching villi make elongated crests), or if it is solid (T1 rate below `solid_t1_rate`, when known)
-//!    with large crests (mean crest area above `solid_log_crest_area`): the
-//!    paper's compressed solid morphologies are folds (§3, Fig. 5a: σ ≲ σ*),
-//!    whose buckling pattern on a small patch may show only a couple of crests,
-//!    but an unstrained solid tissue can instead break into small isolated
-//!    bumps (Fig. 5b); else it has *bumps*;
-//! 3. folds are `herringbone` if they zig-zag (deviation angle in
+//! 2. `villi` if the heights are strongly skewed upward (skewness ≥
+//!    `villi_skewness`: tall compact bumps on a flat table) and the crests do
+//!    not span the box;
+//! 3. otherwise the state has *long ridges* if its crests and its grooves both
+//!    span the box (`ridge_spanning`), or are both elongated
+//!    (`ridge_elongation`), or are both fairly elongated
+//!    (`straight_elongation`) along one axis (nematic order ≥
+//!    `straight_order`: straight folds a small patch breaks into segments);
+//!    it is *folded* if it has long ridges or large crests (mean crest area ≥
+//!    `large_crest_area`: a labyrinth's bent crests on a small patch are few,
+//!    finite and not elongated by perimeter, but they are large), else it has
+//!    bumps: `previlli`;
+//! 4. long ridges are `herringbone` if they zig-zag (deviation angle in
 //!    `zigzag_angle_min..max`, zig-zag order ≥ `zigzag_order`, coherence ≥
-//!    `zigzag_coherence`) along crests and grooves that span the box (≥
-//!    `ridge_spanning`: a labyrinth's bent ridges are finite), else `longitudinal` if their local directions are
-//!    aligned (nematic order ≥ `aligned_order`), else `labyrinth`;
-//! 4. bumps are `villi` if the heights are strongly skewed upward (skewness ≥
-//!    `villi_skewness`: tall bumps on a flat table, more bumps than pits) and
-//!    the tissue is not solid (villi grow by cell rearrangements, above σ*;
-//!    the paper calls the bumps of its solid Fig. 5b case previllous), else
-//!    `previlli` (bumps and pits alike, or the bumps of a solid tissue).
+//!    `zigzag_coherence`) and span the box, else `longitudinal` if aligned
+//!    (nematic order ≥ `aligned_order`), else `labyrinth`;
+//! 5. large crests without long ridges are a `labyrinth` if their directions
+//!    are not aligned, else rows of large bumps: `previlli`.
 //!
 //! Each label carries a confidence in [0.5, 1]: the logistic of the smallest
 //! margin, in units of each feature's scale, among the comparisons that decided
-//! it (0.5 on a threshold, → 1 far from all). The paper itself calls the
-//! previlli/villi boundary blurry, so the skewness is reported alongside.
+//! it (0.5 on a threshold, → 1 far from all). Where shape alone cannot tell two
+//! morphologies apart (a labyrinth of few round crests against large previlli,
+//! pale bumps against villi) the margin is small and so is the confidence.
 //! Thresholds live in [`Thresholds::DEFAULT`], with the data that set them.
 
 use std::fmt;
@@ -46,19 +47,21 @@ use crate::features::Features;
 ///   below −δz) and an isotropic σ = 0, β−α = 0.8 labyrinth herringbone (its
 ///   bends zig-zag locally; its ridges do not span the box).
 /// - 3: a solid tissue is folded only if its crests are large, and its bumps
-///   are previlli. v2 called the unstrained solid Fig. 5b state (α+β = 3,
-///   β−α = 2.4, 64 × 64: 104 isolated round bumps of 7.8 cells each on a
-///   connected table, skewness 0.77) a labyrinth, since every solid tissue
-///   went to the folded branch. Every other committed label is unchanged.
+///   are previlli (the unstrained solid Fig. 5b state).
 /// - 4: elongated crests and grooves make folds only if the heights are not
-///   skewed as villi's (skewness below `villi_skewness`). v3 called the
-///   `fig5a` uniaxial σ = 0.3, β−α = 1 state (24 × 24: nine round villi
-///   touching along y on a flat table, skewness 1.04, T1 rate 0.54)
-///   longitudinal, its segmented crests and grooves being elongated (2.96,
-///   3.36) though neither spans the box; every fold folded by elongation alone
-///   in the committed results has skewness ≤ 0.28. Every other committed
-///   label is unchanged.
-pub const RULES_VERSION: u32 = 4;
+///   skewed as villi's (the touching villi of `fig5a` uniaxial σ = 0.3,
+///   β−α = 1).
+/// - 5: shape alone. v4 took the run's T1 rate as an input (a solid tissue
+///   with large crests was folded; a solid tissue could not have villi), so
+///   that setting every `fig5a` run's T1 rate to 1 changed 43 of its 166
+///   labels with no height changed: its shape features did not recognise a
+///   labyrinth. v5 reads no dynamic quantity: large crests (≥ 40 cells) make a
+///   labyrinth whatever the phase, villi are decided first, by skewness ≥ 0.78
+///   (was 0.6, with the phase), and aligned, fairly elongated ridges are
+///   folds. Thresholds set on 92 calibration states labelled by eye
+///   (`tests/data/eye_labels.csv`); judged on 98 validation states they never
+///   saw (README, Classification).
+pub const RULES_VERSION: u32 = 5;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -130,10 +133,11 @@ pub struct Thresholds {
     pub flat_roughness: Threshold,
     pub ridge_spanning: Threshold,
     pub ridge_elongation: Threshold,
-    /// log₁₀ of T1s per cell per unit time.
-    pub solid_log_t1_rate: Threshold,
-    /// log₁₀ of the mean crest area (cells) that makes a solid tissue folded.
-    pub solid_log_crest_area: Threshold,
+    /// Elongation and nematic order of straight ridges broken into segments.
+    pub straight_elongation: Threshold,
+    pub straight_order: Threshold,
+    /// log₁₀ of the mean crest area (cells) that makes a state folded.
+    pub large_crest_area: Threshold,
     pub aligned_order: Threshold,
     /// Zig-zag angle window, degrees.
     pub zigzag_angle_min: Threshold,
@@ -144,29 +148,30 @@ pub struct Thresholds {
 }
 
 impl Thresholds {
-    /// The rules' thresholds, with the data behind them (`results/calibration`
-    /// and `results/herringbone_small`, 24 × 24, T = 1000; the quickstart,
-    /// 12 × 12; the σ* pilot; the synthetic fields of the tests):
-    /// - flat: δz_a below 0.1, a tenth of a cell width; the calibration and
-    ///   quickstart runs have δz_a ≥ 0.78 (a 24 × 24 patch compressed
-    ///   isotropically over only T = 200 had 0.29), the flat pinned σ* runs
-    ///   0.003–0.11;
+    /// The rules' thresholds, with the data behind them. The calibration
+    /// states are the 92 of `tests/data/eye_labels.csv` (`fig5a` replica 1,
+    /// the 24 × 24 `calibration`, `herringbone_small` and `fig5de_small` runs),
+    /// labelled by eye from their height maps; the synthetic fields are the
+    /// tests'; the flat runs are the σ* protocol's.
+    /// - flat: δz_a below 0.1, a tenth of a cell width; every buckled state has
+    ///   δz_a ≥ 0.5, the flat pinned σ* runs 0.003–0.1;
+    /// - villi: skewness 0.78, between the calibration previlli (≤ 0.73) and
+    ///   villi (≥ 0.82); straight folds and labyrinths have ≤ 0.53;
     /// - ridges: stripes span the box (spanning fraction 1 on both sides in
-    ///   every longitudinal and herringbone run), bumps never (0 in every
-    ///   previlli and villi run), so one half; elongation 2.5 lies above the
-    ///   bumps' and pits' of previlli (≤ 2.0 simulated, ≤ 1.5 synthetic);
-    /// - solid: 0.01 T1s per cell per unit time. In the σ* pilot solid runs
-    ///   (D_eff < 10⁻⁵) have ≤ 0.006 and fluid ones ≥ 0.013; σ = 0 runs have
-    ///   none, σ = 0.2 ones 0.037–0.041;
-    /// - solid crests: 15 cells (log₁₀ 1.18), the geometric mean of the largest
-    ///   isolated bumps (Fig. 5b, 7.8) and the smallest fold crests (29.9 in
-    ///   the `fig2c` runs; 30–190 in every fold and labyrinth run);
+    ///   every longitudinal and herringbone run), bumps never, so one half;
+    ///   elongation 2.5 lies above the bumps' and pits' of previlli (crests
+    ///   ≤ 1.73 simulated, ≤ 1.5 synthetic);
+    /// - straight ridges: both sides elongated ≥ 2.0 at nematic order ≥ 0.9,
+    ///   the broken straight folds of the 24 × 24 `fig2c` runs (crests
+    ///   2.03–2.46, order ≥ 0.97) against aligned previlli (crests ≤ 1.73);
+    /// - large crests: 40 cells (log₁₀ 1.6), between the calibration
+    ///   previlli (mostly 24–37 cells) and labyrinths (mostly ≥ 40); the
+    ///   round-crested states between them are where confidence is low;
     /// - aligned: 0.7, between straight folds (nematic order ≥ 0.985) and
-    ///   labyrinths (0.34–0.51);
+    ///   labyrinths (0.13–0.69);
     /// - zig-zag: arms 15°–60° off the mean axis, ordered (≥ 0.4) and coherent
     ///   (≥ 0.5): the simulated herringbone has 35°, 0.57, 0.73; the synthetic
-    ///   zig-zag φ ≈ 30°, order ≈ 0.8; straight folds ≤ 4°;
-    /// - villi: skewness 0.6; previlli have −0.01–0.16, villi 0.89–1.37.
+    ///   zig-zag φ ≈ 30°, order ≈ 0.8; straight folds ≤ 4°.
     pub const DEFAULT: Thresholds = Thresholds {
         flat_roughness: Threshold {
             value: 0.1,
@@ -180,13 +185,17 @@ impl Thresholds {
             value: 2.5,
             scale: 0.5,
         },
-        solid_log_t1_rate: Threshold {
-            value: -2.0,
-            scale: 0.5,
+        straight_elongation: Threshold {
+            value: 2.0,
+            scale: 0.25,
         },
-        solid_log_crest_area: Threshold {
-            value: 1.18,
-            scale: 0.15,
+        straight_order: Threshold {
+            value: 0.9,
+            scale: 0.05,
+        },
+        large_crest_area: Threshold {
+            value: 1.6,
+            scale: 0.1,
         },
         aligned_order: Threshold {
             value: 0.7,
@@ -209,8 +218,8 @@ impl Thresholds {
             scale: 0.1,
         },
         villi_skewness: Threshold {
-            value: 0.6,
-            scale: 0.25,
+            value: 0.78,
+            scale: 0.15,
         },
     };
 }
@@ -243,44 +252,47 @@ fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
     if flat < 0.0 {
         return Morphology::Flat;
     }
+    let villi =
+        above(f.skewness, th.villi_skewness).min(-above(f.bump_spanning, th.ridge_spanning));
+    margins.push(villi);
+    if villi >= 0.0 {
+        return Morphology::Villi;
+    }
     let spanning = above(f.bump_spanning.min(f.pit_spanning), th.ridge_spanning);
-    // Elongated crests and grooves are folds unless the heights are skewed as
-    // villi's: touching villi make elongated crests without folds.
-    let elongated = above(f.bump_elongation.min(f.pit_elongation), th.ridge_elongation)
-        .min(-above(f.skewness, th.villi_skewness));
-    let solid = f.t1_rate.map_or(f64::NEG_INFINITY, |r| {
-        -above(r.log10(), th.solid_log_t1_rate)
-    });
-    let large_crests = above(f.bump_area.log10(), th.solid_log_crest_area);
-    let folded = spanning.max(elongated).max(solid.min(large_crests));
+    let elongation = f.bump_elongation.min(f.pit_elongation);
+    let elongated = above(elongation, th.ridge_elongation);
+    let straight =
+        above(elongation, th.straight_elongation).min(above(f.nematic_order, th.straight_order));
+    let ridges = spanning.max(elongated).max(straight);
+    let large = above(
+        f.bump_area.max(f64::MIN_POSITIVE).log10(),
+        th.large_crest_area,
+    );
+    let folded = ridges.max(large);
     margins.push(folded);
     if folded < 0.0 {
-        let villi = above(f.skewness, th.villi_skewness).min(-solid);
-        margins.push(villi);
-        return if villi >= 0.0 {
-            Morphology::Villi
-        } else {
-            Morphology::Previlli
-        };
+        return Morphology::Previlli;
     }
-    let zigzag = [
-        above(f.zigzag_angle, th.zigzag_angle_min),
-        -above(f.zigzag_angle, th.zigzag_angle_max),
-        above(f.zigzag_order, th.zigzag_order),
-        above(f.coherence, th.zigzag_coherence),
-        spanning,
-    ];
-    let weakest = zigzag.iter().fold(f64::INFINITY, |m, &x| m.min(x));
-    margins.push(weakest);
-    if weakest >= 0.0 {
-        return Morphology::Herringbone;
+    if ridges >= 0.0 {
+        let zigzag = [
+            above(f.zigzag_angle, th.zigzag_angle_min),
+            -above(f.zigzag_angle, th.zigzag_angle_max),
+            above(f.zigzag_order, th.zigzag_order),
+            above(f.coherence, th.zigzag_coherence),
+            spanning,
+        ];
+        let weakest = zigzag.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+        margins.push(weakest);
+        if weakest >= 0.0 {
+            return Morphology::Herringbone;
+        }
     }
     let aligned = above(f.nematic_order, th.aligned_order);
     margins.push(aligned);
-    if aligned >= 0.0 {
-        Morphology::Longitudinal
-    } else {
-        Morphology::Labyrinth
+    match (ridges >= 0.0, aligned >= 0.0) {
+        (true, true) => Morphology::Longitudinal,
+        (false, true) => Morphology::Previlli,
+        (_, false) => Morphology::Labyrinth,
     }
 }
 
@@ -408,7 +420,6 @@ mod tests {
         f.bump_spanning = 0.0;
         f.pit_spanning = 0.0;
         f.skewness = 1.04;
-        f.t1_rate = Some(0.54);
         assert_eq!(label(&f).morphology, Morphology::Villi, "{f:?}");
         f.skewness = 0.2;
         assert!(
@@ -420,45 +431,45 @@ mod tests {
         );
     }
 
+    /// Short stripes, staggered: crests that neither span the box nor are
+    /// elongated by perimeter. Large, they fold (a labyrinth where bent,
+    /// previlli where aligned, as rows of large bumps); small, they are bumps.
     #[test]
-    fn a_solid_tissue_folds_with_large_crests_and_has_previlli_with_small_ones() {
-        let solid = |mut f: Features| {
-            f.t1_rate = Some(0.0);
-            label(&f).morphology
+    fn large_crests_fold_and_small_ones_are_bumps() {
+        let staggered = |period: f64| {
+            features(move |x, y| {
+                let shift = if (y / period).rem_euclid(2.0) < 1.0 {
+                    0.0
+                } else {
+                    0.2 * period
+                };
+                (TAU * (x + shift) / period).sin() * (TAU * y / (2.0 * period)).sin().abs().sqrt()
+            })
         };
-        // Isolated round bumps (Fig. 5b): previlli when solid, villi when fluid.
-        let centres = lattice(6.0);
-        let f = features(|x, y| {
-            centres
-                .iter()
-                .map(|&c| (-dist2((x, y), c, L, L) / (2.0 * 1.1 * 1.1)).exp())
-                .sum()
-        });
-        assert!(f.bump_area < 15.0 && f.skewness > 0.6, "{f:?}");
-        assert_eq!(solid(f), Morphology::Previlli, "{f:?}");
-        let fluid = Features {
-            t1_rate: Some(0.04),
-            ..f
+        let large = staggered(16.0);
+        assert!(
+            large.bump_area > 60.0 && large.bump_spanning == 0.0,
+            "{large:?}"
+        );
+        assert!(
+            large.bump_elongation < 2.0 && large.nematic_order > 0.9,
+            "{large:?}"
+        );
+        assert_eq!(label(&large).morphology, Morphology::Previlli, "{large:?}");
+        let bent = Features {
+            nematic_order: 0.3,
+            ..large
         };
-        assert_eq!(label(&fluid).morphology, Morphology::Villi);
-        // Broken folds whose crests neither span nor are elongated enough stay
-        // folds in a solid tissue: short stripes, staggered.
-        let f = features(|x, y| {
-            let shift = if (y / 12.0).rem_euclid(2.0) < 1.0 {
-                0.0
-            } else {
-                3.0
+        assert_eq!(label(&bent).morphology, Morphology::Labyrinth, "{bent:?}");
+        let small = staggered(6.0);
+        assert!(small.bump_area < 15.0, "{small:?}");
+        for nematic_order in [0.3, small.nematic_order] {
+            let f = Features {
+                nematic_order,
+                ..small
             };
-            (TAU * 4.0 * (x + shift) / L).sin() * (TAU * y / 24.0).sin().abs().sqrt()
-        });
-        assert!(f.bump_area > 15.0, "{f:?}");
-        assert_eq!(solid(f), Morphology::Longitudinal, "{f:?}");
-        // Fluid, the same field is bumps: being solid is what makes it folded.
-        let fluid = Features {
-            t1_rate: Some(0.04),
-            ..f
-        };
-        assert_eq!(label(&fluid).morphology, Morphology::Previlli, "{f:?}");
+            assert_eq!(label(&f).morphology, Morphology::Previlli, "{f:?}");
+        }
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub mod figures;
 pub mod labels;
 pub mod moments;
 pub mod orientation;
+pub mod phase;
 pub mod plot;
 pub mod relabel;
 pub mod report;

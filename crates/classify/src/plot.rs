@@ -87,29 +87,42 @@ impl SigmaStarLine {
 const FAILED_GREY: RGBColor = RGBColor(150, 150, 150);
 
 /// Draws the marker of a strain mode at `at` (circle uniaxial, triangle
-/// isotropic, cross sequential, square none) on any drawing area.
+/// isotropic, cross sequential, square none) on any drawing area, filled or
+/// (`hollow`) outlined.
 fn draw_marker<DB: DrawingBackend, C: CoordTranslate>(
     area: &DrawingArea<DB, C>,
     mode: &str,
     at: C::From,
     c: RGBColor,
+    hollow: bool,
 ) -> Result<(), String>
 where
     C::From: Clone,
 {
+    let style = if hollow {
+        c.stroke_width(2)
+    } else {
+        c.filled()
+    };
     let r = match mode {
-        "uniaxial-x" | "uniaxial-y" => area.draw(&Circle::new(at, 7, c.filled())),
-        "isotropic" => area.draw(&TriangleMarker::new(at, 9, c.filled())),
-        "sequential" => area.draw(&Cross::new(at, 7, c.stroke_width(3))),
-        _ => area.draw(&(EmptyElement::at(at) + Rectangle::new([(-6, -6), (6, 6)], c.filled()))),
+        "uniaxial-x" | "uniaxial-y" => area.draw(&Circle::new(at, 7, style)),
+        "isotropic" => area.draw(&TriangleMarker::new(at, 9, style)),
+        "sequential" => area.draw(&Cross::new(
+            at,
+            7,
+            c.stroke_width(if hollow { 1 } else { 3 }),
+        )),
+        _ => area.draw(&(EmptyElement::at(at) + Rectangle::new([(-6, -6), (6, 6)], style))),
     };
     r.map_err(|e| e.to_string())
 }
 
 /// Writes the state diagram: σ across, β−α up, colour = majority label,
-/// marker = strain mode (circle uniaxial, triangle isotropic, cross sequential,
-/// square none), ringed where the point's replicas disagree; `sigma_star` is
-/// drawn as a dashed vertical line, the paper's villi boundary as a dotted line.
+/// filled = fluid and hollow = solid (the majority phase, measured apart from
+/// the label; filled where unmeasured), marker = strain mode (circle uniaxial,
+/// triangle isotropic, cross sequential, square none), ringed where the
+/// point's replicas disagree on the label; `sigma_star` is drawn as a dashed
+/// vertical line, the paper's villi boundary as a dotted line.
 pub fn diagram_png(
     points: &[Point],
     sigma_star: Option<&SigmaStarLine>,
@@ -183,7 +196,8 @@ pub fn diagram_png(
         let mode = p.text("strain_mode").unwrap_or("");
         let k = modes.iter().position(|x| *x == mode).unwrap_or(0) as f64;
         let x = s + shift * (k - (modes.len() as f64 - 1.0) / 2.0);
-        draw_marker(chart.plotting_area(), mode, (x, db), c).map_err(&err)?;
+        let solid = p.phase == Some(crate::phase::Phase::Solid);
+        draw_marker(chart.plotting_area(), mode, (x, db), c, solid).map_err(&err)?;
         if p.split() {
             chart
                 .plotting_area()
@@ -207,6 +221,13 @@ pub fn diagram_png(
             .map_err(|e| err(e.to_string()))?;
         y += 28;
     }
+    for (name, hollow) in [("fluid: filled", false), ("solid: hollow", true)] {
+        draw_marker(&legend, "uniaxial-x", (20, y), BLACK, hollow).map_err(&err)?;
+        legend
+            .draw(&text(name, (35, y - 9)))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
     if points.iter().any(Point::split) {
         legend
             .draw(&Circle::new((20, y), 10, BLACK.stroke_width(2)))
@@ -224,7 +245,7 @@ pub fn diagram_png(
         if !modes.contains(&mode) {
             continue;
         }
-        draw_marker(&legend, mode, (20, y), BLACK).map_err(&err)?;
+        draw_marker(&legend, mode, (20, y), BLACK, false).map_err(&err)?;
         legend
             .draw(&text(name, (35, y - 9)))
             .map_err(|e| err(e.to_string()))?;

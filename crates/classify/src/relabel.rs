@@ -4,6 +4,11 @@
 //! and `summary.csv` up to date (the sweep rebuilds the summary from the
 //! former, committed results may have only the latter), and `classify diagram
 //! DIR` then redraws the diagram.
+//!
+//! The run's phase is measured again beside its label ([`crate::phase`]): from
+//! the run folder's `timeseries.csv` and `params.json` where it has them, else
+//! from the whole-run T1 rate and D_eff its records hold. Statuses of rules ≤ 4
+//! carry that T1 rate among their features; it moves to the phase.
 
 use std::path::{Path, PathBuf};
 
@@ -11,6 +16,10 @@ use epimorph_core::state::write_atomic;
 
 use crate::features::Features;
 use crate::labels::{Label, Morphology, label};
+use crate::phase::{PhaseReading, Rates, late_t1_rate, t1_rate, t1_series};
+
+/// Columns of the phase in `summary.csv`, after the label's.
+pub const PHASE_COLUMNS: [&str; 4] = ["phase", "phase_confidence", "phase_measure", "t1_rate_late"];
 
 #[derive(Debug, thiserror::Error)]
 pub enum RelabelError {
@@ -34,6 +43,8 @@ pub enum RelabelError {
     },
     #[error("{path}: column `{column}` is missing; expected a sweep's summary.csv")]
     Column { path: PathBuf, column: &'static str },
+    #[error("{path}: {message}")]
+    Series { path: PathBuf, message: String },
     #[error("{path}, row {row}: feature column `{column}` is missing or not a number")]
     Feature {
         path: PathBuf,
@@ -65,6 +76,7 @@ pub struct Relabelled {
 pub fn relabel(dir: &Path) -> Result<Relabelled, RelabelError> {
     let mut done = Relabelled::default();
     let mut run_changes = Vec::new();
+    let mut phases = std::collections::HashMap::new();
     let runs = dir.join("runs");
     if runs.is_dir() {
         let mut paths: Vec<PathBuf> = std::fs::read_dir(&runs)
@@ -74,15 +86,18 @@ pub fn relabel(dir: &Path) -> Result<Relabelled, RelabelError> {
             .collect();
         paths.sort();
         for path in paths {
-            if let Some(change) = relabel_status(&path)? {
+            if let Some((change, phase)) = relabel_status(&path)? {
                 done.statuses += 1;
                 run_changes.extend(change);
+                if let (Some(id), Some(phase)) = (path.parent().and_then(Path::file_name), phase) {
+                    phases.insert(id.to_string_lossy().into_owned(), phase);
+                }
             }
         }
     }
     let summary = dir.join("summary.csv");
     if summary.is_file() {
-        let (rows, changes) = relabel_summary(&summary)?;
+        let (rows, changes) = relabel_summary(&summary, &phases)?;
         done.summary_rows = rows;
         done.changes = changes;
     } else {
@@ -98,9 +113,53 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> RelabelError + '_ {
     }
 }
 
-/// Relabels one `status.json` that holds features: `Some(change if any)`;
-/// `None` for a run without features (failed, or not labelled).
-fn relabel_status(path: &Path) -> Result<Option<Option<Change>>, RelabelError> {
+/// The phase of the run in folder `dir` whose status is `status`: the whole
+/// run's T1 rate from its T1 count, cell count and start time (`params.json`),
+/// else `old_rate`; the late rate from `timeseries.csv`; D_eff from the status.
+fn run_phase(
+    dir: &Path,
+    status: &serde_json::Value,
+    old_rate: Option<f64>,
+) -> Result<Option<PhaseReading>, RelabelError> {
+    let params = std::fs::read_to_string(dir.join("params.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let n_cells = params.as_ref().and_then(|p| {
+        let n = |k: &str| p.get(k).and_then(serde_json::Value::as_u64);
+        Some((n("rows")? * n("cols")?) as usize)
+    });
+    let t_start = params
+        .as_ref()
+        .and_then(|p| p["params"]["t_start"].as_f64())
+        .unwrap_or(0.0);
+    let whole = match (n_cells, status["t1_merged"].as_u64(), status["t"].as_f64()) {
+        (Some(n), Some(m), Some(t)) => t1_rate(m, n, t_start, t),
+        _ => old_rate,
+    };
+    let series_path = dir.join("timeseries.csv");
+    let late = match (n_cells, std::fs::read_to_string(&series_path)) {
+        (Some(n), Ok(text)) => {
+            let series = t1_series(&text).map_err(|message| RelabelError::Series {
+                path: series_path.clone(),
+                message,
+            })?;
+            late_t1_rate(&series, n)
+        }
+        _ => None,
+    };
+    Ok(PhaseReading::of(Rates {
+        t1_rate: whole,
+        t1_rate_late: late,
+        d_eff: status["d_eff"].as_f64(),
+    }))
+}
+
+/// Relabels one `status.json` that holds features and measures its phase:
+/// `Some((change if any, phase))`; `None` for a run without features (failed,
+/// or not labelled).
+fn relabel_status(
+    path: &Path,
+) -> Result<Option<(Option<Change>, Option<PhaseReading>)>, RelabelError> {
     let json = |source| RelabelError::Json {
         path: path.into(),
         source,
@@ -111,37 +170,53 @@ fn relabel_status(path: &Path) -> Result<Option<Option<Change>>, RelabelError> {
         Some(f) if !f.is_null() => f.clone(),
         _ => return Ok(None),
     };
+    let old_rate = features.get("t1_rate").and_then(serde_json::Value::as_f64);
     let features: Features = serde_json::from_value(features).map_err(json)?;
     let new = label(&features);
     let old: Option<Label> = status
         .get("label")
         .and_then(|l| serde_json::from_value(l.clone()).ok());
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let phase = run_phase(dir, &status, old_rate)?;
+    status["features"] = serde_json::to_value(features).map_err(json)?;
     status["label"] = serde_json::to_value(new).map_err(json)?;
+    status["phase"] = serde_json::to_value(phase).map_err(json)?;
     let text = serde_json::to_string_pretty(&status).map_err(json)?;
     write_atomic(path, text.as_bytes()).map_err(io(path))?;
-    let run_id = path
-        .parent()
-        .and_then(Path::file_name)
+    let run_id = dir
+        .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    Ok(Some(old.filter(|o| o.morphology != new.morphology).map(
-        |o| Change {
+    let change = old
+        .filter(|o| o.morphology != new.morphology)
+        .map(|o| Change {
             run_id,
             from: o.morphology,
             to: new.morphology,
-        },
-    )))
+        });
+    Ok(Some((change, phase)))
 }
 
-/// Relabels the labelled rows of `summary.csv`; returns their number and the
-/// labels that changed.
-fn relabel_summary(path: &Path) -> Result<(usize, Vec<Change>), RelabelError> {
+/// Relabels the labelled rows of `summary.csv` and writes their phase (from
+/// `phases`, the run statuses', else from the row's own T1 rate and D_eff),
+/// adding the phase columns a summary of rules ≤ 4 lacks; returns the number
+/// of rows and the labels that changed.
+fn relabel_summary(
+    path: &Path,
+    phases: &std::collections::HashMap<String, PhaseReading>,
+) -> Result<(usize, Vec<Change>), RelabelError> {
     let csv_err = |source| RelabelError::Csv {
         path: path.into(),
         source,
     };
     let mut reader = csv::Reader::from_path(path).map_err(csv_err)?;
-    let header = reader.headers().map_err(csv_err)?.clone();
+    let mut header = reader.headers().map_err(csv_err)?.clone();
+    let old_width = header.len();
+    for column in std::iter::once("t1_rate").chain(PHASE_COLUMNS) {
+        if !header.iter().any(|h| h == column) {
+            header.push_field(column);
+        }
+    }
     let at = |column: &'static str| {
         header
             .iter()
@@ -157,12 +232,16 @@ fn relabel_summary(path: &Path) -> Result<(usize, Vec<Change>), RelabelError> {
         at("confidence")?,
         at("rules_version")?,
     );
+    let rate_at = at("t1_rate")?;
+    let d_eff_at = header.iter().position(|h| h == "d_eff");
+    let phase_at = PHASE_COLUMNS.map(|c| at(c).expect("added above"));
     let mut writer = csv::Writer::from_writer(Vec::new());
     writer.write_record(&header).map_err(csv_err)?;
     let (mut rows, mut changes) = (0, Vec::new());
     for (i, record) in reader.records().enumerate() {
         let record = record.map_err(csv_err)?;
         let mut fields: Vec<String> = record.iter().map(String::from).collect();
+        fields.resize(header.len().max(old_width), String::new());
         if !fields[label_at].is_empty() {
             let column = |name: &str| header.iter().position(|h| h == name).map(|k| &record[k]);
             let features =
@@ -184,6 +263,30 @@ fn relabel_summary(path: &Path) -> Result<(usize, Vec<Change>), RelabelError> {
             fields[label_at] = new.morphology.to_string();
             fields[confidence_at] = new.confidence.to_string();
             fields[version_at] = new.rules_version.to_string();
+            let number = |k: usize| fields[k].parse::<f64>().ok();
+            let phase = phases.get(&fields[id]).copied().or_else(|| {
+                PhaseReading::of(Rates {
+                    t1_rate: number(rate_at),
+                    t1_rate_late: None,
+                    d_eff: d_eff_at.and_then(number),
+                })
+            });
+            let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
+            let [p, c, m, late] = phase_at;
+            match phase {
+                Some(ph) => {
+                    fields[rate_at] = opt(ph.rates.t1_rate);
+                    fields[p] = ph.phase.to_string();
+                    fields[c] = ph.confidence.to_string();
+                    fields[m] = ph.measure.to_string();
+                    fields[late] = opt(ph.rates.t1_rate_late);
+                }
+                None => {
+                    for k in phase_at {
+                        fields[k].clear();
+                    }
+                }
+            }
             rows += 1;
         }
         writer.write_record(&fields).map_err(csv_err)?;
@@ -212,25 +315,42 @@ mod tests {
             .unwrap()
     }
 
+    /// A results folder of rules v2: the run's T1 rate among its features,
+    /// no phase columns; the run folder keeps its time series and parameters.
     #[test]
-    fn relabelling_updates_the_labels_and_nothing_else() {
+    fn relabelling_updates_the_labels_and_measures_the_phase_apart() {
         let dir = std::env::temp_dir().join(format!("epimorph-relabel-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(dir.join("runs/r1")).unwrap();
         let f = fig5b();
+        let mut old_features = serde_json::to_value(f).unwrap();
+        old_features["t1_rate"] = serde_json::json!(0.0025);
         let v2 = r#"{"morphology":"labyrinth","confidence":0.98,"rules_version":2}"#;
         let status = format!(
-            r#"{{"status":"done","wall_s":1.5,"features":{},"label":{v2}}}"#,
-            serde_json::to_string(&f).unwrap()
+            r#"{{"status":"done","wall_s":1.5,"t":1000.0,"t1_merged":10240,"d_eff":null,"features":{old_features},"label":{v2}}}"#
         );
         std::fs::write(dir.join("runs/r1/status.json"), &status).unwrap();
+        std::fs::write(
+            dir.join("runs/r1/params.json"),
+            r#"{"rows":64,"cols":64,"params":{"t_start":0.0}}"#,
+        )
+        .unwrap();
+        // Every T1 while buckling (t ≤ 500), none in the last quarter: solid.
+        let series: String = (0..=10)
+            .map(|k| format!("{},{}\n", 100 * k, 2048 * k.min(5)))
+            .collect();
+        std::fs::write(
+            dir.join("runs/r1/timeseries.csv"),
+            format!("t,t1_merged\n{series}"),
+        )
+        .unwrap();
         // A pending run (no label) and a labelled one.
         let header = format!(
-            "run_id,status,{},label,confidence,rules_version",
+            "run_id,status,d_eff,{},t1_rate,label,confidence,rules_version",
             COLUMNS.join(",")
         );
-        let pending = format!("r0,pending,{}", ",".repeat(COLUMNS.len() + 2));
-        let done = format!("r1,done,{},labyrinth,0.98,2", f.values().join(","));
+        let pending = format!("r0,pending,{}", ",".repeat(COLUMNS.len() + 4));
+        let done = format!("r1,done,,{},0.0025,labyrinth,0.98,2", f.values().join(","));
         std::fs::write(
             dir.join("summary.csv"),
             format!("{header}\n{pending}\n{done}\n"),
@@ -249,7 +369,7 @@ mod tests {
         assert_eq!(now.morphology, Morphology::Previlli);
         let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
         let expected = format!(
-            "{header}\n{pending}\nr1,done,{},previlli,{},{}\n",
+            "{header},phase,phase_confidence,phase_measure,t1_rate_late\n{pending},,,,\nr1,done,,{},0.0025,previlli,{},{},solid,1,t1_rate_late,0\n",
             f.values().join(","),
             now.confidence,
             now.rules_version
@@ -260,15 +380,36 @@ mod tests {
         )
         .unwrap();
         let keys: Vec<&str> = s.as_object().unwrap().keys().map(String::as_str).collect();
-        assert_eq!(keys, ["status", "wall_s", "features", "label"]);
+        assert_eq!(
+            keys,
+            [
+                "status",
+                "wall_s",
+                "t",
+                "t1_merged",
+                "d_eff",
+                "features",
+                "label",
+                "phase"
+            ]
+        );
         assert_eq!(s["label"]["morphology"], "previlli");
         assert_eq!(s["label"]["rules_version"], now.rules_version);
+        assert!(s["features"].get("t1_rate").is_none(), "{s}");
         assert_eq!(
             serde_json::from_value::<Features>(s["features"].clone()).unwrap(),
             f
         );
-        // Again: nothing left to change.
+        let phase: PhaseReading = serde_json::from_value(s["phase"].clone()).unwrap();
+        assert_eq!(phase.phase, crate::phase::Phase::Solid);
+        assert_eq!(phase.rates.t1_rate, Some(0.0025));
+        assert_eq!(phase.rates.t1_rate_late, Some(0.0));
+        // Again: nothing left to change, the same files.
         assert_eq!(relabel(&dir).unwrap().changes, vec![]);
+        assert_eq!(
+            std::fs::read_to_string(dir.join("summary.csv")).unwrap(),
+            expected
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

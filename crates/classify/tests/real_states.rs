@@ -36,12 +36,18 @@ fn a_solid_tissue_compressed_uniaxially_folds_longitudinally() {
         );
         // Folds run along y: the wave vector is along the compression.
         assert!(f.orientation.abs() < 0.3, "{f:?}");
-        assert_eq!(f.t1_rate, Some(0.0));
+        // No T1 in a solid tissue: every cell keeps six neighbours.
+        assert_eq!(f.sides6, 1.0, "{f:?}");
     }
 }
 
+/// After only T = 200 of isotropic compression (δz_a ≈ 0.5) the crests are
+/// connected at the zero level but split into six regions of ≈ 18 cells at
+/// +δz: by eye an early labyrinth, to the one-level excursion features of
+/// rules v5 bumps and pits alike (previlli). Either way an isotropic pattern:
+/// no axis, no villi.
 #[test]
-fn a_solid_tissue_compressed_isotropically_forms_a_labyrinth() {
+fn a_solid_tissue_compressed_isotropically_buckles_without_an_axis() {
     // 24 × 24 cells: on smaller patches (and at β−α = 0 on this one) the
     // buckling pattern can lock into a few straight diagonal folds fitting the
     // box, which are labelled longitudinal, as they look.
@@ -50,6 +56,10 @@ fn a_solid_tissue_compressed_isotropically_forms_a_labyrinth() {
         duration: 200.0,
     };
     let (m, f) = final_label(24, 0.8, strain, 3);
-    assert_eq!(m, Morphology::Labyrinth, "{f:?}");
-    assert!(f.nematic_order < 0.5, "{f:?}");
+    assert!(
+        matches!(m, Morphology::Labyrinth | Morphology::Previlli),
+        "{m:?} {f:?}"
+    );
+    assert!(f.nematic_order < 0.5 && f.skewness.abs() < 0.3, "{f:?}");
+    assert_eq!(f.sides6, 1.0, "{f:?}");
 }

@@ -411,8 +411,10 @@ pub fn sweep(
 /// names are [`epimorph_classify::features::COLUMNS`]), then its label.
 const SUMMARY_RUN_COLUMNS: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,dt_max,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,t1_reversed,msd,d_eff";
 
-/// Columns of `summary.csv` after the features.
-const SUMMARY_LABEL_COLUMNS: &str = "label,confidence,rules_version";
+/// Columns of `summary.csv` after the features: the whole run's T1 rate, the
+/// label, then the phase ([`epimorph_classify::relabel::PHASE_COLUMNS`]).
+const SUMMARY_LABEL_COLUMNS: &str =
+    "t1_rate,label,confidence,rules_version,phase,phase_confidence,phase_measure,t1_rate_late";
 
 /// The header line of `summary.csv`.
 pub fn summary_header() -> String {
@@ -645,6 +647,7 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
                 }
                 None => row.push_str(&",".repeat(COLUMNS.len())),
             }
+            write!(row, ",{}", opt(s.phase.and_then(|p| p.rates.t1_rate))).unwrap();
             match &s.label {
                 Some(l) => write!(
                     row,
@@ -654,6 +657,18 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
                 .unwrap(),
                 None => row.push_str(",,,"),
             }
+            match &s.phase {
+                Some(p) => write!(
+                    row,
+                    ",{},{},{},{}",
+                    p.phase,
+                    p.confidence,
+                    p.measure,
+                    opt(p.rates.t1_rate_late)
+                )
+                .unwrap(),
+                None => row.push_str(",,,,"),
+            }
         }
     }
     row
@@ -662,6 +677,17 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `classify relabel` appends the phase columns a summary of rules ≤ 4
+    /// lacks after its label's: a relabelled summary has the sweep's order.
+    #[test]
+    fn the_summary_ends_with_the_label_then_the_phase_columns() {
+        let header = summary_header();
+        let tail: Vec<&str> = header.rsplit(',').take(8).collect();
+        let mut expected = vec!["t1_rate", "label", "confidence", "rules_version"];
+        expected.extend(epimorph_classify::relabel::PHASE_COLUMNS);
+        assert_eq!(tail.into_iter().rev().collect::<Vec<_>>(), expected);
+    }
 
     /// A run reset after a failure keeps its time series to the failure; it
     /// resumes, and so stands, at its checkpoint.

@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::expand::Run;
 use epimorph_classify::features::{COLUMNS, Features};
 use epimorph_classify::labels::Label;
+use epimorph_classify::phase::{PhaseReading, Rates, late_t1_rate, t1_rate, t1_series};
 use epimorph_classify::report::{ReportError, classify_state};
 
 #[derive(Debug, thiserror::Error)]
@@ -65,6 +66,10 @@ pub struct Status {
     /// Morphology features of the final state, and its label (done runs).
     pub features: Option<Features>,
     pub label: Option<Label>,
+    /// The run's solid or fluid phase, measured apart from the label (done
+    /// runs; absent in statuses of rules ≤ 4 not relabelled since).
+    #[serde(default)]
+    pub phase: Option<PhaseReading>,
     /// The numerical failures the run went back from (plan key `tick_halvings`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub rewinds: Vec<Rewind>,
@@ -403,7 +408,8 @@ pub fn execute_run(
         }
         next_obs += 1;
     };
-    write(&series, &timeseries(&head, &rows))?;
+    let series_text = timeseries(&head, &rows);
+    write(&series, &series_text)?;
     save_shapes(&shapes)?;
     SimState::of(&sim).save(&dir.join("final.state.json"))?;
     write(
@@ -416,6 +422,19 @@ pub fn execute_run(
     )?;
     let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
     let (features, label) = classify_state(&sim, &dir.join("height.png"))?;
+    let d_eff = msd
+        .zip(msd_time)
+        .filter(|(_, t)| *t > 0.0)
+        .map(|(m, t)| m / (4.0 * t));
+    let n_cells = sim.tissue.n_cells();
+    let merged = sim.dynamics.t1_counts.merged;
+    let phase = PhaseReading::of(Rates {
+        t1_rate: t1_rate(merged, n_cells, run.params.t_start, sim.time()),
+        t1_rate_late: t1_series(&series_text)
+            .ok()
+            .and_then(|s| late_t1_rate(&s, n_cells)),
+        d_eff,
+    });
     let status = Status {
         status: "done".into(),
         reason: None,
@@ -431,12 +450,10 @@ pub fn execute_run(
         t1_refused: sim.dynamics.t1_counts.refused(),
         t1_reversed: Some(sim.dynamics.t1_counts.reversed),
         msd,
-        d_eff: msd
-            .zip(msd_time)
-            .filter(|(_, t)| *t > 0.0)
-            .map(|(m, t)| m / (4.0 * t)),
+        d_eff,
         features: Some(features),
         label: Some(label),
+        phase,
         rewinds,
     };
     write(
@@ -480,6 +497,7 @@ fn failed(e: &SimError, wall_s: f64, sim: Option<&Simulation>, rewinds: Vec<Rewi
         d_eff: None,
         features: None,
         label: None,
+        phase: None,
         rewinds,
     }
 }
