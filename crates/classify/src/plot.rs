@@ -99,21 +99,29 @@ fn draw_marker<DB: DrawingBackend, C: CoordTranslate>(
 where
     C::From: Clone,
 {
-    let style = if hollow {
-        c.stroke_width(2)
-    } else {
-        c.filled()
-    };
-    let r = match mode {
-        "uniaxial-x" | "uniaxial-y" => area.draw(&Circle::new(at, 7, style)),
-        "isotropic" => area.draw(&TriangleMarker::new(at, 9, style)),
-        "sequential" => area.draw(&Cross::new(
-            at,
-            7,
-            c.stroke_width(if hollow { 1 } else { 3 }),
-        )),
-        _ => area.draw(&(EmptyElement::at(at) + Rectangle::new([(-6, -6), (6, 6)], style))),
-    };
+    // Hollow: the marker in its colour with a white one of about half its
+    // size inside (a stroked triangle is filled by plotters all the same).
+    let mut r = Ok(());
+    for (scale, colour) in [(1.0, c), (0.5, WHITE)]
+        .into_iter()
+        .take(1 + hollow as usize)
+    {
+        let size = |s: f64| (s * scale).round() as i32;
+        r = r.and(match mode {
+            "uniaxial-x" | "uniaxial-y" => {
+                area.draw(&Circle::new(at.clone(), size(7.0), colour.filled()))
+            }
+            "isotropic" => area.draw(&TriangleMarker::new(at.clone(), size(9.0), colour.filled())),
+            "sequential" => area.draw(&Cross::new(at.clone(), size(7.0), colour.stroke_width(3))),
+            _ => {
+                let h = size(6.0);
+                area.draw(
+                    &(EmptyElement::at(at.clone())
+                        + Rectangle::new([(-h, -h), (h, h)], colour.filled())),
+                )
+            }
+        });
+    }
     r.map_err(|e| e.to_string())
 }
 
