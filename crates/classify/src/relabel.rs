@@ -154,12 +154,13 @@ fn run_phase(
     }))
 }
 
+/// What relabelling one run did: its label's change, if any, and its phase.
+type RunRelabelled = (Option<Change>, Option<PhaseReading>);
+
 /// Relabels one `status.json` that holds features and measures its phase:
 /// `Some((change if any, phase))`; `None` for a run without features (failed,
 /// or not labelled).
-fn relabel_status(
-    path: &Path,
-) -> Result<Option<(Option<Change>, Option<PhaseReading>)>, RelabelError> {
+fn relabel_status(path: &Path) -> Result<Option<RunRelabelled>, RelabelError> {
     let json = |source| RelabelError::Json {
         path: path.into(),
         source,

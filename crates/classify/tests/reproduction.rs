@@ -31,15 +31,17 @@ fn same_number(a: &str, b: &str) -> bool {
 
 /// `ours` is a label that every done run of the row's grid point carries, or
 /// `label (k of n)`: k of its n done runs carry it; the replicas column ends
-/// with n, the number of done runs.
+/// with n, the number of done runs; `agrees` says whether `ours` is the
+/// paper's label (`yes`), is it in only some runs (`split`) or is not (`no`),
+/// followed by the label of rules v4 where v5 changed it.
 #[test]
 fn the_morphology_table_matches_the_committed_summaries() {
     let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
     let rows = table(&text, "| claim | strain |");
     assert!(rows.len() >= 9);
     for row in rows {
-        let [_, strain, sigma, db, _, ours, patch, results] = &row[..] else {
-            panic!("row {row:?} does not have 8 columns");
+        let [_, strain, sigma, db, paper, ours, patch, results, agrees] = &row[..] else {
+            panic!("row {row:?} does not have 9 columns");
         };
         let summary = read_table(&repo().join(results).join("summary.csv"), &["label"]).unwrap();
         let labels: Vec<&str> = summary
@@ -65,6 +67,17 @@ fn the_morphology_table_matches_the_committed_summaries() {
             }
             None => (ours.as_str(), labels.len()),
         };
+        let paper_label = paper.replace("previllous bumps", "previlli");
+        let verdict = match (label == paper_label, k == labels.len()) {
+            (true, true) => "yes",
+            (true, false) => "split",
+            (false, _) => "no",
+        };
+        assert_eq!(
+            agrees.split(" (v4: ").next(),
+            Some(verdict),
+            "{what}: paper {paper}, ours {ours}"
+        );
         let carrying = labels.iter().filter(|l| **l == label).count();
         assert_eq!(
             carrying, k,
