@@ -27,7 +27,7 @@ doc:
 clean:
 	$(CARGO) clean
 
-# Step-cost benchmark (see README, Performance).
+# Step-cost benchmark (see docs/performance-log.md).
 .PHONY: bench
 bench:
 	$(CARGO) bench -p epimorph-core --bench step
@@ -42,7 +42,7 @@ bench-tyssue:
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
 		taskset -c 0 $(TYSSUE_VENV)/bin/python crates/core/benches/tyssue_anchor.py 18 34 66
 
-# Run time against error of the volume tolerance (README, Performance).
+# Run time against error of the volume tolerance (docs/performance-log.md).
 TOLERANCE_PLANS := tolerance_buckling tolerance_buckling_loose tolerance_fluid tolerance_fluid_loose
 .PHONY: tolerance-study
 tolerance-study: build
@@ -62,7 +62,7 @@ stress:
 	mkdir -p results
 	$(CARGO) test --release -p epimorph-core --test stress -- --ignored --nocapture --test-threads=1 2>&1 | tee results/stress.log
 
-# tick_halvings under stress (README, stress tests): a solid run at twice its
+# tick_halvings under stress (docs/performance-log.md, stress tests): a solid run at twice its
 # largest stable dt recovers; strongly active runs at the model's limit still
 # fail after their halvings (the sweep then exits 1, which is expected here).
 .PHONY: stress-halvings
@@ -122,7 +122,7 @@ dt-study: build
 	./target/release/classify dt-table results/dt_fluid_controlled --with results/dt_fluid
 	./target/release/classify dt-table results/dt_t1_controlled --with results/dt_t1
 
-# Rosette timing under step control (README, Performance): 32 paired 12 × 12
+# Rosette timing under step control (docs/performance-log.md): 32 paired 12 × 12
 # runs with each timing, then ten time units of the developed fig2a villi
 # (its final state, which `make fig2a` leaves; states are not kept in git)
 # with each timing and at the finest fixed step.

@@ -60,7 +60,7 @@ use crate::features::Features;
 ///   (was 0.6, with the phase), and aligned, fairly elongated ridges are
 ///   folds. Thresholds set on 92 calibration states labelled by eye
 ///   (`tests/data/eye_labels.csv`); judged on 98 validation states they never
-///   saw (README, Classification).
+///   saw (docs/classification.md).
 pub const RULES_VERSION: u32 = 5;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]

@@ -35,7 +35,7 @@ struct Cli {
     #[arg(long)]
     threads: Option<usize>,
     /// Threads inside each run (default 1); the results are the same on any
-    /// count, the speed-up depends on the machine (README, Performance).
+    /// count, the speed-up depends on the machine (docs/performance-log.md).
     #[arg(long, default_value_t = 1)]
     threads_per_run: usize,
     /// Results folder (default: results/PLAN_NAME).

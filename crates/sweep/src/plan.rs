@@ -79,7 +79,7 @@ pub struct SceneSpec {
     #[serde(default, skip_serializing_if = "Integrator::is_euler")]
     pub integrator: Integrator,
     /// Under step control, when rosettes resolve: `exact` (default; steps are
-    /// cut to end on each resolution) or `nearest-step-end` (README, Performance).
+    /// cut to end on each resolution) or `nearest-step-end` (docs/performance-log.md).
     #[serde(default, skip_serializing_if = "RosetteTiming::is_exact")]
     pub rosette_timing: RosetteTiming,
     #[serde(default = "default_noise")]
@@ -123,7 +123,7 @@ pub struct SceneSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub msd_from: Option<f64>,
     /// Largest |V − 1| the volume projection leaves (default 1e-10; at most
-    /// 1e-6). 1e-8 saves 10–15 % of a step (README, Performance).
+    /// 1e-6). 1e-8 saves 10–15 % of a step (docs/performance-log.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub volume_tolerance: Option<f64>,
 }

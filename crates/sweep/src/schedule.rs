@@ -11,7 +11,7 @@ use std::path::Path;
 use crate::expand::Run;
 use crate::runner::finished_status;
 
-/// Measured cost of a step per network vertex (README, Performance): the
+/// Measured cost of a step per network vertex (docs/performance-log.md): the
 /// a-priori estimate, a lower bound under step control.
 pub const NS_PER_VERTEX_STEP: f64 = 1200.0;
 
