@@ -96,6 +96,32 @@ pub struct Rates {
     pub d_eff: Option<f64>,
 }
 
+impl Rates {
+    /// The rates of a run of `n_cells` cells that merged `merged` T1s over
+    /// `(t0, t)`, with its `timeseries.csv` text where it is kept and its
+    /// D_eff. `Err` says what in the series is wrong.
+    pub fn of_run(
+        merged: u64,
+        n_cells: usize,
+        (t0, t): (f64, f64),
+        series: Option<&str>,
+        d_eff: Option<f64>,
+    ) -> Result<Self, String> {
+        let t1_rate_late = match series {
+            Some(text) => late_t1_rate(&t1_series(text)?, n_cells),
+            None => None,
+        };
+        Ok(Self {
+            t1_rate: t1_rate(merged, n_cells, t0, t),
+            t1_rate_late,
+            d_eff,
+        })
+    }
+}
+
+/// Columns of the phase in `summary.csv`, after the label's.
+pub const COLUMNS: [&str; 4] = ["phase", "phase_confidence", "phase_measure", "t1_rate_late"];
+
 /// The phase of a run, the measure it came from, its confidence and the rates.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhaseReading {
@@ -232,6 +258,14 @@ mod tests {
         let steady: Vec<(f64, u64)> = (0..=100).map(|k| (10.0 * k as f64, 20 * k)).collect();
         assert_eq!(late_t1_rate(&steady, 100), Some(0.02));
         assert_eq!(late_t1_rate(&steady[..1], 100), None);
+        // The same from a run's records.
+        let text: String = std::iter::once("t,t1_merged\n".to_string())
+            .chain(steady.iter().map(|(t, m)| format!("{t},{m}\n")))
+            .collect();
+        let r = Rates::of_run(2000, 100, (0.0, 1000.0), Some(&text), None).unwrap();
+        assert_eq!((r.t1_rate, r.t1_rate_late), (Some(0.02), Some(0.02)));
+        let r = Rates::of_run(2000, 100, (0.0, 1000.0), None, Some(1e-3)).unwrap();
+        assert_eq!((r.t1_rate_late, r.d_eff), (None, Some(1e-3)));
     }
 
     #[test]

@@ -16,10 +16,7 @@ use epimorph_core::state::write_atomic;
 
 use crate::features::Features;
 use crate::labels::{Label, Morphology, label};
-use crate::phase::{PhaseReading, Rates, late_t1_rate, t1_rate, t1_series};
-
-/// Columns of the phase in `summary.csv`, after the label's.
-pub const PHASE_COLUMNS: [&str; 4] = ["phase", "phase_confidence", "phase_measure", "t1_rate_late"];
+use crate::phase::{self, PhaseReading, Rates};
 
 #[derive(Debug, thiserror::Error)]
 pub enum RelabelError {
@@ -132,26 +129,21 @@ fn run_phase(
         .as_ref()
         .and_then(|p| p["params"]["t_start"].as_f64())
         .unwrap_or(0.0);
-    let whole = match (n_cells, status["t1_merged"].as_u64(), status["t"].as_f64()) {
-        (Some(n), Some(m), Some(t)) => t1_rate(m, n, t_start, t),
-        _ => old_rate,
-    };
-    let series_path = dir.join("timeseries.csv");
-    let late = match (n_cells, std::fs::read_to_string(&series_path)) {
-        (Some(n), Ok(text)) => {
-            let series = t1_series(&text).map_err(|message| RelabelError::Series {
-                path: series_path.clone(),
-                message,
-            })?;
-            late_t1_rate(&series, n)
+    let d_eff = status["d_eff"].as_f64();
+    let rates = match (n_cells, status["t1_merged"].as_u64(), status["t"].as_f64()) {
+        (Some(n), Some(merged), Some(t)) => {
+            let path = dir.join("timeseries.csv");
+            let series = std::fs::read_to_string(&path).ok();
+            Rates::of_run(merged, n, (t_start, t), series.as_deref(), d_eff)
+                .map_err(|message| RelabelError::Series { path, message })?
         }
-        _ => None,
+        _ => Rates {
+            t1_rate: old_rate,
+            t1_rate_late: None,
+            d_eff,
+        },
     };
-    Ok(PhaseReading::of(Rates {
-        t1_rate: whole,
-        t1_rate_late: late,
-        d_eff: status["d_eff"].as_f64(),
-    }))
+    Ok(PhaseReading::of(rates))
 }
 
 /// What relabelling one run did: its label's change, if any, and its phase.
@@ -212,8 +204,7 @@ fn relabel_summary(
     };
     let mut reader = csv::Reader::from_path(path).map_err(csv_err)?;
     let mut header = reader.headers().map_err(csv_err)?.clone();
-    let old_width = header.len();
-    for column in std::iter::once("t1_rate").chain(PHASE_COLUMNS) {
+    for column in std::iter::once("t1_rate").chain(phase::COLUMNS) {
         if !header.iter().any(|h| h == column) {
             header.push_field(column);
         }
@@ -235,14 +226,14 @@ fn relabel_summary(
     );
     let rate_at = at("t1_rate")?;
     let d_eff_at = header.iter().position(|h| h == "d_eff");
-    let phase_at = PHASE_COLUMNS.map(|c| at(c).expect("added above"));
+    let phase_at = phase::COLUMNS.map(|c| at(c).expect("added above"));
     let mut writer = csv::Writer::from_writer(Vec::new());
     writer.write_record(&header).map_err(csv_err)?;
     let (mut rows, mut changes) = (0, Vec::new());
     for (i, record) in reader.records().enumerate() {
         let record = record.map_err(csv_err)?;
         let mut fields: Vec<String> = record.iter().map(String::from).collect();
-        fields.resize(header.len().max(old_width), String::new());
+        fields.resize(header.len(), String::new());
         if !fields[label_at].is_empty() {
             let column = |name: &str| header.iter().position(|h| h == name).map(|k| &record[k]);
             let features =

@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use epimorph_classify::features::COLUMNS;
+use epimorph_classify::phase::COLUMNS as PHASE_COLUMNS;
 use epimorph_core::state::write_atomic;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -411,16 +412,17 @@ pub fn sweep(
 /// names are [`epimorph_classify::features::COLUMNS`]), then its label.
 const SUMMARY_RUN_COLUMNS: &str = "run_id,replica,seed,rows,cols,alpha_plus_beta,beta_minus_alpha,sigma,strain_mode,eps_x,eps_y,duration,dt,dt_max,t_end,status,reason,failed_at,wall_s,steps,t,delta_z_apical,energy,max_volume_error,mean_height,t1_merged,t1_refused,t1_reversed,msd,d_eff";
 
-/// Columns of `summary.csv` after the features: the whole run's T1 rate, the
-/// label, then the phase ([`epimorph_classify::relabel::PHASE_COLUMNS`]).
-const SUMMARY_LABEL_COLUMNS: &str =
-    "t1_rate,label,confidence,rules_version,phase,phase_confidence,phase_measure,t1_rate_late";
+/// Columns of `summary.csv` after the features: the whole run's T1 rate and
+/// the label, then the phase's ([`epimorph_classify::phase::COLUMNS`], which
+/// `classify relabel` appends to a summary of rules ≤ 4 in this order).
+const SUMMARY_LABEL_COLUMNS: &str = "t1_rate,label,confidence,rules_version";
 
 /// The header line of `summary.csv`.
 pub fn summary_header() -> String {
     format!(
-        "{SUMMARY_RUN_COLUMNS},{},{SUMMARY_LABEL_COLUMNS}",
-        COLUMNS.join(",")
+        "{SUMMARY_RUN_COLUMNS},{},{SUMMARY_LABEL_COLUMNS},{}",
+        COLUMNS.join(","),
+        PHASE_COLUMNS.join(",")
     )
 }
 
@@ -614,7 +616,8 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
         None => {
             let empty = SUMMARY_RUN_COLUMNS.split(',').count() - 16
                 + COLUMNS.len()
-                + SUMMARY_LABEL_COLUMNS.split(',').count();
+                + SUMMARY_LABEL_COLUMNS.split(',').count()
+                + PHASE_COLUMNS.len();
             row.push_str(",pending");
             row.push_str(&",".repeat(empty));
         }
@@ -677,17 +680,6 @@ fn summary_row(run: &Run, status: Option<&Status>) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// `classify relabel` appends the phase columns a summary of rules ≤ 4
-    /// lacks after its label's: a relabelled summary has the sweep's order.
-    #[test]
-    fn the_summary_ends_with_the_label_then_the_phase_columns() {
-        let header = summary_header();
-        let tail: Vec<&str> = header.rsplit(',').take(8).collect();
-        let mut expected = vec!["t1_rate", "label", "confidence", "rules_version"];
-        expected.extend(epimorph_classify::relabel::PHASE_COLUMNS);
-        assert_eq!(tail.into_iter().rev().collect::<Vec<_>>(), expected);
-    }
 
     /// A run reset after a failure keeps its time series to the failure; it
     /// resumes, and so stands, at its checkpoint.
