@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::expand::Run;
 use epimorph_classify::features::{COLUMNS, Features};
 use epimorph_classify::labels::Label;
-use epimorph_classify::phase::{PhaseReading, Rates, late_t1_rate, t1_rate, t1_series};
+use epimorph_classify::phase::{PhaseReading, Rates};
 use epimorph_classify::report::{ReportError, classify_state};
 
 #[derive(Debug, thiserror::Error)]
@@ -130,9 +130,28 @@ pub fn finished_status(dir: &Path) -> Result<Option<Status>, RunError> {
     }
 }
 
-/// Recomputes the features, label and height map of a done run from its final
-/// state (after a change of the classification rules); returns whether the
-/// run had one to relabel.
+/// The phase of a run (`Rates::of_run`); a time series at `path` that does
+/// not read is corrupt.
+fn run_phase(
+    path: &Path,
+    merged: u64,
+    n_cells: usize,
+    span: (f64, f64),
+    series: Option<&str>,
+    d_eff: Option<f64>,
+) -> Result<Option<PhaseReading>, RunError> {
+    let rates = Rates::of_run(merged, n_cells, span, series, d_eff).map_err(|message| {
+        RunError::Corrupt {
+            path: path.into(),
+            message,
+        }
+    })?;
+    Ok(PhaseReading::of(rates))
+}
+
+/// Recomputes the features, label, phase and height map of a done run from
+/// its final state and records (after a change of the classification rules);
+/// returns whether the run had one to relabel.
 pub fn relabel(dir: &Path) -> Result<bool, RunError> {
     let Some(mut status) = finished_status(dir)? else {
         return Ok(false);
@@ -150,6 +169,16 @@ pub fn relabel(dir: &Path) -> Result<bool, RunError> {
     let (features, label) = classify_state(&sim, &dir.join("height.png"))?;
     status.features = Some(features);
     status.label = Some(label);
+    let series = dir.join("timeseries.csv");
+    let text = std::fs::read_to_string(&series).ok();
+    status.phase = run_phase(
+        &series,
+        status.t1_merged,
+        sim.tissue.n_cells(),
+        (sim.params.t_start, status.t),
+        text.as_deref(),
+        status.d_eff,
+    )?;
     write(
         &dir.join("status.json"),
         &serde_json::to_string_pretty(&status).unwrap(),
@@ -426,15 +455,14 @@ pub fn execute_run(
         .zip(msd_time)
         .filter(|(_, t)| *t > 0.0)
         .map(|(m, t)| m / (4.0 * t));
-    let n_cells = sim.tissue.n_cells();
-    let merged = sim.dynamics.t1_counts.merged;
-    let phase = PhaseReading::of(Rates {
-        t1_rate: t1_rate(merged, n_cells, run.params.t_start, sim.time()),
-        t1_rate_late: t1_series(&series_text)
-            .ok()
-            .and_then(|s| late_t1_rate(&s, n_cells)),
+    let phase = run_phase(
+        &series,
+        sim.dynamics.t1_counts.merged,
+        sim.tissue.n_cells(),
+        (run.params.t_start, sim.time()),
+        Some(&series_text),
         d_eff,
-    });
+    )?;
     let status = Status {
         status: "done".into(),
         reason: None,

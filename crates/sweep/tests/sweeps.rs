@@ -232,9 +232,13 @@ fn a_sweep_writes_its_outputs_and_summary_and_is_the_same_on_any_thread_count() 
     // Columns after wall_s moved one to the left in `summary`.
     let status = cols.iter().position(|c| *c == "status").unwrap();
     let steps = cols.iter().position(|c| *c == "steps").unwrap() - 1;
+    let phase = cols.iter().position(|c| *c == "phase").unwrap() - 1;
+    let measure = cols.iter().position(|c| *c == "phase_measure").unwrap() - 1;
     for row in s.values() {
         assert_eq!(row[status], "done");
         assert_eq!(row[steps], "500");
+        assert!(matches!(row[phase].as_str(), "solid" | "fluid"), "{row:?}");
+        assert_eq!(row[measure], "t1_rate_late");
     }
     for f in ["plan.toml", "manifest.json"] {
         assert!(one.join(f).exists(), "{f}");
@@ -265,6 +269,15 @@ fn a_sweep_writes_its_outputs_and_summary_and_is_the_same_on_any_thread_count() 
     let o = sweep(&[plan.as_os_str(), "--out".as_ref(), one.as_os_str()]);
     assert!(o.status.success());
     assert_eq!(outputs(&one), before);
+    // `merge --relabel` measures again the phase a status lacks (rules ≤ 4).
+    let path = run.join("status.json");
+    let mut status: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    status.as_object_mut().unwrap().remove("phase");
+    std::fs::write(&path, serde_json::to_string(&status).unwrap()).unwrap();
+    let o = sweep(&["merge".as_ref(), one.as_os_str(), "--relabel".as_ref()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&one), summary(&two));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
