@@ -247,3 +247,41 @@ fn every_results_path_the_table_names_exists() {
     }
     assert!(checked > 50, "only {checked} results paths found");
 }
+
+/// The correlation between label and phase that README and REPRODUCTION.md
+/// state for `fig5a`, two columns measured apart: of 58 villi 57 fluid, all 75
+/// folded runs solid, the 33 previlli 21 fluid and 12 solid (10 at σ = 0.175,
+/// just above σ*, 2 below it where isotropic replicas split).
+#[test]
+fn the_fig5a_villi_are_fluid_and_its_folds_solid() {
+    let summary = read_table(
+        &repo().join("results/fig5a/summary.csv"),
+        &["label", "phase", "sigma"],
+    )
+    .unwrap();
+    let count = |labels: &[&str], phase: &str| {
+        summary
+            .iter()
+            .filter(|r| r["status"] == "done" && labels.contains(&r["label"].as_str()))
+            .filter(|r| r["phase"] == phase)
+            .count()
+    };
+    assert_eq!(
+        (count(&["villi"], "fluid"), count(&["villi"], "solid")),
+        (57, 1)
+    );
+    let folds = ["longitudinal", "herringbone", "labyrinth"];
+    assert_eq!((count(&folds, "solid"), count(&folds, "fluid")), (75, 0));
+    assert_eq!(
+        (count(&["previlli"], "fluid"), count(&["previlli"], "solid")),
+        (21, 12)
+    );
+    let solid_previlli_at = |sigma: &str| {
+        summary
+            .iter()
+            .filter(|r| r["label"] == "previlli" && r["phase"] == "solid")
+            .filter(|r| r["sigma"] == sigma)
+            .count()
+    };
+    assert_eq!(solid_previlli_at("0.175"), 10);
+}
