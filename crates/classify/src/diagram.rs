@@ -155,9 +155,8 @@ pub struct Point {
     pub majority: Option<Morphology>,
     /// Fraction of done runs with each label, in [`Morphology::ALL`] order.
     pub fractions: [f64; 6],
-    /// Phase of most done runs with one (ties: fluid), and the fraction of
-    /// them that are fluid; `None` when no done run has a phase.
-    pub phase: Option<Phase>,
+    /// Fraction of the done runs with a phase that are fluid; `None` when no
+    /// done run has one.
     pub fraction_fluid: Option<f64>,
     /// Mean ± std of each of [`ORDER_COLUMNS`] over done runs.
     pub order: Vec<Option<MeanStd>>,
@@ -167,6 +166,12 @@ impl Point {
     /// Whether every finished run of the point failed (none done, some failed).
     pub fn all_failed(&self) -> bool {
         self.majority.is_none() && self.failed > 0
+    }
+
+    /// Phase of most done runs with one (ties: fluid).
+    pub fn phase(&self) -> Option<Phase> {
+        self.fraction_fluid
+            .map(|f| if f >= 0.5 { Phase::Fluid } else { Phase::Solid })
     }
 
     /// Whether the done runs of the point carry more than one label: its
@@ -245,7 +250,6 @@ pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> 
         }
         let fluid = phases.iter().filter(|p| **p == Phase::Fluid).count();
         let fraction_fluid = (!phases.is_empty()).then(|| fluid as f64 / phases.len() as f64);
-        let phase = fraction_fluid.map(|f| if f >= 0.5 { Phase::Fluid } else { Phase::Solid });
         let n_done = done.len().max(1) as f64;
         let mut order = Vec::new();
         for column in ORDER_COLUMNS {
@@ -274,7 +278,6 @@ pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> 
                 .count(),
             majority,
             fractions: counts.map(|c| c as f64 / n_done),
-            phase,
             fraction_fluid,
             order,
         });
@@ -311,7 +314,7 @@ pub fn diagram_csv(points: &[Point]) -> String {
         write!(
             out,
             ",{},{}",
-            p.phase.map(Phase::name).unwrap_or(""),
+            p.phase().map(Phase::name).unwrap_or(""),
             p.fraction_fluid.map(|f| f.to_string()).unwrap_or_default()
         )
         .unwrap();
@@ -368,7 +371,7 @@ pub fn diagram_text(points: &[Point]) -> String {
                         let phase = match p.fraction_fluid {
                             None => "?",
                             Some(f) if f > 0.0 && f < 1.0 => "S/F",
-                            Some(_) if p.phase == Some(Phase::Fluid) => "F",
+                            Some(f) if f > 0.0 => "F",
                             Some(_) => "S",
                         };
                         match p.majority {
@@ -438,10 +441,10 @@ mod tests {
         assert!((skew.std - (2.0f64 / 3.0).sqrt()).abs() < 1e-12);
         assert_eq!(skew.n, 3);
         // Two of the three done runs are fluid; the failed one has no phase.
-        assert_eq!(p.phase, Some(Phase::Fluid));
+        assert_eq!(p.phase(), Some(Phase::Fluid));
         assert!((p.fraction_fluid.unwrap() - 2.0 / 3.0).abs() < 1e-12);
         assert_eq!(
-            (pts[1].phase, pts[1].fraction_fluid),
+            (pts[1].phase(), pts[1].fraction_fluid),
             (Some(Phase::Solid), Some(0.0))
         );
         let csv = diagram_csv(&pts);

@@ -153,8 +153,10 @@ impl Thresholds {
     /// the 24 × 24 `calibration`, `herringbone_small` and `fig5de_small` runs),
     /// labelled by eye from their height maps; the synthetic fields are the
     /// tests'; the flat runs are the σ* protocol's.
-    /// - flat: δz_a below 0.1, a tenth of a cell width; every buckled state has
-    ///   δz_a ≥ 0.5, the flat pinned σ* runs 0.003–0.1;
+    /// - flat: δz_a below 0.1, a tenth of a cell width (unchanged since v1);
+    ///   the eye-labelled states have δz_a ≥ 0.37 (Fig. 5b's small bumps), the
+    ///   flat pinned σ* runs 0.003–0.1, and the few small active runs just
+    ///   above 0.1 (σ* protocol, rosette studies) are labelled near 0.5;
     /// - villi: skewness 0.78, between the calibration previlli (≤ 0.73) and
     ///   villi (≥ 0.82); straight folds and labyrinths have ≤ 0.53;
     /// - ridges: stripes span the box (spanning fraction 1 on both sides in

@@ -204,7 +204,7 @@ pub fn diagram_png(
         let mode = p.text("strain_mode").unwrap_or("");
         let k = modes.iter().position(|x| *x == mode).unwrap_or(0) as f64;
         let x = s + shift * (k - (modes.len() as f64 - 1.0) / 2.0);
-        let solid = p.phase == Some(crate::phase::Phase::Solid);
+        let solid = p.phase() == Some(crate::phase::Phase::Solid);
         draw_marker(chart.plotting_area(), mode, (x, db), c, solid).map_err(&err)?;
         if p.split() {
             chart
