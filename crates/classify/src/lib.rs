@@ -19,4 +19,5 @@ pub mod relabel;
 pub mod report;
 pub mod sigma_star;
 pub mod spectrum;
+pub mod store;
 pub mod vtk;

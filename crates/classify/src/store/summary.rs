@@ -1,0 +1,363 @@
+//! `summary.csv`: one tidy row per run, typed. A row is the run's parameters
+//! ([`RunColumns`]), how it stands and its final observables
+//! ([`OutcomeColumns`]), its features (named by [`crate::features::COLUMNS`])
+//! and its label and phase ([`LabelColumns`]). The header is the fields'
+//! names, in that order; a table of an older header is read by column name.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::status::{Outcome, Status};
+use super::{StoreError, io, write_atomic};
+use crate::features::{COLUMNS as FEATURE_COLUMNS, Features};
+use crate::labels::Morphology;
+use crate::phase::{Measure, Phase};
+
+/// Where a run of the table stands.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RowStatus {
+    Done,
+    Failed,
+    #[default]
+    Pending,
+}
+
+impl From<Outcome> for RowStatus {
+    fn from(o: Outcome) -> Self {
+        match o {
+            Outcome::Done => RowStatus::Done,
+            Outcome::Failed => RowStatus::Failed,
+        }
+    }
+}
+
+/// A run's parameters, as the plan resolved them.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunColumns {
+    pub run_id: String,
+    pub replica: u32,
+    pub seed: u64,
+    pub rows: usize,
+    pub cols: usize,
+    pub alpha_plus_beta: f64,
+    pub beta_minus_alpha: f64,
+    pub sigma: f64,
+    pub strain_mode: String,
+    pub eps_x: f64,
+    pub eps_y: f64,
+    /// Compression time T, if the strain has one.
+    pub duration: Option<f64>,
+    pub dt: f64,
+    pub dt_max: Option<f64>,
+    pub t_end: f64,
+}
+
+/// How the run stands, and its final observables (a finished run's).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OutcomeColumns {
+    pub status: RowStatus,
+    pub reason: Option<String>,
+    pub failed_at: Option<f64>,
+    pub wall_s: Option<f64>,
+    pub steps: Option<u64>,
+    pub t: Option<f64>,
+    pub delta_z_apical: Option<f64>,
+    pub energy: Option<f64>,
+    pub max_volume_error: Option<f64>,
+    pub mean_height: Option<f64>,
+    pub t1_merged: Option<u64>,
+    pub t1_refused: Option<u64>,
+    pub t1_reversed: Option<u64>,
+    pub msd: Option<f64>,
+    pub d_eff: Option<f64>,
+}
+
+/// The whole run's T1 rate, the label and the phase.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LabelColumns {
+    pub t1_rate: Option<f64>,
+    pub label: Option<Morphology>,
+    pub confidence: Option<f64>,
+    pub rules_version: Option<u32>,
+    pub phase: Option<Phase>,
+    pub phase_confidence: Option<f64>,
+    pub phase_measure: Option<Measure>,
+    pub t1_rate_late: Option<f64>,
+}
+
+/// One row of `summary.csv`. The features are kept as the table's cells,
+/// so that a table of an older feature set keeps the ones it has.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SummaryRow {
+    pub run: RunColumns,
+    pub outcome: OutcomeColumns,
+    pub feature_cells: FeatureCells,
+    pub label: LabelColumns,
+}
+
+/// The cells of the feature columns, in [`crate::features::COLUMNS`] order.
+pub type FeatureCells = [Option<String>; FEATURE_COLUMNS.len()];
+
+/// A record's cells in [`SummaryRow::header`] order.
+type Cells = (RunColumns, OutcomeColumns, FeatureCells, LabelColumns);
+
+/// The fields of a flat serde struct, in order: names and values.
+fn fields<T: Serialize>(x: &T) -> serde_json::Map<String, serde_json::Value> {
+    match serde_json::to_value(x) {
+        Ok(serde_json::Value::Object(map)) => map,
+        _ => unreachable!("a struct of scalars serialises as a map"),
+    }
+}
+
+fn names<T: Serialize + Default>() -> Vec<String> {
+    fields(&T::default()).keys().cloned().collect()
+}
+
+/// The cells of a flat struct's values as `summary.csv` has always written
+/// them: numbers as Rust prints them (`2`, not `2.0`), an absent value empty.
+fn push_cells<T: Serialize>(record: &mut csv::StringRecord, x: &T) {
+    for value in fields(x).values() {
+        match value {
+            serde_json::Value::Null => record.push_field(""),
+            serde_json::Value::String(s) => record.push_field(s),
+            serde_json::Value::Number(n) => match (n.as_u64(), n.as_i64(), n.as_f64()) {
+                (Some(u), _, _) => record.push_field(&u.to_string()),
+                (_, Some(i), _) => record.push_field(&i.to_string()),
+                (_, _, Some(f)) => record.push_field(&f.to_string()),
+                _ => record.push_field(&n.to_string()),
+            },
+            other => record.push_field(&other.to_string()),
+        }
+    }
+}
+
+impl SummaryRow {
+    /// The row of a run: finished as `status` says, or pending.
+    pub fn of(run: RunColumns, status: Option<&Status>) -> Self {
+        let Some(s) = status else {
+            return Self {
+                run,
+                ..Self::default()
+            };
+        };
+        let phase = s.phase.as_ref();
+        Self {
+            run,
+            outcome: OutcomeColumns {
+                status: s.outcome.into(),
+                reason: s.reason.clone(),
+                failed_at: s.failed_at,
+                wall_s: Some(s.wall_s),
+                steps: Some(s.steps),
+                t: Some(s.t),
+                delta_z_apical: s.delta_z_apical,
+                energy: s.energy,
+                max_volume_error: s.max_volume_error,
+                mean_height: s.mean_height,
+                t1_merged: Some(s.t1_merged),
+                t1_refused: Some(s.t1_refused),
+                t1_reversed: s.t1_reversed,
+                msd: s.msd,
+                d_eff: s.d_eff,
+            },
+            feature_cells: s
+                .features
+                .map_or_else(Default::default, |f| f.values().map(Some)),
+            label: LabelColumns {
+                t1_rate: phase.and_then(|p| p.rates.t1_rate),
+                label: s.label.map(|l| l.morphology),
+                confidence: s.label.map(|l| l.confidence),
+                rules_version: s.label.map(|l| l.rules_version),
+                phase: phase.map(|p| p.phase),
+                phase_confidence: phase.map(|p| p.confidence),
+                phase_measure: phase.map(|p| p.measure),
+                t1_rate_late: phase.and_then(|p| p.rates.t1_rate_late),
+            },
+        }
+    }
+
+    /// The table's columns.
+    pub fn header() -> Vec<String> {
+        let mut h = names::<RunColumns>();
+        h.extend(names::<OutcomeColumns>());
+        h.extend(FEATURE_COLUMNS.iter().map(|c| c.to_string()));
+        h.extend(names::<LabelColumns>());
+        h
+    }
+
+    pub fn is_finished(&self) -> bool {
+        self.outcome.status != RowStatus::Pending
+    }
+
+    /// The run's features; `None` where the row has none, `Err` naming the
+    /// first missing or unreadable one where it has some.
+    pub fn features(&self) -> Result<Option<Features>, &'static str> {
+        if self.feature_cells.iter().all(Option::is_none) {
+            return Ok(None);
+        }
+        let at = |name: &str| {
+            let k = FEATURE_COLUMNS.iter().position(|c| *c == name)?;
+            self.feature_cells[k].as_deref()
+        };
+        Features::from_columns(at).map(Some)
+    }
+
+    fn from_cells((run, outcome, feature_cells, label): Cells) -> Self {
+        Self {
+            run,
+            outcome,
+            feature_cells,
+            label,
+        }
+    }
+}
+
+/// The rows of a `summary.csv`, in its order. A table of an older header
+/// (fewer columns, or others) is read by column name; one without `run_id`
+/// or `status`, or with a row that does not parse, is refused, naming the row.
+pub fn read(path: &Path) -> Result<Vec<SummaryRow>, StoreError> {
+    let csv_err = |source| StoreError::Csv {
+        path: path.into(),
+        source,
+    };
+    let corrupt = |message: String| StoreError::Corrupt {
+        path: path.into(),
+        message,
+    };
+    let mut reader = csv::Reader::from_path(path).map_err(csv_err)?;
+    let found = reader.headers().map_err(csv_err)?.clone();
+    let header = SummaryRow::header();
+    for required in ["run_id", "status"] {
+        if !found.iter().any(|h| h == required) {
+            return Err(corrupt(format!(
+                "column `{required}` is missing; expected a sweep's summary.csv"
+            )));
+        }
+    }
+    let same = found.iter().eq(header.iter().map(String::as_str));
+    let at: Vec<Option<usize>> = header
+        .iter()
+        .map(|c| found.iter().position(|h| h == c))
+        .collect();
+    let mut rows = Vec::new();
+    for (i, record) in reader.records().enumerate() {
+        let record = record.map_err(csv_err)?;
+        let record = if same {
+            record
+        } else {
+            at.iter()
+                .map(|k| k.map_or("", |k| &record[k]))
+                .collect::<csv::StringRecord>()
+        };
+        let cells: Cells = record
+            .deserialize(None)
+            .map_err(|e| corrupt(format!("row {}: {e}", i + 2)))?;
+        rows.push(SummaryRow::from_cells(cells));
+    }
+    Ok(rows)
+}
+
+/// The text of a table of `rows`.
+pub fn to_csv<'a>(rows: impl IntoIterator<Item = &'a SummaryRow>) -> Vec<u8> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    w.write_record(SummaryRow::header())
+        .expect("writing to memory");
+    for row in rows {
+        let mut record = csv::StringRecord::new();
+        push_cells(&mut record, &row.run);
+        push_cells(&mut record, &row.outcome);
+        for v in &row.feature_cells {
+            record.push_field(v.as_deref().unwrap_or(""));
+        }
+        push_cells(&mut record, &row.label);
+        w.write_record(&record).expect("writing to memory");
+    }
+    w.into_inner().expect("writing to memory")
+}
+
+/// Writes `rows` as the table at `path`, atomically.
+pub fn write<'a>(
+    path: &Path,
+    rows: impl IntoIterator<Item = &'a SummaryRow>,
+) -> Result<(), StoreError> {
+    write_atomic(path, &to_csv(rows)).map_err(io(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn committed(name: &str) -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../results")
+            .join(name)
+            .join("summary.csv")
+    }
+
+    /// Every committed table reads, and writes back to the same text where
+    /// it has the current header (a table is its rows).
+    #[test]
+    fn committed_tables_read_and_write_back_unchanged() {
+        let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results");
+        let mut current = 0;
+        for entry in std::fs::read_dir(results).unwrap() {
+            let path = entry.unwrap().path().join("summary.csv");
+            if !path.is_file() {
+                continue;
+            }
+            let rows = read(&path).unwrap_or_else(|e| panic!("{e}"));
+            let text = std::fs::read(&path).unwrap();
+            if text.starts_with(SummaryRow::header().join(",").as_bytes()) {
+                assert_eq!(
+                    String::from_utf8(to_csv(&rows)).unwrap(),
+                    String::from_utf8(text).unwrap(),
+                    "{}",
+                    path.display()
+                );
+                current += 1;
+            }
+        }
+        assert!(current > 10, "{current} tables of the current header");
+        assert!(!read(&committed("fig5a")).unwrap().is_empty());
+    }
+
+    #[test]
+    fn a_row_has_a_cell_for_every_column_pending_or_not() {
+        let pending = SummaryRow::default();
+        let text = String::from_utf8(to_csv([&pending])).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0].split(',').count(), SummaryRow::header().len());
+        assert_eq!(lines[1].split(',').count(), SummaryRow::header().len());
+        assert!(lines[1].contains(",pending,"));
+    }
+
+    fn read_text(path: &Path, text: &str) -> Vec<SummaryRow> {
+        std::fs::write(path, text).unwrap();
+        read(path).unwrap()
+    }
+
+    #[test]
+    fn a_table_without_the_run_columns_or_with_a_bad_cell_is_refused_by_row() {
+        let dir = std::env::temp_dir().join(format!("epimorph-summary-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("summary.csv");
+        std::fs::write(&path, "a,b\n1,2\n").unwrap();
+        let e = read(&path).unwrap_err().to_string();
+        assert!(e.contains("`run_id` is missing"), "{e}");
+        let good =
+            String::from_utf8(to_csv([&SummaryRow::default(), &SummaryRow::default()])).unwrap();
+        assert_eq!(read_text(&path, &good).len(), 2);
+        for (from, to) in [(",pending,", ",finished,"), (",0,0,0,0,", ",0,abc,0,0,")] {
+            let mut lines: Vec<String> = good.lines().map(String::from).collect();
+            lines[2] = lines[2].replacen(from, to, 1);
+            std::fs::write(&path, lines.join("\n")).unwrap();
+            let e = read(&path).unwrap_err().to_string();
+            assert!(e.contains("row 3"), "{from} → {to}: {e}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
