@@ -281,7 +281,7 @@ impl Pattern {
 /// Rows per slice of [`CellMatrix`]'s layout: a divisor of [`crate::par::BLOCK`],
 /// so that the blocks of a parallel product start at slices.
 const SLICE: usize = 8;
-const _: () = assert!(crate::par::BLOCK % SLICE == 0);
+const _: () = assert!(crate::par::BLOCK.is_multiple_of(SLICE));
 
 /// A sparse cell-by-cell matrix, stored in slices of [`SLICE`] rows
 /// ("sliced ELL"): slice s holds its rows' entries column by column, entry j

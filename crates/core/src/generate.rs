@@ -37,7 +37,7 @@ pub fn honeycomb(rows: usize, cols: usize, alpha_plus_beta: f64) -> Result<Tissu
 /// A flat honeycomb of regular hexagonal prisms of face area `area` and volume 1
 /// (height 1/area); basal face at z = 0, apical at z = 1/area.
 pub fn honeycomb_with_area(rows: usize, cols: usize, area: f64) -> Result<Tissue, GenerateError> {
-    if rows < 4 || rows % 2 != 0 {
+    if rows < 4 || !rows.is_multiple_of(2) {
         return Err(GenerateError::Rows(rows));
     }
     if cols < 4 {

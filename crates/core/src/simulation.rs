@@ -621,7 +621,7 @@ impl Simulation {
         lap(&mut self.timings, &mut mark, |t| &mut t.ou);
         let stride = self.msd_stride();
         if let Some(m) = &mut self.dynamics.msd
-            && self.step % stride == 0
+            && self.step.is_multiple_of(stride)
         {
             m.update(&self.tissue);
         }

@@ -5,6 +5,7 @@
 //! leaves the seeds (and ids) of existing runs unchanged. The id hashes the same
 //! together with the seed and [`RUN_FORMAT`].
 
+use epimorph_classify::store::summary::RunColumns;
 use epimorph_core::rng::mix64;
 use epimorph_core::topology::{RosetteTiming, T1Params};
 use epimorph_core::{Integrator, SimParams};
@@ -43,6 +44,29 @@ pub struct Run {
     pub duration: Option<f64>,
     /// The strain ε_x, ε_y reached at the end of the protocol.
     pub eps: (f64, f64),
+}
+
+impl Run {
+    /// The run's columns of `summary.csv`.
+    pub fn columns(&self) -> RunColumns {
+        RunColumns {
+            run_id: self.id.clone(),
+            replica: self.replica,
+            seed: self.seed,
+            rows: self.rows,
+            cols: self.cols,
+            alpha_plus_beta: self.alpha_plus_beta,
+            beta_minus_alpha: self.beta_minus_alpha,
+            sigma: self.params.sigma,
+            strain_mode: self.strain_mode.clone(),
+            eps_x: self.eps.0,
+            eps_y: self.eps.1,
+            duration: self.duration,
+            dt: self.params.dt,
+            dt_max: self.params.dt_max,
+            t_end: self.t_end,
+        }
+    }
 }
 
 /// What a run's results depend on, hashed for its seed and id.

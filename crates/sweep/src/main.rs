@@ -9,8 +9,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use epimorph_classify::store::Folder;
 use epimorph_core::state::SimState;
-use epimorph_sweep::executor::{Options, Standing, expected_s, standings, sweep, write_summary};
+use epimorph_sweep::executor::{
+    Options, Standing, SweepError, expected_s, standings, sweep, write_summary,
+};
 use epimorph_sweep::expand::{Only, Run, expand, fnv1a};
 use epimorph_sweep::inspect::Inspection;
 use epimorph_sweep::plan::{Plan, PlanError};
@@ -107,7 +110,11 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<PlanError>().is_some() {
+            let mismatch = matches!(
+                e.downcast_ref::<SweepError>(),
+                Some(SweepError::PlanMismatch(_))
+            );
+            if e.downcast_ref::<PlanError>().is_some() || mismatch {
                 ExitCode::from(2)
             } else {
                 ExitCode::from(1)
@@ -134,15 +141,15 @@ fn shard_of(arg: Option<&str>) -> anyhow::Result<Option<(u64, u64)>> {
     Ok(parsed)
 }
 
-/// Writes the labelled state diagram of the results in `dir` and prints it.
-fn report_diagram(dir: &Path) -> anyhow::Result<()> {
+/// Writes the labelled state diagram of the results in `folder` and prints it.
+fn report_diagram(folder: &Folder) -> anyhow::Result<()> {
     let paper = epimorph_classify::plot::SigmaStarLine::paper();
-    let (_, text) = epimorph_classify::report::write_diagram(dir, Some(&paper))?;
+    let (_, text) = epimorph_classify::report::write_diagram(folder.root(), Some(&paper))?;
     println!("\nState diagram (majority label per grid point):\n\n{text}");
     println!(
         "wrote {} and {}",
-        dir.join("diagram.csv").display(),
-        dir.join("diagram.png").display()
+        folder.diagram_csv().display(),
+        folder.diagram_png().display()
     );
     Ok(())
 }
@@ -171,23 +178,24 @@ fn run() -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::SUCCESS);
         }
         Some(Command::Merge { dir, relabel }) => {
-            let plan = Plan::load(&dir.join("plan.toml"))?;
+            let folder = Folder::new(dir);
+            let plan = Plan::load(&folder.plan())?;
             if relabel {
                 let mut n = 0;
                 for run in expand(&plan).map_err(|m| anyhow::anyhow!(m))? {
-                    n += epimorph_sweep::runner::relabel(&dir.join("runs").join(&run.id))? as usize;
+                    n += epimorph_sweep::runner::relabel(&folder.run(&run.id))? as usize;
                 }
                 eprintln!("relabelled {n} runs");
             }
-            let t = write_summary(&plan, &dir)?;
-            report_diagram(&dir)?;
+            let t = write_summary(&plan, &folder)?;
+            report_diagram(&folder)?;
             eprintln!(
                 "{}: {} done, {} failed, {} pending; wrote {}",
                 plan.name,
                 t.done,
                 t.failed,
                 t.interrupted,
-                dir.join("summary.csv").display()
+                folder.summary().display()
             );
             return Ok(if t.failed + t.interrupted > 0 {
                 ExitCode::from(1)
@@ -246,9 +254,10 @@ fn run() -> anyhow::Result<ExitCode> {
         }
         .into());
     }
-    let out = cli
-        .out
-        .unwrap_or_else(|| Path::new("results").join(&plan.name));
+    let out = Folder::new(
+        cli.out
+            .unwrap_or_else(|| Path::new("results").join(&plan.name)),
+    );
     if cli.dry_run {
         print_dry_run(&plan, &runs, &out)?;
         return Ok(ExitCode::SUCCESS);
@@ -283,15 +292,22 @@ fn run() -> anyhow::Result<ExitCode> {
         report_diagram(&out)?;
     }
     eprintln!(
-        "{}: {} done, {} failed, {} interrupted; results in {}",
+        "{}: {} done, {} failed, {} interrupted, {} left to other sweeps; results in {}",
         plan.name,
         tally.done,
         tally.failed,
         tally.interrupted,
-        out.display()
+        tally.elsewhere,
+        out.root().display()
     );
     Ok(if tally.interrupted > 0 {
         ExitCode::from(130)
+    } else if tally.elsewhere > 0 {
+        eprintln!(
+            "error: {} runs are being run by other sweeps; `sweep merge` once they end",
+            tally.elsewhere
+        );
+        ExitCode::from(1)
     } else if tally.failed > 0 {
         eprintln!(
             "error: {} of {} runs failed (see summary.csv)",
@@ -310,7 +326,7 @@ fn run() -> anyhow::Result<ExitCode> {
 /// comes to at the pace of the plan's done runs there (the order a sweep
 /// takes them in, longest first). A reader that closes the pipe early
 /// (`sweep PLAN --dry-run | head`) ends it quietly.
-fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()> {
+fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Folder) -> anyhow::Result<()> {
     use std::fmt::Write as _;
     let standings = standings(folder, runs)?;
     let pace = Pace::of_folder(folder, &expand(plan).map_err(anyhow::Error::msg)?);
@@ -355,7 +371,7 @@ fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Path) -> anyhow::Result<()>
         "estimated total: {:.0} CPU s ({:.1} CPU h); still to run in {}: {:.0} CPU s ({:.1} CPU h)",
         total,
         total / 3600.0,
-        folder.display(),
+        folder.root().display(),
         remaining,
         remaining / 3600.0
     )?;

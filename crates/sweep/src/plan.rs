@@ -417,7 +417,7 @@ impl Plan {
             return err("replicas", "must be at least 1".into());
         }
         let s = &self.scene;
-        if s.rows < 4 || s.rows % 2 != 0 {
+        if s.rows < 4 || !s.rows.is_multiple_of(2) {
             return err(
                 "scene.rows",
                 format!("must be even and at least 4, got {}", s.rows),

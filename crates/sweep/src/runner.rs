@@ -1,21 +1,22 @@
 //! One run of a plan, resumable: observables at their cadence, checkpoints at
 //! theirs, outputs written atomically, failures recorded rather than raised.
 //!
-//! Files in the run's folder: `params.json`, `timeseries.csv`, `checkpoint.state.json`
-//! (while unfinished), `progress.json` (wall time so far), and at the end
-//! `final.state.json`, `height_field.csv`, `cells.csv` and `status.json`, written
-//! last: its presence marks the run finished.
+//! The run's folder and its files are [`RunFolder`]'s; `status.json`, written
+//! last, marks the run finished.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use epimorph_classify::store::{RunFolder, StoreError};
 use epimorph_core::geometry::{cell_geometry, non_simple_faces};
 use epimorph_core::observe::{Snapshot, apical_height_field};
 use epimorph_core::state::{SimState, StateError, write_atomic};
 use epimorph_core::{SimError, Simulation, Tissue, flat_height, honeycomb};
 use serde::{Deserialize, Serialize};
+
+pub use epimorph_classify::store::status::{Outcome, Rewind, Status};
 
 use crate::expand::Run;
 use epimorph_classify::features::{COLUMNS, Features};
@@ -37,55 +38,8 @@ pub enum RunError {
     Corrupt { path: PathBuf, message: String },
     #[error(transparent)]
     Report(#[from] ReportError),
-}
-
-/// How a finished run ended, with its final observables.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Status {
-    /// `done` or `failed`.
-    pub status: String,
-    pub reason: Option<String>,
-    pub failed_at: Option<f64>,
-    pub wall_s: f64,
-    pub steps: u64,
-    /// Time reached; at a failure, the observables below are those of the last
-    /// good observation.
-    pub t: f64,
-    pub delta_z_apical: Option<f64>,
-    pub energy: Option<f64>,
-    pub max_volume_error: Option<f64>,
-    pub mean_height: Option<f64>,
-    pub t1_merged: u64,
-    pub t1_refused: u64,
-    /// Merges that undid a T1 (absent in older statuses).
-    #[serde(default)]
-    pub t1_reversed: Option<u64>,
-    pub msd: Option<f64>,
-    pub d_eff: Option<f64>,
-    /// Morphology features of the final state, and its label (done runs).
-    pub features: Option<Features>,
-    pub label: Option<Label>,
-    /// The run's solid or fluid phase, measured apart from the label (done
-    /// runs; absent in statuses of rules ≤ 4 not relabelled since).
-    #[serde(default)]
-    pub phase: Option<PhaseReading>,
-    /// The numerical failures the run went back from (plan key `tick_halvings`).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub rewinds: Vec<Rewind>,
-}
-
-/// A numerical failure a run went back from, to its last observation, and
-/// went on from with the tick halved.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Rewind {
-    pub failed_at: Option<f64>,
-    pub reason: String,
-    /// The time of the observation it went back to.
-    pub to: f64,
-    /// The tick from there on.
-    pub dt: f64,
+    #[error(transparent)]
+    Store(#[from] StoreError),
 }
 
 /// What [`execute_run`] came to.
@@ -115,21 +69,6 @@ fn write(path: &Path, text: &str) -> Result<(), RunError> {
     write_atomic(path, text.as_bytes()).map_err(io(path))
 }
 
-/// The finished status of the run in `dir`, if it has one.
-pub fn finished_status(dir: &Path) -> Result<Option<Status>, RunError> {
-    let path = dir.join("status.json");
-    match std::fs::read(&path) {
-        Ok(bytes) => serde_json::from_slice(&bytes)
-            .map(Some)
-            .map_err(|e| RunError::Corrupt {
-                path,
-                message: e.to_string(),
-            }),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(io(&path)(e)),
-    }
-}
-
 /// The phase of a run (`Rates::of_run`); a time series at `path` that does
 /// not read is corrupt.
 fn run_phase(
@@ -152,24 +91,24 @@ fn run_phase(
 /// Recomputes the features, label, phase and height map of a done run from
 /// its final state and records (after a change of the classification rules);
 /// returns whether the run had one to relabel.
-pub fn relabel(dir: &Path) -> Result<bool, RunError> {
-    let Some(mut status) = finished_status(dir)? else {
+pub fn relabel(run: &RunFolder) -> Result<bool, RunError> {
+    let Some(mut status) = run.read_status()? else {
         return Ok(false);
     };
-    if status.status != "done" {
+    if !status.is_done() {
         return Ok(false);
     }
-    let path = dir.join("final.state.json");
+    let path = run.final_state();
     let sim = SimState::load(&path)?
         .into_simulation()
         .map_err(|e| RunError::Corrupt {
             path: path.clone(),
             message: e.to_string(),
         })?;
-    let (features, label) = classify_state(&sim, &dir.join("height.png"))?;
+    let (features, label) = classify_state(&sim, &run.height_png())?;
     status.features = Some(features);
     status.label = Some(label);
-    let series = dir.join("timeseries.csv");
+    let series = run.timeseries();
     let text = std::fs::read_to_string(&series).ok();
     status.phase = run_phase(
         &series,
@@ -179,10 +118,7 @@ pub fn relabel(dir: &Path) -> Result<bool, RunError> {
         text.as_deref(),
         status.d_eff,
     )?;
-    write(
-        &dir.join("status.json"),
-        &serde_json::to_string_pretty(&status).unwrap(),
-    )?;
+    run.write_status(&status)?;
     Ok(true)
 }
 
@@ -238,26 +174,28 @@ fn timeseries(header: &str, rows: &[String]) -> String {
     out
 }
 
-/// Runs (or resumes, or skips) `run` in `dir`. `stop` requests a checkpoint and
-/// an early return; `on_observe` is told the simulated time at each observation.
+/// Runs (or resumes, or skips) `run` in `folder`, which the caller has
+/// claimed. `stop` requests a checkpoint and an early return; `on_observe` is
+/// told the simulated time at each observation.
 pub fn execute_run(
     run: &Run,
-    dir: &Path,
+    folder: &RunFolder,
     stop: &AtomicBool,
     mut on_observe: impl FnMut(f64),
 ) -> Result<Ended, RunError> {
-    if let Some(status) = finished_status(dir)? {
+    if let Some(status) = folder.read_status()? {
         return Ok(Ended::Finished(Box::new(status)));
     }
+    let dir = folder.dir();
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     write(
-        &dir.join("params.json"),
+        &folder.params(),
         &serde_json::to_string_pretty(run).expect("a run serialises"),
     )?;
     let started = Instant::now();
-    let checkpoint = dir.join("checkpoint.state.json");
-    let series = dir.join("timeseries.csv");
-    let morphology = dir.join("morphology.csv");
+    let checkpoint = folder.checkpoint();
+    let series = folder.timeseries();
+    let morphology = folder.morphology();
     let (mut sim, mut rows, progress) = if checkpoint.exists() {
         let state = SimState::load(&checkpoint)?;
         let time = state.time;
@@ -267,7 +205,7 @@ pub fn execute_run(
         })?;
         let text = std::fs::read_to_string(&series).map_err(io(&series))?;
         let rows = rows_until(&text, time);
-        let progress = std::fs::read(dir.join("progress.json"))
+        let progress = std::fs::read(folder.progress())
             .ok()
             .and_then(|b| serde_json::from_slice::<Progress>(&b).ok());
         (sim, rows, progress)
@@ -282,10 +220,7 @@ pub fn execute_run(
             Ok(sim) => (sim, Vec::new(), None),
             Err(e) => {
                 let status = failed(&e, 0.0, None, Vec::new());
-                write(
-                    &dir.join("status.json"),
-                    &serde_json::to_string_pretty(&status).unwrap(),
-                )?;
+                folder.write_status(&status)?;
                 return Ok(Ended::Finished(Box::new(status)));
             }
         }
@@ -320,7 +255,7 @@ pub fn execute_run(
             rewinds: rewinds.to_vec(),
         };
         write(
-            &dir.join("progress.json"),
+            &folder.progress(),
             &serde_json::to_string(&progress).unwrap(),
         )?;
         state.save(&checkpoint)?;
@@ -338,7 +273,7 @@ pub fn execute_run(
             Err(e) => {
                 save_shapes(&shapes)?;
                 let status = failed(&e, wall(wall_before), Some(&sim), rewinds);
-                return finish_failed(dir, &series, &head, &rows, status);
+                return finish_failed(folder, &head, &rows, status);
             }
         }
     }
@@ -402,7 +337,7 @@ pub fn execute_run(
                 }
                 save_shapes(&shapes)?;
                 let status = failed(&e, wall(wall_before), Some(&sim), rewinds);
-                return finish_failed(dir, &series, &head, &rows, status);
+                return finish_failed(folder, &head, &rows, status);
             }
         };
         on_observe(sim.time());
@@ -411,7 +346,7 @@ pub fn execute_run(
             if k > 0.5 && (k - k.round()).abs() * every < 0.5 * dt {
                 // The time as written in the plan (no float noise, decimals kept).
                 let t = (sim.time() * 1e6).round() / 1e6;
-                let png = dir.join(format!("height-t{t}.png"));
+                let png = folder.height_png_at(t);
                 let (features, label) = classify_state(&sim, &png)?;
                 shapes.push(morphology_row(t, &features, &label));
             }
@@ -440,17 +375,14 @@ pub fn execute_run(
     let series_text = timeseries(&head, &rows);
     write(&series, &series_text)?;
     save_shapes(&shapes)?;
-    SimState::of(&sim).save(&dir.join("final.state.json"))?;
+    SimState::of(&sim).save(&folder.final_state())?;
+    write(&folder.height_field(), &height_field_csv(&sim.tissue))?;
     write(
-        &dir.join("height_field.csv"),
-        &height_field_csv(&sim.tissue),
-    )?;
-    write(
-        &dir.join("cells.csv"),
+        &folder.cells(),
         &cells_csv(&sim.tissue, flat_height(run.params.alpha_plus_beta())),
     )?;
     let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
-    let (features, label) = classify_state(&sim, &dir.join("height.png"))?;
+    let (features, label) = classify_state(&sim, &folder.height_png())?;
     let d_eff = msd
         .zip(msd_time)
         .filter(|(_, t)| *t > 0.0)
@@ -464,7 +396,7 @@ pub fn execute_run(
         d_eff,
     )?;
     let status = Status {
-        status: "done".into(),
+        outcome: Outcome::Done,
         reason: None,
         failed_at: None,
         wall_s: wall(wall_before),
@@ -484,12 +416,9 @@ pub fn execute_run(
         phase,
         rewinds,
     };
-    write(
-        &dir.join("status.json"),
-        &serde_json::to_string_pretty(&status).unwrap(),
-    )?;
+    folder.write_status(&status)?;
     let _ = std::fs::remove_file(&checkpoint);
-    let _ = std::fs::remove_file(dir.join("progress.json"));
+    let _ = std::fs::remove_file(folder.progress());
     Ok(Ended::Finished(Box::new(status)))
 }
 
@@ -508,7 +437,7 @@ fn halved(state: &SimState, path: &Path) -> Result<Option<Simulation>, RunError>
 
 fn failed(e: &SimError, wall_s: f64, sim: Option<&Simulation>, rewinds: Vec<Rewind>) -> Status {
     Status {
-        status: "failed".into(),
+        outcome: Outcome::Failed,
         reason: Some(e.to_string()),
         failed_at: e.time(),
         wall_s,
@@ -534,17 +463,13 @@ fn failed(e: &SimError, wall_s: f64, sim: Option<&Simulation>, rewinds: Vec<Rewi
 /// morphology series) and its `failed` status; the last checkpoint (the last
 /// good state) stays.
 fn finish_failed(
-    dir: &Path,
-    series: &Path,
+    folder: &RunFolder,
     head: &str,
     rows: &[String],
     status: Status,
 ) -> Result<Ended, RunError> {
-    write(series, &timeseries(head, rows))?;
-    write(
-        &dir.join("status.json"),
-        &serde_json::to_string_pretty(&status).unwrap(),
-    )?;
+    write(&folder.timeseries(), &timeseries(head, rows))?;
+    folder.write_status(&status)?;
     Ok(Ended::Finished(Box::new(status)))
 }
 

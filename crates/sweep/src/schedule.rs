@@ -6,10 +6,9 @@
 //! many times the solid ones (their steps are cut short by the T1 window and
 //! the rosette resolutions), which no a-priori count of steps knows.
 
-use std::path::Path;
+use epimorph_classify::store::Folder;
 
 use crate::expand::Run;
-use crate::runner::finished_status;
 
 /// Measured cost of a step per network vertex (docs/performance-log.md): the
 /// a-priori estimate, a lower bound under step control.
@@ -36,13 +35,13 @@ impl Pace {
     /// The paces of those of `runs` that are done in `out` (their `status.json`
     /// holds the wall time over all their sessions). Unreadable statuses and
     /// failed runs (which stopped early) teach nothing and are left out.
-    pub fn of_folder(out: &Path, runs: &[Run]) -> Pace {
+    pub fn of_folder(folder: &Folder, runs: &[Run]) -> Pace {
         let samples = runs
             .iter()
             .filter_map(|run| {
-                let status = finished_status(&out.join("runs").join(&run.id)).ok()??;
+                let status = folder.run(&run.id).read_status().ok()??;
                 let span = status.t - run.params.t_start;
-                (status.status == "done" && span > 0.0 && status.wall_s > 0.0).then(|| Sample {
+                (status.is_done() && span > 0.0 && status.wall_s > 0.0).then(|| Sample {
                     sigma: run.params.sigma,
                     beta_minus_alpha: run.beta_minus_alpha,
                     alpha_plus_beta: run.alpha_plus_beta,
@@ -104,6 +103,7 @@ pub fn longest_first(costs: &[f64]) -> Vec<usize> {
 mod tests {
     use super::*;
     use crate::plan::Plan;
+    use std::path::Path;
 
     fn runs() -> Vec<Run> {
         let text = r#"
@@ -193,9 +193,13 @@ beta_minus_alpha = [0.0, 0.8]
         let status = |run: &Run, status: &str, wall_s: f64| {
             let dir = out.join("runs").join(&run.id);
             std::fs::create_dir_all(&dir).unwrap();
+            let (reason, dz) = match status {
+                "done" => ("null", "0.1"),
+                _ => (r#""blown up""#, "null"),
+            };
             let text = format!(
-                r#"{{"status": "{status}", "reason": null, "failed_at": null, "wall_s": {wall_s},
-                "steps": 1000, "t": 10.0, "delta_z_apical": null, "energy": null,
+                r#"{{"status": "{status}", "reason": {reason}, "failed_at": null, "wall_s": {wall_s},
+                "steps": 1000, "t": 10.0, "delta_z_apical": {dz}, "energy": null,
                 "max_volume_error": null, "mean_height": null, "t1_merged": 0,
                 "t1_refused": 0, "features": null, "label": null}}"#
             );
@@ -203,7 +207,7 @@ beta_minus_alpha = [0.0, 0.8]
         };
         status(find(&runs, 0.2, 0.0, 0), "done", 64.0);
         status(find(&runs, 0.0, 0.0, 0), "failed", 1.0);
-        let pace = Pace::of_folder(&out, &runs);
+        let pace = Pace::of_folder(&Folder::new(&out), &runs);
         std::fs::remove_dir_all(&out).unwrap();
         assert_eq!(pace.runs(), 1);
         let twin = find(&runs, 0.2, 0.0, 1);

@@ -435,9 +435,8 @@ fn runs_are_taken_longest_expected_first() {
             .unwrap();
         r.id.as_str()
     };
-    // The done runs cost nothing and come last (they are only reported).
-    assert_eq!(finished.len(), 4, "{log}");
-    assert_eq!(finished[..2], [id(0.3), id(0.0)], "{log}");
+    // The done runs cost nothing and are not run again.
+    assert_eq!(finished, [id(0.3), id(0.0)], "{log}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -682,29 +681,62 @@ fn killed_and_resumed_sweep_matches(name: &str, text: &str) {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A run another sweep holds is left to it (exit 1, the run named); a claim
+/// a killed sweep of this host left is taken over; one naming another host
+/// is never taken over, and the message names the file to remove.
 #[test]
-fn a_locked_folder_and_a_changed_plan_are_refused() {
+fn a_claimed_run_is_left_to_its_holder_and_a_changed_plan_is_refused() {
+    use epimorph_classify::store::{Folder, lock::Claim};
     let dir = scratch("lock");
     let plan = write_plan(&dir, TINY);
     let out = dir.join("out");
-    std::fs::create_dir_all(&out).unwrap();
-    // A lock held by a live process (this test).
-    std::fs::write(out.join(".lock"), format!("{}\n", std::process::id())).unwrap();
+    let folder = Folder::new(&out);
+    let runs = expand(&Plan::load(&plan).unwrap()).unwrap();
+    let (held, foreign, stale) = (&runs[0], &runs[1], &runs[2]);
+    for r in [held, foreign, stale] {
+        std::fs::create_dir_all(folder.run(&r.id).dir()).unwrap();
+    }
+    // Held by a live sweep: this test process.
+    let claim = Claim::take(&folder.run(&held.id).claim()).unwrap();
+    std::fs::write(folder.run(&foreign.id).claim(), "node-b17.cluster 4242\n").unwrap();
+    std::fs::write(
+        folder.run(&stale.id).claim(),
+        format!("{} 4194303\n", epimorph_classify::store::lock::this_host()),
+    )
+    .unwrap();
     let o = sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("being written by another sweep"));
-    // A stale lock (no such process) is taken over.
-    std::fs::write(out.join(".lock"), "4294967\n").unwrap();
+    let log = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{log}");
+    assert!(log.contains(&format!("run {}: skipped", held.id)), "{log}");
+    assert!(
+        log.contains(&format!("process {}", std::process::id())),
+        "{log}"
+    );
+    assert!(log.contains("node-b17.cluster"), "{log}");
+    assert!(log.contains("remove"), "{log}");
+    assert!(
+        log.contains("2 done, 0 failed, 0 interrupted, 2 left to other sweeps"),
+        "{log}"
+    );
+    assert!(
+        folder.run(&stale.id).status().exists(),
+        "the stale claim is taken over"
+    );
+    assert!(!folder.run(&held.id).status().exists());
+    drop(claim);
+    std::fs::remove_file(folder.run(&foreign.id).claim()).unwrap();
     let o = sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(!out.join(".lock").exists());
+    for r in &runs {
+        assert!(!folder.run(&r.id).claim().exists(), "claims are released");
+    }
     // The same folder with another plan.
     let changed = write_plan(
         &dir,
         &TINY.replace("sigma = [0.0, 0.3]", "sigma = [0.0, 0.2]"),
     );
     let o = sweep(&[changed.as_os_str(), "--out".as_ref(), out.as_os_str()]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("different plan"));
     let o = sweep(&[
         changed.as_os_str(),
@@ -713,6 +745,56 @@ fn a_locked_folder_and_a_changed_plan_are_refused() {
         "--force".as_ref(),
     ]);
     assert!(o.status.success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// An unsharded sweep and the shards of one plan, started together on one
+/// folder, never run one run twice: every run is run once, by one of them,
+/// and the merge of their work is the sweep of one process.
+#[test]
+fn sweeps_of_every_shard_layout_side_by_side_run_each_run_once() {
+    let dir = scratch("side-by-side");
+    let plan = write_plan(&dir, &long_enough_to_interrupt());
+    let out = dir.join("out");
+    let start = |extra: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
+        c.arg(&plan).arg("--out").arg(&out).args(["--threads", "1"]);
+        c.args(extra)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let children = [
+        start(&[]),
+        start(&["--shard", "0/2"]),
+        start(&["--shard", "1/2"]),
+        start(&["--shard", "0/3"]),
+    ];
+    let mut ran: BTreeMap<String, usize> = BTreeMap::new();
+    for child in children {
+        let o = child.wait_with_output().unwrap();
+        let log = String::from_utf8_lossy(&o.stderr);
+        assert!(matches!(o.status.code(), Some(0 | 1)), "{log}");
+        for line in log.lines().filter(|l| l.ends_with("): done")) {
+            let id = line
+                .split("run ")
+                .nth(1)
+                .unwrap()
+                .split(' ')
+                .next()
+                .unwrap();
+            *ran.entry(id.to_string()).or_default() += 1;
+        }
+    }
+    let runs = expand(&Plan::load(&plan).unwrap()).unwrap();
+    assert_eq!(ran.len(), runs.len(), "{ran:?}");
+    assert!(ran.values().all(|&n| n == 1), "{ran:?}");
+    let o = sweep(&["merge".as_ref(), out.as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let alone = dir.join("alone");
+    sweep_with(&plan, &alone, "--threads", "2");
+    assert_eq!(summary(&out), summary(&alone));
+    assert_eq!(outputs(&out), outputs(&alone));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -952,6 +1034,7 @@ fn run_to_end(
 ) -> epimorph_sweep::runner::Status {
     use epimorph_sweep::runner::{Ended, execute_run};
     use std::sync::atomic::{AtomicBool, Ordering};
+    let dir = &epimorph_classify::store::RunFolder::at(dir);
     let stop = AtomicBool::new(false);
     let first = execute_run(run, dir, &stop, |t| {
         if stop_at.is_some_and(|s| (t - s).abs() < 1e-9) {
@@ -981,21 +1064,21 @@ fn a_blown_up_run_goes_back_to_its_last_observation_and_on_at_half_the_tick() {
     let dir = scratch("halve");
     let plain = only_run(UNSTABLE);
     let failed = run_to_end(&plain, &dir.join("plain"), None);
-    assert_eq!(failed.status, "failed");
+    assert!(!failed.is_done());
     assert!(failed.rewinds.is_empty());
 
     // One halving is not enough at dt = 0.8: the run fails at dt = 0.4.
     let once = only_run(&UNSTABLE.replace("cadence", "tick_halvings = 1\ncadence"));
     assert_eq!(once.id, plain.id, "the key is not part of the id");
     let still = run_to_end(&once, &dir.join("once"), None);
-    assert_eq!(still.status, "failed");
+    assert!(!still.is_done());
     assert_eq!(still.rewinds.len(), 1);
     assert_eq!(still.rewinds[0].dt, 0.4);
 
     let run = only_run(&UNSTABLE.replace("cadence", "tick_halvings = 3\ncadence"));
     let out = dir.join("straight");
     let straight = run_to_end(&run, &out, None);
-    assert_eq!(straight.status, "done", "{:?}", straight.reason);
+    assert!(straight.is_done(), "{:?}", straight.reason);
     assert_eq!(straight.t, 8.0);
     let ticks: Vec<f64> = straight.rewinds.iter().map(|r| r.dt).collect();
     assert_eq!(ticks, [0.4, 0.2], "two halvings, the third not needed");

@@ -72,7 +72,8 @@ pub enum ClaimError {
     },
 }
 
-/// A held claim; released (its file emptied and unlocked) on drop.
+/// A held claim; released on drop (its file emptied and removed while still
+/// locked: a sweep that opened it meanwhile finds it gone and tries again).
 #[derive(Debug)]
 pub struct Claim {
     file: File,
@@ -150,6 +151,7 @@ impl Claim {
 impl Drop for Claim {
     fn drop(&mut self) {
         let _ = self.file.set_len(0);
+        let _ = std::fs::remove_file(&self.path);
         let _ = self.file.unlock();
     }
 }
@@ -175,7 +177,7 @@ mod tests {
             "{e}"
         );
         drop(first);
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), "");
+        assert!(!path.exists());
         Claim::take(&path).unwrap();
     }
 
