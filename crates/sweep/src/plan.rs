@@ -399,7 +399,10 @@ impl Plan {
                 ),
             );
         }
-        if self.name.is_empty()
+        // The name is a folder under the results root: never `.`, `..` or
+        // hidden, so it stays strictly inside the root.
+        if self.name.starts_with('.')
+            || !self.name.chars().any(|c| c.is_ascii_alphanumeric())
             || !self
                 .name
                 .chars()
@@ -408,7 +411,7 @@ impl Plan {
             return err(
                 "name",
                 format!(
-                    "must be a non-empty folder name of letters, digits, `-`, `_`, `.`; got {:?}",
+                    "must be a non-empty folder name of letters, digits, `-`, `_`, `.`, not starting with `.`; got {:?}",
                     self.name
                 ),
             );
@@ -496,6 +499,30 @@ impl Plan {
                 );
             }
         }
+        self.check_distinct()?;
+        let s_end = s.t_end;
+        if !s.t_start.is_finite() {
+            return err(
+                "scene.t_start",
+                format!("must be finite, got {}", s.t_start),
+            );
+        }
+        if let Some(t) = s_end
+            && !(t.is_finite() && t > s.t_start)
+        {
+            return err(
+                "scene.t_end",
+                format!("must be finite and after t_start = {}, got {t}", s.t_start),
+            );
+        }
+        let n_points = self.points().len() as u64;
+        let n_runs = n_points.saturating_mul(u64::from(self.replicas));
+        if n_runs > MAX_RUNS {
+            return err(
+                "replicas",
+                format!("the plan has {n_runs} runs; at most {MAX_RUNS} in one plan"),
+            );
+        }
         for p in self.points() {
             let key_of = |what: &str| {
                 let on_grid = match what {
@@ -543,10 +570,146 @@ impl Plan {
                 };
                 (k, m)
             })?;
-            self.t_end(&p).map_err(|m| ("scene.t_end".to_string(), m))?;
+            let t_end = self.t_end(&p).map_err(|m| ("scene.t_end".to_string(), m))?;
+            self.check_times(&p, t_end, &key_of)?;
+            let alpha = 0.5 * (p.alpha_plus_beta - p.beta_minus_alpha);
+            let beta = 0.5 * (p.alpha_plus_beta + p.beta_minus_alpha);
+            if !(alpha >= 0.0 && beta >= 0.0) {
+                let k = if g.beta_minus_alpha.is_some() {
+                    "grid.beta_minus_alpha"
+                } else {
+                    "scene.beta_minus_alpha"
+                };
+                return err(
+                    k,
+                    format!(
+                        "β−α = {} at α+β = {} makes α = {alpha} and β = {beta}: both tensions must be ≥ 0 (|β−α| ≤ α+β)",
+                        p.beta_minus_alpha, p.alpha_plus_beta
+                    ),
+                );
+            }
         }
         Ok(())
     }
+
+    /// The times of a point's runs must mean what they say: a run from
+    /// t_start to a later `t_end`, of at most [`MAX_TICKS`] ticks, observed
+    /// every `cadence` (whole ticks, so that observations fall on the time
+    /// grid), stepping up to `dt_max` (whole ticks), tracking the MSD from a
+    /// tick inside the run.
+    fn check_times(
+        &self,
+        p: &Point,
+        t_end: f64,
+        key_of: &dyn Fn(&str) -> String,
+    ) -> Result<(), (String, String)> {
+        let s = &self.scene;
+        let err = |k: String, m: String| Err((k, m));
+        let span = t_end - s.t_start;
+        if !(t_end.is_finite() && span > 0.0) {
+            return err(
+                "scene.t_end".into(),
+                format!(
+                    "the runs end at t = {t_end}, not after t_start = {}: a run of no steps",
+                    s.t_start
+                ),
+            );
+        }
+        let ticks = span / p.dt;
+        if ticks > MAX_TICKS {
+            return err(
+                key_of("dt"),
+                format!(
+                    "dt = {} over t = {} … {t_end} is {ticks:.3e} ticks; at most {MAX_TICKS:e}",
+                    p.dt, s.t_start
+                ),
+            );
+        }
+        if !multiple_of(s.cadence, p.dt) {
+            return err(
+                "scene.cadence".into(),
+                format!(
+                    "must be a whole number of ticks dt = {}, got {}",
+                    p.dt, s.cadence
+                ),
+            );
+        }
+        if let Some(m) = p.dt_max
+            && !multiple_of(m, p.dt)
+        {
+            return err(
+                key_of("dt_max"),
+                format!("must be a whole number of ticks dt = {}, got {m}", p.dt),
+            );
+        }
+        if let Some(m) = s.msd_from
+            && !(m >= s.t_start && m < t_end && multiple_of(m - s.t_start, p.dt))
+        {
+            return err(
+                "scene.msd_from".into(),
+                format!(
+                    "must be a tick of the run, from t_start = {} and before t_end = {t_end}, got {m}",
+                    s.t_start
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// Grid values equal after parsing (`0.1` and `0.10`) would be one run
+    /// twice: refused, naming the axis.
+    fn check_distinct(&self) -> Result<(), (String, String)> {
+        fn first_repeat<T: PartialEq + std::fmt::Debug>(values: &[T]) -> Option<&T> {
+            values
+                .iter()
+                .enumerate()
+                .find(|(i, v)| values[..*i].contains(v))
+                .map(|(_, v)| v)
+        }
+        let g = &self.grid;
+        let numbers = [
+            ("grid.sigma", &g.sigma),
+            ("grid.beta_minus_alpha", &g.beta_minus_alpha),
+            ("grid.alpha_plus_beta", &g.alpha_plus_beta),
+            ("grid.duration", &g.duration),
+            ("grid.eps", &g.eps),
+            ("grid.dt", &g.dt),
+            ("grid.dt_max", &g.dt_max),
+        ];
+        for (k, axis) in numbers {
+            if let Some(v) = axis.as_deref().and_then(first_repeat) {
+                return Err((
+                    k.into(),
+                    format!("{v} appears twice: each value of an axis is one set of runs"),
+                ));
+            }
+        }
+        if let Some(v) = g.strain.as_deref().and_then(first_repeat) {
+            return Err((
+                "grid.strain".into(),
+                format!(
+                    "{} appears twice: each value of an axis is one set of runs",
+                    v.mode.name()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The most runs one plan may expand to (a fine diagram with replicas is
+/// 10⁵–10⁶).
+pub const MAX_RUNS: u64 = 10_000_000;
+
+/// The most ticks of dt a run may span: beyond it the clock would stall
+/// (t + dt = t in floating point long before) or the run would outlast any
+/// allocation.
+pub const MAX_TICKS: f64 = 1e10;
+
+/// Whether `x` is a whole positive multiple of `unit`, to a relative 1e-9.
+fn multiple_of(x: f64, unit: f64) -> bool {
+    let k = x / unit;
+    k.is_finite() && k >= 1.0 - 1e-9 && (k - k.round()).abs() <= 1e-9 * k.max(1.0)
 }
 
 /// The line of `key` (dotted: `scene.dt`, `grid.sigma`) in plan text, found by
