@@ -66,6 +66,7 @@ SchedulerType=sched/backfill
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core
 ReturnToService=2
+MinJobAge=3600
 StateSaveLocation=$work/state
 SlurmdSpoolDir=$work/spool
 SlurmctldPidFile=$work/slurmctld.pid
@@ -92,15 +93,19 @@ local_out="$work/local"
 array_out="$work/array"
 "$sweep" "$plan" --out "$local_out" --threads 2 >/dev/null 2>&1
 
-"$sweep" slurm "$plan" --tasks 4 --out "$array_out" >/dev/null
-array=$(sbatch --parsable "$array_out/slurm/array.sbatch")
-merge=$(sbatch --parsable --dependency=afterany:"$array" "$array_out/slurm/merge.sbatch")
-for _ in $(seq 600); do
-  [ -z "$(squeue -h -j "$array,$merge" 2>/dev/null)" ] && break
-  sleep 0.5
-done
-[ -z "$(squeue -h -j "$array,$merge" 2>/dev/null)" ] || { echo "jobs did not finish"; squeue; exit 1; }
-
+# Waits for the given jobs to leave the queue; fails if they do not.
+wait_jobs() {
+  for _ in $(seq 600); do
+    [ -z "$(squeue -h -j "$1" 2>/dev/null)" ] && return 0
+    sleep 0.5
+  done
+  echo "jobs $1 did not finish"; squeue; exit 1
+}
+# Every task of the array jobs given ended with exit code 0.
+all_exit_0() {
+  codes=$(scontrol -o show jobs | grep " ArrayJobId=$1 " | grep -o ' ExitCode=[0-9]*:[0-9]*' | sort -u)
+  [ "$codes" = " ExitCode=0:0" ] || { echo "array $1 tasks ended with: $codes"; tail -n 3 "$2"/slurm/*.log; exit 1; }
+}
 strip_wall() { python3 - "$1" <<'PY'
 import csv, sys
 rows = list(csv.reader(open(sys.argv[1])))
@@ -110,14 +115,48 @@ for r in rows:
     print(",".join(r))
 PY
 }
-tasks=$(ls "$array_out"/manifest.shard-*-of-4.json 2>/dev/null | wc -l)
-[ "$tasks" -eq 4 ] || { echo "expected 4 shard manifests, found $tasks"; cat "$array_out"/slurm/*.log; exit 1; }
-if diff <(strip_wall "$local_out/summary.csv") <(strip_wall "$array_out/summary.csv"); then
-  runs=$(($(wc -l < "$array_out/summary.csv") - 1))
-  echo "4-task Slurm array of $runs runs merged; its summary equals the local run's"
-  echo "slurm: 1 passed, 0 failed"
-else
-  echo "the merged summary of the Slurm array differs from the local run's"
-  echo "slurm: 0 passed, 1 failed"
-  exit 1
-fi
+same_as_local() {
+  diff <(strip_wall "$local_out/summary.csv") <(strip_wall "$1/summary.csv") \
+    || { echo "$2: the merged summary differs from the local run's"; echo "slurm: 0 passed, 1 failed"; exit 1; }
+}
+runs=$(($(wc -l < "$local_out/summary.csv") - 1))
+
+# The array: 4 tasks, then the merge.
+"$sweep" slurm "$plan" --tasks 4 --out "$array_out" --mem 500M --sbatch=--comment=epimorph >/dev/null
+grep -q '^#SBATCH --mem=500M$' "$array_out/slurm/array.sbatch"
+grep -q '^#SBATCH --comment=epimorph$' "$array_out/slurm/merge.sbatch"
+array=$(sbatch --parsable "$array_out/slurm/array.sbatch")
+merge=$(sbatch --parsable --dependency=afterany:"$array" "$array_out/slurm/merge.sbatch")
+wait_jobs "$array,$merge"
+all_exit_0 "$array" "$array_out"
+tasks=$(ls "$array_out"/slurm/task-"$array"_*.log 2>/dev/null | wc -l)
+[ "$tasks" -eq 4 ] || { echo "expected 4 task logs, found $tasks"; ls "$array_out"/slurm; exit 1; }
+same_as_local "$array_out" "4-task array"
+echo "4-task Slurm array of $runs runs merged; its summary equals the local run's"
+
+# A task resubmitted alone runs the shard it had: shard 2's runs are removed
+# and task 2 alone runs them again (its log beside the first try's).
+for id in $(tail -n +2 "$array_out/summary.shard-2-of-4.csv" | cut -d, -f1); do
+  rm -rf "$array_out/runs/$id"
+done
+again=$(sbatch --parsable --array=2 "$array_out/slurm/array.sbatch")
+merge=$(sbatch --parsable --dependency=afterany:"$again" "$array_out/slurm/merge.sbatch")
+wait_jobs "$again,$merge"
+all_exit_0 "$again" "$array_out"
+[ -s "$array_out/slurm/task-${array}_2.log" ] && [ -s "$array_out/slurm/task-${again}_2.log" ] \
+  || { echo "the resubmitted task's log replaced the first one's"; ls "$array_out/slurm"; exit 1; }
+same_as_local "$array_out" "resubmitted task"
+echo "task 2 resubmitted alone ran shard 2/4 again; the merged summary equals the local run's"
+
+# More tasks than runs: the empty shards say so and exit 0.
+wide_out="$work/wide"
+"$sweep" slurm "$plan" --tasks $((runs + 4)) --out "$wide_out" >/dev/null
+wide=$(sbatch --parsable "$wide_out/slurm/array.sbatch")
+merge=$(sbatch --parsable --dependency=afterany:"$wide" "$wide_out/slurm/merge.sbatch")
+wait_jobs "$wide,$merge"
+all_exit_0 "$wide" "$wide_out"
+grep -l "nothing to do" "$wide_out"/slurm/task-*.log >/dev/null \
+  || { echo "no empty shard said so"; exit 1; }
+same_as_local "$wide_out" "$((runs + 4))-task array"
+echo "$((runs + 4))-task array of $runs runs: its empty shards exited 0; the merged summary equals the local run's"
+echo "slurm: 3 passed, 0 failed"

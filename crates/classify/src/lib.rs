@@ -21,3 +21,20 @@ pub mod sigma_star;
 pub mod spectrum;
 pub mod store;
 pub mod vtk;
+
+/// An error and its causes on one line, each said once: a cause whose text
+/// the message before it already holds (a `thiserror` message that prints
+/// its source) is not repeated.
+pub fn error_text(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let said = c.to_string();
+        if !text.contains(&said) {
+            text.push_str(": ");
+            text.push_str(&said);
+        }
+        cause = c.source();
+    }
+    text
+}

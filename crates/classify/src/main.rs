@@ -282,7 +282,7 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("classify: {e:#}");
+            eprintln!("classify: {}", epimorph_classify::error_text(e.as_ref()));
             ExitCode::from(2)
         }
     }

@@ -252,6 +252,21 @@ impl Table {
     }
 }
 
+/// Stores `plan` as the folder's plan copy; a folder that holds another
+/// plan's results is refused unless `force`.
+pub fn keep_plan(plan: &Plan, folder: &Folder, force: bool) -> Result<(), SweepError> {
+    std::fs::create_dir_all(folder.root()).map_err(|source| SweepError::Io {
+        path: folder.root().into(),
+        source,
+    })?;
+    let text = plan.to_toml();
+    match std::fs::read_to_string(folder.plan()) {
+        Ok(old) if old != text && !force => Err(SweepError::PlanMismatch(folder.root().into())),
+        Ok(old) if old == text => Ok(()),
+        _ => Ok(write_text(&folder.plan(), &text)?),
+    }
+}
+
 /// Runs `runs` (all of `plan`'s, or a shard of them) into `folder`.
 pub fn sweep(
     plan: &Plan,
@@ -265,14 +280,7 @@ pub fn sweep(
         path: runs_dir.clone(),
         source,
     })?;
-    let text = plan.to_toml();
-    match std::fs::read_to_string(folder.plan()) {
-        Ok(old) if old != text && !opts.force => {
-            return Err(SweepError::PlanMismatch(folder.root().into()));
-        }
-        Ok(old) if old == text => {}
-        _ => write_text(&folder.plan(), &text)?,
-    }
+    keep_plan(plan, folder, opts.force)?;
     if opts.retry_failed {
         for run in runs {
             let f = folder.run(&run.id);

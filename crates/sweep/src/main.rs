@@ -97,24 +97,44 @@ enum Command {
         /// Wall-time limit per task, as Slurm takes it (e.g. 1-00:00:00).
         #[arg(long)]
         time: Option<String>,
+        /// Memory per task, as Slurm takes it (e.g. 4G).
+        #[arg(long)]
+        mem: Option<String>,
+        #[arg(long)]
+        account: Option<String>,
+        /// A further `#SBATCH` option for both scripts (repeatable), e.g.
+        /// `--sbatch=--qos=long`.
+        #[arg(long, allow_hyphen_values = true)]
+        sbatch: Vec<String>,
         /// Results folder (default: results/PLAN_NAME).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Write the scripts for a folder whose stored plan differs.
+        #[arg(long)]
+        force: bool,
     },
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
+/// Bad arguments: exit 2, like a bad plan.
+#[derive(Debug, thiserror::Error)]
+#[error("{0:#}")]
+struct BadInput(anyhow::Error);
+
 fn main() -> ExitCode {
     match run() {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", epimorph_classify::error_text(e.as_ref()));
             let mismatch = matches!(
                 e.downcast_ref::<SweepError>(),
                 Some(SweepError::PlanMismatch(_))
             );
-            if e.downcast_ref::<PlanError>().is_some() || mismatch {
+            let bad = e.downcast_ref::<PlanError>().is_some()
+                || e.downcast_ref::<BadInput>().is_some()
+                || mismatch;
+            if bad {
                 ExitCode::from(2)
             } else {
                 ExitCode::from(1)
@@ -209,28 +229,37 @@ fn run() -> anyhow::Result<ExitCode> {
             cpus_per_task,
             partition,
             time,
+            mem,
+            account,
+            sbatch,
             out,
+            force,
         }) => {
             let loaded = Plan::load(&plan)?;
-            anyhow::ensure!(tasks > 0, "--tasks must be at least 1");
-            let out = out.unwrap_or_else(|| Path::new("results").join(&loaded.name));
-            let scripts = slurm::write_scripts(
-                &plan,
-                &out,
+            let folder =
+                Folder::new(out.unwrap_or_else(|| Path::new("results").join(&loaded.name)));
+            let spec = slurm::ArraySpec {
                 tasks,
                 cpus_per_task,
-                partition.as_deref(),
-                time.as_deref(),
-            )?;
+                partition: partition.as_deref(),
+                time: time.as_deref(),
+                mem: mem.as_deref(),
+                account: account.as_deref(),
+                extra: &sbatch,
+            };
+            spec.head().map_err(BadInput)?;
+            epimorph_sweep::executor::keep_plan(&loaded, &folder, force)?;
+            let scripts = slurm::write_scripts(&folder, &spec)?;
             println!("{}", scripts.submit);
             return Ok(ExitCode::SUCCESS);
         }
         None => {}
     }
     let Some(plan_path) = cli.plan else {
-        anyhow::bail!(
+        return Err(BadInput(anyhow::anyhow!(
             "give a plan file (e.g. `sweep sweeps/quickstart.toml`), or a subcommand; see --help"
-        );
+        ))
+        .into());
     };
     let plan = Plan::load(&plan_path)?;
     let all = expand(&plan).map_err(|message| PlanError {
@@ -239,13 +268,12 @@ fn run() -> anyhow::Result<ExitCode> {
         key: String::new(),
         message,
     })?;
-    let shard = shard_of(cli.shard.as_deref())?;
-    let runs: Vec<Run> = all
+    let shard = shard_of(cli.shard.as_deref()).map_err(BadInput)?;
+    let chosen: Vec<Run> = all
         .into_iter()
-        .filter(|r| shard.is_none_or(|(i, n)| fnv1a(r.id.as_bytes()) % n == i))
         .filter(|r| cli.only.iter().all(|o| o.matches(r)))
         .collect();
-    if !cli.only.is_empty() && runs.is_empty() {
+    if !cli.only.is_empty() && chosen.is_empty() {
         return Err(PlanError {
             path: plan_path,
             line: None,
@@ -253,6 +281,20 @@ fn run() -> anyhow::Result<ExitCode> {
             message: "--only: no run of this plan meets every condition".into(),
         }
         .into());
+    }
+    let n_chosen = chosen.len();
+    let runs: Vec<Run> = chosen
+        .into_iter()
+        .filter(|r| shard.is_none_or(|(i, n)| fnv1a(r.id.as_bytes()) % n == i))
+        .collect();
+    if let Some((i, n)) = shard
+        && runs.is_empty()
+    {
+        eprintln!(
+            "{}: shard {i}/{n} has none of the plan's {n_chosen} runs; nothing to do",
+            plan.name
+        );
+        return Ok(ExitCode::SUCCESS);
     }
     let out = Folder::new(
         cli.out
@@ -265,10 +307,12 @@ fn run() -> anyhow::Result<ExitCode> {
     let threads = cli
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    anyhow::ensure!(
-        threads > 0 && cli.threads_per_run > 0,
-        "--threads and --threads-per-run: expected at least 1"
-    );
+    if threads == 0 || cli.threads_per_run == 0 {
+        return Err(BadInput(anyhow::anyhow!(
+            "--threads and --threads-per-run: expected at least 1"
+        ))
+        .into());
+    }
     ctrlc::set_handler(|| {
         if STOP.swap(true, Ordering::SeqCst) {
             eprintln!("second interrupt: exiting without waiting for checkpoints");
@@ -288,7 +332,8 @@ fn run() -> anyhow::Result<ExitCode> {
         },
         &STOP,
     )?;
-    if tally.interrupted == 0 {
+    // A shard writes no shared table: `sweep merge` draws the diagram.
+    if tally.interrupted == 0 && shard.is_none() {
         report_diagram(&out)?;
     }
     eprintln!(

@@ -1,11 +1,33 @@
 //! Slurm job arrays: each array task runs one shard of the plan into the shared
-//! results folder (`sweep PLAN --out DIR`, the shard taken from
-//! `SLURM_ARRAY_TASK_ID`/`SLURM_ARRAY_TASK_COUNT`), and a job that depends on the
-//! array merges the summary (`sweep merge DIR`).
+//! results folder, and a job that depends on the array merges the shards'
+//! work (`sweep merge DIR`).
+//!
+//! The scripts run the plan copy stored in the results folder (an edit of
+//! the original plan after submission changes nothing), and pass the shard
+//! explicitly as `TASK_ID/N` with N the array's task count when written, so
+//! that a task resubmitted alone (`sbatch --array=K …`) runs the shard it had
+//! in the original array. Logs are named by job and task (`%A_%a`), so a
+//! resubmission keeps the first try's log.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use epimorph_classify::store::Folder;
+
+/// What `sweep slurm` writes into the scripts.
+pub struct ArraySpec<'a> {
+    /// Array tasks (shards).
+    pub tasks: u64,
+    pub cpus_per_task: u64,
+    pub partition: Option<&'a str>,
+    /// Wall-time limit per task, as Slurm takes it.
+    pub time: Option<&'a str>,
+    /// Memory per task, as Slurm takes it (e.g. 4G).
+    pub mem: Option<&'a str>,
+    pub account: Option<&'a str>,
+    /// Further `#SBATCH` options, each as given (e.g. `--qos=long`).
+    pub extra: &'a [String],
+}
 
 /// The written scripts and the command line that submits them.
 pub struct Scripts {
@@ -18,50 +40,73 @@ fn quote(p: &Path) -> String {
     format!("'{}'", p.display().to_string().replace('\'', "'\\''"))
 }
 
-/// Writes `DIR/slurm/array.sbatch` and `DIR/slurm/merge.sbatch`.
-pub fn write_scripts(
-    plan: &Path,
-    out: &Path,
-    tasks: u64,
-    cpus_per_task: u64,
-    partition: Option<&str>,
-    time: Option<&str>,
-) -> anyhow::Result<Scripts> {
-    let abs = |p: &Path| -> anyhow::Result<PathBuf> {
-        Ok(if p.is_absolute() {
-            p.to_path_buf()
-        } else {
-            std::env::current_dir()?.join(p)
-        })
-    };
+/// Checks an `#SBATCH` option: one line, an option (`-x…` or `--name…`).
+fn sbatch_line(option: &str) -> anyhow::Result<String> {
+    let option = option.trim();
+    anyhow::ensure!(
+        option.starts_with('-') && !option.contains('\n') && !option.contains('\r'),
+        "--sbatch {option:?}: expected one sbatch option, e.g. --qos=long"
+    );
+    Ok(format!("#SBATCH {option}\n"))
+}
+
+impl ArraySpec<'_> {
+    /// The scripts' common head, checking every option (bad input).
+    pub fn head(&self) -> anyhow::Result<String> {
+        anyhow::ensure!(self.tasks > 0, "--tasks must be at least 1");
+        anyhow::ensure!(self.cpus_per_task > 0, "--cpus-per-task must be at least 1");
+        let mut head = String::from("#!/bin/bash\n");
+        let options = [
+            ("partition", self.partition),
+            ("time", self.time),
+            ("mem", self.mem),
+            ("account", self.account),
+        ];
+        for (name, value) in options {
+            if let Some(v) = value {
+                anyhow::ensure!(
+                    !v.trim().is_empty() && !v.contains(char::is_whitespace),
+                    "--{name} {v:?}: expected one word"
+                );
+                head.push_str(&sbatch_line(&format!("--{name}={v}"))?);
+            }
+        }
+        for option in self.extra {
+            head.push_str(&sbatch_line(option)?);
+        }
+        Ok(head)
+    }
+}
+
+/// Writes `DIR/slurm/array.sbatch` and `DIR/slurm/merge.sbatch` for the plan
+/// copy of the results folder `folder` (which the caller has written).
+pub fn write_scripts(folder: &Folder, spec: &ArraySpec) -> anyhow::Result<Scripts> {
+    let head = spec.head()?;
     let exe = std::env::current_exe().context("locating the sweep binary")?;
-    let (plan, out) = (abs(plan)?, abs(out)?);
-    let dir = out.join("slurm");
+    let root = std::path::absolute(folder.root())
+        .with_context(|| format!("{}", folder.root().display()))?;
+    let folder = Folder::new(root);
+    let dir = folder.root().join("slurm");
     std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
-    let mut head = String::from("#!/bin/bash\n");
-    if let Some(p) = partition {
-        head.push_str(&format!("#SBATCH --partition={p}\n"));
-    }
-    if let Some(t) = time {
-        head.push_str(&format!("#SBATCH --time={t}\n"));
-    }
     let array = format!(
-        "{head}#SBATCH --job-name=epimorph-sweep\n#SBATCH --array=0-{last}\n#SBATCH --cpus-per-task={cpus_per_task}\n#SBATCH --output={log}/task-%a.log\nset -euo pipefail\nexport SLURM_ARRAY_TASK_COUNT=${{SLURM_ARRAY_TASK_COUNT:-{tasks}}}\nexec {exe} {plan} --out {out} --threads {cpus_per_task}\n",
-        last = tasks - 1,
+        "{head}#SBATCH --job-name=epimorph-sweep\n#SBATCH --array=0-{last}\n#SBATCH --cpus-per-task={cpus}\n#SBATCH --output={log}/task-%A_%a.log\nset -euo pipefail\nexec {exe} {plan} --out {out} --threads {cpus} --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\"\n",
+        last = spec.tasks - 1,
+        tasks = spec.tasks,
+        cpus = spec.cpus_per_task,
         log = dir.display(),
         exe = quote(&exe),
-        plan = quote(&plan),
-        out = quote(&out),
+        plan = quote(&folder.plan()),
+        out = quote(folder.root()),
     );
     let merge = format!(
-        "{head}#SBATCH --job-name=epimorph-merge\n#SBATCH --output={log}/merge.log\nset -euo pipefail\nexec {exe} merge {out}\n",
+        "{head}#SBATCH --job-name=epimorph-merge\n#SBATCH --output={log}/merge-%j.log\nset -euo pipefail\nexec {exe} merge {out}\n",
         log = dir.display(),
         exe = quote(&exe),
-        out = quote(&out),
+        out = quote(folder.root()),
     );
     let (array_path, merge_path) = (dir.join("array.sbatch"), dir.join("merge.sbatch"));
-    std::fs::write(&array_path, array).with_context(|| format!("{}", array_path.display()))?;
-    std::fs::write(&merge_path, merge).with_context(|| format!("{}", merge_path.display()))?;
+    epimorph_classify::store::write_text(&array_path, &array)?;
+    epimorph_classify::store::write_text(&merge_path, &merge)?;
     let submit = format!(
         "jid=$(sbatch --parsable {}) && sbatch --dependency=afterany:$jid {}",
         quote(&array_path),

@@ -1128,3 +1128,71 @@ fn a_blown_up_run_goes_back_to_its_last_observation_and_on_at_half_the_tick() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `sweep slurm` writes scripts that run the folder's plan copy (an edit of
+/// the plan after submission changes nothing) with the shard passed
+/// explicitly, so that any task run alone runs its own shard; a shard with no
+/// runs says so and exits 0; the options reach `#SBATCH` lines, and a bad one
+/// is refused with nothing written. The tasks run here by hand, as Slurm
+/// would run them (the real Slurm test: tests/slurm/local-array.sh).
+#[test]
+fn slurm_scripts_run_their_shards_alone_and_empty_shards_exit_0() {
+    let dir = scratch("slurm-scripts");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    let slurm = |extra: &[&str]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "slurm".as_ref(),
+            plan.as_os_str(),
+            "--tasks".as_ref(),
+            "9".as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        sweep(&args)
+    };
+    let o = slurm(&["--sbatch", "qos=long"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("qos=long"));
+    assert!(!out.exists(), "nothing written for a bad option");
+    let o = slurm(&["--mem", "2G", "--account", "lab", "--sbatch=--qos=long"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let array = std::fs::read_to_string(out.join("slurm/array.sbatch")).unwrap();
+    for line in [
+        "#SBATCH --mem=2G",
+        "#SBATCH --account=lab",
+        "#SBATCH --qos=long",
+        "#SBATCH --array=0-8",
+        "/task-%A_%a.log",
+        "--shard \"$SLURM_ARRAY_TASK_ID/9\"",
+        "/out/plan.toml'",
+    ] {
+        assert!(array.contains(line), "{line} not in:\n{array}");
+    }
+    // The plan is edited after submission: the tasks run the stored copy.
+    write_plan(&dir, &TINY.replace("sigma = [0.0, 0.3]", "sigma = [0.1]"));
+    let mut empty = 0;
+    for task in (0..9).rev() {
+        let o = Command::new("bash")
+            .arg(out.join("slurm/array.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .env("SLURM_ARRAY_TASK_COUNT", "1")
+            .output()
+            .unwrap();
+        let log = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "task {task}: {log}");
+        empty +=
+            usize::from(log.contains(&format!("shard {task}/9 has none of the plan's 4 runs")));
+    }
+    assert!(empty >= 5, "{empty} empty shards of 9 for 4 runs");
+    let o = Command::new("bash")
+        .arg(out.join("slurm/merge.sbatch"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let alone = dir.join("alone");
+    sweep_with(&write_plan(&dir, TINY), &alone, "--threads", "2");
+    assert_eq!(summary(&out), summary(&alone));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
