@@ -149,13 +149,17 @@ fn run(cli: Cli) -> Result<()> {
                 },
                 (None, None) => SigmaStarLine::paper(),
             };
-            let (points, text) = write_diagram(&results_dir, Some(&line))?;
-            print!("{text}");
+            let drawn = write_diagram(&results_dir, Some(&line))?;
+            if let Some(why) = &drawn.rebuilt {
+                eprintln!("classify: warning: summary.csv {why}; rebuilt it from the run folders");
+            }
+            print!("{}", drawn.text);
+            let folder = epimorph_classify::store::Folder::new(&results_dir);
             println!(
                 "{} grid points → {}, {}",
-                points.len(),
-                results_dir.join("diagram.csv").display(),
-                results_dir.join("diagram.png").display()
+                drawn.points.len(),
+                folder.diagram_csv().display(),
+                folder.diagram_png().display()
             );
         }
         Command::DtTable {

@@ -18,6 +18,7 @@ use crate::plot::{
     diagram_png, height_png, montage_png,
 };
 use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, pool, read_series, sigma_star_csv};
+use crate::store::{self, Folder, StoreError};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -39,6 +40,10 @@ pub enum ReportError {
         #[source]
         source: std::io::Error,
     },
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error("{0}: no done run to draw; the diagram is left as it was")]
+    NothingToDraw(PathBuf),
 }
 
 fn write(path: &Path, text: &str) -> Result<(), ReportError> {
@@ -62,22 +67,50 @@ fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<(), PlotError>) -> Result
     })
 }
 
+/// A drawn state diagram.
+#[derive(Clone, Debug)]
+pub struct Drawn {
+    pub points: Vec<Point>,
+    /// The text diagram.
+    pub text: String,
+    /// Why `summary.csv` was rebuilt from the runs first, if it was.
+    pub rebuilt: Option<String>,
+}
+
 /// The state diagram of the sweep in `dir`: `diagram.csv` and `diagram.png`
-/// (with `sigma_star` drawn, if given) from its `summary.csv`. Returns the
-/// grid points and the text diagram.
-pub fn write_diagram(
-    dir: &Path,
-    sigma_star: Option<&SigmaStarLine>,
-) -> Result<(Vec<Point>, String), ReportError> {
-    let summary = dir.join("summary.csv");
+/// (with `sigma_star` drawn, if given) from its `summary.csv`, checked
+/// against the plan and the runs first ([`Folder::checked_summary`]). A table
+/// that disagrees with them is rebuilt from the run folders where they hold
+/// every run (and `rebuilt` says why), else refused; a table with no done
+/// run is refused too, so that a good diagram is never replaced by a partial
+/// or an empty one.
+pub fn write_diagram(dir: &Path, sigma_star: Option<&SigmaStarLine>) -> Result<Drawn, ReportError> {
+    let folder = Folder::new(dir);
+    let summary = folder.summary();
+    let rebuilt = match folder.checked_summary() {
+        Ok(_) => None,
+        Err(StoreError::Inconsistent { problem, .. }) => {
+            let rows = folder.rebuilt_summary()?;
+            store::summary::write(&summary, &rows)?;
+            Some(problem)
+        }
+        Err(e) => return Err(e.into()),
+    };
     let rows = read_summary(&summary)?;
+    if !rows.iter().any(|r| r["status"] == "done") {
+        return Err(ReportError::NothingToDraw(summary));
+    }
     let points = aggregate(&summary, &rows)?;
-    write(&dir.join("diagram.csv"), &diagram_csv(&points))?;
-    png(&dir.join("diagram.png"), |p| {
+    write(&folder.diagram_csv(), &diagram_csv(&points))?;
+    png(&folder.diagram_png(), |p| {
         diagram_png(&points, sigma_star, p)
     })?;
     let text = diagram_text(&points);
-    Ok((points, text))
+    Ok(Drawn {
+        points,
+        text,
+        rebuilt,
+    })
 }
 
 /// The σ* analysis of σ*-protocol sweeps of one patch size (their runs pooled,

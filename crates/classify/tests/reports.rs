@@ -31,7 +31,8 @@ fn is_png(path: &Path) -> bool {
 #[test]
 fn the_quickstart_diagram_has_one_labelled_point_per_grid_point() {
     let dir = copy_of("quickstart", "labels");
-    let (points, text) = write_diagram(&dir, Some(&SigmaStarLine::paper())).unwrap();
+    let drawn = write_diagram(&dir, Some(&SigmaStarLine::paper())).unwrap();
+    let (points, text) = (drawn.points, drawn.text);
     assert_eq!(points.len(), 4);
     let label_at = |sigma: f64, db: f64| {
         points
@@ -254,7 +255,7 @@ fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
     );
     assert_ne!(failed, summary);
     std::fs::write(dir.join("summary.csv"), failed).unwrap();
-    let (points, _) = write_diagram(&dir, None).unwrap();
+    let points = write_diagram(&dir, None).unwrap().points;
     assert_eq!(
         points
             .iter()
@@ -293,7 +294,8 @@ fn a_grid_point_whose_replicas_disagree_is_ringed() {
         format!("{summary}{}\n", second.join(",")),
     )
     .unwrap();
-    let (points, text) = write_diagram(&dir, None).unwrap();
+    let drawn = write_diagram(&dir, None).unwrap();
+    let (points, text) = (drawn.points, drawn.text);
     assert_eq!(points.iter().filter(|p| p.split()).count(), 1);
     assert!(text.contains("disagree"), "{text}");
     // The ring (radius 10, 2 px: ≈ 130 black pixels) around the marker, and

@@ -62,6 +62,8 @@ pub enum StateError {
         #[source]
         source: SimError,
     },
+    #[error("{path}: not a consistent state: {message}")]
+    Structure { path: PathBuf, message: String },
 }
 
 impl SimState {
@@ -125,7 +127,70 @@ impl SimState {
             path: path.into(),
             source: SimError::Params(e),
         })?;
+        state.check().map_err(|message| StateError::Structure {
+            path: path.into(),
+            message,
+        })?;
         Ok(state)
+    }
+
+    /// What a state must be for anything to read it without going out of
+    /// bounds: a valid torus mesh (rings, junctions, rosettes, finite
+    /// positions), positive finite boxes and time, and per-junction and
+    /// per-cell records of the mesh's lengths.
+    pub fn check(&self) -> Result<(), String> {
+        let t = &self.tissue;
+        for (name, b) in [("box", t.bbox), ("box0", self.box0)] {
+            if !(b.lx.is_finite() && b.ly.is_finite() && b.lx > 0.0 && b.ly > 0.0) {
+                return Err(format!(
+                    "{name} {} × {}: expected positive and finite",
+                    b.lx, b.ly
+                ));
+            }
+        }
+        if !self.time.is_finite() {
+            return Err(format!("time {}: expected finite", self.time));
+        }
+        t.validate_topology()
+            .map_err(|e| format!("the mesh: {e}"))?;
+        let (nj, nc) = (t.junctions.len(), t.n_cells());
+        let d = &self.dynamics;
+        let per_junction = [
+            ("tensions", d.tensions.len(), false),
+            ("previous_lengths", d.previous_lengths.len(), true),
+            ("since_t1", d.since_t1.len(), true),
+        ];
+        let per_cell = [
+            ("pressures", d.pressures.len(), true),
+            ("correction", d.correction.len(), true),
+        ];
+        for (list, n) in [(&per_junction[..], nj), (&per_cell[..], nc)] {
+            for &(name, len, may_be_empty) in list {
+                if len != n && !(may_be_empty && len == 0) {
+                    return Err(format!("{name} has {len} entries for {n}"));
+                }
+            }
+        }
+        let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
+        if !(finite(&d.tensions) && finite(&d.previous_lengths) && finite(&d.pressures)) {
+            return Err("a tension, length or pressure is not finite".into());
+        }
+        if let Some(m) = &d.msd
+            && (m.last.len() != nc || m.displacement.len() != nc || !m.t0.is_finite())
+        {
+            return Err(format!(
+                "the MSD tracker has {} and {} centres for {nc} cells",
+                m.last.len(),
+                m.displacement.len()
+            ));
+        }
+        if d.ticks_saved > self.step {
+            return Err(format!(
+                "{} ticks saved in {} steps",
+                d.ticks_saved, self.step
+            ));
+        }
+        Ok(())
     }
 }
 

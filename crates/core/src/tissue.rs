@@ -297,6 +297,15 @@ impl Tissue {
                 return Err(MeshError::NonFinite { vertex: v });
             }
         }
+        for r in &self.rosettes {
+            let cells_ok = r.cells.iter().all(|&c| (c as usize) < self.n_cells());
+            if (r.vertex as usize) >= nv || (r.spare_vertex as usize) >= nv || !cells_ok {
+                return Err(MeshError::Rosette {
+                    vertex: r.vertex,
+                    why: "a vertex or cell index out of range",
+                });
+            }
+        }
         let spare: Vec<bool> = {
             let mut s = vec![false; nv];
             for r in &self.rosettes {

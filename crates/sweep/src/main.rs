@@ -164,8 +164,20 @@ fn shard_of(arg: Option<&str>) -> anyhow::Result<Option<(u64, u64)>> {
 /// Writes the labelled state diagram of the results in `folder` and prints it.
 fn report_diagram(folder: &Folder) -> anyhow::Result<()> {
     let paper = epimorph_classify::plot::SigmaStarLine::paper();
-    let (_, text) = epimorph_classify::report::write_diagram(folder.root(), Some(&paper))?;
-    println!("\nState diagram (majority label per grid point):\n\n{text}");
+    let drawn = match epimorph_classify::report::write_diagram(folder.root(), Some(&paper)) {
+        Err(e @ epimorph_classify::report::ReportError::NothingToDraw(_)) => {
+            eprintln!("{e}");
+            return Ok(());
+        }
+        drawn => drawn?,
+    };
+    if let Some(why) = &drawn.rebuilt {
+        eprintln!("warning: summary.csv {why}; rebuilt it from the run folders");
+    }
+    println!(
+        "\nState diagram (majority label per grid point):\n\n{}",
+        drawn.text
+    );
     println!(
         "wrote {} and {}",
         folder.diagram_csv().display(),
@@ -178,7 +190,8 @@ fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         Some(Command::Compare { state, reference }) => {
-            let (a, b) = (SimState::load(&state)?, SimState::load(&reference)?);
+            let load = |p: &Path| SimState::load(p).map_err(|e| BadInput(e.into()));
+            let (a, b) = (load(&state)?, load(&reference)?);
             let d = epimorph_core::observe::max_vertex_deviation(&a.tissue, &b.tissue)
                 .with_context(|| {
                     format!(
@@ -191,7 +204,7 @@ fn run() -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::SUCCESS);
         }
         Some(Command::Inspect { state }) => {
-            let loaded = SimState::load(&state)?;
+            let loaded = SimState::load(&state).map_err(|e| BadInput(e.into()))?;
             let inspection =
                 Inspection::of(loaded).with_context(|| format!("{}", state.display()))?;
             println!("{}", serde_json::to_string_pretty(&inspection)?);

@@ -197,7 +197,13 @@ pub fn execute_run(
     let series = folder.timeseries();
     let morphology = folder.morphology();
     let (mut sim, mut rows, progress) = if checkpoint.exists() {
-        let state = SimState::load(&checkpoint)?;
+        let state = SimState::load(&checkpoint).map_err(|e| RunError::Corrupt {
+            path: checkpoint.clone(),
+            message: format!(
+                "{}; remove it and progress.json from that run's folder to run it again from its start",
+                epimorph_classify::error_text(&e)
+            ),
+        })?;
         let time = state.time;
         let sim = state.into_simulation().map_err(|e| RunError::Corrupt {
             path: checkpoint.clone(),

@@ -59,11 +59,48 @@ fn inspect_names_a_bad_file() {
         .arg(&path)
         .output()
         .unwrap();
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("broken.state.json") && err.contains("not a valid state file"),
         "{err}"
     );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A state whose arrays disagree (a cell ring naming a vertex that is not
+/// there) is refused by `sweep inspect` and `sweep compare`, exit 2, never a
+/// panic (exit 101).
+#[test]
+fn inspect_and_compare_refuse_an_inconsistent_state() {
+    let dir = tmp("inconsistent");
+    let mut state = SimState::of(
+        &epimorph_core::Simulation::new(
+            epimorph_core::honeycomb(4, 4, 2.0).unwrap(),
+            epimorph_core::SimParams::new(2.0, 0.0),
+            1,
+        )
+        .unwrap(),
+    );
+    let good = dir.join("good.state.json");
+    state.save(&good).unwrap();
+    state.tissue.apical.pop();
+    state.tissue.basal.pop();
+    let path = dir.join("lying.state.json");
+    state.save(&path).unwrap();
+    for args in [vec!["inspect"], vec!["compare"]] {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
+        c.args(&args).arg(&path);
+        if args[0] == "compare" {
+            c.arg(&good);
+        }
+        let out = c.output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("lying.state.json") && err.contains("not a consistent state"),
+            "{err}"
+        );
+    }
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -48,6 +48,9 @@ pub enum StoreError {
     },
     #[error(transparent)]
     Claim(#[from] lock::ClaimError),
+    /// A table that disagrees with the plan or the runs.
+    #[error("{path}: {problem}")]
+    Inconsistent { path: PathBuf, problem: String },
 }
 
 pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
@@ -138,6 +141,108 @@ impl Folder {
         }
     }
 
+    /// The number of runs of the whole plan, as the sweeps' manifests state
+    /// it (manifests before the store do not).
+    pub fn plan_runs(&self) -> Option<usize> {
+        let mut manifests = vec![self.manifest(None)];
+        if let Ok(entries) = std::fs::read_dir(&self.root) {
+            manifests.extend(
+                entries
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| {
+                        p.file_name()
+                            .is_some_and(|n| n.to_string_lossy().starts_with("manifest.shard-"))
+                    }),
+            );
+        }
+        manifests.iter().find_map(|p| {
+            let bytes = std::fs::read(p).ok()?;
+            serde_json::from_slice::<manifest::Manifest>(&bytes)
+                .ok()?
+                .plan_runs
+        })
+    }
+
+    /// The rows of `summary.csv`, checked against the plan and the runs: a
+    /// row for each of the plan's runs (where the manifest says how many),
+    /// one per run id, and for every run folder with a status a row that
+    /// says the same. A table that is cut short, holds no runs or lags its
+    /// runs is [`StoreError::Inconsistent`].
+    pub fn checked_summary(&self) -> Result<Vec<summary::SummaryRow>, StoreError> {
+        let path = self.summary();
+        let rows = summary::read(&path)?;
+        let problem = |problem: String| StoreError::Inconsistent {
+            path: path.clone(),
+            problem,
+        };
+        if rows.is_empty() {
+            return Err(problem("holds no runs (a header alone)".into()));
+        }
+        if let Some(n) = self.plan_runs()
+            && n != rows.len()
+        {
+            return Err(problem(format!(
+                "{} rows for the plan's {n} runs",
+                rows.len()
+            )));
+        }
+        let mut at = std::collections::HashMap::new();
+        for (i, row) in rows.iter().enumerate() {
+            if at.insert(row.run.run_id.as_str(), i).is_some() {
+                return Err(problem(format!("run {} has two rows", row.run.run_id)));
+            }
+        }
+        for run in self.run_folders()? {
+            let Some(status) = run.read_status()? else {
+                continue;
+            };
+            let id = run.id();
+            match at.get(id.as_str()) {
+                None => return Err(problem(format!("run {id} has finished but has no row"))),
+                Some(&i) if rows[i].outcome.status != status.outcome.into() => {
+                    return Err(problem(format!(
+                        "run {id} is {} but its row says {:?}",
+                        status.outcome, rows[i].outcome.status
+                    )));
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(rows)
+    }
+
+    /// The table rebuilt from the run folders alone (their `params.json`
+    /// and statuses), possible where every run of the plan has a folder;
+    /// else [`StoreError::Inconsistent`], with the command that rebuilds it
+    /// from the plan.
+    pub fn rebuilt_summary(&self) -> Result<Vec<summary::SummaryRow>, StoreError> {
+        let runs = self.run_folders()?;
+        let unknown = StoreError::Inconsistent {
+            path: self.summary(),
+            problem: format!(
+                "cannot be rebuilt from the run folders ({} of the plan's {}); `sweep merge {}` rebuilds it from the plan",
+                runs.len(),
+                self.plan_runs()
+                    .map_or_else(|| "unknown number".into(), |n| n.to_string()),
+                self.root.display()
+            ),
+        };
+        if self.plan_runs() != Some(runs.len()) {
+            return Err(unknown);
+        }
+        let mut rows = Vec::with_capacity(runs.len());
+        for run in &runs {
+            let Some(columns) = run.read_columns()? else {
+                return Err(unknown);
+            };
+            rows.push(summary::SummaryRow::of(
+                columns,
+                run.read_status()?.as_ref(),
+            ));
+        }
+        Ok(rows)
+    }
+
     /// The run folders present, in name order.
     pub fn run_folders(&self) -> Result<Vec<RunFolder>, StoreError> {
         let runs = self.runs();
@@ -223,6 +328,59 @@ impl RunFolder {
     }
     pub fn claim(&self) -> PathBuf {
         self.dir.join("claim")
+    }
+
+    /// The run's columns of `summary.csv`, from its `params.json` (the
+    /// resolved run the sweep wrote); `None` without one.
+    pub fn read_columns(&self) -> Result<Option<summary::RunColumns>, StoreError> {
+        #[derive(serde::Deserialize)]
+        struct RunFile {
+            id: String,
+            seed: u64,
+            replica: u32,
+            rows: usize,
+            cols: usize,
+            params: Params,
+            t_end: f64,
+            alpha_plus_beta: f64,
+            beta_minus_alpha: f64,
+            strain_mode: String,
+            duration: Option<f64>,
+            eps: (f64, f64),
+        }
+        #[derive(serde::Deserialize)]
+        struct Params {
+            sigma: f64,
+            dt: f64,
+            dt_max: Option<f64>,
+        }
+        let path = self.params();
+        let bytes = match std::fs::read(&path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(io(&path)(e)),
+        };
+        let r: RunFile = serde_json::from_slice(&bytes).map_err(|e| StoreError::Corrupt {
+            path: path.clone(),
+            message: format!("not a run's parameters: {e}"),
+        })?;
+        Ok(Some(summary::RunColumns {
+            run_id: r.id,
+            replica: r.replica,
+            seed: r.seed,
+            rows: r.rows,
+            cols: r.cols,
+            alpha_plus_beta: r.alpha_plus_beta,
+            beta_minus_alpha: r.beta_minus_alpha,
+            sigma: r.params.sigma,
+            strain_mode: r.strain_mode,
+            eps_x: r.eps.0,
+            eps_y: r.eps.1,
+            duration: r.duration,
+            dt: r.params.dt,
+            dt_max: r.params.dt_max,
+            t_end: r.t_end,
+        }))
     }
 
     /// The run's finished status, if it has one.

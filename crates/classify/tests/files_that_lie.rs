@@ -1,0 +1,200 @@
+//! `classify` on results that lie: a state whose arrays disagree, a summary
+//! cut short or emptied, a summary that lags its runs. It refuses (exit 2,
+//! the file named) or rebuilds the table from the runs with a warning; it
+//! never panics and never replaces a good diagram with a partial or empty one.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use epimorph_classify::labels::label;
+use epimorph_classify::store::Folder;
+use epimorph_classify::store::manifest::Manifest;
+use epimorph_classify::store::status::{Outcome, Status};
+use epimorph_classify::store::summary::{self, SummaryRow};
+use epimorph_core::state::SimState;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("epimorph-lies-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn classify(args: &[&std::ffi::OsStr]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_classify"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_state_whose_arrays_disagree_is_refused_by_label_picture_and_vtk() {
+    let dir = scratch("state");
+    let sim = epimorph_core::Simulation::new(
+        epimorph_core::honeycomb(4, 4, 2.0).unwrap(),
+        epimorph_core::SimParams::new(2.0, 0.0),
+        1,
+    )
+    .unwrap();
+    let mut state = SimState::of(&sim);
+    state.tissue.cells[3][1] = 999;
+    let path = dir.join("lying.state.json");
+    state.save(&path).unwrap();
+    for command in ["label", "picture", "vtk"] {
+        let out_file = dir.join("out");
+        let mut args = vec![command.as_ref(), path.as_os_str()];
+        if command != "label" {
+            args.extend(["--output".as_ref(), out_file.as_os_str()]);
+        }
+        let o = classify(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert!(
+            err.contains("lying.state.json") && err.contains("not a consistent state"),
+            "{command}: {err}"
+        );
+        assert!(!out_file.exists(), "{command} wrote its output");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A results folder of three done runs at two grid points, as a sweep
+/// leaves it: the manifest, the runs' parameters and statuses, the table.
+fn three_runs(name: &str) -> (Folder, Vec<SummaryRow>) {
+    let folder = Folder::new(scratch(name));
+    let fig5b = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results/fig5b/summary.csv");
+    let features = summary::read(&fig5b).unwrap()[0].features().unwrap();
+    let mut rows = Vec::new();
+    for (k, sigma) in [0.0, 0.0, 0.3].into_iter().enumerate() {
+        let id = format!("run{k}");
+        let run = folder.run(&id);
+        std::fs::create_dir_all(run.dir()).unwrap();
+        let params = serde_json::json!({
+            "id": id, "seed": k, "replica": k, "rows": 8, "cols": 8,
+            "params": { "sigma": sigma, "dt": 0.01, "dt_max": null },
+            "t_end": 10.0, "alpha_plus_beta": 2.0, "beta_minus_alpha": 0.5,
+            "strain_mode": "uniaxial-x", "duration": 10.0, "eps": [0.2, 0.0]
+        });
+        std::fs::write(run.params(), params.to_string()).unwrap();
+        let status = Status {
+            outcome: Outcome::Done,
+            reason: None,
+            failed_at: None,
+            wall_s: 1.0,
+            steps: 1000,
+            t: 10.0,
+            delta_z_apical: Some(0.3),
+            energy: Some(100.0),
+            max_volume_error: Some(1e-12),
+            mean_height: Some(1.6),
+            t1_merged: 0,
+            t1_refused: 0,
+            t1_reversed: Some(0),
+            msd: None,
+            d_eff: None,
+            features,
+            label: features.map(|f| label(&f)),
+            phase: None,
+            rewinds: Vec::new(),
+        };
+        run.write_status(&status).unwrap();
+        rows.push(SummaryRow::of(
+            run.read_columns().unwrap().unwrap(),
+            Some(&status),
+        ));
+    }
+    let manifest = Manifest {
+        epimorph_version: "0".into(),
+        run_format: 1,
+        plan: name.into(),
+        git_commit: None,
+        host: None,
+        started_unix_s: 0,
+        finished_unix_s: Some(0),
+        threads: 1,
+        threads_per_run: 1,
+        runs: 3,
+        plan_runs: Some(3),
+    };
+    std::fs::write(
+        folder.manifest(None),
+        serde_json::to_string(&manifest).unwrap(),
+    )
+    .unwrap();
+    summary::write(&folder.summary(), &rows).unwrap();
+    (folder, rows)
+}
+
+fn diagram(folder: &Folder) -> Output {
+    classify(&["diagram".as_ref(), folder.root().as_os_str()])
+}
+
+#[test]
+fn a_summary_cut_short_is_rebuilt_from_the_runs_or_refused_never_drawn_partial() {
+    let (folder, rows) = three_runs("cut");
+    let o = diagram(&folder);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let good = std::fs::read(folder.diagram_csv()).unwrap();
+    // Cut at a row boundary: rebuilt from the run folders, with a warning.
+    summary::write(&folder.summary(), &rows[..2]).unwrap();
+    let o = diagram(&folder);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("2 rows for the plan's 3 runs") && err.contains("rebuilt"),
+        "{err}"
+    );
+    assert_eq!(summary::read(&folder.summary()).unwrap().len(), 3);
+    assert_eq!(std::fs::read(folder.diagram_csv()).unwrap(), good);
+    // A header alone, and a run folder gone: refused, the diagram kept.
+    summary::write(&folder.summary(), &[]).unwrap();
+    std::fs::remove_dir_all(folder.run("run2").dir()).unwrap();
+    let o = diagram(&folder);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("holds no runs") || err.contains("sweep merge"),
+        "{err}"
+    );
+    assert!(err.contains("summary.csv"), "{err}");
+    assert_eq!(std::fs::read(folder.diagram_csv()).unwrap(), good);
+    std::fs::remove_dir_all(folder.root()).unwrap();
+}
+
+#[test]
+fn a_summary_that_lags_its_runs_or_has_no_done_run_leaves_the_diagram() {
+    let (folder, rows) = three_runs("lag");
+    assert!(diagram(&folder).status.success());
+    let good = std::fs::read(folder.diagram_csv()).unwrap();
+    // The table says pending where the run has finished: rebuilt.
+    let mut lagging = rows.clone();
+    lagging[1] = SummaryRow::of(lagging[1].run.clone(), None);
+    summary::write(&folder.summary(), &lagging).unwrap();
+    let o = diagram(&folder);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("run run1 is done but its row says Pending") && err.contains("rebuilt"),
+        "{err}"
+    );
+    assert_eq!(summary::read(&folder.summary()).unwrap(), rows);
+    assert_eq!(std::fs::read(folder.diagram_csv()).unwrap(), good);
+    // No run done at all (a table of failures with no run folders): refused.
+    std::fs::remove_dir_all(folder.runs()).unwrap();
+    std::fs::remove_file(folder.manifest(None)).unwrap();
+    let failed: Vec<SummaryRow> = rows
+        .iter()
+        .map(|r| {
+            let mut r = r.clone();
+            r.outcome.status = summary::RowStatus::Failed;
+            r
+        })
+        .collect();
+    summary::write(&folder.summary(), &failed).unwrap();
+    let o = diagram(&folder);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no done run to draw"), "{err}");
+    assert_eq!(std::fs::read(folder.diagram_csv()).unwrap(), good);
+    std::fs::remove_dir_all(folder.root()).unwrap();
+}
