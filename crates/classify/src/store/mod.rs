@@ -164,9 +164,9 @@ impl Folder {
     }
 
     /// The rows of `summary.csv`, checked against the plan and the runs: a
-    /// row for each of the plan's runs (where the manifest says how many),
-    /// one per run id, and for every run folder with a status a row that
-    /// says the same. A table that is cut short, holds no runs or lags its
+    /// row for each of the plan's runs (where the manifest says how many,
+    /// else one for every run folder with a status), one per run id, each
+    /// saying what its run's status says. A table that is cut short, holds no runs or lags its
     /// runs is [`StoreError::Inconsistent`].
     pub fn checked_summary(&self) -> Result<Vec<summary::SummaryRow>, StoreError> {
         let path = self.summary();
@@ -178,7 +178,8 @@ impl Folder {
         if rows.is_empty() {
             return Err(problem("holds no runs (a header alone)".into()));
         }
-        if let Some(n) = self.plan_runs()
+        let plan_runs = self.plan_runs();
+        if let Some(n) = plan_runs
             && n != rows.len()
         {
             return Err(problem(format!(
@@ -198,7 +199,13 @@ impl Folder {
             };
             let id = run.id();
             match at.get(id.as_str()) {
-                None => return Err(problem(format!("run {id} has finished but has no row"))),
+                // Without the plan's count, a table cut short shows as
+                // finished runs without rows (with it, a folder continued
+                // under another plan by `--force` may hold others' runs).
+                None if plan_runs.is_none() => {
+                    return Err(problem(format!("run {id} has finished but has no row")));
+                }
+                None => {}
                 Some(&i) if rows[i].outcome.status != status.outcome.into() => {
                     return Err(problem(format!(
                         "run {id} is {} but its row says {:?}",
