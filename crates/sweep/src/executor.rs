@@ -294,7 +294,11 @@ pub fn sweep(
             }
         }
     }
-    let all = crate::expand::expand(plan).expect("a checked plan expands");
+    // The plan's runs whole only where this sweep writes the plan's table.
+    let all = match opts.shard {
+        None => crate::expand::expand(plan).expect("a checked plan expands"),
+        Some(_) => Vec::new(),
+    };
     let mut manifest = Manifest {
         epimorph_version: env!("CARGO_PKG_VERSION").into(),
         run_format: RUN_FORMAT,
@@ -306,7 +310,7 @@ pub fn sweep(
         threads: opts.threads,
         threads_per_run: opts.threads_per_run.max(1),
         runs: runs.len(),
-        plan_runs: Some(all.len()),
+        plan_runs: Some(plan.run_count()),
     };
     let manifest_path = folder.manifest(opts.shard);
     let write_manifest = |m: &Manifest| {
@@ -317,7 +321,11 @@ pub fn sweep(
     };
     write_manifest(&manifest)?;
 
-    let records = summary_records(folder)?;
+    // A shard reads the shared table and its own, never the other shards'.
+    let records = match opts.shard {
+        None => summary_records(folder)?,
+        Some(shard) => records_of(folder, &[folder.summary(), folder.shard_summary(shard)])?,
+    };
     let standing = standings_with(folder, runs, &records)?;
     let covered: &[Run] = if opts.shard.is_some() { runs } else { &all };
     let mut rows = Vec::with_capacity(covered.len());
@@ -406,7 +414,7 @@ pub fn sweep(
     };
     // Workers take the runs longest expected first (`schedule`); each steps
     // its runs on a pool of `threads_per_run` threads (none for one).
-    let pace = Pace::of_folder(folder, &all);
+    let pace = Pace::of_folder(folder, if all.is_empty() { runs } else { &all });
     let order = longest_first(&expected_s(runs, &standing, &pace));
     let next = AtomicUsize::new(0);
     let results: Vec<Mutex<Option<Result<(), SweepError>>>> =
@@ -494,17 +502,35 @@ fn standings_with(
     runs: &[Run],
     records: &HashMap<String, SummaryRow>,
 ) -> Result<Vec<Standing>, StoreError> {
+    let existing = folder.run_ids();
     runs.iter()
-        .map(|run| {
-            let f = folder.run(&run.id);
-            Ok(match (f.read_status()?, records.get(&run.id)) {
-                (Some(status), _) => Standing::of(&status),
-                (None, Some(r)) if r.outcome.status == RowStatus::Done => Standing::Done,
-                (None, Some(_)) => Standing::Failed,
-                (None, None) => f.checkpoint_time().map_or(Standing::Pending, Standing::At),
-            })
-        })
+        .map(|run| standing_of(folder, run, records, &existing))
         .collect()
+}
+
+/// Where `run` stands in `folder` (whose run folders are `existing`): its
+/// status, else its record in a table (`records`, [`summary_records`]), else
+/// its checkpoint's time, else pending.
+pub fn standing_of(
+    folder: &Folder,
+    run: &Run,
+    records: &HashMap<String, SummaryRow>,
+    existing: &HashSet<String>,
+) -> Result<Standing, StoreError> {
+    let f = folder.run(&run.id);
+    let status = match existing.contains(&run.id) {
+        true => f.read_status()?,
+        false => None,
+    };
+    Ok(match (status, records.get(&run.id)) {
+        (Some(status), _) => Standing::of(&status),
+        (None, Some(r)) if r.outcome.status == RowStatus::Done => Standing::Done,
+        (None, Some(_)) => Standing::Failed,
+        (None, None) if existing.contains(&run.id) => {
+            f.checkpoint_time().map_or(Standing::Pending, Standing::At)
+        }
+        (None, None) => Standing::Pending,
+    })
 }
 
 /// The expected cost still to come of each of `runs`, standing as
@@ -533,12 +559,19 @@ pub fn expected_s(runs: &[Run], standings: &[Standing], pace: &Pace) -> Vec<f64>
 /// some runs.
 pub fn summary_records(folder: &Folder) -> Result<HashMap<String, SummaryRow>, StoreError> {
     let mut tables = folder.shard_summaries()?;
-    if folder.summary().is_file() {
-        tables.insert(0, folder.summary());
-    }
+    tables.insert(0, folder.summary());
+    records_of(folder, &tables)
+}
+
+/// The records of [`summary_records`] from the tables named (those present).
+fn records_of(
+    folder: &Folder,
+    tables: &[PathBuf],
+) -> Result<HashMap<String, SummaryRow>, StoreError> {
+    let tables: Vec<&PathBuf> = tables.iter().filter(|t| t.is_file()).collect();
     let mut records = HashMap::new();
     for table in tables {
-        for row in summary::read(&table)? {
+        for row in summary::read(table)? {
             if !row.is_finished() || records.contains_key(&row.run.run_id) {
                 continue;
             }

@@ -83,7 +83,12 @@ struct Key<'a> {
 
 /// 64-bit FNV-1a: stable across platforms and Rust versions, unlike `std`'s hasher.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+    fnv1a_on(0xcbf2_9ce4_8422_2325, bytes)
+}
+
+/// FNV-1a continued from the hash `h` of the bytes before.
+fn fnv1a_on(h: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(h, |h, &b| {
         (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
     })
 }
@@ -91,59 +96,94 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
 /// Every run of the plan in a fixed order: grid points in [`Plan::points`] order,
 /// replicas innermost.
 pub fn expand(plan: &Plan) -> Result<Vec<Run>, String> {
-    let mut runs = Vec::new();
-    for point in plan.points() {
-        let params = plan.params(&point)?;
-        let t_end = plan.t_end(&point)?;
-        for replica in 0..plan.replicas {
-            runs.push(resolve(plan, &point, params.clone(), t_end, replica));
-        }
-    }
-    Ok(runs)
+    runs(plan).collect()
 }
 
-fn resolve(plan: &Plan, point: &Point, params: SimParams, t_end: f64, replica: u32) -> Run {
-    let s = &plan.scene;
-    let key = Key {
-        format: RUN_FORMAT,
-        rows: s.rows,
-        cols: s.cols,
-        params: &params,
-        t_end,
-        cadence: s.cadence,
-        msd_from: s.msd_from,
-    };
-    let key_json = serde_json::to_vec(&key).expect("a run key serialises");
-    // The seed is that of the scene's time step whatever the grid's `dt`, of
-    // fixed steps whatever the step control or rosette timing, of explicit
-    // Euler whatever the integrator, and of the default volume tolerance
-    // whatever the plan's: the runs of a dt axis, and a plan run with another
-    // integrator, step control, rosette timing or tolerance, are one physical
-    // run (same initial noise, same streams) at several resolutions. Their ids
-    // differ, as their parameters do.
-    let seed_params = SimParams {
-        dt: s.dt,
-        dt_max: None,
-        integrator: Integrator::Euler,
-        t1: T1Params {
-            timing: RosetteTiming::Exact,
-            ..params.t1
-        },
-        volume_tolerance: SimParams::new(point.alpha_plus_beta, point.beta_minus_alpha)
-            .volume_tolerance,
-        ..params.clone()
-    };
-    let seed_json = serde_json::to_vec(&Key {
-        params: &seed_params,
-        ..key
+/// The runs of [`expand`], one at a time: memory for the grid points only,
+/// however many replicas (a plan of 10⁶ runs is listed without holding them).
+pub fn runs(plan: &Plan) -> impl Iterator<Item = Result<Run, String>> + '_ {
+    plan.points().into_iter().flat_map(move |point| {
+        let resolved = plan
+            .params(&point)
+            .and_then(|params| Ok((plan.t_end(&point)?, params)))
+            .map(|(t_end, params)| PointKey::of(plan, &point, params, t_end));
+        let replicas = match &resolved {
+            Ok(_) => 0..plan.replicas,
+            Err(_) => 0..1,
+        };
+        replicas.map(move |replica| match &resolved {
+            Ok(key) => Ok(key.run(plan, &point, replica)),
+            Err(e) => Err(e.clone()),
+        })
     })
-    .expect("a run key serialises");
-    let h = fnv1a(&seed_json);
-    let seed = mix64(plan.seed ^ mix64(h) ^ mix64(0x5EED_0000 + replica as u64));
-    let id = format!(
-        "{:016x}",
-        fnv1a(&[key_json.as_slice(), &seed.to_le_bytes()].concat())
-    );
+}
+
+/// What a grid point's runs share: their parameters and the hashes of their
+/// keys, computed once for all replicas.
+struct PointKey {
+    params: SimParams,
+    t_end: f64,
+    /// FNV-1a of the run key's JSON, continued by the seed for the id.
+    key_hash: u64,
+    /// FNV-1a of the seed key's JSON.
+    seed_hash: u64,
+}
+
+impl PointKey {
+    fn of(plan: &Plan, point: &Point, params: SimParams, t_end: f64) -> Self {
+        let s = &plan.scene;
+        let key = Key {
+            format: RUN_FORMAT,
+            rows: s.rows,
+            cols: s.cols,
+            params: &params,
+            t_end,
+            cadence: s.cadence,
+            msd_from: s.msd_from,
+        };
+        let key_json = serde_json::to_vec(&key).expect("a run key serialises");
+        // The seed is that of the scene's time step whatever the grid's `dt`, of
+        // fixed steps whatever the step control or rosette timing, of explicit
+        // Euler whatever the integrator, and of the default volume tolerance
+        // whatever the plan's: the runs of a dt axis, and a plan run with another
+        // integrator, step control, rosette timing or tolerance, are one physical
+        // run (same initial noise, same streams) at several resolutions. Their ids
+        // differ, as their parameters do.
+        let seed_params = SimParams {
+            dt: s.dt,
+            dt_max: None,
+            integrator: Integrator::Euler,
+            t1: T1Params {
+                timing: RosetteTiming::Exact,
+                ..params.t1
+            },
+            volume_tolerance: SimParams::new(point.alpha_plus_beta, point.beta_minus_alpha)
+                .volume_tolerance,
+            ..params.clone()
+        };
+        let seed_json = serde_json::to_vec(&Key {
+            params: &seed_params,
+            ..key
+        })
+        .expect("a run key serialises");
+        Self {
+            key_hash: fnv1a(&key_json),
+            seed_hash: fnv1a(&seed_json),
+            params,
+            t_end,
+        }
+    }
+
+    fn run(&self, plan: &Plan, point: &Point, replica: u32) -> Run {
+        resolve(plan, point, self, replica)
+    }
+}
+
+fn resolve(plan: &Plan, point: &Point, key: &PointKey, replica: u32) -> Run {
+    let s = &plan.scene;
+    let (params, t_end) = (key.params.clone(), key.t_end);
+    let seed = mix64(plan.seed ^ mix64(key.seed_hash) ^ mix64(0x5EED_0000 + replica as u64));
+    let id = format!("{:016x}", fnv1a_on(key.key_hash, &seed.to_le_bytes()));
     let eps = params.strain.strain_at(f64::INFINITY);
     Run {
         id,

@@ -12,9 +12,9 @@ use clap::{Parser, Subcommand};
 use epimorph_classify::store::Folder;
 use epimorph_core::state::SimState;
 use epimorph_sweep::executor::{
-    Options, Standing, SweepError, expected_s, standings, sweep, write_summary,
+    Options, Standing, SweepError, expected_s, standing_of, summary_records, sweep, write_summary,
 };
-use epimorph_sweep::expand::{Only, Run, expand, fnv1a};
+use epimorph_sweep::expand::{Only, Run, expand, fnv1a, runs};
 use epimorph_sweep::inspect::Inspection;
 use epimorph_sweep::plan::{Plan, PlanError};
 use epimorph_sweep::schedule::{Pace, lower_bound_s};
@@ -275,30 +275,51 @@ fn run() -> anyhow::Result<ExitCode> {
         .into());
     };
     let plan = Plan::load(&plan_path)?;
-    let all = expand(&plan).map_err(|message| PlanError {
+    let shard = shard_of(cli.shard.as_deref()).map_err(BadInput)?;
+    let in_shard = |r: &Run| shard.is_none_or(|(i, n)| fnv1a(r.id.as_bytes()) % n == i);
+    let only = |r: &Run| cli.only.iter().all(|o| o.matches(r));
+    let out = Folder::new(
+        cli.out
+            .clone()
+            .unwrap_or_else(|| Path::new("results").join(&plan.name)),
+    );
+    let no_run_meets_only = || PlanError {
         path: plan_path.clone(),
         line: None,
-        key: String::new(),
-        message,
-    })?;
-    let shard = shard_of(cli.shard.as_deref()).map_err(BadInput)?;
-    let chosen: Vec<Run> = all
-        .into_iter()
-        .filter(|r| cli.only.iter().all(|o| o.matches(r)))
-        .collect();
-    if !cli.only.is_empty() && chosen.is_empty() {
-        return Err(PlanError {
-            path: plan_path,
-            line: None,
-            key: "--only".into(),
-            message: "--only: no run of this plan meets every condition".into(),
+        key: "--only".into(),
+        message: "--only: no run of this plan meets every condition".into(),
+    };
+    if cli.dry_run {
+        let n = print_dry_run(&plan, |r| only(r) && in_shard(r), &out)?;
+        if n == 0 && !cli.only.is_empty() && shard.is_none() {
+            return Err(no_run_meets_only().into());
         }
-        .into());
+        return Ok(ExitCode::SUCCESS);
     }
-    let n_chosen = chosen.len();
-    let runs: Vec<Run> = chosen
+    let mut n_chosen = 0;
+    let mut selected = Vec::new();
+    for run in runs(&plan) {
+        let run = run.map_err(|message| PlanError {
+            path: plan_path.clone(),
+            line: None,
+            key: String::new(),
+            message,
+        })?;
+        if only(&run) {
+            n_chosen += 1;
+            if in_shard(&run) {
+                selected.push(run);
+            }
+        }
+    }
+    if !cli.only.is_empty() && n_chosen == 0 {
+        return Err(no_run_meets_only().into());
+    }
+    // Equal runs (the same id) are one run.
+    let mut seen = std::collections::HashSet::new();
+    let runs: Vec<Run> = selected
         .into_iter()
-        .filter(|r| shard.is_none_or(|(i, n)| fnv1a(r.id.as_bytes()) % n == i))
+        .filter(|r| seen.insert(r.id.clone()))
         .collect();
     if let Some((i, n)) = shard
         && runs.is_empty()
@@ -307,14 +328,6 @@ fn run() -> anyhow::Result<ExitCode> {
             "{}: shard {i}/{n} has none of the plan's {n_chosen} runs; nothing to do",
             plan.name
         );
-        return Ok(ExitCode::SUCCESS);
-    }
-    let out = Folder::new(
-        cli.out
-            .unwrap_or_else(|| Path::new("results").join(&plan.name)),
-    );
-    if cli.dry_run {
-        print_dry_run(&plan, &runs, &out)?;
         return Ok(ExitCode::SUCCESS);
     }
     let threads = cli
@@ -378,74 +391,100 @@ fn run() -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Writes the dry-run table to stdout: the runs with their a-priori cost and,
-/// where `folder` holds results of the plan, where each stands (done, failed,
-/// at its checkpoint's time, pending), the cost still to come, and what that
-/// comes to at the pace of the plan's done runs there (the order a sweep
-/// takes them in, longest first). A reader that closes the pipe early
-/// (`sweep PLAN --dry-run | head`) ends it quietly.
-fn print_dry_run(plan: &Plan, runs: &[Run], folder: &Folder) -> anyhow::Result<()> {
-    use std::fmt::Write as _;
-    let standings = standings(folder, runs)?;
-    let pace = Pace::of_folder(folder, &expand(plan).map_err(anyhow::Error::msg)?);
-    let expected = expected_s(runs, &standings, &pace);
-    let paced = pace.runs();
-    let mut out = format!("plan {}: {} runs\n", plan.name, runs.len());
-    if runs.iter().any(|r| r.params.dt_max.is_some()) {
-        out.push_str("(step control: steps and cost are lower bounds, every step dt_max long)\n");
-    }
-    out.push_str(
-        "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\texpected_left_s\tstatus\n",
-    );
-    let (mut total, mut remaining) = (0.0, 0.0);
-    for ((r, standing), expected) in runs.iter().zip(&standings).zip(&expected) {
-        let cost = lower_bound_s(r, r.params.t_start);
-        total += cost;
-        let (status, left) = match *standing {
-            Standing::Done => ("done".to_string(), 0.0),
-            Standing::Failed => ("failed".to_string(), 0.0),
-            Standing::At(t) => (format!("at t = {t}"), lower_bound_s(r, t)),
-            Standing::Pending => ("pending".to_string(), cost),
-        };
-        remaining += left;
+/// Writes the dry-run table to stdout: the runs `chosen` of the plan with
+/// their a-priori cost and, where `folder` holds results of the plan, where
+/// each stands (done, failed, at its checkpoint's time, pending), the cost
+/// still to come, and what that comes to at the pace of the plan's done runs
+/// there. The runs are made, looked up and written one at a time, so that a
+/// plan of 10⁶ runs lists in seconds in the memory of its grid points. A
+/// reader that closes the pipe early (`sweep PLAN --dry-run | head`) ends it
+/// quietly. Returns the number of runs listed.
+fn print_dry_run(
+    plan: &Plan,
+    chosen: impl Fn(&Run) -> bool,
+    folder: &Folder,
+) -> anyhow::Result<usize> {
+    use std::io::Write as _;
+    let existing = folder.run_ids();
+    let records = summary_records(folder)?;
+    let present: Vec<Run> = runs(plan)
+        .filter_map(Result::ok)
+        .filter(|r| existing.contains(&r.id))
+        .collect();
+    let pace = Pace::of_folder(folder, &present);
+    drop(present);
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let listed = (|| -> std::io::Result<usize> {
+        writeln!(out, "plan {}", plan.name)?;
+        if plan.points().iter().any(|p| p.dt_max.is_some()) {
+            writeln!(
+                out,
+                "(step control: steps and cost are lower bounds, every step dt_max long)"
+            )?;
+        }
         writeln!(
             out,
-            "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}\t{expected:.0}\t{status}",
-            r.id,
-            r.replica,
-            r.seed,
-            r.alpha_plus_beta,
-            r.beta_minus_alpha,
-            r.params.sigma,
-            r.strain_mode,
-            r.duration.map(|d| d.to_string()).unwrap_or_default(),
-            r.t_end,
-            r.steps(),
-            cost
+            "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\texpected_left_s\tstatus"
         )?;
-    }
-    writeln!(
-        out,
-        "estimated total: {:.0} CPU s ({:.1} CPU h); still to run in {}: {:.0} CPU s ({:.1} CPU h)",
-        total,
-        total / 3600.0,
-        folder.root().display(),
-        remaining,
-        remaining / 3600.0
-    )?;
-    if paced > 0 {
-        let paced_s: f64 = expected.iter().sum();
+        let (mut n, mut total, mut remaining, mut paced_s) = (0, 0.0, 0.0, 0.0);
+        for run in runs(plan) {
+            let r = run.map_err(std::io::Error::other)?;
+            if !chosen(&r) {
+                continue;
+            }
+            let standing =
+                standing_of(folder, &r, &records, &existing).map_err(std::io::Error::other)?;
+            let expected = expected_s(std::slice::from_ref(&r), &[standing], &pace)[0];
+            let cost = lower_bound_s(&r, r.params.t_start);
+            let (status, left) = match standing {
+                Standing::Done => ("done".to_string(), 0.0),
+                Standing::Failed => ("failed".to_string(), 0.0),
+                Standing::At(t) => (format!("at t = {t}"), lower_bound_s(&r, t)),
+                Standing::Pending => ("pending".to_string(), cost),
+            };
+            n += 1;
+            total += cost;
+            remaining += left;
+            paced_s += expected;
+            writeln!(
+                out,
+                "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}\t{expected:.0}\t{status}",
+                r.id,
+                r.replica,
+                r.seed,
+                r.alpha_plus_beta,
+                r.beta_minus_alpha,
+                r.params.sigma,
+                r.strain_mode,
+                r.duration.map(|d| d.to_string()).unwrap_or_default(),
+                r.t_end,
+                r.steps(),
+                cost
+            )?;
+        }
         writeln!(
             out,
-            "at the pace of its {paced} done runs there: {paced_s:.0} s ({:.1} h) on one worker",
-            paced_s / 3600.0
+            "{n} runs: estimated total {:.0} CPU s ({:.1} CPU h); still to run in {}: {:.0} CPU s ({:.1} CPU h)",
+            total,
+            total / 3600.0,
+            folder.root().display(),
+            remaining,
+            remaining / 3600.0
         )?;
-    }
-    let mut stdout = std::io::stdout().lock();
-    match std::io::Write::write_all(&mut stdout, out.as_bytes())
-        .and_then(|()| std::io::Write::flush(&mut stdout))
-    {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
-        _ => Ok(()),
+        if pace.runs() > 0 {
+            writeln!(
+                out,
+                "at the pace of its {} done runs there: {paced_s:.0} s ({:.1} h) on one worker",
+                pace.runs(),
+                paced_s / 3600.0
+            )?;
+        }
+        out.flush()?;
+        Ok(n)
+    })();
+    match listed {
+        Ok(n) => Ok(n),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(0),
+        Err(e) => Err(e).context("writing the dry run to stdout"),
     }
 }

@@ -352,6 +352,11 @@ impl Plan {
         points
     }
 
+    /// How many runs the plan expands to.
+    pub fn run_count(&self) -> usize {
+        self.points().len() * self.replicas as usize
+    }
+
     /// The simulation parameters of a grid point.
     pub fn params(&self, p: &Point) -> Result<SimParams, String> {
         let s = &self.scene;

@@ -6,6 +6,9 @@
 //! many times the solid ones (their steps are cut short by the T1 window and
 //! the rosette resolutions), which no a-priori count of steps knows.
 
+use std::cell::RefCell;
+use std::collections::HashMap;
+
 use epimorph_classify::store::Folder;
 
 use crate::expand::Run;
@@ -25,19 +28,27 @@ struct Sample {
     seconds_per_vertex_time: f64,
 }
 
+/// A grid point as the pace tells them apart: σ, β−α, α+β (their bits) and
+/// the strain mode.
+type PointOf = (u64, u64, u64, String);
+
 /// The paces of a results folder's done runs.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Pace {
     samples: Vec<Sample>,
+    /// The pace found for each grid point asked about (replicas share it).
+    found: RefCell<HashMap<PointOf, Option<f64>>>,
 }
 
 impl Pace {
     /// The paces of those of `runs` that are done in `out` (their `status.json`
     /// holds the wall time over all their sessions). Unreadable statuses and
     /// failed runs (which stopped early) teach nothing and are left out.
-    pub fn of_folder(folder: &Folder, runs: &[Run]) -> Pace {
+    pub fn of_folder<'a>(folder: &Folder, runs: impl IntoIterator<Item = &'a Run>) -> Pace {
+        let existing = folder.run_ids();
         let samples = runs
-            .iter()
+            .into_iter()
+            .filter(|run| existing.contains(&run.id))
             .filter_map(|run| {
                 let status = folder.run(&run.id).read_status().ok()??;
                 let span = status.t - run.params.t_start;
@@ -50,7 +61,10 @@ impl Pace {
                 })
             })
             .collect();
-        Pace { samples }
+        Pace {
+            samples,
+            found: RefCell::default(),
+        }
     }
 
     /// How many done runs the pace comes from.
@@ -63,6 +77,23 @@ impl Pace {
     /// step count), then in β−α, then in α+β, then of the same strain mode;
     /// the mean pace of those that tie. `None` without done runs.
     pub fn expected_s(&self, run: &Run, from: f64) -> Option<f64> {
+        let point = (
+            run.params.sigma.to_bits(),
+            run.beta_minus_alpha.to_bits(),
+            run.alpha_plus_beta.to_bits(),
+            run.strain_mode.clone(),
+        );
+        let pace = *self
+            .found
+            .borrow_mut()
+            .entry(point)
+            .or_insert_with(|| self.pace_of(run));
+        Some(pace? * run.vertices() as f64 * (run.t_end - from).max(0.0))
+    }
+
+    /// Wall seconds per vertex and unit of time of the done runs most like
+    /// `run` (see [`Pace::expected_s`]).
+    fn pace_of(&self, run: &Run) -> Option<f64> {
         let mut near: Vec<&Sample> = self.samples.iter().collect();
         let keys: [&dyn Fn(&Sample) -> f64; 4] = [
             &|s| (s.sigma - run.params.sigma).abs(),
@@ -77,8 +108,7 @@ impl Pace {
         if near.is_empty() {
             return None;
         }
-        let pace = near.iter().map(|s| s.seconds_per_vertex_time).sum::<f64>() / near.len() as f64;
-        Some(pace * run.vertices() as f64 * (run.t_end - from).max(0.0))
+        Some(near.iter().map(|s| s.seconds_per_vertex_time).sum::<f64>() / near.len() as f64)
     }
 }
 
@@ -158,6 +188,7 @@ beta_minus_alpha = [0.0, 0.8]
                 sample(find(&runs, 0.2, 0.8, 0), 20.0),
                 sample(find(&runs, 0.2, 0.8, 1), 30.0),
             ],
+            ..Pace::default()
         };
         let whole = |r: &Run| pace.expected_s(r, 0.0).unwrap() / (r.vertices() as f64 * 10.0);
         // The twin of a done run: its pace (the mean where both replicas are done).

@@ -111,6 +111,38 @@ fn outputs(dir: &Path) -> BTreeMap<String, (Vec<u8>, Vec<u8>)> {
         .collect()
 }
 
+/// The ids of committed results are those their plans expand to today: a
+/// change of the id or seed function (or of the one-at-a-time expansion)
+/// would orphan every results folder.
+#[test]
+fn committed_results_are_the_runs_their_plans_expand_to() {
+    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results");
+    for name in ["quickstart_replicas", "fig5a", "sigma_star_8", "fig2c"] {
+        let folder = epimorph_classify::store::Folder::new(results.join(name));
+        let plan = Plan::load(&folder.plan()).unwrap();
+        let runs = expand(&plan).unwrap();
+        assert_eq!(runs.len(), plan.run_count(), "{name}");
+        let one_at_a_time: Vec<_> = epimorph_sweep::expand::runs(&plan)
+            .map(Result::unwrap)
+            .collect();
+        assert_eq!(one_at_a_time, runs, "{name}");
+        // Run folders where they are kept, else the table's rows.
+        let mut committed = folder.run_ids();
+        if committed.is_empty() {
+            let rows = epimorph_classify::store::summary::read(&folder.summary()).unwrap();
+            committed = rows.into_iter().map(|r| r.run.run_id).collect();
+        }
+        assert_eq!(committed.len(), runs.len(), "{name}");
+        for r in &runs {
+            assert!(
+                committed.contains(&r.id),
+                "{name}: run {} is not committed",
+                r.id
+            );
+        }
+    }
+}
+
 #[test]
 fn expansion_ids_and_seeds_are_stable() {
     let dir = scratch("expand");

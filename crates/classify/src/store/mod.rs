@@ -250,6 +250,18 @@ impl Folder {
         Ok(rows)
     }
 
+    /// The ids of the run folders present (none where the folder cannot be
+    /// read): a sweep of 10⁶ runs looks only into those.
+    pub fn run_ids(&self) -> std::collections::HashSet<String> {
+        std::fs::read_dir(self.runs())
+            .map(|entries| {
+                entries
+                    .filter_map(|e| e.ok()?.file_name().into_string().ok())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
     /// The run folders present, in name order.
     pub fn run_folders(&self) -> Result<Vec<RunFolder>, StoreError> {
         let runs = self.runs();
