@@ -35,6 +35,10 @@ pub struct Run {
     /// Halvings of the tick a numerical failure may call for (not part of the id).
     #[serde(skip_serializing_if = "is_zero")]
     pub tick_halvings: u32,
+    /// Switch on the basal-area penalty once on a failure the halvings do
+    /// not cure (not part of the id).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub rescue_basal_penalty: bool,
     /// The grid point's tensions as written in the plan (α, β are derived).
     pub alpha_plus_beta: f64,
     pub beta_minus_alpha: f64,
@@ -197,6 +201,7 @@ fn resolve(plan: &Plan, point: &Point, key: &PointKey, replica: u32) -> Run {
         msd_from: s.msd_from,
         morphology_every: s.morphology_every,
         tick_halvings: s.tick_halvings,
+        rescue_basal_penalty: s.rescue_basal_penalty,
         alpha_plus_beta: point.alpha_plus_beta,
         beta_minus_alpha: point.beta_minus_alpha,
         strain_mode: point.strain.mode.name().to_string(),

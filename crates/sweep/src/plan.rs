@@ -112,6 +112,13 @@ pub struct SceneSpec {
     /// id and seed are those without it: it changes only runs that would fail.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub tick_halvings: u32,
+    /// On a numerical failure the tick halvings do not cure (or with none
+    /// allowed), go back to the last observation once more and go on with
+    /// the paper's basal-area penalty switched on (§3, Fig. S4: it suppresses
+    /// the basal spikes of villus tips that fold cells over). Like
+    /// `tick_halvings` it changes only runs that would fail, and not their id.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub rescue_basal_penalty: bool,
     /// A checkpoint is written every `checkpoint_every` time units of simulation.
     #[serde(default = "default_checkpoint")]
     pub checkpoint_every: f64,

@@ -236,7 +236,8 @@ pub fn execute_run(
     // written before the state, so after a crash between the two it may list
     // a rewind the state has not had.
     let halvings = (run.params.dt / sim.params.dt).log2().round() as usize;
-    rewinds.truncate(halvings);
+    let rescued = usize::from(sim.params.basal_penalty && !run.params.basal_penalty);
+    rewinds.truncate(halvings + rescued);
     // The morphology rows up to the checkpoint's time (none for a fresh run).
     let mut shapes = match std::fs::read_to_string(&morphology) {
         Ok(text) if run.morphology_every.is_some() => rows_until(&text, sim.time()),
@@ -286,7 +287,8 @@ pub fn execute_run(
     // With halvings allowed, the state of the last observation, to go back
     // to. A run resumes from an observation too (its checkpoint), so an
     // interrupted run goes back to the same states as an uninterrupted one.
-    let mut anchor = (run.tick_halvings > 0).then(|| SimState::of(&sim));
+    let mut anchor =
+        (run.tick_halvings > 0 || run.rescue_basal_penalty).then(|| SimState::of(&sim));
     let mut next_obs = index_of(sim.time()) + 1;
     let (snapshot, msd) = loop {
         let dt = sim.params.dt;
@@ -336,8 +338,32 @@ pub fn execute_run(
                         reason: e.to_string(),
                         to: halved.time(),
                         dt: halved.params.dt,
+                        basal_penalty: false,
                     });
                     sim = halved;
+                    anchor = Some(SimState::of(&sim));
+                    continue;
+                }
+                // The halvings spent (or none allowed): once, the paper's
+                // cure of basal spikes (§3, Fig. S4), from the same state.
+                if run.rescue_basal_penalty
+                    && !sim.params.basal_penalty
+                    && let Some(state) = &anchor
+                {
+                    let mut penalised = state.clone();
+                    penalised.params.basal_penalty = true;
+                    let next = penalised.into_simulation().map_err(|e| RunError::Corrupt {
+                        path: checkpoint.clone(),
+                        message: e.to_string(),
+                    })?;
+                    rewinds.push(Rewind {
+                        failed_at: e.time(),
+                        reason: e.to_string(),
+                        to: next.time(),
+                        dt: next.params.dt,
+                        basal_penalty: true,
+                    });
+                    sim = next;
                     anchor = Some(SimState::of(&sim));
                     continue;
                 }

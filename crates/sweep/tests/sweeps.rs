@@ -1228,3 +1228,38 @@ fn slurm_scripts_run_their_shards_alone_and_empty_shards_exit_0() {
     assert_eq!(summary(&out), summary(&alone));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `rescue_basal_penalty`: once the halvings are spent, a failing run goes
+/// back to its last observation once more with the paper's basal-area
+/// penalty switched on (listed among its rewinds, its id unchanged). The
+/// penalty cures spikes, not a step far beyond stability, so here the failure
+/// then stands; interrupted at the observation it goes back to and resumed,
+/// the run ends bit for bit as the uninterrupted one.
+#[test]
+fn a_run_the_halvings_do_not_cure_goes_on_once_with_the_basal_penalty() {
+    let dir = scratch("rescue");
+    let plain = only_run(UNSTABLE);
+    let run = only_run(&UNSTABLE.replace(
+        "cadence",
+        "tick_halvings = 1\nrescue_basal_penalty = true\ncadence",
+    ));
+    assert_eq!(run.id, plain.id, "the key is not part of the id");
+    let straight = run_to_end(&run, &dir.join("straight"), None);
+    assert!(!straight.is_done());
+    let kinds: Vec<(f64, bool)> = straight
+        .rewinds
+        .iter()
+        .map(|r| (r.dt, r.basal_penalty))
+        .collect();
+    assert_eq!(kinds, [(0.4, false), (0.4, true)], "{:?}", straight.rewinds);
+    let series = |d: &Path| std::fs::read_to_string(d.join("timeseries.csv")).unwrap();
+    let without_wall = |mut s: epimorph_sweep::runner::Status| {
+        s.wall_s = 0.0;
+        s
+    };
+    let resumed = dir.join("resumed");
+    let status = run_to_end(&run, &resumed, Some(straight.rewinds[1].to));
+    assert_eq!(without_wall(status), without_wall(straight.clone()));
+    assert_eq!(series(&resumed), series(&dir.join("straight")));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -80,6 +80,10 @@ pub struct Rewind {
     pub to: f64,
     /// The tick from there on.
     pub dt: f64,
+    /// Whether it went on with the paper's basal-area penalty switched on
+    /// (plan key `rescue_basal_penalty`) rather than with the tick halved.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub basal_penalty: bool,
 }
 
 /// What statuses of rules ≤ 4 held among their features and no longer do:
