@@ -1,7 +1,10 @@
 //! `sweep`: run a plan of epimorph simulations, resumably; inspect states.
 //!
-//! Exit codes: 0 all runs done; 1 some runs failed, or an error while running;
-//! 2 bad input (plan, arguments); 130 interrupted (checkpoints written).
+//! Exit codes: 0 all runs done; 1 some runs failed or are pending (left to
+//! other sweeps), or an error while running; 2 bad input (plan, arguments, a
+//! file of the results folder or a state that does not read); 130
+//! interrupted (checkpoints written). Every error is printed once, naming
+//! its file.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -127,20 +130,30 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {}", epimorph_classify::error_text(e.as_ref()));
-            let mismatch = matches!(
-                e.downcast_ref::<SweepError>(),
-                Some(SweepError::PlanMismatch(_))
-            );
-            let bad = e.downcast_ref::<PlanError>().is_some()
-                || e.downcast_ref::<BadInput>().is_some()
-                || mismatch;
-            if bad {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
+            ExitCode::from(if is_bad_input(&e) { 2 } else { 1 })
         }
     }
+}
+
+/// Whether an error is the input's: the plan, the arguments, or a file of
+/// the results folder that does not read (exit 2; else 1).
+fn is_bad_input(e: &anyhow::Error) -> bool {
+    use epimorph_classify::store::StoreError;
+    use epimorph_sweep::runner::RunError;
+    let store = |s: &StoreError| {
+        matches!(
+            s,
+            StoreError::Corrupt { .. } | StoreError::Csv { .. } | StoreError::Inconsistent { .. }
+        )
+    };
+    e.downcast_ref::<PlanError>().is_some()
+        || e.downcast_ref::<BadInput>().is_some()
+        || e.downcast_ref::<StoreError>().is_some_and(store)
+        || match e.downcast_ref::<SweepError>() {
+            Some(SweepError::PlanMismatch(_)) => true,
+            Some(SweepError::Store(s) | SweepError::Run(RunError::Store(s))) => store(s),
+            _ => false,
+        }
 }
 
 fn shard_of(arg: Option<&str>) -> anyhow::Result<Option<(u64, u64)>> {

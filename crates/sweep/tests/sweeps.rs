@@ -1263,3 +1263,39 @@ fn a_run_the_halvings_do_not_cure_goes_on_once_with_the_basal_penalty() {
     assert_eq!(series(&resumed), series(&dir.join("straight")));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A status or table of the results folder that does not read is bad input:
+/// exit 2, the file named, and for a status how to run its run again.
+#[test]
+fn a_corrupt_status_or_table_is_bad_input_and_says_what_to_do() {
+    let dir = scratch("corrupt");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    sweep_with(&plan, &out, "--threads", "2");
+    let folder = epimorph_classify::store::Folder::new(&out);
+    let run = &expand(&Plan::load(&plan).unwrap()).unwrap()[0];
+    let status = folder.run(&run.id).status();
+    let good = std::fs::read(&status).unwrap();
+    std::fs::write(&status, &good[..good.len() / 2]).unwrap();
+    for args in [
+        vec![plan.as_os_str(), "--out".as_ref(), out.as_os_str()],
+        vec!["merge".as_ref(), out.as_os_str()],
+    ] {
+        let o = sweep(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(&format!("{}/status.json", run.id)), "{err}");
+        assert!(err.contains("remove it to run the run again"), "{err}");
+        assert_eq!(err.matches("error:").count(), 1, "printed once: {err}");
+    }
+    std::fs::write(&status, &good).unwrap();
+    std::fs::write(folder.summary(), "run_id,status\nx,maybe\n").unwrap();
+    let o = sweep(&["merge".as_ref(), out.as_os_str()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("summary.csv") && err.contains("row 2"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
