@@ -12,6 +12,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::diagram::{DiagramError, Row, read_table};
+use crate::store::Folder;
 
 /// δz_a that counts as buckled: ten times the initial noise amplitude.
 pub const BUCKLED: f64 = 0.3;
@@ -84,10 +85,11 @@ pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
     let num = |r: &Row, c: &str| r.get(c).and_then(|v| v.parse::<f64>().ok());
     let mut runs: BTreeMap<(Setting, String), Observed> = BTreeMap::new();
     for dir in std::iter::once(dir).chain(with.iter().copied()) {
-        let summary = dir.join("summary.csv");
+        let folder = Folder::new(dir);
+        let summary = folder.summary();
         let rows = read_table(&summary, &["run_id", "replica", "dt", "status", "wall_s"])?;
         for r in rows.iter().filter(|r| r["status"] == "done") {
-            let series_path = dir.join("runs").join(&r["run_id"]).join("timeseries.csv");
+            let series_path = folder.run(&r["run_id"]).timeseries();
             let buckling = match read_table(&series_path, &["t", "delta_z_apical"]) {
                 Ok(ts) => {
                     let series: Vec<(f64, f64)> = ts

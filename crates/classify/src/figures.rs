@@ -12,6 +12,7 @@ use crate::accuracy::{BUCKLED, crossing_time};
 use crate::diagram::{DiagramError, Row, read_table};
 use crate::labels::Morphology;
 use crate::sigma_star::OrdF64;
+use crate::store::Folder;
 
 /// One group's curve: the group's value (e.g. β−α) and its (x, mean, sd) points.
 pub type GroupCurve = (f64, Vec<(f64, f64, f64)>);
@@ -47,13 +48,13 @@ fn value(path: &Path, row: usize, r: &Row, column: &str) -> Result<f64, DiagramE
 fn done_runs(dir: &Path, required: &[&str]) -> Result<Vec<Row>, DiagramError> {
     let mut columns = vec!["run_id", "status"];
     columns.extend_from_slice(required);
-    let rows = read_table(&dir.join("summary.csv"), &columns)?;
+    let rows = read_table(&Folder::new(dir).summary(), &columns)?;
     Ok(rows.into_iter().filter(|r| r["status"] == "done").collect())
 }
 
 /// δz_a(t) of one run, from its `timeseries.csv`.
 fn delta_z_series(dir: &Path, run_id: &str) -> Result<Vec<(f64, f64)>, DiagramError> {
-    let path = dir.join("runs").join(run_id).join("timeseries.csv");
+    let path = Folder::new(dir).run(run_id).timeseries();
     let rows = read_table(&path, &["t", "delta_z_apical"])?;
     rows.iter()
         .enumerate()
@@ -80,7 +81,7 @@ pub struct Buckling {
 }
 
 pub fn buckling(dir: &Path) -> Result<Buckling, DiagramError> {
-    let summary = dir.join("summary.csv");
+    let summary = Folder::new(dir).summary();
     let runs = done_runs(dir, &["beta_minus_alpha"])?;
     let mut groups: BTreeMap<OrdF64, Vec<Vec<(f64, f64)>>> = BTreeMap::new();
     for (k, r) in runs.iter().enumerate() {
@@ -128,7 +129,7 @@ pub fn buckling(dir: &Path) -> Result<Buckling, DiagramError> {
 /// `beta_minus_alpha,duration,runs,folds_mean,folds_sd`, and per β−α the
 /// points (T, mean, sd) for the plot.
 pub fn folds(dir: &Path) -> Result<(String, Vec<GroupCurve>), DiagramError> {
-    let summary = dir.join("summary.csv");
+    let summary = Folder::new(dir).summary();
     let runs = done_runs(dir, &["beta_minus_alpha", "duration", "folds_x"])?;
     let mut groups: BTreeMap<(OrdF64, OrdF64), Vec<f64>> = BTreeMap::new();
     for (k, r) in runs.iter().enumerate() {
@@ -236,7 +237,8 @@ impl Profile {
 /// Height profiles (Fig. 3b, Fig. 1h) of the finished runs of `dir`, one per
 /// (strain mode, σ, β−α, label), each class averaged over the group's runs.
 pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
-    let summary = dir.join("summary.csv");
+    let folder = Folder::new(dir);
+    let summary = folder.summary();
     let runs = done_runs(dir, &["strain_mode", "sigma", "beta_minus_alpha", "label"])?;
     type Key = (String, OrdF64, OrdF64, String);
     let mut groups: BTreeMap<Key, Vec<Vec<ProfileClass>>> = BTreeMap::new();
@@ -247,7 +249,7 @@ pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
             OrdF64(value(&summary, k + 2, r, "beta_minus_alpha")?),
             r["label"].clone(),
         );
-        let cells = dir.join("runs").join(&r["run_id"]).join("cells.csv");
+        let cells = folder.run(&r["run_id"]).cells();
         groups.entry(key).or_default().push(run_profile(&cells)?);
     }
     Ok(groups
@@ -387,7 +389,7 @@ pub fn morphology_series(dir: &Path) -> Result<Vec<MorphologySeries>, DiagramErr
     )?;
     let mut out = Vec::new();
     for run in runs {
-        let path = dir.join("runs").join(&run["run_id"]).join("morphology.csv");
+        let path = Folder::new(dir).run(&run["run_id"]).morphology();
         if !path.exists() {
             continue;
         }

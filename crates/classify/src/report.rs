@@ -120,7 +120,7 @@ pub fn write_diagram(dir: &Path, sigma_star: Option<&SigmaStarLine>) -> Result<D
 pub fn write_sigma_star(sweeps: &[PathBuf], out: &Path) -> Result<Analysis, ReportError> {
     let mut sets = Vec::new();
     for d in sweeps {
-        let summary = d.join("summary.csv");
+        let summary = Folder::new(d).summary();
         let rows = read_table(&summary, &["status", "alpha_plus_beta", "sigma", "d_eff"])?;
         sets.push(read_series(&summary, &rows)?);
     }
@@ -220,7 +220,8 @@ impl Default for MontageSelection {
 /// is done (a grid point not done yet stays blank; a mode and α+β with none
 /// done gets no file). Returns the files written.
 pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathBuf>, ReportError> {
-    let summary = dir.join("summary.csv");
+    let folder = Folder::new(dir);
+    let summary = folder.summary();
     let rows = read_table(
         &summary,
         &[
@@ -270,7 +271,7 @@ pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathB
         let place = |values: &[f64], x: f64| values.iter().position(|&v| v == x).unwrap_or(0);
         let mut states = Vec::new();
         for r in members.iter().filter(|r| r["status"] == "done") {
-            let path = dir.join("runs").join(&r["run_id"]).join("final.state.json");
+            let path = folder.run(&r["run_id"]).final_state();
             let state = epimorph_core::state::SimState::load(&path)?;
             let label = r.get("label").map(String::as_str).unwrap_or("");
             states.push((

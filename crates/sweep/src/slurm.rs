@@ -86,7 +86,7 @@ pub fn write_scripts(folder: &Folder, spec: &ArraySpec) -> anyhow::Result<Script
     let root = std::path::absolute(folder.root())
         .with_context(|| format!("{}", folder.root().display()))?;
     let folder = Folder::new(root);
-    let dir = folder.root().join("slurm");
+    let dir = folder.slurm();
     std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
     let array = format!(
         "{head}#SBATCH --job-name=epimorph-sweep\n#SBATCH --array=0-{last}\n#SBATCH --cpus-per-task={cpus}\n#SBATCH --output={log}/task-%A_%a.log\nset -euo pipefail\nexec {exe} {plan} --out {out} --threads {cpus} --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\"\n",

@@ -16,6 +16,7 @@
 //! DIR/summary.csv                    one row per run of the plan
 //! DIR/summary.shard-I-of-N.csv       a shard's rows, joined by `sweep merge`
 //! DIR/diagram.csv, DIR/diagram.png   the state diagram (`classify diagram`)
+//! DIR/slurm/                         `sweep slurm`'s scripts and the tasks' logs
 //! DIR/runs/ID/                       one run (see [`RunFolder`])
 //! ```
 
@@ -129,6 +130,11 @@ impl Folder {
 
     pub fn diagram_png(&self) -> PathBuf {
         self.root.join("diagram.png")
+    }
+
+    /// The Slurm scripts and their logs (`sweep slurm`).
+    pub fn slurm(&self) -> PathBuf {
+        self.root.join("slurm")
     }
 
     pub fn runs(&self) -> PathBuf {
