@@ -330,14 +330,7 @@ pub fn sweep(
     let covered: &[Run] = if opts.shard.is_some() { runs } else { &all };
     let mut rows = Vec::with_capacity(covered.len());
     for run in covered {
-        let row = match folder.run(&run.id).read_status()? {
-            Some(status) => SummaryRow::of(run.columns(), Some(&status)),
-            None => records
-                .get(&run.id)
-                .cloned()
-                .unwrap_or_else(|| SummaryRow::of(run.columns(), None)),
-        };
-        rows.push(row);
+        rows.push(row_of(folder, run, &records)?);
     }
     let table = Mutex::new(Table {
         path: match opts.shard {
@@ -585,6 +578,22 @@ fn records_of(
     Ok(records)
 }
 
+/// A run's row of the table: from its status, else from a table's record of
+/// it, else pending.
+fn row_of(
+    folder: &Folder,
+    run: &Run,
+    records: &HashMap<String, SummaryRow>,
+) -> Result<SummaryRow, StoreError> {
+    Ok(match folder.run(&run.id).read_status()? {
+        Some(status) => SummaryRow::of(run.columns(), Some(&status)),
+        None => records
+            .get(&run.id)
+            .cloned()
+            .unwrap_or_else(|| SummaryRow::of(run.columns(), None)),
+    })
+}
+
 /// Rewrites `summary.csv` from the runs' folders: one row per run of the
 /// plan, from its status, else from a table's record of it, else `pending`.
 /// `sweep merge` joins the shards' work this way.
@@ -598,13 +607,7 @@ pub fn write_summary(plan: &Plan, folder: &Folder) -> Result<Tally, StoreError> 
         if !seen.insert(&run.id) {
             continue;
         }
-        let row = match folder.run(&run.id).read_status()? {
-            Some(status) => SummaryRow::of(run.columns(), Some(&status)),
-            None => records
-                .get(&run.id)
-                .cloned()
-                .unwrap_or_else(|| SummaryRow::of(run.columns(), None)),
-        };
+        let row = row_of(folder, run, &records)?;
         match row.outcome.status {
             RowStatus::Done => tally.done += 1,
             RowStatus::Failed => tally.failed += 1,

@@ -329,39 +329,31 @@ pub fn execute_run(
                 (s, m)
             }
             Err(e) => {
-                if rewinds.len() < run.tick_halvings as usize
-                    && let Some(state) = &anchor
-                    && let Some(halved) = halved(state, &checkpoint)?
-                {
-                    rewinds.push(Rewind {
-                        failed_at: e.time(),
-                        reason: e.to_string(),
-                        to: halved.time(),
-                        dt: halved.params.dt,
-                        basal_penalty: false,
-                    });
-                    sim = halved;
-                    anchor = Some(SimState::of(&sim));
-                    continue;
-                }
-                // The halvings spent (or none allowed): once, the paper's
-                // cure of basal spikes (§3, Fig. S4), from the same state.
-                if run.rescue_basal_penalty
-                    && !sim.params.basal_penalty
-                    && let Some(state) = &anchor
-                {
-                    let mut penalised = state.clone();
-                    penalised.params.basal_penalty = true;
-                    let next = penalised.into_simulation().map_err(|e| RunError::Corrupt {
-                        path: checkpoint.clone(),
-                        message: e.to_string(),
-                    })?;
+                // Back to the last observation with the tick halved, as often
+                // as the plan allows; then once, with the paper's cure of
+                // basal spikes (§3, Fig. S4), if it asks for it.
+                let halving = match &anchor {
+                    Some(state) if rewinds.len() < run.tick_halvings as usize => {
+                        halved(state, &checkpoint)?
+                    }
+                    _ => None,
+                };
+                let next = match (halving, &anchor) {
+                    (Some(halved), _) => Some((halved, false)),
+                    (None, Some(state))
+                        if run.rescue_basal_penalty && !sim.params.basal_penalty =>
+                    {
+                        Some((penalised(state, &checkpoint)?, true))
+                    }
+                    _ => None,
+                };
+                if let Some((next, basal_penalty)) = next {
                     rewinds.push(Rewind {
                         failed_at: e.time(),
                         reason: e.to_string(),
                         to: next.time(),
                         dt: next.params.dt,
-                        basal_penalty: true,
+                        basal_penalty,
                     });
                     sim = next;
                     anchor = Some(SimState::of(&sim));
@@ -465,6 +457,16 @@ fn halved(state: &SimState, path: &Path) -> Result<Option<Simulation>, RunError>
             message: e.to_string(),
         })?;
     Ok(sim.halve_tick().is_ok().then_some(sim))
+}
+
+/// The simulation of `state` with the basal-area penalty switched on.
+fn penalised(state: &SimState, path: &Path) -> Result<Simulation, RunError> {
+    let mut state = state.clone();
+    state.params.basal_penalty = true;
+    state.into_simulation().map_err(|e| RunError::Corrupt {
+        path: path.into(),
+        message: e.to_string(),
+    })
 }
 
 fn failed(e: &SimError, wall_s: f64, sim: Option<&Simulation>, rewinds: Vec<Rewind>) -> Status {
