@@ -235,6 +235,33 @@ struct Table {
 }
 
 impl Table {
+    /// The table of `covered` (the plan's runs, or a shard's) as they stand.
+    fn of(
+        folder: &Folder,
+        covered: &[Run],
+        records: &HashMap<String, SummaryRow>,
+        opts: &Options,
+    ) -> Result<Self, StoreError> {
+        let rows = covered
+            .iter()
+            .map(|run| row_of(folder, run, records))
+            .collect::<Result<_, _>>()?;
+        Ok(Self {
+            path: match opts.shard {
+                Some(shard) => folder.shard_summary(shard),
+                None => folder.summary(),
+            },
+            at: covered
+                .iter()
+                .enumerate()
+                .map(|(k, r)| (r.id.clone(), k))
+                .collect(),
+            rows,
+            written: None,
+            every: opts.table_every,
+        })
+    }
+
     fn update(&mut self, run: &Run, status: &Status) -> Result<(), StoreError> {
         if let Some(&k) = self.at.get(&run.id) {
             self.rows[k] = SummaryRow::of(run.columns(), Some(status));
@@ -267,6 +294,38 @@ pub fn keep_plan(plan: &Plan, folder: &Folder, force: bool) -> Result<(), SweepE
     }
 }
 
+/// Sets the failed statuses of `runs` aside (`status.failed.json`), so that
+/// they run again from their last checkpoints.
+fn set_failed_aside(folder: &Folder, runs: &[Run]) -> Result<(), SweepError> {
+    for run in runs {
+        let f = folder.run(&run.id);
+        if f.read_status()?.is_some_and(|s| !s.is_done()) {
+            std::fs::rename(f.status(), f.retried_status()).map_err(|source| SweepError::Io {
+                path: f.status(),
+                source,
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// The manifest of a sweep of `runs` runs of `plan`, begun now.
+fn manifest_of(plan: &Plan, runs: usize, opts: &Options) -> Manifest {
+    Manifest {
+        epimorph_version: env!("CARGO_PKG_VERSION").into(),
+        run_format: RUN_FORMAT,
+        plan: plan.name.clone(),
+        git_commit: git_commit(),
+        host: Some(this_host()),
+        started_unix_s: unix_now(),
+        finished_unix_s: None,
+        threads: opts.threads,
+        threads_per_run: opts.threads_per_run.max(1),
+        runs,
+        plan_runs: Some(plan.run_count()),
+    }
+}
+
 /// Runs `runs` (all of `plan`'s, or a shard of them) into `folder`.
 pub fn sweep(
     plan: &Plan,
@@ -282,36 +341,14 @@ pub fn sweep(
     })?;
     keep_plan(plan, folder, opts.force)?;
     if opts.retry_failed {
-        for run in runs {
-            let f = folder.run(&run.id);
-            if f.read_status()?.is_some_and(|s| !s.is_done()) {
-                std::fs::rename(f.status(), f.retried_status()).map_err(|source| {
-                    SweepError::Io {
-                        path: f.status(),
-                        source,
-                    }
-                })?;
-            }
-        }
+        set_failed_aside(folder, runs)?;
     }
     // The plan's runs whole only where this sweep writes the plan's table.
     let all = match opts.shard {
         None => crate::expand::expand(plan).expect("a checked plan expands"),
         Some(_) => Vec::new(),
     };
-    let mut manifest = Manifest {
-        epimorph_version: env!("CARGO_PKG_VERSION").into(),
-        run_format: RUN_FORMAT,
-        plan: plan.name.clone(),
-        git_commit: git_commit(),
-        host: Some(this_host()),
-        started_unix_s: unix_now(),
-        finished_unix_s: None,
-        threads: opts.threads,
-        threads_per_run: opts.threads_per_run.max(1),
-        runs: runs.len(),
-        plan_runs: Some(plan.run_count()),
-    };
+    let mut manifest = manifest_of(plan, runs.len(), opts);
     let manifest_path = folder.manifest(opts.shard);
     let write_manifest = |m: &Manifest| {
         write_text(
@@ -328,24 +365,7 @@ pub fn sweep(
     };
     let standing = standings_with(folder, runs, &records)?;
     let covered: &[Run] = if opts.shard.is_some() { runs } else { &all };
-    let mut rows = Vec::with_capacity(covered.len());
-    for run in covered {
-        rows.push(row_of(folder, run, &records)?);
-    }
-    let table = Mutex::new(Table {
-        path: match opts.shard {
-            Some(shard) => folder.shard_summary(shard),
-            None => folder.summary(),
-        },
-        at: covered
-            .iter()
-            .enumerate()
-            .map(|(k, r)| (r.id.clone(), k))
-            .collect(),
-        rows,
-        written: None,
-        every: opts.table_every,
-    });
+    let table = Mutex::new(Table::of(folder, covered, &records, opts)?);
     let pending = standing
         .iter()
         .filter(|s| !matches!(s, Standing::Done | Standing::Failed))
@@ -409,46 +429,19 @@ pub fn sweep(
     // its runs on a pool of `threads_per_run` threads (none for one).
     let pace = Pace::of_folder(folder, if all.is_empty() { runs } else { &all });
     let order = longest_first(&expected_s(runs, &standing, &pace));
-    let next = AtomicUsize::new(0);
-    let results: Vec<Mutex<Option<Result<(), SweepError>>>> =
-        runs.iter().map(|_| Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| {
-                let pool = (manifest.threads_per_run > 1).then(|| {
-                    rayon::ThreadPoolBuilder::new()
-                        .num_threads(manifest.threads_per_run)
-                        .build()
-                        .expect("a thread pool")
-                });
-                loop {
-                    // After a stop request no run is begun (beginning one
-                    // would only write its t = 0 checkpoint).
-                    if stop.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                        break;
-                    };
-                    let result = match &pool {
-                        Some(pool) => pool.install(|| work(&runs[i], standing[i])),
-                        None => work(&runs[i], standing[i]),
-                    };
-                    *results[i].lock().unwrap() = Some(result);
-                }
-            });
-        }
+    let results = on_workers(&order, workers, manifest.threads_per_run, stop, |i| {
+        work(&runs[i], standing[i])
     });
     reporter.finish();
     let mut tally = tally.into_inner().unwrap();
     // The runs a stop left untaken stand where they stood.
     for (k, result) in results.iter().enumerate() {
-        if result.lock().unwrap().is_none() {
+        if result.is_none() {
             tally.count(standing[k]);
         }
     }
     for result in results {
-        result.into_inner().unwrap().transpose()?;
+        result.transpose()?;
     }
     match opts.shard {
         Some(_) => table.into_inner().unwrap().write()?,
@@ -460,6 +453,48 @@ pub fn sweep(
     manifest.finished_unix_s = Some(unix_now());
     write_manifest(&manifest)?;
     Ok(tally)
+}
+
+/// Runs `job` on each index of `order`, in that order, on `workers` threads,
+/// each with a rayon pool of `threads_per_run` threads (none for one); after
+/// a stop request no job is begun. Each index's result, `None` if untaken.
+fn on_workers<T: Send>(
+    order: &[usize],
+    workers: usize,
+    threads_per_run: usize,
+    stop: &AtomicBool,
+    job: impl Fn(usize) -> T + Sync,
+) -> Vec<Option<T>> {
+    let next = AtomicUsize::new(0);
+    let results: Vec<Mutex<Option<T>>> = order.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                let pool = (threads_per_run > 1).then(|| {
+                    rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads_per_run)
+                        .build()
+                        .expect("a thread pool")
+                });
+                // Beginning a run after a stop would only write its t = 0
+                // checkpoint.
+                while !stop.load(Ordering::Relaxed) {
+                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                        break;
+                    };
+                    let result = match &pool {
+                        Some(pool) => pool.install(|| job(i)),
+                        None => job(i),
+                    };
+                    *results[i].lock().unwrap() = Some(result);
+                }
+            });
+        }
+    });
+    results
+        .into_iter()
+        .map(|r| r.into_inner().unwrap())
+        .collect()
 }
 
 /// Where a run of a results folder stands.
