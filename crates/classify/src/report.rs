@@ -6,9 +6,7 @@ use std::path::{Path, PathBuf};
 use epimorph_core::Simulation;
 use epimorph_core::state::write_atomic;
 
-use crate::diagram::{
-    DiagramError, Point, Row, aggregate, diagram_csv, diagram_text, read_summary, read_table,
-};
+use crate::diagram::{DiagramError, Point, aggregate, diagram_csv, diagram_text, read_summary};
 use crate::features::Features;
 use crate::field::Scene;
 use crate::figures::ProfileClass;
@@ -18,6 +16,7 @@ use crate::plot::{
     diagram_png, height_png, montage_png,
 };
 use crate::sigma_star::{Analysis, analyse, d_eff_csv, mean_se, pool, read_series, sigma_star_csv};
+use crate::store::summary::{RowStatus, SummaryRow};
 use crate::store::{self, Folder, StoreError};
 
 #[derive(Debug, thiserror::Error)]
@@ -121,7 +120,7 @@ pub fn write_sigma_star(sweeps: &[PathBuf], out: &Path) -> Result<Analysis, Repo
     let mut sets = Vec::new();
     for d in sweeps {
         let summary = Folder::new(d).summary();
-        let rows = read_table(&summary, &["status", "alpha_plus_beta", "sigma", "d_eff"])?;
+        let rows = store::summary::read(&summary)?;
         sets.push(read_series(&summary, &rows)?);
     }
     let series = pool(sets);
@@ -222,64 +221,51 @@ impl Default for MontageSelection {
 pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathBuf>, ReportError> {
     let folder = Folder::new(dir);
     let summary = folder.summary();
-    let rows = read_table(
-        &summary,
-        &[
-            "run_id",
-            "replica",
-            "status",
-            "strain_mode",
-            "alpha_plus_beta",
-            "sigma",
-            "beta_minus_alpha",
-        ],
-    )?;
-    let num = |r: &Row, c: &str| r[c].parse::<f64>().unwrap_or(f64::NAN);
+    let rows = store::summary::read(&summary)?;
     let chosen = |values: &[f64], x: f64| values.is_empty() || values.contains(&x);
-    let replica = select.replica.to_string();
-    let mut groups: Vec<((String, String), Vec<&Row>)> = Vec::new();
+    let done = |r: &SummaryRow| r.outcome.status == RowStatus::Done;
+    let mut groups: Vec<((String, f64), Vec<&SummaryRow>)> = Vec::new();
     for r in rows.iter().filter(|r| {
-        r["replica"] == replica
-            && chosen(&select.sigma, num(r, "sigma"))
-            && chosen(&select.beta_minus_alpha, num(r, "beta_minus_alpha"))
+        r.run.replica == select.replica
+            && chosen(&select.sigma, r.run.sigma)
+            && chosen(&select.beta_minus_alpha, r.run.beta_minus_alpha)
     }) {
-        let key = (r["strain_mode"].clone(), r["alpha_plus_beta"].clone());
+        let key = (r.run.strain_mode.clone(), r.run.alpha_plus_beta);
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, v)) => v.push(r),
             None => groups.push((key, vec![r])),
         }
     }
-    let several_apb = groups
-        .iter()
-        .map(|((_, a), _)| a)
-        .collect::<std::collections::BTreeSet<_>>()
-        .len()
-        > 1;
+    let mut apbs: Vec<f64> = groups.iter().map(|((_, a), _)| *a).collect();
+    apbs.sort_by(f64::total_cmp);
+    apbs.dedup();
+    let several_apb = apbs.len() > 1;
     let mut written = Vec::new();
     for ((mode, apb), members) in groups {
-        if !members.iter().any(|r| r["status"] == "done") {
+        if !members.iter().any(|r| done(r)) {
             continue;
         }
         // The grid of every selected point, done or not; panels for the done.
-        let axis = |column: &str| {
-            let mut v: Vec<f64> = members.iter().map(|r| num(r, column)).collect();
+        let axis = |value: fn(&SummaryRow) -> f64| {
+            let mut v: Vec<f64> = members.iter().map(|r| value(r)).collect();
             v.sort_by(f64::total_cmp);
             v.dedup();
             v
         };
-        let (sigmas, differences) = (axis("sigma"), axis("beta_minus_alpha"));
+        let sigmas = axis(|r| r.run.sigma);
+        let differences = axis(|r| r.run.beta_minus_alpha);
         let place = |values: &[f64], x: f64| values.iter().position(|&v| v == x).unwrap_or(0);
         let mut states = Vec::new();
-        for r in members.iter().filter(|r| r["status"] == "done") {
-            let path = folder.run(&r["run_id"]).final_state();
+        for r in members.iter().filter(|r| done(r)) {
+            let path = folder.run(&r.run.run_id).final_state();
             let state = epimorph_core::state::SimState::load(&path)?;
-            let label = r.get("label").map(String::as_str).unwrap_or("");
+            let label = r.label.label.map(|m| m.to_string()).unwrap_or_default();
             states.push((
-                place(&differences, num(r, "beta_minus_alpha")),
-                place(&sigmas, num(r, "sigma")),
+                place(&differences, r.run.beta_minus_alpha),
+                place(&sigmas, r.run.sigma),
                 format!(
                     "σ = {}, β−α = {}: {label}",
-                    r["sigma"], r["beta_minus_alpha"]
+                    r.run.sigma, r.run.beta_minus_alpha
                 ),
                 state.tissue,
             ));

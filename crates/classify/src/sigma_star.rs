@@ -25,7 +25,8 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use serde::Serialize;
 
-use crate::diagram::{DiagramError, Row};
+use crate::diagram::DiagramError;
+use crate::store::summary::{RowStatus, SummaryRow};
 
 /// D_eff above which a run counts as fluid.
 pub const FLUID_D_EFF: f64 = 1e-4;
@@ -59,28 +60,27 @@ impl Ord for OrdF64 {
     }
 }
 
-/// Reads the done runs' D_eff from a summary, grouped by α+β and σ.
-pub fn read_series(path: &Path, rows: &[Row]) -> Result<Vec<Series>, DiagramError> {
+/// The done runs' D_eff of a summary's rows, grouped by α+β and σ; a done
+/// row without D_eff is an error naming it.
+pub fn read_series(path: &Path, rows: &[SummaryRow]) -> Result<Vec<Series>, DiagramError> {
     let mut by_apb: BTreeMap<OrdF64, BTreeMap<OrdF64, Vec<f64>>> = BTreeMap::new();
     for (i, r) in rows.iter().enumerate() {
-        if r["status"] != "done" {
+        if r.outcome.status != RowStatus::Done {
             continue;
         }
-        let num = |c: &str| -> Result<f64, DiagramError> {
-            r[c].parse().map_err(|_| DiagramError::Value {
-                path: path.into(),
-                row: i + 2,
-                column: c.into(),
-                value: r[c].clone(),
-                expected: "number",
-            })
-        };
+        let d_eff = r.outcome.d_eff.ok_or_else(|| DiagramError::Value {
+            path: path.into(),
+            row: i + 2,
+            column: "d_eff".into(),
+            value: String::new(),
+            expected: "number",
+        })?;
         by_apb
-            .entry(OrdF64(num("alpha_plus_beta")?))
+            .entry(OrdF64(r.run.alpha_plus_beta))
             .or_default()
-            .entry(OrdF64(num("sigma")?))
+            .entry(OrdF64(r.run.sigma))
             .or_default()
-            .push(num("d_eff")?);
+            .push(d_eff);
     }
     Ok(by_apb
         .into_iter()

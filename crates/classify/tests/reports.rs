@@ -147,9 +147,27 @@ fn montage_folder() -> PathBuf {
     let dir =
         std::env::temp_dir().join(format!("epimorph-classify-montage-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let mut csv = String::from(
-        "run_id,replica,status,strain_mode,alpha_plus_beta,sigma,beta_minus_alpha,label\n",
-    );
+    use epimorph_classify::store::summary::{self, RowStatus, RunColumns, SummaryRow};
+    let mut rows = Vec::new();
+    let row = |id: &str, replica: u32, status: RowStatus, sigma: f64, db: f64| {
+        let mut r = SummaryRow {
+            run: RunColumns {
+                run_id: id.into(),
+                replica,
+                strain_mode: "none".into(),
+                alpha_plus_beta: 2.0,
+                sigma,
+                beta_minus_alpha: db,
+                ..RunColumns::default()
+            },
+            ..SummaryRow::default()
+        };
+        r.outcome.status = status;
+        if status == RowStatus::Done {
+            r.label.label = Some(Morphology::Flat);
+        }
+        r
+    };
     let save = |id: &str, i: usize, db: f64| {
         let mut t = honeycomb(4, 4, 2.0).unwrap();
         t.apical[i].z += 0.1 * (i + 1) as f64;
@@ -165,26 +183,29 @@ fn montage_folder() -> PathBuf {
     {
         let id = format!("run{i}");
         let pending = sigma == 0.1 && db == 0.8;
-        let status = if pending { "pending" } else { "done" };
-        let label = if pending { "" } else { "flat" };
-        csv.push_str(&format!("{id},0,{status},none,2,{sigma},{db},{label}\n"));
+        let status = if pending {
+            RowStatus::Pending
+        } else {
+            RowStatus::Done
+        };
+        rows.push(row(&id, 0, status, sigma, db));
         if !pending {
             save(&id, i, db);
         }
         // A second replica of the σ = 0.2 points, done at β−α = 0 only.
         if sigma == 0.2 {
-            let (status, label) = if db == 0.0 {
-                ("done", "flat")
+            let status = if db == 0.0 {
+                RowStatus::Done
             } else {
-                ("failed", "")
+                RowStatus::Failed
             };
-            csv.push_str(&format!("{id}-1,1,{status},none,2,{sigma},{db},{label}\n"));
+            rows.push(row(&format!("{id}-1"), 1, status, sigma, db));
             if db == 0.0 {
                 save(&format!("{id}-1"), i, db);
             }
         }
     }
-    std::fs::write(dir.join("summary.csv"), csv).unwrap();
+    summary::write(&dir.join("summary.csv"), &rows).unwrap();
     dir
 }
 
