@@ -13,6 +13,7 @@ use std::path::Path;
 
 use crate::diagram::{DiagramError, Row, read_table};
 use crate::store::Folder;
+use crate::store::summary::{self, RowStatus};
 
 /// δz_a that counts as buckled: ten times the initial noise amplitude.
 pub const BUCKLED: f64 = 0.3;
@@ -87,9 +88,9 @@ pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
     for dir in std::iter::once(dir).chain(with.iter().copied()) {
         let folder = Folder::new(dir);
         let summary = folder.summary();
-        let rows = read_table(&summary, &["run_id", "replica", "dt", "status", "wall_s"])?;
-        for r in rows.iter().filter(|r| r["status"] == "done") {
-            let series_path = folder.run(&r["run_id"]).timeseries();
+        let rows = summary::read(&summary)?;
+        for r in rows.iter().filter(|r| r.outcome.status == RowStatus::Done) {
+            let series_path = folder.run(&r.run.run_id).timeseries();
             let buckling = match read_table(&series_path, &["t", "delta_z_apical"]) {
                 Ok(ts) => {
                     let series: Vec<(f64, f64)> = ts
@@ -100,25 +101,26 @@ pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
                 }
                 Err(_) => None,
             };
-            let dt_max = r.get("dt_max").cloned().unwrap_or_default();
             let setting = Setting {
-                controlled: !dt_max.is_empty(),
-                dt: Number(r["dt"].clone()),
-                dt_max: Number(dt_max),
+                controlled: r.run.dt_max.is_some(),
+                dt: Number(r.run.dt.to_string()),
+                dt_max: Number(r.run.dt_max.map(|m| m.to_string()).unwrap_or_default()),
             };
+            let o = &r.outcome;
+            let count = |n: Option<u64>| n.map(|n| n as f64);
             runs.insert(
-                (setting, r["replica"].clone()),
+                (setting, r.run.replica.to_string()),
                 Observed {
                     buckling,
-                    folds: match (num(r, "folds_x"), num(r, "folds_y")) {
+                    folds: match (r.feature("folds_x"), r.feature("folds_y")) {
                         (Some(x), Some(y)) => Some(x.hypot(y)),
                         _ => None,
                     },
-                    d_eff: num(r, "d_eff"),
-                    t1: num(r, "t1_merged"),
-                    t1_net: num(r, "t1_merged").and_then(|m| Some(m - num(r, "t1_reversed")?)),
-                    wall: num(r, "wall_s").unwrap_or(f64::NAN),
-                    steps: num(r, "steps"),
+                    d_eff: o.d_eff,
+                    t1: count(o.t1_merged),
+                    t1_net: count(o.t1_merged).and_then(|m| Some(m - count(o.t1_reversed)?)),
+                    wall: o.wall_s.unwrap_or(f64::NAN),
+                    steps: count(o.steps),
                 },
             );
         }
@@ -202,23 +204,42 @@ mod tests {
     /// Writes a sweep folder with one run per [`Fake`], its δz_a crossing
     /// [`BUCKLED`] at the given time.
     fn fake_sweep(dir: &Path, runs: &[Fake]) {
-        let mut summary = String::from(
-            "run_id,replica,dt,dt_max,status,wall_s,steps,folds_x,folds_y,d_eff,t1_merged,t1_reversed\n",
-        );
+        use crate::store::summary::{RunColumns, SummaryRow};
+        let folder = Folder::new(dir);
+        let mut rows = Vec::new();
         for &(id, rep, dt, dt_max, rate, wall, d, t1, reversed) in runs {
-            summary.push_str(&format!(
-                "{id},{rep},{dt},{dt_max},done,{wall},100,3,0,{d},{t1},{reversed}\n"
-            ));
-            let run = dir.join("runs").join(id);
-            std::fs::create_dir_all(&run).unwrap();
+            let mut row = SummaryRow {
+                run: RunColumns {
+                    run_id: id.into(),
+                    replica: rep,
+                    dt,
+                    dt_max: dt_max.parse().ok(),
+                    ..RunColumns::default()
+                },
+                ..SummaryRow::default()
+            };
+            let o = &mut row.outcome;
+            o.status = RowStatus::Done;
+            (o.wall_s, o.steps, o.d_eff) = (Some(wall), Some(100), Some(d));
+            (o.t1_merged, o.t1_reversed) = (Some(t1 as u64), Some(reversed as u64));
+            for (name, value) in [("folds_x", "3"), ("folds_y", "0")] {
+                let k = crate::features::COLUMNS
+                    .iter()
+                    .position(|c| *c == name)
+                    .unwrap();
+                row.feature_cells[k] = Some(value.into());
+            }
+            rows.push(row);
+            let run = folder.run(id);
+            std::fs::create_dir_all(run.dir()).unwrap();
             let mut ts = String::from("t,delta_z_apical\n");
             for k in 0..100 {
                 let t = 5.0 * k as f64;
                 ts.push_str(&format!("{t},{}\n", BUCKLED * ((t - rate) / 20.0).exp()));
             }
-            std::fs::write(run.join("timeseries.csv"), ts).unwrap();
+            std::fs::write(run.timeseries(), ts).unwrap();
         }
-        std::fs::write(dir.join("summary.csv"), summary).unwrap();
+        summary::write(&folder.summary(), &rows).unwrap();
     }
 
     #[test]

@@ -63,6 +63,8 @@ pub enum DiagramError {
     },
     #[error("{path}: column `{column}` is missing; expected a sweep's summary.csv")]
     Column { path: PathBuf, column: String },
+    #[error(transparent)]
+    Store(#[from] crate::store::StoreError),
     #[error("{path}, row {row}: `{column}` = `{value}` is not a {expected}")]
     Value {
         path: PathBuf,

@@ -191,6 +191,13 @@ impl SummaryRow {
         self.outcome.status != RowStatus::Pending
     }
 
+    /// One feature's value, by its column name (a table of an older feature
+    /// set may have some and not others).
+    pub fn feature(&self, name: &str) -> Option<f64> {
+        let k = FEATURE_COLUMNS.iter().position(|c| *c == name)?;
+        self.feature_cells[k].as_deref()?.parse().ok()
+    }
+
     /// The run's features; `None` where the row has none, `Err` naming the
     /// first missing or unreadable one where it has some.
     pub fn features(&self) -> Result<Option<Features>, &'static str> {
