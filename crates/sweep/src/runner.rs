@@ -124,23 +124,39 @@ pub fn relabel(run: &RunFolder) -> Result<bool, RunError> {
 
 const HEADER_TAIL: &str = "max_volume_error,min_volume,max_volume,mean_height,lx,ly,t1_merged,t1_resolved,t1_refused,rosettes,non_simple_faces,msd";
 
-fn header(sim: &Simulation) -> String {
+/// The names of the terms of `energy`, whose columns the time series has.
+fn term_names(energy: &epimorph_core::energy::Energy) -> Vec<String> {
+    energy.terms.iter().map(|t| t.name().to_string()).collect()
+}
+
+fn header(terms: &[String]) -> String {
     let mut h = String::from("t,delta_z_apical,energy");
-    for term in &sim.energy().terms {
-        write!(h, ",energy_{}", term.name()).unwrap();
+    for term in terms {
+        write!(h, ",energy_{term}").unwrap();
     }
     write!(h, ",{HEADER_TAIL}").unwrap();
     h
 }
 
-/// One time-series line; also checks the mesh (a failed check fails the run).
-fn observe(sim: &mut Simulation) -> Result<(String, Snapshot, Option<f64>), SimError> {
+/// One time-series line with a column for each of `terms` (the run's at its
+/// start: a term a rescue adds later, the basal penalty, counts in the total
+/// energy only, so that every line fits the header); also checks the mesh (a
+/// failed check fails the run).
+fn observe(
+    sim: &mut Simulation,
+    terms: &[String],
+) -> Result<(String, Snapshot, Option<f64>), SimError> {
     sim.check_health()?;
     let s = Snapshot::of(&sim.tissue, sim.energy(), sim.time());
     let msd = sim.msd().map(|(_, m)| m);
     let c = sim.dynamics.t1_counts;
     let mut line = format!("{},{},{}", s.time, s.delta_z_apical, s.energy);
-    for (_, v) in &s.energy_terms {
+    for term in terms {
+        let v = s
+            .energy_terms
+            .iter()
+            .find(|(name, _)| name == term)
+            .map_or(0.0, |(_, v)| *v);
         write!(line, ",{v}").unwrap();
     }
     write!(
@@ -243,7 +259,9 @@ pub fn execute_run(
         Ok(text) if run.morphology_every.is_some() => rows_until(&text, sim.time()),
         _ => Vec::new(),
     };
-    let head = header(&sim);
+    // The columns of the run as planned, whatever a rescue added since.
+    let terms = term_names(&run.params.energy());
+    let head = header(&terms);
     let wall = |wall_before: f64| wall_before + started.elapsed().as_secs_f64();
     let save_shapes = |shapes: &[String]| match run.morphology_every {
         Some(_) => write(&morphology, &timeseries(&morphology_header(), shapes)),
@@ -275,7 +293,7 @@ pub fn execute_run(
     let time_of = |k: i64| t0 + k as f64 * run.cadence;
     let mut last_checkpoint = sim.time();
     if rows.is_empty() {
-        match observe(&mut sim) {
+        match observe(&mut sim, &terms) {
             Ok((line, _, _)) => rows.push(line),
             Err(e) => {
                 save_shapes(&shapes)?;
@@ -320,7 +338,7 @@ pub fn execute_run(
                 if msd_target.is_some_and(|m| sim.time() >= m - 0.5 * dt) {
                     sim.start_msd();
                 }
-                observe(&mut sim)
+                observe(&mut sim, &terms)
             }
         };
         let (snapshot, msd) = match observed {
@@ -569,4 +587,46 @@ fn cells_csv(t: &Tissue, h0: f64) -> String {
         .unwrap();
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A rescue switches the basal penalty on mid-run: its lines keep the
+    /// columns of the run as planned (the penalty counts in the total energy
+    /// only), so that the time series stays one table.
+    #[test]
+    fn a_line_has_the_planned_columns_after_the_penalty_is_switched_on() {
+        let planned = epimorph_core::SimParams::new(2.0, 0.4);
+        let terms = term_names(&planned.energy());
+        let mut params = planned.clone();
+        params.basal_penalty = true;
+        let mut sim =
+            Simulation::new(epimorph_core::honeycomb(4, 4, 2.0).unwrap(), params, 1).unwrap();
+        assert!(term_names(sim.energy()).len() > terms.len());
+        let (line, snapshot, _) = observe(&mut sim, &terms).unwrap();
+        assert_eq!(
+            line.split(',').count(),
+            header(&terms).split(',').count(),
+            "{line}"
+        );
+        let cells: Vec<f64> = line
+            .split(',')
+            .map(|v| v.parse().unwrap_or(f64::NAN))
+            .collect();
+        for (k, term) in terms.iter().enumerate() {
+            let (_, v) = snapshot
+                .energy_terms
+                .iter()
+                .find(|(n, _)| n == term)
+                .unwrap();
+            assert_eq!(cells[3 + k], *v, "{term}");
+        }
+        let all: f64 = snapshot.energy_terms.iter().map(|(_, v)| v).sum();
+        assert!(
+            (cells[2] - all).abs() <= 1e-9 * all.abs(),
+            "the total has the penalty"
+        );
+    }
 }
