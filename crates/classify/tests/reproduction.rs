@@ -249,7 +249,7 @@ fn every_results_path_the_table_names_exists() {
 }
 
 /// The correlation between label and phase that README and REPRODUCTION.md
-/// state for `fig5a`, two columns measured apart: of 58 villi 57 fluid, all 75
+/// state for `fig5a`, two columns measured apart: of 60 villi 59 fluid, all 75
 /// folded runs solid, the 33 previlli 21 fluid and 12 solid (10 at σ = 0.175,
 /// just above σ*, 2 below it where isotropic replicas split).
 #[test]
@@ -268,7 +268,7 @@ fn the_fig5a_villi_are_fluid_and_its_folds_solid() {
     };
     assert_eq!(
         (count(&["villi"], "fluid"), count(&["villi"], "solid")),
-        (57, 1)
+        (59, 1)
     );
     let folds = ["longitudinal", "herringbone", "labyrinth"];
     assert_eq!((count(&folds, "solid"), count(&folds, "fluid")), (75, 0));
