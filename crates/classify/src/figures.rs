@@ -13,6 +13,7 @@ use crate::diagram::{DiagramError, Row, read_table};
 use crate::labels::Morphology;
 use crate::sigma_star::OrdF64;
 use crate::store::Folder;
+use crate::store::summary::{self, RowStatus, SummaryRow};
 
 /// One group's curve: the group's value (e.g. β−α) and its (x, mean, sd) points.
 pub type GroupCurve = (f64, Vec<(f64, f64, f64)>);
@@ -43,13 +44,26 @@ fn value(path: &Path, row: usize, r: &Row, column: &str) -> Result<f64, DiagramE
     })
 }
 
-/// The finished runs of the sweep in `dir` (rows of its `summary.csv`), with
-/// the columns `required` checked.
-fn done_runs(dir: &Path, required: &[&str]) -> Result<Vec<Row>, DiagramError> {
-    let mut columns = vec!["run_id", "status"];
-    columns.extend_from_slice(required);
-    let rows = read_table(&Folder::new(dir).summary(), &columns)?;
-    Ok(rows.into_iter().filter(|r| r["status"] == "done").collect())
+/// The finished runs of the sweep in `dir` (typed rows of its
+/// `summary.csv`).
+fn done_runs(dir: &Path) -> Result<Vec<SummaryRow>, DiagramError> {
+    let rows = summary::read(&Folder::new(dir).summary())?;
+    Ok(rows
+        .into_iter()
+        .filter(|r| r.outcome.status == RowStatus::Done)
+        .collect())
+}
+
+/// A value a done run's row must have (`None`: the row lacks it), else an
+/// error naming the table, the run and the column.
+fn needed(path: &Path, k: usize, column: &str, v: Option<f64>) -> Result<f64, DiagramError> {
+    v.ok_or_else(|| DiagramError::Value {
+        path: path.into(),
+        row: k + 2,
+        column: column.into(),
+        value: String::new(),
+        expected: "number",
+    })
 }
 
 /// δz_a(t) of one run, from its `timeseries.csv`.
@@ -81,20 +95,18 @@ pub struct Buckling {
 }
 
 pub fn buckling(dir: &Path) -> Result<Buckling, DiagramError> {
-    let summary = Folder::new(dir).summary();
-    let runs = done_runs(dir, &["beta_minus_alpha"])?;
+    let runs = done_runs(dir)?;
     let mut groups: BTreeMap<OrdF64, Vec<Vec<(f64, f64)>>> = BTreeMap::new();
-    for (k, r) in runs.iter().enumerate() {
+    for r in &runs {
         // The buckling of Fig. 2b is the solid tissue's: active runs of the
         // same folder (Fig. 2a's) are left out.
-        if r.get("sigma").is_some() && value(&summary, k + 2, r, "sigma")? != 0.0 {
+        if r.run.sigma != 0.0 {
             continue;
         }
-        let b = value(&summary, k + 2, r, "beta_minus_alpha")?;
         groups
-            .entry(OrdF64(b))
+            .entry(OrdF64(r.run.beta_minus_alpha))
             .or_default()
-            .push(delta_z_series(dir, &r["run_id"])?);
+            .push(delta_z_series(dir, &r.run.run_id)?);
     }
     let mut out = Buckling {
         curves_csv: "beta_minus_alpha,t,mean,sd,runs\n".into(),
@@ -130,17 +142,17 @@ pub fn buckling(dir: &Path) -> Result<Buckling, DiagramError> {
 /// points (T, mean, sd) for the plot.
 pub fn folds(dir: &Path) -> Result<(String, Vec<GroupCurve>), DiagramError> {
     let summary = Folder::new(dir).summary();
-    let runs = done_runs(dir, &["beta_minus_alpha", "duration", "folds_x"])?;
+    let runs = done_runs(dir)?;
     let mut groups: BTreeMap<(OrdF64, OrdF64), Vec<f64>> = BTreeMap::new();
     for (k, r) in runs.iter().enumerate() {
         let key = (
-            OrdF64(value(&summary, k + 2, r, "beta_minus_alpha")?),
-            OrdF64(value(&summary, k + 2, r, "duration")?),
+            OrdF64(r.run.beta_minus_alpha),
+            OrdF64(needed(&summary, k, "duration", r.run.duration)?),
         );
         groups
             .entry(key)
             .or_default()
-            .push(value(&summary, k + 2, r, "folds_x")?);
+            .push(needed(&summary, k, "folds_x", r.feature("folds_x"))?);
     }
     let mut csv = String::from("beta_minus_alpha,duration,runs,folds_mean,folds_sd\n");
     let mut curves: Vec<GroupCurve> = Vec::new();
@@ -238,18 +250,17 @@ impl Profile {
 /// (strain mode, σ, β−α, label), each class averaged over the group's runs.
 pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
     let folder = Folder::new(dir);
-    let summary = folder.summary();
-    let runs = done_runs(dir, &["strain_mode", "sigma", "beta_minus_alpha", "label"])?;
+    let runs = done_runs(dir)?;
     type Key = (String, OrdF64, OrdF64, String);
     let mut groups: BTreeMap<Key, Vec<Vec<ProfileClass>>> = BTreeMap::new();
-    for (k, r) in runs.iter().enumerate() {
+    for r in &runs {
         let key = (
-            r["strain_mode"].clone(),
-            OrdF64(value(&summary, k + 2, r, "sigma")?),
-            OrdF64(value(&summary, k + 2, r, "beta_minus_alpha")?),
-            r["label"].clone(),
+            r.run.strain_mode.clone(),
+            OrdF64(r.run.sigma),
+            OrdF64(r.run.beta_minus_alpha),
+            r.label.label.map(|m| m.to_string()).unwrap_or_default(),
         );
-        let cells = folder.run(&r["run_id"]).cells();
+        let cells = folder.run(&r.run.run_id).cells();
         groups.entry(key).or_default().push(run_profile(&cells)?);
     }
     Ok(groups
@@ -383,13 +394,10 @@ const SERIES_COLUMNS: [&str; 10] = [
 /// The morphology series of the done runs of the sweep in `dir` that have
 /// one (`morphology_every` in their plan), in the summary's order.
 pub fn morphology_series(dir: &Path) -> Result<Vec<MorphologySeries>, DiagramError> {
-    let runs = done_runs(
-        dir,
-        &["replica", "sigma", "beta_minus_alpha", "strain_mode"],
-    )?;
+    let runs = done_runs(dir)?;
     let mut out = Vec::new();
     for run in runs {
-        let path = Folder::new(dir).run(&run["run_id"]).morphology();
+        let path = Folder::new(dir).run(&run.run.run_id).morphology();
         if !path.exists() {
             continue;
         }
@@ -420,10 +428,10 @@ pub fn morphology_series(dir: &Path) -> Result<Vec<MorphologySeries>, DiagramErr
         out.push(MorphologySeries {
             title: format!(
                 "σ = {}, β−α = {}, {}, replica {}",
-                run["sigma"], run["beta_minus_alpha"], run["strain_mode"], run["replica"]
+                run.run.sigma, run.run.beta_minus_alpha, run.run.strain_mode, run.run.replica
             ),
-            run_id: run["run_id"].clone(),
-            replica: run["replica"].clone(),
+            run_id: run.run.run_id.clone(),
+            replica: run.run.replica.to_string(),
             points,
         });
     }
@@ -476,10 +484,19 @@ mod tests {
         assert_eq!(mean_sd(&[7.0]), (7.0, 0.0, 1));
     }
 
+    /// A row of run `id`, standing as `status`, with what `set` puts in.
+    fn row(id: &str, status: RowStatus, set: impl FnOnce(&mut SummaryRow)) -> SummaryRow {
+        let mut r = SummaryRow::default();
+        r.run.run_id = id.into();
+        r.outcome.status = status;
+        set(&mut r);
+        r
+    }
+
     #[test]
     fn buckling_curves_average_replicas_and_time_each() {
         let dir = scratch("buckling");
-        let mut summary = String::from("run_id,status,beta_minus_alpha,sigma\n");
+        let mut summary = Vec::new();
         // β−α = 0: two runs buckling (δz_a = 0.3) at t = 500 and 520, and an
         // active one (σ = 0.2) at 100; β−α = 0.8: one run at 450, and a failed
         // run. The active and the failed runs must be left out.
@@ -489,7 +506,9 @@ mod tests {
             ("c", 0.8, 450.0, 0.0),
             ("e", 0.0, 100.0, 0.2),
         ] {
-            summary.push_str(&format!("{id},done,{b},{sigma}\n"));
+            summary.push(row(id, RowStatus::Done, |r| {
+                (r.run.beta_minus_alpha, r.run.sigma) = (b, sigma);
+            }));
             let run = dir.join("runs").join(id);
             std::fs::create_dir_all(&run).unwrap();
             let mut ts = String::from("t,delta_z_apical\n");
@@ -499,8 +518,10 @@ mod tests {
             }
             std::fs::write(run.join("timeseries.csv"), ts).unwrap();
         }
-        summary.push_str("d,failed,0.8,0\n");
-        std::fs::write(dir.join("summary.csv"), summary).unwrap();
+        summary.push(row("d", RowStatus::Failed, |r| {
+            r.run.beta_minus_alpha = 0.8
+        }));
+        summary::write(&dir.join("summary.csv"), &summary).unwrap();
         let b = buckling(&dir).unwrap();
         assert_eq!(b.times.len(), 2);
         let (beta, mean, sd, n) = b.times[0];
@@ -518,9 +539,26 @@ mod tests {
     #[test]
     fn fold_counts_are_grouped_by_differential_tension_and_time() {
         let dir = scratch("folds");
-        let summary = "run_id,status,beta_minus_alpha,duration,folds_x\n\
-            a,done,0,250,6\nb,done,0,250,8\nc,done,0,1000,4\nd,done,0.8,250,9\ne,failed,0.8,250,\n";
-        std::fs::write(dir.join("summary.csv"), summary).unwrap();
+        let folds_x = crate::features::COLUMNS
+            .iter()
+            .position(|c| *c == "folds_x")
+            .unwrap();
+        let summary: Vec<SummaryRow> = [
+            ("a", RowStatus::Done, 0.0, 250.0, Some("6")),
+            ("b", RowStatus::Done, 0.0, 250.0, Some("8")),
+            ("c", RowStatus::Done, 0.0, 1000.0, Some("4")),
+            ("d", RowStatus::Done, 0.8, 250.0, Some("9")),
+            ("e", RowStatus::Failed, 0.8, 250.0, None),
+        ]
+        .into_iter()
+        .map(|(id, status, b, duration, folds)| {
+            row(id, status, |r| {
+                (r.run.beta_minus_alpha, r.run.duration) = (b, Some(duration));
+                r.feature_cells[folds_x] = folds.map(String::from);
+            })
+        })
+        .collect();
+        summary::write(&dir.join("summary.csv"), &summary).unwrap();
         let (csv, curves) = folds(&dir).unwrap();
         assert_eq!(curves.len(), 2);
         assert_eq!(
@@ -535,11 +573,11 @@ mod tests {
     #[test]
     fn height_profiles_separate_crests_from_grooves() {
         let dir = scratch("profile");
-        std::fs::write(
-            dir.join("summary.csv"),
-            "run_id,status,strain_mode,sigma,beta_minus_alpha,label\nr,done,uniaxial-x,0,0.8,longitudinal-folds\n",
-        )
-        .unwrap();
+        let r = row("r", RowStatus::Done, |r| {
+            (r.run.strain_mode, r.run.beta_minus_alpha) = ("uniaxial-x".into(), 0.8);
+            r.label.label = Some(crate::labels::Morphology::Longitudinal);
+        });
+        summary::write(&dir.join("summary.csv"), &[r]).unwrap();
         // 100 cells on a sine fold: ρ = 0.1 z (thick crests, thin grooves);
         // the highest tenth pentagons, the lowest tenth heptagons.
         let mut cells = String::from("cell,x,y,z,height,thickness_modulation,neighbours\n");
