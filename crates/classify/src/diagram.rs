@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::labels::Morphology;
 use crate::phase::Phase;
+use crate::store::summary::{self, RowStatus, SummaryRow};
 
 /// Columns that identify a grid point.
 pub const KEY_COLUMNS: [&str; 11] = [
@@ -78,11 +79,39 @@ pub enum DiagramError {
 /// One run's row of `summary.csv`, by column.
 pub type Row = BTreeMap<String, String>;
 
-/// Reads `summary.csv`, checking that the columns the diagram needs are there.
-pub fn read_summary(path: &Path) -> Result<Vec<Row>, DiagramError> {
-    let mut required: Vec<&str> = KEY_COLUMNS.to_vec();
-    required.extend(["status", "label"]);
-    read_table(path, &required)
+/// Reads `summary.csv` as typed rows (through the store).
+pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, DiagramError> {
+    Ok(summary::read(path)?)
+}
+
+/// A run's values of [`KEY_COLUMNS`], as the summary writes them.
+fn key_of(r: &SummaryRow) -> Vec<String> {
+    let c = &r.run;
+    vec![
+        c.strain_mode.clone(),
+        c.alpha_plus_beta.to_string(),
+        c.beta_minus_alpha.to_string(),
+        c.sigma.to_string(),
+        c.rows.to_string(),
+        c.cols.to_string(),
+        c.eps_x.to_string(),
+        c.eps_y.to_string(),
+        c.duration.map(|d| d.to_string()).unwrap_or_default(),
+        c.dt.to_string(),
+        c.t_end.to_string(),
+    ]
+}
+
+/// A run's value of one of [`ORDER_COLUMNS`].
+fn order_value(r: &SummaryRow, column: &str) -> Option<f64> {
+    match column {
+        "confidence" => r.label.confidence,
+        "phase_confidence" => r.label.phase_confidence,
+        "d_eff" => r.outcome.d_eff,
+        "t1_merged" => r.outcome.t1_merged.map(|n| n as f64),
+        "t1_rate_late" => r.label.t1_rate_late,
+        feature => r.feature(feature),
+    }
 }
 
 /// Reads a CSV table with a header, checking that `required` columns are there.
@@ -195,10 +224,10 @@ impl Point {
 }
 
 /// Groups the runs of a summary into grid points, in order of first appearance.
-pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> {
+pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<Point>, DiagramError> {
     let mut groups: Vec<(Vec<String>, Vec<usize>)> = Vec::new();
     for (i, row) in rows.iter().enumerate() {
-        let key: Vec<String> = KEY_COLUMNS.iter().map(|c| row[*c].clone()).collect();
+        let key = key_of(row);
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, members)) => members.push(i),
             None => groups.push((key, vec![i])),
@@ -206,27 +235,24 @@ pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> 
     }
     let mut points = Vec::new();
     for (key, members) in groups {
-        let done: Vec<(usize, &Row)> = members
+        let done: Vec<(usize, &SummaryRow)> = members
             .iter()
             .map(|&i| (i, &rows[i]))
-            .filter(|(_, r)| r["status"] == "done")
+            .filter(|(_, r)| r.outcome.status == RowStatus::Done)
             .collect();
         let mut counts = [0usize; 6];
         let mut confidence = [0.0f64; 6];
         for &(i, r) in &done {
-            let m: Morphology = r["label"].parse().map_err(|_| DiagramError::Value {
+            let m = r.label.label.ok_or_else(|| DiagramError::Value {
                 path: path.into(),
                 row: i + 2,
                 column: "label".into(),
-                value: r["label"].clone(),
+                value: String::new(),
                 expected: "morphology label",
             })?;
             let k = m as usize;
             counts[k] += 1;
-            confidence[k] += r
-                .get("confidence")
-                .and_then(|c| c.parse::<f64>().ok())
-                .unwrap_or(0.0);
+            confidence[k] += r.label.confidence.unwrap_or(0.0);
         }
         let majority = (0..6)
             .filter(|&k| counts[k] > 0)
@@ -237,37 +263,16 @@ pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> 
                 )
             })
             .map(|k| Morphology::ALL[k]);
-        let mut phases = Vec::new();
-        for &(i, r) in &done {
-            match r.get("phase").map(String::as_str) {
-                None | Some("") => {}
-                Some(v) => phases.push(v.parse::<Phase>().map_err(|_| DiagramError::Value {
-                    path: path.into(),
-                    row: i + 2,
-                    column: "phase".into(),
-                    value: v.into(),
-                    expected: "phase (solid or fluid)",
-                })?),
-            }
-        }
+        let phases: Vec<Phase> = done.iter().filter_map(|(_, r)| r.label.phase).collect();
         let fluid = phases.iter().filter(|p| **p == Phase::Fluid).count();
         let fraction_fluid = (!phases.is_empty()).then(|| fluid as f64 / phases.len() as f64);
         let n_done = done.len().max(1) as f64;
         let mut order = Vec::new();
         for column in ORDER_COLUMNS {
-            let mut xs = Vec::new();
-            for &(i, r) in &done {
-                match r.get(column).map(String::as_str) {
-                    None | Some("") => {}
-                    Some(v) => xs.push(v.parse::<f64>().map_err(|_| DiagramError::Value {
-                        path: path.into(),
-                        row: i + 2,
-                        column: column.into(),
-                        value: v.into(),
-                        expected: "number",
-                    })?),
-                }
-            }
+            let xs: Vec<f64> = done
+                .iter()
+                .filter_map(|(_, r)| order_value(r, column))
+                .collect();
             order.push(MeanStd::of(&xs));
         }
         points.push(Point {
@@ -276,7 +281,7 @@ pub fn aggregate(path: &Path, rows: &[Row]) -> Result<Vec<Point>, DiagramError> 
             done: done.len(),
             failed: members
                 .iter()
-                .filter(|&&i| rows[i]["status"] == "failed")
+                .filter(|&&i| rows[i].outcome.status == RowStatus::Failed)
                 .count(),
             majority,
             fractions: counts.map(|c| c as f64 / n_done),
@@ -405,31 +410,44 @@ pub fn diagram_text(points: &[Point]) -> String {
 mod tests {
     use super::*;
 
-    fn row(sigma: &str, db: &str, status: &str, label: &str, skew: &str) -> Row {
-        let mut r: Row = KEY_COLUMNS
+    fn row(
+        sigma: f64,
+        db: f64,
+        status: RowStatus,
+        label: Option<Morphology>,
+        skew: &str,
+    ) -> SummaryRow {
+        let mut r = SummaryRow::default();
+        r.run.strain_mode = "uniaxial-x".into();
+        (r.run.sigma, r.run.beta_minus_alpha) = (sigma, db);
+        r.outcome.status = status;
+        r.label.label = label;
+        r.label.confidence = Some(0.9);
+        let skewness = crate::features::COLUMNS
             .iter()
-            .map(|c| (c.to_string(), "1".to_string()))
-            .collect();
-        r.insert("strain_mode".into(), "uniaxial-x".into());
-        r.insert("sigma".into(), sigma.into());
-        r.insert("beta_minus_alpha".into(), db.into());
-        r.insert("status".into(), status.into());
-        r.insert("label".into(), label.into());
-        r.insert("confidence".into(), "0.9".into());
-        r.insert("skewness".into(), skew.into());
-        let phase = if label == "villi" { "fluid" } else { "solid" };
-        r.insert("phase".into(), phase.into());
+            .position(|c| *c == "skewness")
+            .unwrap();
+        r.feature_cells[skewness] = (!skew.is_empty()).then(|| skew.to_string());
+        r.label.phase = label.map(|l| {
+            if l == Morphology::Villi {
+                Phase::Fluid
+            } else {
+                Phase::Solid
+            }
+        });
         r
     }
 
     #[test]
     fn replicas_aggregate_to_one_point_with_majority_and_fractions() {
+        use Morphology::{Longitudinal, Previlli, Villi};
+        use RowStatus::{Done, Failed};
         let rows = vec![
-            row("0.2", "0.8", "done", "villi", "1.0"),
-            row("0", "0", "done", "longitudinal", "0.0"),
-            row("0.2", "0.8", "done", "villi", "2.0"),
-            row("0.2", "0.8", "done", "previlli", "0.0"),
-            row("0.2", "0.8", "failed", "", ""),
+            row(0.2, 0.8, Done, Some(Villi), "1.0"),
+            row(0.0, 0.0, Done, Some(Longitudinal), "0.0"),
+            row(0.2, 0.8, Done, Some(Villi), "2.0"),
+            row(0.2, 0.8, Done, Some(Previlli), "0.0"),
+            row(0.2, 0.8, Failed, None, ""),
         ];
         let pts = aggregate(Path::new("summary.csv"), &rows).unwrap();
         assert_eq!(pts.len(), 2);
@@ -464,14 +482,20 @@ mod tests {
     }
 
     #[test]
-    fn a_bad_label_names_the_row_and_column() {
-        let rows = vec![row("0", "0", "done", "villus", "0")];
-        let e = aggregate(Path::new("s.csv"), &rows)
+    fn a_bad_label_names_the_row_and_a_done_run_without_one_is_refused() {
+        let dir = std::env::temp_dir().join(format!("epimorph-diagram-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("summary.csv");
+        let good = row(0.0, 0.0, RowStatus::Done, Some(Morphology::Flat), "0");
+        let text = String::from_utf8(summary::to_csv([&good])).unwrap();
+        std::fs::write(&path, text.replace(",flat,", ",villus,")).unwrap();
+        let e = read_summary(&path).unwrap_err().to_string();
+        assert!(e.contains("row 2") && e.contains("villus"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        let unlabelled = row(0.0, 0.0, RowStatus::Done, None, "0");
+        let e = aggregate(Path::new("s.csv"), &[unlabelled])
             .unwrap_err()
             .to_string();
-        assert_eq!(
-            e,
-            "s.csv, row 2: `label` = `villus` is not a morphology label"
-        );
+        assert_eq!(e, "s.csv, row 2: `label` = `` is not a morphology label");
     }
 }

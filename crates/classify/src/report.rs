@@ -41,7 +41,7 @@ pub enum ReportError {
     },
     #[error(transparent)]
     Store(#[from] StoreError),
-    #[error("{0}: no done run to draw; the diagram is left as it was")]
+    #[error("{0}: no finished run to draw; the diagram is left as it was")]
     NothingToDraw(PathBuf),
 }
 
@@ -80,9 +80,9 @@ pub struct Drawn {
 /// (with `sigma_star` drawn, if given) from its `summary.csv`, checked
 /// against the plan and the runs first ([`Folder::checked_summary`]). A table
 /// that disagrees with them is rebuilt from the run folders where they hold
-/// every run (and `rebuilt` says why), else refused; a table with no done
-/// run is refused too, so that a good diagram is never replaced by a partial
-/// or an empty one.
+/// every run (and `rebuilt` says why), else refused; a table with no
+/// finished run is refused too, so that a good diagram is never replaced by
+/// a partial or an empty one.
 pub fn write_diagram(dir: &Path, sigma_star: Option<&SigmaStarLine>) -> Result<Drawn, ReportError> {
     let folder = Folder::new(dir);
     let summary = folder.summary();
@@ -96,7 +96,7 @@ pub fn write_diagram(dir: &Path, sigma_star: Option<&SigmaStarLine>) -> Result<D
         Err(e) => return Err(e.into()),
     };
     let rows = read_summary(&summary)?;
-    if !rows.iter().any(|r| r["status"] == "done") {
+    if !rows.iter().any(SummaryRow::is_finished) {
         return Err(ReportError::NothingToDraw(summary));
     }
     let points = aggregate(&summary, &rows)?;

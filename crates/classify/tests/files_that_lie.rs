@@ -162,7 +162,7 @@ fn a_summary_cut_short_is_rebuilt_from_the_runs_or_refused_never_drawn_partial()
 }
 
 #[test]
-fn a_summary_that_lags_its_runs_or_has_no_done_run_leaves_the_diagram() {
+fn a_summary_that_lags_its_runs_or_has_no_finished_run_leaves_the_diagram() {
     let (folder, rows) = three_runs("lag");
     assert!(diagram(&folder).status.success());
     let good = std::fs::read(folder.diagram_csv()).unwrap();
@@ -179,22 +179,18 @@ fn a_summary_that_lags_its_runs_or_has_no_done_run_leaves_the_diagram() {
     );
     assert_eq!(summary::read(&folder.summary()).unwrap(), rows);
     assert_eq!(std::fs::read(folder.diagram_csv()).unwrap(), good);
-    // No run done at all (a table of failures with no run folders): refused.
+    // No run finished at all (a table of pending runs, no run folders): refused.
     std::fs::remove_dir_all(folder.runs()).unwrap();
     std::fs::remove_file(folder.manifest(None)).unwrap();
-    let failed: Vec<SummaryRow> = rows
+    let pending: Vec<SummaryRow> = rows
         .iter()
-        .map(|r| {
-            let mut r = r.clone();
-            r.outcome.status = summary::RowStatus::Failed;
-            r
-        })
+        .map(|r| SummaryRow::of(r.run.clone(), None))
         .collect();
-    summary::write(&folder.summary(), &failed).unwrap();
+    summary::write(&folder.summary(), &pending).unwrap();
     let o = diagram(&folder);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("no done run to draw"), "{err}");
+    assert!(err.contains("no finished run to draw"), "{err}");
     assert_eq!(std::fs::read(folder.diagram_csv()).unwrap(), good);
     std::fs::remove_dir_all(folder.root()).unwrap();
 }
