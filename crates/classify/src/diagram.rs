@@ -4,8 +4,9 @@
 //! label) with its fraction of fluid runs, and mean ± standard deviation of the
 //! continuous order parameters.
 //!
-//! It reads the sweep's tidy `summary.csv` (one row per run) by column name, so
-//! it works on any plan's axes.
+//! It reads the sweep's tidy `summary.csv` (one row per run) as the store's
+//! typed rows; a grid point is every run parameter but the replica and seed,
+//! so it works on any plan's axes.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
