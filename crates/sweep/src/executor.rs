@@ -518,13 +518,7 @@ impl Standing {
     }
 }
 
-/// The standing of each of `runs` in `folder`: its status, or its row in
-/// `summary.csv` (see [`summary_records`]), or the time of its checkpoint,
-/// else pending.
-pub fn standings(folder: &Folder, runs: &[Run]) -> Result<Vec<Standing>, StoreError> {
-    standings_with(folder, runs, &summary_records(folder)?)
-}
-
+/// The standing of each of `runs` in `folder` ([`standing_of`]).
 fn standings_with(
     folder: &Folder,
     runs: &[Run],

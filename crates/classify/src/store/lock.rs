@@ -142,10 +142,6 @@ impl Claim {
             "the claim file keeps being replaced",
         )))
     }
-
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
 }
 
 impl Drop for Claim {
