@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::diagram::{DiagramError, Row, read_table};
+use crate::diagram::DiagramError;
 use crate::store::Folder;
 use crate::store::summary::{self, RowStatus};
 
@@ -83,23 +83,16 @@ impl Ord for Number {
 /// the run of the same replica at the reference (the smallest fixed dt), the
 /// wall time and the steps taken.
 pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
-    let num = |r: &Row, c: &str| r.get(c).and_then(|v| v.parse::<f64>().ok());
     let mut runs: BTreeMap<(Setting, String), Observed> = BTreeMap::new();
     for dir in std::iter::once(dir).chain(with.iter().copied()) {
         let folder = Folder::new(dir);
         let summary = folder.summary();
         let rows = summary::read(&summary)?;
         for r in rows.iter().filter(|r| r.outcome.status == RowStatus::Done) {
-            let series_path = folder.run(&r.run.run_id).timeseries();
-            let buckling = match read_table(&series_path, &["t", "delta_z_apical"]) {
-                Ok(ts) => {
-                    let series: Vec<(f64, f64)> = ts
-                        .iter()
-                        .filter_map(|s| Some((num(s, "t")?, num(s, "delta_z_apical")?)))
-                        .collect();
-                    crossing_time(&series, BUCKLED)
-                }
-                Err(_) => None,
+            // A run kept without its time series has no buckling time.
+            let buckling = match folder.run(&r.run.run_id).read_timeseries() {
+                Ok(Some(series)) => crossing_time(&series.delta_z_apical(), BUCKLED),
+                _ => None,
             };
             let setting = Setting {
                 controlled: r.run.dt_max.is_some(),
@@ -185,6 +178,7 @@ pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::store::series::{Observation, TimeSeries};
 
     #[test]
     fn the_crossing_of_an_exponential_is_found_between_samples() {
@@ -232,12 +226,20 @@ mod tests {
             rows.push(row);
             let run = folder.run(id);
             std::fs::create_dir_all(run.dir()).unwrap();
-            let mut ts = String::from("t,delta_z_apical\n");
-            for k in 0..100 {
-                let t = 5.0 * k as f64;
-                ts.push_str(&format!("{t},{}\n", BUCKLED * ((t - rate) / 20.0).exp()));
-            }
-            std::fs::write(run.timeseries(), ts).unwrap();
+            let ts = TimeSeries {
+                terms: Vec::new(),
+                rows: (0..100)
+                    .map(|k| {
+                        let t = 5.0 * k as f64;
+                        Observation {
+                            t,
+                            delta_z_apical: BUCKLED * ((t - rate) / 20.0).exp(),
+                            ..Observation::default()
+                        }
+                    })
+                    .collect(),
+            };
+            run.write_timeseries(&ts).unwrap();
         }
         summary::write(&folder.summary(), &rows).unwrap();
     }

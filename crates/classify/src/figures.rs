@@ -9,11 +9,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::accuracy::{BUCKLED, crossing_time};
-use crate::diagram::{DiagramError, Row, read_table};
+use crate::diagram::DiagramError;
 use crate::labels::Morphology;
 use crate::sigma_star::OrdF64;
-use crate::store::Folder;
 use crate::store::summary::{self, RowStatus, SummaryRow};
+use crate::store::{Folder, RunFolder, StoreError};
 
 /// One group's curve: the group's value (e.g. β−α) and its (x, mean, sd) points.
 pub type GroupCurve = (f64, Vec<(f64, f64, f64)>);
@@ -33,15 +33,13 @@ pub fn mean_sd(v: &[f64]) -> (f64, f64, usize) {
     (mean, sd, n)
 }
 
-fn value(path: &Path, row: usize, r: &Row, column: &str) -> Result<f64, DiagramError> {
-    let v = r.get(column).map(String::as_str).unwrap_or("");
-    v.parse().map_err(|_| DiagramError::Value {
+/// The error for a file a finished run must have and lacks.
+fn missing(path: &Path) -> DiagramError {
+    StoreError::Io {
         path: path.into(),
-        row,
-        column: column.into(),
-        value: v.into(),
-        expected: "number",
-    })
+        source: std::io::ErrorKind::NotFound.into(),
+    }
+    .into()
 }
 
 /// The finished runs of the sweep in `dir` (typed rows of its
@@ -68,17 +66,11 @@ fn needed(path: &Path, k: usize, column: &str, v: Option<f64>) -> Result<f64, Di
 
 /// δz_a(t) of one run, from its `timeseries.csv`.
 fn delta_z_series(dir: &Path, run_id: &str) -> Result<Vec<(f64, f64)>, DiagramError> {
-    let path = Folder::new(dir).run(run_id).timeseries();
-    let rows = read_table(&path, &["t", "delta_z_apical"])?;
-    rows.iter()
-        .enumerate()
-        .map(|(k, r)| {
-            Ok((
-                value(&path, k + 2, r, "t")?,
-                value(&path, k + 2, r, "delta_z_apical")?,
-            ))
-        })
-        .collect()
+    let run = Folder::new(dir).run(run_id);
+    match run.read_timeseries()? {
+        Some(series) => Ok(series.delta_z_apical()),
+        None => Err(missing(&run.timeseries())),
+    }
 }
 
 /// Fig. 2b: per β−α, δz_a(t) averaged over the runs (on their common time
@@ -185,19 +177,13 @@ pub struct ProfileClass {
 
 /// The height profile of one run's `cells.csv`: the cells sorted by apical
 /// height, cut into [`HEIGHT_CLASSES`] equal classes.
-fn run_profile(path: &Path) -> Result<Vec<ProfileClass>, DiagramError> {
-    let rows = read_table(path, &["z", "thickness_modulation", "neighbours"])?;
-    let mut cells: Vec<(f64, f64, f64)> = rows
+fn run_profile(run: &RunFolder) -> Result<Vec<ProfileClass>, DiagramError> {
+    let mut cells: Vec<(f64, f64, usize)> = run
+        .read_cells()?
+        .ok_or_else(|| missing(&run.cells()))?
         .iter()
-        .enumerate()
-        .map(|(k, r)| {
-            Ok((
-                value(path, k + 2, r, "z")?,
-                value(path, k + 2, r, "thickness_modulation")?,
-                value(path, k + 2, r, "neighbours")?,
-            ))
-        })
-        .collect::<Result<_, DiagramError>>()?;
+        .map(|c| (c.z, c.thickness_modulation, c.neighbours))
+        .collect();
     let z_mean = cells.iter().map(|c| c.0).sum::<f64>() / cells.len().max(1) as f64;
     cells.sort_by(|a, b| a.0.total_cmp(&b.0));
     let n = cells.len();
@@ -205,13 +191,13 @@ fn run_profile(path: &Path) -> Result<Vec<ProfileClass>, DiagramError> {
         .map(|k| {
             let class = &cells[k * n / HEIGHT_CLASSES..(k + 1) * n / HEIGHT_CLASSES];
             let m = class.len().max(1) as f64;
-            let fraction = |sides: f64| class.iter().filter(|c| c.2 == sides).count() as f64 / m;
+            let fraction = |sides: usize| class.iter().filter(|c| c.2 == sides).count() as f64 / m;
             ProfileClass {
                 z: class.iter().map(|c| c.0 - z_mean).sum::<f64>() / m,
                 rho: class.iter().map(|c| c.1).sum::<f64>() / m,
-                pentagons: fraction(5.0),
-                hexagons: fraction(6.0),
-                heptagons: fraction(7.0),
+                pentagons: fraction(5),
+                hexagons: fraction(6),
+                heptagons: fraction(7),
             }
         })
         .collect())
@@ -260,8 +246,8 @@ pub fn height_profiles(dir: &Path) -> Result<Vec<Profile>, DiagramError> {
             OrdF64(r.run.beta_minus_alpha),
             r.label.label.map(|m| m.to_string()).unwrap_or_default(),
         );
-        let cells = folder.run(&r.run.run_id).cells();
-        groups.entry(key).or_default().push(run_profile(&cells)?);
+        let run = folder.run(&r.run.run_id);
+        groups.entry(key).or_default().push(run_profile(&run)?);
     }
     Ok(groups
         .into_iter()
@@ -377,54 +363,30 @@ pub struct MorphologySeries {
     pub points: Vec<SeriesPoint>,
 }
 
-/// The columns of `morphology_series.csv` after run_id and replica.
-const SERIES_COLUMNS: [&str; 10] = [
-    "t",
-    "label",
-    "confidence",
-    "nematic_order",
-    "zigzag_angle",
-    "zigzag_order",
-    "coherence",
-    "bump_spanning",
-    "pit_spanning",
-    "folds_x",
-];
-
 /// The morphology series of the done runs of the sweep in `dir` that have
 /// one (`morphology_every` in their plan), in the summary's order.
 pub fn morphology_series(dir: &Path) -> Result<Vec<MorphologySeries>, DiagramError> {
     let runs = done_runs(dir)?;
     let mut out = Vec::new();
     for run in runs {
-        let path = Folder::new(dir).run(&run.run.run_id).morphology();
-        if !path.exists() {
+        let Some(rows) = Folder::new(dir).run(&run.run.run_id).read_shapes()? else {
             continue;
-        }
-        let rows = read_table(&path, &SERIES_COLUMNS)?;
-        let mut points = Vec::with_capacity(rows.len());
-        for (k, r) in rows.iter().enumerate() {
-            let x = |c: &str| value(&path, k + 2, r, c);
-            let label = r["label"].parse().map_err(|_| DiagramError::Value {
-                path: path.clone(),
-                row: k + 2,
-                column: "label".into(),
-                value: r["label"].clone(),
-                expected: "a morphology",
-            })?;
-            points.push(SeriesPoint {
-                t: x("t")?,
-                label,
-                confidence: x("confidence")?,
-                nematic_order: x("nematic_order")?,
-                zigzag_angle: x("zigzag_angle")?,
-                zigzag_order: x("zigzag_order")?,
-                coherence: x("coherence")?,
-                bump_spanning: x("bump_spanning")?,
-                pit_spanning: x("pit_spanning")?,
-                folds_x: x("folds_x")?,
-            });
-        }
+        };
+        let points = rows
+            .iter()
+            .map(|r| SeriesPoint {
+                t: r.t,
+                label: r.label.morphology,
+                confidence: r.label.confidence,
+                nematic_order: r.features.nematic_order,
+                zigzag_angle: r.features.zigzag_angle,
+                zigzag_order: r.features.zigzag_order,
+                coherence: r.features.coherence,
+                bump_spanning: r.features.bump_spanning,
+                pit_spanning: r.features.pit_spanning,
+                folds_x: r.features.folds_x.into(),
+            })
+            .collect();
         out.push(MorphologySeries {
             title: format!(
                 "σ = {}, β−α = {}, {}, replica {}",
@@ -440,7 +402,9 @@ pub fn morphology_series(dir: &Path) -> Result<Vec<MorphologySeries>, DiagramErr
 
 /// `morphology_series.csv`: every run's series, one row per observation.
 pub fn series_csv(series: &[MorphologySeries]) -> String {
-    let mut out = format!("run_id,replica,{}\n", SERIES_COLUMNS.join(","));
+    let mut out = String::from(
+        "run_id,replica,t,label,confidence,nematic_order,zigzag_angle,zigzag_order,coherence,bump_spanning,pit_spanning,folds_x\n",
+    );
     for s in series {
         for p in &s.points {
             writeln!(
@@ -468,6 +432,7 @@ pub fn series_csv(series: &[MorphologySeries]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::store::series::{CellRow, Observation, TimeSeries};
 
     fn scratch(name: &str) -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!("epimorph-fig-{name}-{}", std::process::id()));
@@ -509,14 +474,22 @@ mod tests {
             summary.push(row(id, RowStatus::Done, |r| {
                 (r.run.beta_minus_alpha, r.run.sigma) = (b, sigma);
             }));
-            let run = dir.join("runs").join(id);
-            std::fs::create_dir_all(&run).unwrap();
-            let mut ts = String::from("t,delta_z_apical\n");
-            for k in 0..=100 {
-                let t = 10.0 * k as f64;
-                ts.push_str(&format!("{t},{}\n", BUCKLED * ((t - at) / 30.0).exp()));
-            }
-            std::fs::write(run.join("timeseries.csv"), ts).unwrap();
+            let run = Folder::new(&dir).run(id);
+            std::fs::create_dir_all(run.dir()).unwrap();
+            let ts = TimeSeries {
+                terms: Vec::new(),
+                rows: (0..=100)
+                    .map(|k| {
+                        let t = 10.0 * k as f64;
+                        Observation {
+                            t,
+                            delta_z_apical: BUCKLED * ((t - at) / 30.0).exp(),
+                            ..Observation::default()
+                        }
+                    })
+                    .collect(),
+            };
+            run.write_timeseries(&ts).unwrap();
         }
         summary.push(row("d", RowStatus::Failed, |r| {
             r.run.beta_minus_alpha = 0.8
@@ -580,21 +553,29 @@ mod tests {
         summary::write(&dir.join("summary.csv"), &[r]).unwrap();
         // 100 cells on a sine fold: ρ = 0.1 z (thick crests, thin grooves);
         // the highest tenth pentagons, the lowest tenth heptagons.
-        let mut cells = String::from("cell,x,y,z,height,thickness_modulation,neighbours\n");
-        for c in 0..100 {
-            let z = (c as f64 * 0.37).sin();
-            let n = if z > 0.95 {
-                5
-            } else if z < -0.95 {
-                7
-            } else {
-                6
-            };
-            cells.push_str(&format!("{c},0,0,{z},1,{},{n}\n", 0.1 * z));
-        }
-        let run = dir.join("runs").join("r");
-        std::fs::create_dir_all(&run).unwrap();
-        std::fs::write(run.join("cells.csv"), cells).unwrap();
+        let cells: Vec<CellRow> = (0..100)
+            .map(|cell| {
+                let z = (cell as f64 * 0.37).sin();
+                let neighbours = if z > 0.95 {
+                    5
+                } else if z < -0.95 {
+                    7
+                } else {
+                    6
+                };
+                CellRow {
+                    cell,
+                    z,
+                    height: 1.0,
+                    thickness_modulation: 0.1 * z,
+                    neighbours,
+                    ..CellRow::default()
+                }
+            })
+            .collect();
+        let run = Folder::new(&dir).run("r");
+        std::fs::create_dir_all(run.dir()).unwrap();
+        run.write_cells(&cells).unwrap();
         let p = height_profiles(&dir).unwrap();
         assert_eq!(p.len(), 1);
         let p = &p[0];

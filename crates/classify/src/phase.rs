@@ -98,24 +98,20 @@ pub struct Rates {
 
 impl Rates {
     /// The rates of a run of `n_cells` cells that merged `merged` T1s over
-    /// `(t0, t)`, with its `timeseries.csv` text where it is kept and its
-    /// D_eff. `Err` says what in the series is wrong.
+    /// `(t0, t)`, with its time series' `(t, t1_merged)` samples where they
+    /// are kept, and its D_eff.
     pub fn of_run(
         merged: u64,
         n_cells: usize,
         (t0, t): (f64, f64),
-        series: Option<&str>,
+        t1_samples: Option<&[(f64, u64)]>,
         d_eff: Option<f64>,
-    ) -> Result<Self, String> {
-        let t1_rate_late = match series {
-            Some(text) => late_t1_rate(&t1_series(text)?, n_cells),
-            None => None,
-        };
-        Ok(Self {
+    ) -> Self {
+        Self {
             t1_rate: t1_rate(merged, n_cells, t0, t),
-            t1_rate_late,
+            t1_rate_late: t1_samples.and_then(|s| late_t1_rate(s, n_cells)),
             d_eff,
-        })
+        }
     }
 }
 
@@ -173,32 +169,6 @@ pub fn late_t1_rate(series: &[(f64, u64)], n_cells: usize) -> Option<f64> {
     let start = t_last - LATE_FRACTION * (t_last - t_first);
     let &(t0, m0) = series.iter().find(|(t, _)| *t >= start - 1e-9)?;
     t1_rate(m_last.checked_sub(m0)?, n_cells, t0, t_last)
-}
-
-/// The `(t, t1_merged)` samples of a run's `timeseries.csv`.
-pub fn t1_series(csv_text: &str) -> Result<Vec<(f64, u64)>, String> {
-    let mut reader = csv::Reader::from_reader(csv_text.as_bytes());
-    let header = reader.headers().map_err(|e| e.to_string())?.clone();
-    let at = |name: &str| {
-        header
-            .iter()
-            .position(|h| h == name)
-            .ok_or(format!("column `{name}` is missing"))
-    };
-    let (t_at, m_at) = (at("t")?, at("t1_merged")?);
-    reader
-        .records()
-        .enumerate()
-        .map(|(i, r)| {
-            let r = r.map_err(|e| e.to_string())?;
-            let t = r[t_at].parse::<f64>();
-            let m = r[m_at].parse::<u64>();
-            match (t, m) {
-                (Ok(t), Ok(m)) => Ok((t, m)),
-                _ => Err(format!("row {}: `t` or `t1_merged` is not a number", i + 2)),
-            }
-        })
-        .collect()
 }
 
 #[cfg(test)]
@@ -259,28 +229,10 @@ mod tests {
         assert_eq!(late_t1_rate(&steady, 100), Some(0.02));
         assert_eq!(late_t1_rate(&steady[..1], 100), None);
         // The same from a run's records.
-        let text: String = std::iter::once("t,t1_merged\n".to_string())
-            .chain(steady.iter().map(|(t, m)| format!("{t},{m}\n")))
-            .collect();
-        let r = Rates::of_run(2000, 100, (0.0, 1000.0), Some(&text), None).unwrap();
+        let r = Rates::of_run(2000, 100, (0.0, 1000.0), Some(&steady), None);
         assert_eq!((r.t1_rate, r.t1_rate_late), (Some(0.02), Some(0.02)));
-        let r = Rates::of_run(2000, 100, (0.0, 1000.0), None, Some(1e-3)).unwrap();
+        let r = Rates::of_run(2000, 100, (0.0, 1000.0), None, Some(1e-3));
         assert_eq!((r.t1_rate_late, r.d_eff), (None, Some(1e-3)));
-    }
-
-    #[test]
-    fn a_time_series_gives_its_t1_samples_or_names_what_is_wrong() {
-        let text = "t,delta_z_apical,t1_merged\n0,0.03,0\n10,0.05,4\n";
-        assert_eq!(t1_series(text), Ok(vec![(0.0, 0), (10.0, 4)]));
-        assert_eq!(
-            t1_series("t,x\n0,1\n"),
-            Err("column `t1_merged` is missing".into())
-        );
-        assert!(
-            t1_series("t,t1_merged\n0,many\n")
-                .unwrap_err()
-                .starts_with("row 2")
-        );
     }
 
     #[test]

@@ -23,11 +23,6 @@ use crate::store::{Folder, RunFolder, StoreError, summary};
 pub enum RelabelError {
     #[error(transparent)]
     Store(#[from] StoreError),
-    #[error("{path}: {message}")]
-    Series {
-        path: std::path::PathBuf,
-        message: String,
-    },
     #[error("{path}, row {row}: feature column `{column}` is missing or not a number")]
     Feature {
         path: std::path::PathBuf,
@@ -116,31 +111,16 @@ fn run_phase(
     status: &Status,
     old_rate: Option<f64>,
 ) -> Result<Option<PhaseReading>, RelabelError> {
-    #[derive(serde::Deserialize)]
-    struct Params {
-        rows: usize,
-        cols: usize,
-        params: Start,
-    }
-    #[derive(serde::Deserialize)]
-    struct Start {
-        t_start: f64,
-    }
-    let params = std::fs::read(run.params())
-        .ok()
-        .and_then(|b| serde_json::from_slice::<Params>(&b).ok());
-    let rates = match params {
-        Some(p) => {
-            let path = run.timeseries();
-            let series = std::fs::read_to_string(&path).ok();
+    let rates = match run.read_start() {
+        Some((n_cells, t_start)) => {
+            let series = run.read_timeseries()?;
             Rates::of_run(
                 status.t1_merged,
-                p.rows * p.cols,
-                (p.params.t_start, status.t),
-                series.as_deref(),
+                n_cells,
+                (t_start, status.t),
+                series.map(|s| s.t1_samples()).as_deref(),
                 status.d_eff,
             )
-            .map_err(|message| RelabelError::Series { path, message })?
         }
         None => Rates {
             t1_rate: old_rate,
@@ -211,6 +191,7 @@ mod tests {
     use super::*;
     use crate::features::Features;
     use crate::phase::Phase;
+    use crate::store::series::{Observation, TimeSeries};
     use crate::store::summary::{RowStatus, RunColumns, SummaryRow};
 
     /// The Fig. 5b state's features (the committed `results/fig5b` run): a
@@ -255,10 +236,17 @@ mod tests {
         )
         .unwrap();
         // Every T1 while buckling (t ≤ 500), none in the last quarter: solid.
-        let series: String = (0..=10)
-            .map(|k| format!("{},{}\n", 100 * k, 2048 * k.min(5)))
-            .collect();
-        std::fs::write(run.timeseries(), format!("t,t1_merged\n{series}")).unwrap();
+        let series = TimeSeries {
+            terms: Vec::new(),
+            rows: (0..=10)
+                .map(|k| Observation {
+                    t: 100.0 * k as f64,
+                    t1_merged: 2048 * k.min(5),
+                    ..Observation::default()
+                })
+                .collect(),
+        };
+        run.write_timeseries(&series).unwrap();
         // A pending run (no label) and a labelled one.
         let columns = |id: &str| RunColumns {
             run_id: id.into(),

@@ -4,9 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use epimorph_classify::diagram::read_table;
-use epimorph_classify::labels::{Morphology, RULES_VERSION};
+use epimorph_classify::features::Features;
+use epimorph_classify::labels::{Label, Morphology, RULES_VERSION};
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{write_diagram, write_series, write_sigma_star};
+use epimorph_classify::store::series::ShapeRow;
+use epimorph_classify::store::{Folder, summary};
 
 /// A fresh copy of `tests/data/<name>` in a temporary folder of the test `test`
 /// (tests run in parallel in one process, so each needs its own).
@@ -335,19 +338,79 @@ fn pixels_of(path: &Path, rgb: [u8; 3]) -> usize {
 #[test]
 fn a_morphology_series_is_tabled_and_drawn_with_its_labels() {
     let dir = copy_of("quickstart", "series");
-    let run = dir.join("runs/acd58aa3f66d7ef6");
-    std::fs::create_dir_all(&run).unwrap();
-    let header = "t,nematic_order,zigzag_angle,zigzag_order,coherence,bump_spanning,pit_spanning,folds_x,label,confidence";
+    let folder = Folder::new(&dir);
+    let run = folder.run("acd58aa3f66d7ef6");
+    let features = summary::read(&folder.summary())
+        .unwrap()
+        .iter()
+        .find(|r| r.run.run_id == run.id())
+        .and_then(|r| r.features().unwrap())
+        .unwrap();
+    // (t, nematic order, zigzag angle, zigzag order, coherence, bump and pit
+    // spanning, folds, label, confidence)
     let rows = [
-        "100,0.95,6,0.8,0.96,0.4,0.6,5,longitudinal,0.9",
-        "200,0.6,20,0.4,0.8,0.4,0.6,5,longitudinal,0.6",
-        "300,0.3,35,0.1,0.5,0.3,0.3,3,labyrinth,0.95",
+        (
+            100.0,
+            0.95,
+            6.0,
+            0.8,
+            0.96,
+            0.4,
+            0.6,
+            5,
+            Morphology::Longitudinal,
+            0.9,
+        ),
+        (
+            200.0,
+            0.6,
+            20.0,
+            0.4,
+            0.8,
+            0.4,
+            0.6,
+            5,
+            Morphology::Longitudinal,
+            0.6,
+        ),
+        (
+            300.0,
+            0.3,
+            35.0,
+            0.1,
+            0.5,
+            0.3,
+            0.3,
+            3,
+            Morphology::Labyrinth,
+            0.95,
+        ),
     ];
-    std::fs::write(
-        run.join("morphology.csv"),
-        format!("{header}\n{}\n", rows.join("\n")),
-    )
-    .unwrap();
+    let rows: Vec<ShapeRow> = rows
+        .into_iter()
+        .map(
+            |(t, n, za, zo, c, bs, ps, folds_x, morphology, confidence)| ShapeRow {
+                t,
+                features: Features {
+                    nematic_order: n,
+                    zigzag_angle: za,
+                    zigzag_order: zo,
+                    coherence: c,
+                    bump_spanning: bs,
+                    pit_spanning: ps,
+                    folds_x,
+                    ..features
+                },
+                label: Label {
+                    morphology,
+                    confidence,
+                    rules_version: RULES_VERSION,
+                },
+            },
+        )
+        .collect();
+    std::fs::create_dir_all(run.dir()).unwrap();
+    run.write_shapes(&rows).unwrap();
     assert_eq!(write_series(&dir).unwrap(), 1, "the one run with a series");
     let table = std::fs::read_to_string(dir.join("morphology_series.csv")).unwrap();
     let lines: Vec<&str> = table.lines().collect();
@@ -365,11 +428,8 @@ fn a_morphology_series_is_tabled_and_drawn_with_its_labels() {
     assert!(longitudinal > labyrinth, "{longitudinal} vs {labyrinth}");
     assert_eq!(pixels_of(&png, [213, 94, 0]), 0, "no villi");
     // A label the rules do not know is refused, naming the file.
-    std::fs::write(
-        run.join("morphology.csv"),
-        format!("{header}\n{}\n", rows[0].replace("longitudinal", "wiggly")),
-    )
-    .unwrap();
+    let text = std::fs::read_to_string(run.morphology()).unwrap();
+    std::fs::write(run.morphology(), text.replace(",longitudinal,", ",wiggly,")).unwrap();
     let e = write_series(&dir).unwrap_err().to_string();
     assert!(e.contains("morphology.csv") && e.contains("wiggly"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();

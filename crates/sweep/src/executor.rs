@@ -101,16 +101,23 @@ impl Options {
     }
 }
 
-/// What happens to a run in a sweep, in order: the reporter and the table
-/// are told.
+/// What happens to a run in a sweep, in order: the reporter, the tally and
+/// the table are told.
 pub enum Event<'a> {
+    /// The run stood finished when the sweep began.
+    Known(Standing),
     Started,
     /// An observation at simulated time `t`, at `rate` steps per second.
     Observed {
         t: f64,
         rate: f64,
     },
-    Finished(&'a Status),
+    /// The run finished: in this sweep, or (`here` false) in another since
+    /// this one began.
+    Finished {
+        status: &'a Status,
+        here: bool,
+    },
     Interrupted,
     /// Another sweep holds the run.
     Elsewhere(&'a ClaimError),
@@ -180,7 +187,8 @@ impl Reporter {
                     }
                 }
             }
-            Event::Finished(status) => {
+            Event::Known(_) | Event::Finished { here: false, .. } => {}
+            Event::Finished { status, .. } => {
                 if let Some((Some(b), _)) = lines.remove(&run.id) {
                     b.finish_and_clear();
                 }
@@ -208,10 +216,8 @@ impl Reporter {
             }
             Event::Elsewhere(e) => self.say(format!("run {}: skipped: {e}", run.id)),
         }
-        if matches!(
-            event,
-            Event::Finished(_) | Event::Interrupted | Event::Elsewhere(_)
-        ) && let Some(b) = &self.overall
+        if !matches!(event, Event::Started | Event::Observed { .. })
+            && let Some(b) = &self.overall
         {
             b.inc(1);
         }
@@ -279,6 +285,80 @@ impl Table {
     }
 }
 
+/// Where a sweep's events go: the reporter, the tally and the table.
+struct Listeners {
+    reporter: Reporter,
+    tally: Mutex<Tally>,
+    table: Mutex<Table>,
+}
+
+impl Listeners {
+    fn tell(&self, run: &Run, event: Event) -> Result<(), StoreError> {
+        self.reporter.tell(run, &event);
+        let mut tally = self.tally.lock().unwrap();
+        match event {
+            Event::Known(standing) => tally.count(standing),
+            Event::Finished { status, .. } => {
+                tally.count(Standing::of(status));
+                drop(tally);
+                self.table.lock().unwrap().update(run, status)?;
+            }
+            Event::Interrupted => tally.interrupted += 1,
+            Event::Elsewhere(_) => tally.elsewhere += 1,
+            Event::Started | Event::Observed { .. } => {}
+        }
+        Ok(())
+    }
+}
+
+/// Runs `run`, which stood at `standing` when the sweep began, under a claim
+/// on it; a run another sweep holds is left to it.
+fn run_one(
+    run: &Run,
+    standing: Standing,
+    folder: &Folder,
+    listeners: &Listeners,
+    stop: &AtomicBool,
+) -> Result<(), SweepError> {
+    if standing.is_finished() {
+        return Ok(listeners.tell(run, Event::Known(standing))?);
+    }
+    let run_folder = folder.run(&run.id);
+    std::fs::create_dir_all(run_folder.dir()).map_err(|source| SweepError::Io {
+        path: run_folder.dir().into(),
+        source,
+    })?;
+    let _claim = match Claim::take(&run_folder.claim()) {
+        Ok(claim) => claim,
+        Err(e @ (ClaimError::Held { .. } | ClaimError::OtherHost { .. })) => {
+            return Ok(listeners.tell(run, Event::Elsewhere(&e))?);
+        }
+        Err(e) => return Err(StoreError::from(e).into()),
+    };
+    // Another sweep may have finished it since the standings were read.
+    if let Some(status) = run_folder.read_status()? {
+        let event = Event::Finished {
+            status: &status,
+            here: false,
+        };
+        return Ok(listeners.tell(run, event)?);
+    }
+    listeners.tell(run, Event::Started)?;
+    // Rate since the first report, so that a resumed run counts only the
+    // steps of this process.
+    let mut first: Option<(f64, Instant)> = None;
+    let ended = execute_run(run, &run_folder, stop, |t| {
+        let (t0, since) = *first.get_or_insert((t, Instant::now()));
+        let rate = (t - t0) / run.params.dt / since.elapsed().as_secs_f64().max(1e-9);
+        listeners.reporter.tell(run, &Event::Observed { t, rate });
+    })?;
+    let event = match &ended {
+        Ended::Finished(status) => Event::Finished { status, here: true },
+        Ended::Interrupted => Event::Interrupted,
+    };
+    Ok(listeners.tell(run, event)?)
+}
+
 /// Stores `plan` as the folder's plan copy; a folder that holds another
 /// plan's results is refused unless `force`.
 pub fn keep_plan(plan: &Plan, folder: &Folder, force: bool) -> Result<(), SweepError> {
@@ -326,14 +406,14 @@ fn manifest_of(plan: &Plan, runs: usize, opts: &Options) -> Manifest {
     }
 }
 
-/// Runs `runs` (all of `plan`'s, or a shard of them) into `folder`.
-pub fn sweep(
+/// Makes the folder ready for a sweep of `runs`: its runs folder, the plan
+/// copy, failed runs set aside where asked, and the manifest, written.
+fn begin(
     plan: &Plan,
     runs: &[Run],
     folder: &Folder,
     opts: &Options,
-    stop: &AtomicBool,
-) -> Result<Tally, SweepError> {
+) -> Result<Manifest, SweepError> {
     let runs_dir = folder.runs();
     std::fs::create_dir_all(&runs_dir).map_err(|source| SweepError::Io {
         path: runs_dir.clone(),
@@ -343,115 +423,74 @@ pub fn sweep(
     if opts.retry_failed {
         set_failed_aside(folder, runs)?;
     }
-    // The plan's runs whole only where this sweep writes the plan's table.
-    let all = match opts.shard {
-        None => crate::expand::expand(plan).expect("a checked plan expands"),
-        Some(_) => Vec::new(),
-    };
-    let mut manifest = manifest_of(plan, runs.len(), opts);
-    let manifest_path = folder.manifest(opts.shard);
-    let write_manifest = |m: &Manifest| {
-        write_text(
-            &manifest_path,
-            &serde_json::to_string_pretty(m).expect("a manifest serialises"),
-        )
-    };
-    write_manifest(&manifest)?;
+    let manifest = manifest_of(plan, runs.len(), opts);
+    write_manifest(folder, opts.shard, &manifest)?;
+    Ok(manifest)
+}
 
+fn write_manifest(folder: &Folder, shard: Option<Shard>, m: &Manifest) -> Result<(), StoreError> {
+    write_text(
+        &folder.manifest(shard),
+        &serde_json::to_string_pretty(m).expect("a manifest serialises"),
+    )
+}
+
+/// Runs `runs` (all of `plan`'s, or a shard of them) into `folder`.
+pub fn sweep(
+    plan: &Plan,
+    runs: &[Run],
+    folder: &Folder,
+    opts: &Options,
+    stop: &AtomicBool,
+) -> Result<Tally, SweepError> {
+    let mut manifest = begin(plan, runs, folder, opts)?;
+    // An unsharded sweep's table covers the whole plan; a shard's, its runs.
     // A shard reads the shared table and its own, never the other shards'.
-    let records = match opts.shard {
-        None => summary_records(folder)?,
-        Some(shard) => records_of(folder, &[folder.summary(), folder.shard_summary(shard)])?,
+    let (all, records) = match opts.shard {
+        None => (
+            crate::expand::expand(plan).expect("a checked plan expands"),
+            summary_records(folder)?,
+        ),
+        Some(shard) => (
+            Vec::new(),
+            records_of(folder, &[folder.summary(), folder.shard_summary(shard)])?,
+        ),
     };
-    let standing = standings_with(folder, runs, &records)?;
     let covered: &[Run] = if opts.shard.is_some() { runs } else { &all };
-    let table = Mutex::new(Table::of(folder, covered, &records, opts)?);
-    let pending = standing
-        .iter()
-        .filter(|s| !matches!(s, Standing::Done | Standing::Failed))
-        .count();
-    let workers = opts.threads.max(1).min(pending.max(1));
-    let reporter = Reporter::new(runs.len(), opts.bars);
-    let tally = Mutex::new(Tally::default());
-    let work = |run: &Run, standing: Standing| -> Result<(), SweepError> {
-        if matches!(standing, Standing::Done | Standing::Failed) {
-            tally.lock().unwrap().count(standing);
-            if let Some(b) = &reporter.overall {
-                b.inc(1);
-            }
-            return Ok(());
-        }
-        let run_folder = folder.run(&run.id);
-        std::fs::create_dir_all(run_folder.dir()).map_err(|source| SweepError::Io {
-            path: run_folder.dir().into(),
-            source,
-        })?;
-        let _claim = match Claim::take(&run_folder.claim()) {
-            Ok(claim) => claim,
-            Err(e @ (ClaimError::Held { .. } | ClaimError::OtherHost { .. })) => {
-                reporter.tell(run, &Event::Elsewhere(&e));
-                tally.lock().unwrap().elsewhere += 1;
-                return Ok(());
-            }
-            Err(e) => return Err(StoreError::from(e).into()),
-        };
-        // Another sweep may have finished it since the standings were read.
-        if let Some(status) = run_folder.read_status()? {
-            tally.lock().unwrap().count(Standing::of(&status));
-            if let Some(b) = &reporter.overall {
-                b.inc(1);
-            }
-            return Ok(table.lock().unwrap().update(run, &status)?);
-        }
-        reporter.tell(run, &Event::Started);
-        // Rate since the first report, so that a resumed run counts only
-        // the steps of this process.
-        let mut first: Option<(f64, Instant)> = None;
-        let ended = execute_run(run, &run_folder, stop, |t| {
-            let (t0, since) = *first.get_or_insert((t, Instant::now()));
-            let rate = (t - t0) / run.params.dt / since.elapsed().as_secs_f64().max(1e-9);
-            reporter.tell(run, &Event::Observed { t, rate });
-        })?;
-        match &ended {
-            Ended::Finished(status) => {
-                reporter.tell(run, &Event::Finished(status));
-                tally.lock().unwrap().count(Standing::of(status));
-                table.lock().unwrap().update(run, status)?;
-            }
-            Ended::Interrupted => {
-                reporter.tell(run, &Event::Interrupted);
-                tally.lock().unwrap().interrupted += 1;
-            }
-        }
-        Ok(())
+    let standing = standings_with(folder, runs, &records)?;
+    let listeners = Listeners {
+        reporter: Reporter::new(runs.len(), opts.bars),
+        tally: Mutex::default(),
+        table: Mutex::new(Table::of(folder, covered, &records, opts)?),
     };
     // Workers take the runs longest expected first (`schedule`); each steps
     // its runs on a pool of `threads_per_run` threads (none for one).
-    let pace = Pace::of_folder(folder, if all.is_empty() { runs } else { &all });
-    let order = longest_first(&expected_s(runs, &standing, &pace));
+    let pending = standing.iter().filter(|s| !s.is_finished()).count();
+    let workers = opts.threads.max(1).min(pending.max(1));
+    let order = longest_first(&expected_s(
+        runs,
+        &standing,
+        &Pace::of_folder(folder, covered),
+    ));
     let results = on_workers(&order, workers, manifest.threads_per_run, stop, |i| {
-        work(&runs[i], standing[i])
+        run_one(&runs[i], standing[i], folder, &listeners, stop)
     });
-    reporter.finish();
-    let mut tally = tally.into_inner().unwrap();
+    listeners.reporter.finish();
+    let mut tally = listeners.tally.into_inner().unwrap();
     // The runs a stop left untaken stand where they stood.
-    for (k, result) in results.iter().enumerate() {
-        if result.is_none() {
-            tally.count(standing[k]);
+    for (k, result) in results.into_iter().enumerate() {
+        match result {
+            Some(result) => result?,
+            None => tally.count(standing[k]),
         }
-    }
-    for result in results {
-        result.transpose()?;
     }
     match opts.shard {
-        Some(_) => table.into_inner().unwrap().write()?,
+        Some(_) => listeners.table.into_inner().unwrap().write()?,
         // Runs other sweeps finished meanwhile are in the runs' statuses.
-        None => {
-            write_summary(plan, folder)?;
-        }
+        None => _ = write_summary(plan, folder)?,
     }
     manifest.finished_unix_s = Some(unix_now());
-    write_manifest(&manifest)?;
+    write_manifest(folder, opts.shard, &manifest)?;
     Ok(tally)
 }
 
@@ -515,6 +554,10 @@ impl Standing {
         } else {
             Standing::Failed
         }
+    }
+
+    pub fn is_finished(self) -> bool {
+        matches!(self, Standing::Done | Standing::Failed)
     }
 }
 

@@ -1,14 +1,15 @@
 //! One run of a plan, resumable: observables at their cadence, checkpoints at
 //! theirs, outputs written atomically, failures recorded rather than raised.
 //!
-//! The run's folder and its files are [`RunFolder`]'s; `status.json`, written
-//! last, marks the run finished.
+//! The run's folder, its files and their rows are the store's ([`RunFolder`],
+//! [`epimorph_classify::store::series`]); `status.json`, written last, marks
+//! the run finished.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use epimorph_classify::store::series::{CellRow, HeightPoint, Observation, ShapeRow, TimeSeries};
 use epimorph_classify::store::{RunFolder, StoreError};
 use epimorph_core::geometry::{cell_geometry, non_simple_faces};
 use epimorph_core::observe::{Snapshot, apical_height_field};
@@ -19,8 +20,6 @@ use serde::{Deserialize, Serialize};
 pub use epimorph_classify::store::status::{Outcome, Rewind, Status};
 
 use crate::expand::Run;
-use epimorph_classify::features::{COLUMNS, Features};
-use epimorph_classify::labels::Label;
 use epimorph_classify::phase::{PhaseReading, Rates};
 use epimorph_classify::report::{ReportError, classify_state};
 
@@ -69,23 +68,28 @@ fn write(path: &Path, text: &str) -> Result<(), RunError> {
     write_atomic(path, text.as_bytes()).map_err(io(path))
 }
 
-/// The phase of a run (`Rates::of_run`); a time series at `path` that does
-/// not read is corrupt.
+fn corrupt(path: &Path, e: impl std::fmt::Display) -> RunError {
+    RunError::Corrupt {
+        path: path.into(),
+        message: e.to_string(),
+    }
+}
+
+/// The phase of a run of `n_cells` cells from `t0` to its end.
 fn run_phase(
-    path: &Path,
-    merged: u64,
+    status: &Status,
     n_cells: usize,
-    span: (f64, f64),
-    series: Option<&str>,
-    d_eff: Option<f64>,
-) -> Result<Option<PhaseReading>, RunError> {
-    let rates = Rates::of_run(merged, n_cells, span, series, d_eff).map_err(|message| {
-        RunError::Corrupt {
-            path: path.into(),
-            message,
-        }
-    })?;
-    Ok(PhaseReading::of(rates))
+    t0: f64,
+    series: Option<&TimeSeries>,
+) -> Option<PhaseReading> {
+    let samples = series.map(TimeSeries::t1_samples);
+    PhaseReading::of(Rates::of_run(
+        status.t1_merged,
+        n_cells,
+        (t0, status.t),
+        samples.as_deref(),
+        status.d_eff,
+    ))
 }
 
 /// Recomputes the features, label, phase and height map of a done run from
@@ -101,93 +105,61 @@ pub fn relabel(run: &RunFolder) -> Result<bool, RunError> {
     let path = run.final_state();
     let sim = SimState::load(&path)?
         .into_simulation()
-        .map_err(|e| RunError::Corrupt {
-            path: path.clone(),
-            message: e.to_string(),
-        })?;
+        .map_err(|e| corrupt(&path, e))?;
     let (features, label) = classify_state(&sim, &run.height_png())?;
     status.features = Some(features);
     status.label = Some(label);
-    let series = run.timeseries();
-    let text = std::fs::read_to_string(&series).ok();
+    let series = run.read_timeseries()?;
     status.phase = run_phase(
-        &series,
-        status.t1_merged,
+        &status,
         sim.tissue.n_cells(),
-        (sim.params.t_start, status.t),
-        text.as_deref(),
-        status.d_eff,
-    )?;
+        sim.params.t_start,
+        series.as_ref(),
+    );
     run.write_status(&status)?;
     Ok(true)
 }
-
-const HEADER_TAIL: &str = "max_volume_error,min_volume,max_volume,mean_height,lx,ly,t1_merged,t1_resolved,t1_refused,rosettes,non_simple_faces,msd";
 
 /// The names of the terms of `energy`, whose columns the time series has.
 fn term_names(energy: &epimorph_core::energy::Energy) -> Vec<String> {
     energy.terms.iter().map(|t| t.name().to_string()).collect()
 }
 
-fn header(terms: &[String]) -> String {
-    let mut h = String::from("t,delta_z_apical,energy");
-    for term in terms {
-        write!(h, ",energy_{term}").unwrap();
-    }
-    write!(h, ",{HEADER_TAIL}").unwrap();
-    h
-}
-
-/// One time-series line with a column for each of `terms` (the run's at its
-/// start: a term a rescue adds later, the basal penalty, counts in the total
-/// energy only, so that every line fits the header); also checks the mesh (a
-/// failed check fails the run).
-fn observe(
-    sim: &mut Simulation,
-    terms: &[String],
-) -> Result<(String, Snapshot, Option<f64>), SimError> {
+/// One observation with a value for each of `terms` (the run's at its start:
+/// a term a rescue adds later, the basal penalty, counts in the total energy
+/// only, so that every row fits the header); also checks the mesh (a failed
+/// check fails the run).
+fn observe(sim: &mut Simulation, terms: &[String]) -> Result<Observation, SimError> {
     sim.check_health()?;
     let s = Snapshot::of(&sim.tissue, sim.energy(), sim.time());
-    let msd = sim.msd().map(|(_, m)| m);
     let c = sim.dynamics.t1_counts;
-    let mut line = format!("{},{},{}", s.time, s.delta_z_apical, s.energy);
-    for term in terms {
-        let v = s
-            .energy_terms
-            .iter()
-            .find(|(name, _)| name == term)
-            .map_or(0.0, |(_, v)| *v);
-        write!(line, ",{v}").unwrap();
-    }
-    write!(
-        line,
-        ",{},{},{},{},{},{},{},{},{},{},{},{}",
-        s.max_volume_error,
-        s.min_volume,
-        s.max_volume,
-        s.mean_height,
-        s.lx,
-        s.ly,
-        c.merged,
-        c.resolved,
-        c.refused(),
-        sim.tissue.rosettes.len(),
-        non_simple_faces(&sim.tissue, sim.params.t1.l0),
-        msd.map(|m| m.to_string()).unwrap_or_default()
-    )
-    .unwrap();
-    Ok((line, s, msd))
-}
-
-fn timeseries(header: &str, rows: &[String]) -> String {
-    let mut out = String::with_capacity(rows.len() * 200);
-    out.push_str(header);
-    out.push('\n');
-    for r in rows {
-        out.push_str(r);
-        out.push('\n');
-    }
-    out
+    let energy_terms = terms
+        .iter()
+        .map(|term| {
+            s.energy_terms
+                .iter()
+                .find(|(name, _)| name == term)
+                .map_or(0.0, |(_, v)| *v)
+        })
+        .collect();
+    Ok(Observation {
+        t: s.time,
+        delta_z_apical: s.delta_z_apical,
+        energy: s.energy,
+        energy_terms,
+        max_volume_error: s.max_volume_error,
+        min_volume: s.min_volume,
+        max_volume: s.max_volume,
+        mean_height: s.mean_height,
+        lx: s.lx,
+        ly: s.ly,
+        t1_merged: c.merged,
+        t1_resolved: c.resolved,
+        t1_refused: c.refused(),
+        rosettes: sim.tissue.rosettes.len() as u64,
+        non_simple_faces: non_simple_faces(&sim.tissue, sim.params.t1.l0) as u64,
+        msd: sim.msd().map(|(_, m)| m),
+    })
 }
 
 /// Runs (or resumes, or skips) `run` in `folder`, which the caller has
@@ -197,271 +169,351 @@ pub fn execute_run(
     run: &Run,
     folder: &RunFolder,
     stop: &AtomicBool,
-    mut on_observe: impl FnMut(f64),
+    on_observe: impl FnMut(f64),
 ) -> Result<Ended, RunError> {
     if let Some(status) = folder.read_status()? {
         return Ok(Ended::Finished(Box::new(status)));
     }
-    let dir = folder.dir();
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
-    write(
-        &folder.params(),
-        &serde_json::to_string_pretty(run).expect("a run serialises"),
-    )?;
-    let started = Instant::now();
-    let checkpoint = folder.checkpoint();
-    let series = folder.timeseries();
-    let morphology = folder.morphology();
-    let (mut sim, mut rows, progress) = if checkpoint.exists() {
-        let state = SimState::load(&checkpoint).map_err(|e| RunError::Corrupt {
-            path: checkpoint.clone(),
-            message: format!(
-                "{}; remove it and progress.json from that run's folder to run it again from its start",
-                epimorph_classify::error_text(&e)
-            ),
-        })?;
-        let time = state.time;
-        let sim = state.into_simulation().map_err(|e| RunError::Corrupt {
-            path: checkpoint.clone(),
-            message: e.to_string(),
-        })?;
-        let text = std::fs::read_to_string(&series).map_err(io(&series))?;
-        let rows = rows_until(&text, time);
-        let progress = std::fs::read(folder.progress())
-            .ok()
-            .and_then(|b| serde_json::from_slice::<Progress>(&b).ok());
-        (sim, rows, progress)
-    } else {
-        let tissue = honeycomb(run.rows, run.cols, run.params.alpha_plus_beta()).map_err(|e| {
-            RunError::Corrupt {
-                path: dir.into(),
-                message: e.to_string(),
-            }
-        })?;
-        match Simulation::new(tissue, run.params.clone(), run.seed) {
-            Ok(sim) => (sim, Vec::new(), None),
-            Err(e) => {
-                let status = failed(&e, 0.0, None, Vec::new());
-                folder.write_status(&status)?;
-                return Ok(Ended::Finished(Box::new(status)));
-            }
+    let mut going = match Going::start(run, folder)? {
+        Ok(going) => going,
+        Err(status) => {
+            folder.write_status(&status)?;
+            return Ok(Ended::Finished(Box::new(status)));
         }
     };
-    let (wall_before, mut rewinds) = progress.map_or((0.0, Vec::new()), |p| (p.wall_s, p.rewinds));
-    // One rewind per halving of the state's tick: the progress file is
-    // written before the state, so after a crash between the two it may list
-    // a rewind the state has not had.
-    let halvings = (run.params.dt / sim.params.dt).log2().round() as usize;
-    let rescued = usize::from(sim.params.basal_penalty && !run.params.basal_penalty);
-    rewinds.truncate(halvings + rescued);
-    // The morphology rows up to the checkpoint's time (none for a fresh run).
-    let mut shapes = match std::fs::read_to_string(&morphology) {
-        Ok(text) if run.morphology_every.is_some() => rows_until(&text, sim.time()),
-        _ => Vec::new(),
-    };
-    // The columns of the run as planned, whatever a rescue added since.
-    let terms = term_names(&run.params.energy());
-    let head = header(&terms);
-    let wall = |wall_before: f64| wall_before + started.elapsed().as_secs_f64();
-    let save_shapes = |shapes: &[String]| match run.morphology_every {
-        Some(_) => write(&morphology, &timeseries(&morphology_header(), shapes)),
-        None => Ok(()),
-    };
-    let save_checkpoint = |state: &SimState,
-                           rows: &[String],
-                           shapes: &[String],
-                           wall_s: f64,
-                           rewinds: &[Rewind]|
-     -> Result<(), RunError> {
-        write(&series, &timeseries(&head, rows))?;
-        save_shapes(shapes)?;
-        let progress = Progress {
-            wall_s,
-            rewinds: rewinds.to_vec(),
-        };
-        write(
-            &folder.progress(),
-            &serde_json::to_string(&progress).unwrap(),
-        )?;
-        state.save(&checkpoint)?;
-        Ok(())
-    };
+    match going.advance(stop, on_observe)? {
+        Advanced::Interrupted => Ok(Ended::Interrupted),
+        Advanced::Failed(e) => going.finish_failed(&e),
+        Advanced::Done => going.finish(),
+    }
+}
 
-    let t0 = run.params.t_start;
-    // Observations fall on t_start + k·cadence; the first is the initial state.
-    let index_of = |t: f64| ((t - t0) / run.cadence + 1e-9).floor() as i64;
-    let time_of = |k: i64| t0 + k as f64 * run.cadence;
-    let mut last_checkpoint = sim.time();
-    if rows.is_empty() {
-        match observe(&mut sim, &terms) {
-            Ok((line, _, _)) => rows.push(line),
-            Err(e) => {
-                save_shapes(&shapes)?;
-                let status = failed(&e, wall(wall_before), Some(&sim), rewinds);
-                return finish_failed(folder, &head, &rows, status);
+/// How a run's stretch of steps came to an end.
+enum Advanced {
+    Done,
+    Failed(SimError),
+    Interrupted,
+}
+
+/// A run under way: its simulation and what it has recorded so far.
+struct Going<'a> {
+    run: &'a Run,
+    folder: &'a RunFolder,
+    sim: Simulation,
+    series: TimeSeries,
+    shapes: Vec<ShapeRow>,
+    rewinds: Vec<Rewind>,
+    /// With rewinds allowed, the state of the last observation, to go back
+    /// to. A run resumes from an observation too (its checkpoint), so an
+    /// interrupted run goes back to the same states as an uninterrupted one.
+    anchor: Option<SimState>,
+    /// Wall time before this process took the run up.
+    wall_before: f64,
+    started: Instant,
+}
+
+impl<'a> Going<'a> {
+    /// The run from its checkpoint, else from its start; `Err` holds the
+    /// status of a run that cannot start.
+    fn start(run: &'a Run, folder: &'a RunFolder) -> Result<Result<Self, Status>, RunError> {
+        let started = Instant::now();
+        let dir = folder.dir();
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        write(
+            &folder.params(),
+            &serde_json::to_string_pretty(run).expect("a run serialises"),
+        )?;
+        // The columns of the run as planned, whatever a rescue added since.
+        let terms = term_names(&run.params.energy());
+        let checkpoint = folder.checkpoint();
+        let (sim, series, shapes, progress) = if checkpoint.exists() {
+            let sim = resumed(&checkpoint)?;
+            let mut series = folder
+                .read_timeseries()?
+                .unwrap_or_else(|| TimeSeries::new(terms));
+            series.truncate_after(sim.time());
+            let mut shapes = match run.morphology_every {
+                Some(_) => folder.read_shapes()?.unwrap_or_default(),
+                None => Vec::new(),
+            };
+            shapes.retain(|r| r.t <= sim.time());
+            let progress = std::fs::read(folder.progress())
+                .ok()
+                .and_then(|b| serde_json::from_slice::<Progress>(&b).ok());
+            (sim, series, shapes, progress)
+        } else {
+            let tissue = honeycomb(run.rows, run.cols, run.params.alpha_plus_beta())
+                .map_err(|e| corrupt(dir, e))?;
+            match Simulation::new(tissue, run.params.clone(), run.seed) {
+                Ok(sim) => (sim, TimeSeries::new(terms), Vec::new(), None),
+                Err(e) => return Ok(Err(failed(&e, 0.0, None, Vec::new()))),
             }
+        };
+        let (wall_before, mut rewinds) =
+            progress.map_or((0.0, Vec::new()), |p| (p.wall_s, p.rewinds));
+        // One rewind per halving of the state's tick: the progress file is
+        // written before the state, so after a crash between the two it may
+        // list a rewind the state has not had.
+        let halvings = (run.params.dt / sim.params.dt).log2().round() as usize;
+        let rescued = usize::from(sim.params.basal_penalty && !run.params.basal_penalty);
+        rewinds.truncate(halvings + rescued);
+        let anchor =
+            (run.tick_halvings > 0 || run.rescue_basal_penalty).then(|| SimState::of(&sim));
+        Ok(Ok(Self {
+            run,
+            folder,
+            sim,
+            series,
+            shapes,
+            rewinds,
+            anchor,
+            wall_before,
+            started,
+        }))
+    }
+
+    fn wall(&self) -> f64 {
+        self.wall_before + self.started.elapsed().as_secs_f64()
+    }
+
+    /// Steps to the end of the run, observing at the cadence (the first
+    /// observation is the initial state), going back on a failure as the
+    /// plan allows and writing checkpoints at theirs.
+    fn advance(
+        &mut self,
+        stop: &AtomicBool,
+        mut on_observe: impl FnMut(f64),
+    ) -> Result<Advanced, RunError> {
+        let (run, t0) = (self.run, self.run.params.t_start);
+        // Observations fall on t_start + k·cadence.
+        let index_of = |t: f64| ((t - t0) / run.cadence + 1e-9).floor() as i64;
+        let time_of = |k: i64| t0 + k as f64 * run.cadence;
+        if self.series.rows.is_empty() {
+            match observe(&mut self.sim, &self.series.terms) {
+                Ok(o) => self.series.rows.push(o),
+                Err(e) => return Ok(Advanced::Failed(e)),
+            }
+        }
+        let mut last_checkpoint = self.sim.time();
+        let mut next_obs = index_of(self.sim.time()) + 1;
+        loop {
+            let target = time_of(next_obs).min(run.t_end);
+            let observed = match self.step_to(target, stop) {
+                Ok(true) => observe(&mut self.sim, &self.series.terms),
+                Ok(false) => {
+                    let state = self
+                        .anchor
+                        .take()
+                        .unwrap_or_else(|| SimState::of(&self.sim));
+                    self.save_checkpoint(&state)?;
+                    return Ok(Advanced::Interrupted);
+                }
+                Err(e) => Err(e),
+            };
+            match observed {
+                Ok(o) => self.series.rows.push(o),
+                Err(e) => match self.rewind(&e)? {
+                    true => continue,
+                    false => return Ok(Advanced::Failed(e)),
+                },
+            }
+            on_observe(self.sim.time());
+            self.observe_shape()?;
+            if self.anchor.is_some() {
+                self.anchor = Some(SimState::of(&self.sim));
+            }
+            let dt = self.sim.params.dt;
+            if self.sim.time() >= run.t_end - 0.5 * dt {
+                return Ok(Advanced::Done);
+            }
+            if self.sim.time() - last_checkpoint >= run.checkpoint_every - 0.5 * dt {
+                // The anchor, when kept, is this very state: no second copy.
+                match &self.anchor {
+                    Some(state) => self.save_checkpoint(state)?,
+                    None => self.save_checkpoint(&SimState::of(&self.sim))?,
+                }
+                last_checkpoint = self.sim.time();
+            }
+            next_obs += 1;
         }
     }
-    // With halvings allowed, the state of the last observation, to go back
-    // to. A run resumes from an observation too (its checkpoint), so an
-    // interrupted run goes back to the same states as an uninterrupted one.
-    let mut anchor =
-        (run.tick_halvings > 0 || run.rescue_basal_penalty).then(|| SimState::of(&sim));
-    let mut next_obs = index_of(sim.time()) + 1;
-    let (snapshot, msd) = loop {
+
+    /// Controlled steps to `target` (ending on it, and on the plan's MSD
+    /// start on the way); `Ok(false)` where `stop` asked to stop first.
+    fn step_to(&mut self, target: f64, stop: &AtomicBool) -> Result<bool, SimError> {
+        let sim = &mut self.sim;
         let dt = sim.params.dt;
-        let target = time_of(next_obs).min(run.t_end);
-        let mut msd_target = run.msd_from.filter(|_| sim.dynamics.msd.is_none());
-        let mut failure = None;
+        let mut msd_from = self.run.msd_from.filter(|_| sim.dynamics.msd.is_none());
         while sim.time() < target - 0.5 * dt {
             if stop.load(Ordering::Relaxed) {
-                let state = anchor.take().unwrap_or_else(|| SimState::of(&sim));
-                save_checkpoint(&state, &rows, &shapes, wall(wall_before), &rewinds)?;
-                return Ok(Ended::Interrupted);
+                return Ok(false);
             }
-            if let Some(m) = msd_target
+            if let Some(m) = msd_from
                 && sim.time() >= m - 0.5 * dt
             {
                 sim.start_msd();
-                msd_target = None;
+                msd_from = None;
             }
-            // Controlled steps end on the next observation or the MSD start.
-            let until = msd_target.map_or(target, |m| m.min(target));
-            if let Err(e) = sim.step_within(sim.step_index_at(until)) {
-                failure = Some(e);
-                break;
-            }
+            let until = msd_from.map_or(target, |m| m.min(target));
+            sim.step_within(sim.step_index_at(until))?;
         }
-        let observed = match failure {
-            Some(e) => Err(e),
-            None => {
-                if msd_target.is_some_and(|m| sim.time() >= m - 0.5 * dt) {
-                    sim.start_msd();
-                }
-                observe(&mut sim, &terms)
-            }
+        if msd_from.is_some_and(|m| sim.time() >= m - 0.5 * dt) {
+            sim.start_msd();
+        }
+        Ok(true)
+    }
+
+    /// Back to the last observation with the tick halved, as often as the
+    /// plan allows; then once, with the paper's cure of basal spikes (§3,
+    /// Fig. S4), if it asks for it. `false`: the failure `e` stands.
+    fn rewind(&mut self, e: &SimError) -> Result<bool, RunError> {
+        let Some(state) = &self.anchor else {
+            return Ok(false);
         };
-        let (snapshot, msd) = match observed {
-            Ok((line, s, m)) => {
-                rows.push(line);
-                (s, m)
-            }
-            Err(e) => {
-                // Back to the last observation with the tick halved, as often
-                // as the plan allows; then once, with the paper's cure of
-                // basal spikes (§3, Fig. S4), if it asks for it.
-                let halving = match &anchor {
-                    Some(state) if rewinds.len() < run.tick_halvings as usize => {
-                        halved(state, &checkpoint)?
-                    }
-                    _ => None,
-                };
-                let next = match (halving, &anchor) {
-                    (Some(halved), _) => Some((halved, false)),
-                    (None, Some(state))
-                        if run.rescue_basal_penalty && !sim.params.basal_penalty =>
-                    {
-                        Some((penalised(state, &checkpoint)?, true))
-                    }
-                    _ => None,
-                };
-                if let Some((next, basal_penalty)) = next {
-                    rewinds.push(Rewind {
-                        failed_at: e.time(),
-                        reason: e.to_string(),
-                        to: next.time(),
-                        dt: next.params.dt,
-                        basal_penalty,
-                    });
-                    sim = next;
-                    anchor = Some(SimState::of(&sim));
-                    continue;
-                }
-                save_shapes(&shapes)?;
-                let status = failed(&e, wall(wall_before), Some(&sim), rewinds);
-                return finish_failed(folder, &head, &rows, status);
-            }
+        let path = self.folder.checkpoint();
+        let halved = match self.rewinds.len() < self.run.tick_halvings as usize {
+            true => halved(state, &path)?,
+            false => None,
         };
-        on_observe(sim.time());
-        if let Some(every) = run.morphology_every {
-            let k = (sim.time() - t0) / every;
-            if k > 0.5 && (k - k.round()).abs() * every < 0.5 * dt {
-                // The time as written in the plan (no float noise, decimals kept).
-                let t = (sim.time() * 1e6).round() / 1e6;
-                let png = folder.height_png_at(t);
-                let (features, label) = classify_state(&sim, &png)?;
-                shapes.push(morphology_row(t, &features, &label));
+        let next = match halved {
+            Some(sim) => (sim, false),
+            None if self.run.rescue_basal_penalty && !self.sim.params.basal_penalty => {
+                (penalised(state, &path)?, true)
             }
+            None => return Ok(false),
+        };
+        let (sim, basal_penalty) = next;
+        self.rewinds.push(Rewind {
+            failed_at: e.time(),
+            reason: e.to_string(),
+            to: sim.time(),
+            dt: sim.params.dt,
+            basal_penalty,
+        });
+        self.anchor = Some(SimState::of(&sim));
+        self.sim = sim;
+        Ok(true)
+    }
+
+    /// The state's features and label where the plan's `morphology_every`
+    /// falls on this observation.
+    fn observe_shape(&mut self) -> Result<(), RunError> {
+        let Some(every) = self.run.morphology_every else {
+            return Ok(());
+        };
+        let (time, dt) = (self.sim.time(), self.sim.params.dt);
+        let k = (time - self.run.params.t_start) / every;
+        if k > 0.5 && (k - k.round()).abs() * every < 0.5 * dt {
+            // The time as written in the plan (no float noise, decimals kept).
+            let t = (time * 1e6).round() / 1e6;
+            let (features, label) = classify_state(&self.sim, &self.folder.height_png_at(t))?;
+            self.shapes.push(ShapeRow { t, features, label });
         }
-        if anchor.is_some() {
-            anchor = Some(SimState::of(&sim));
+        Ok(())
+    }
+
+    /// The time series and morphology series so far.
+    fn save_series(&self) -> Result<(), RunError> {
+        self.folder.write_timeseries(&self.series)?;
+        if self.run.morphology_every.is_some() {
+            self.folder.write_shapes(&self.shapes)?;
         }
-        if sim.time() >= run.t_end - 0.5 * dt {
-            break (snapshot, msd);
-        }
-        if sim.time() - last_checkpoint >= run.checkpoint_every - 0.5 * dt {
-            // The anchor, when kept, is this very state: no second copy.
-            let fresh;
-            let state = match &anchor {
-                Some(state) => state,
-                None => {
-                    fresh = SimState::of(&sim);
-                    &fresh
-                }
-            };
-            save_checkpoint(state, &rows, &shapes, wall(wall_before), &rewinds)?;
-            last_checkpoint = sim.time();
-        }
-        next_obs += 1;
-    };
-    let series_text = timeseries(&head, &rows);
-    write(&series, &series_text)?;
-    save_shapes(&shapes)?;
-    SimState::of(&sim).save(&folder.final_state())?;
-    write(&folder.height_field(), &height_field_csv(&sim.tissue))?;
-    write(
-        &folder.cells(),
-        &cells_csv(&sim.tissue, flat_height(run.params.alpha_plus_beta())),
-    )?;
-    let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
-    let (features, label) = classify_state(&sim, &folder.height_png())?;
-    let d_eff = msd
-        .zip(msd_time)
-        .filter(|(_, t)| *t > 0.0)
-        .map(|(m, t)| m / (4.0 * t));
-    let phase = run_phase(
-        &series,
-        sim.dynamics.t1_counts.merged,
-        sim.tissue.n_cells(),
-        (run.params.t_start, sim.time()),
-        Some(&series_text),
-        d_eff,
-    )?;
-    let status = Status {
-        outcome: Outcome::Done,
-        reason: None,
-        failed_at: None,
-        wall_s: wall(wall_before),
-        steps: sim.steps_taken(),
-        t: sim.time(),
-        delta_z_apical: Some(snapshot.delta_z_apical),
-        energy: Some(snapshot.energy),
-        max_volume_error: Some(snapshot.max_volume_error),
-        mean_height: Some(snapshot.mean_height),
-        t1_merged: sim.dynamics.t1_counts.merged,
-        t1_refused: sim.dynamics.t1_counts.refused(),
-        t1_reversed: Some(sim.dynamics.t1_counts.reversed),
-        msd,
-        d_eff,
-        features: Some(features),
-        label: Some(label),
-        phase,
-        rewinds,
-    };
-    folder.write_status(&status)?;
-    let _ = std::fs::remove_file(&checkpoint);
-    let _ = std::fs::remove_file(folder.progress());
-    Ok(Ended::Finished(Box::new(status)))
+        Ok(())
+    }
+
+    /// The series, the progress and `state` as the run's checkpoint (the
+    /// state last: a checkpoint is never ahead of its records).
+    fn save_checkpoint(&self, state: &SimState) -> Result<(), RunError> {
+        self.save_series()?;
+        let progress = Progress {
+            wall_s: self.wall(),
+            rewinds: self.rewinds.clone(),
+        };
+        write(
+            &self.folder.progress(),
+            &serde_json::to_string(&progress).unwrap(),
+        )?;
+        state.save(&self.folder.checkpoint())?;
+        Ok(())
+    }
+
+    /// Records a failed run: its series so far and its `failed` status; the
+    /// last checkpoint (the last good state) stays.
+    fn finish_failed(self, e: &SimError) -> Result<Ended, RunError> {
+        self.save_series()?;
+        let status = failed(e, self.wall(), Some(&self.sim), self.rewinds.clone());
+        self.folder.write_status(&status)?;
+        Ok(Ended::Finished(Box::new(status)))
+    }
+
+    /// Records a finished run: its series, final state, height map, cells,
+    /// features, label and phase, and last its `done` status.
+    fn finish(self) -> Result<Ended, RunError> {
+        let (sim, folder, run) = (&self.sim, self.folder, self.run);
+        self.save_series()?;
+        SimState::of(sim).save(&folder.final_state())?;
+        folder.write_height_field(&height_field(&sim.tissue))?;
+        folder.write_cells(&cells(
+            &sim.tissue,
+            flat_height(run.params.alpha_plus_beta()),
+        ))?;
+        let (features, label) = classify_state(sim, &folder.height_png())?;
+        let last = self
+            .series
+            .rows
+            .last()
+            .expect("a finished run has observations");
+        let msd_time = sim.dynamics.msd.as_ref().map(|m| sim.time() - m.t0);
+        let d_eff = last
+            .msd
+            .zip(msd_time)
+            .filter(|(_, t)| *t > 0.0)
+            .map(|(m, t)| m / (4.0 * t));
+        let mut status = Status {
+            outcome: Outcome::Done,
+            reason: None,
+            failed_at: None,
+            wall_s: self.wall(),
+            steps: sim.steps_taken(),
+            t: sim.time(),
+            delta_z_apical: Some(last.delta_z_apical),
+            energy: Some(last.energy),
+            max_volume_error: Some(last.max_volume_error),
+            mean_height: Some(last.mean_height),
+            t1_merged: sim.dynamics.t1_counts.merged,
+            t1_refused: sim.dynamics.t1_counts.refused(),
+            t1_reversed: Some(sim.dynamics.t1_counts.reversed),
+            msd: last.msd,
+            d_eff,
+            features: Some(features),
+            label: Some(label),
+            phase: None,
+            rewinds: self.rewinds.clone(),
+        };
+        status.phase = run_phase(
+            &status,
+            sim.tissue.n_cells(),
+            run.params.t_start,
+            Some(&self.series),
+        );
+        folder.write_status(&status)?;
+        let _ = std::fs::remove_file(folder.checkpoint());
+        let _ = std::fs::remove_file(folder.progress());
+        Ok(Ended::Finished(Box::new(status)))
+    }
+}
+
+/// The simulation of a checkpoint; one that does not load says how to start
+/// the run afresh.
+fn resumed(checkpoint: &Path) -> Result<Simulation, RunError> {
+    let state = SimState::load(checkpoint).map_err(|e| RunError::Corrupt {
+        path: checkpoint.into(),
+        message: format!(
+            "{}; remove it and progress.json from that run's folder to run it again from its start",
+            epimorph_classify::error_text(&e)
+        ),
+    })?;
+    state.into_simulation().map_err(|e| corrupt(checkpoint, e))
 }
 
 /// The simulation of `state` with its tick halved; `None` if it cannot be
@@ -470,10 +522,7 @@ fn halved(state: &SimState, path: &Path) -> Result<Option<Simulation>, RunError>
     let mut sim = state
         .clone()
         .into_simulation()
-        .map_err(|e| RunError::Corrupt {
-            path: path.into(),
-            message: e.to_string(),
-        })?;
+        .map_err(|e| corrupt(path, e))?;
     Ok(sim.halve_tick().is_ok().then_some(sim))
 }
 
@@ -481,10 +530,7 @@ fn halved(state: &SimState, path: &Path) -> Result<Option<Simulation>, RunError>
 fn penalised(state: &SimState, path: &Path) -> Result<Simulation, RunError> {
     let mut state = state.clone();
     state.params.basal_penalty = true;
-    state.into_simulation().map_err(|e| RunError::Corrupt {
-        path: path.into(),
-        message: e.to_string(),
-    })
+    state.into_simulation().map_err(|e| corrupt(path, e))
 }
 
 fn failed(e: &SimError, wall_s: f64, sim: Option<&Simulation>, rewinds: Vec<Rewind>) -> Status {
@@ -511,93 +557,47 @@ fn failed(e: &SimError, wall_s: f64, sim: Option<&Simulation>, rewinds: Vec<Rewi
     }
 }
 
-/// Records a failed run: its time series so far (the caller writes its
-/// morphology series) and its `failed` status; the last checkpoint (the last
-/// good state) stays.
-fn finish_failed(
-    folder: &RunFolder,
-    head: &str,
-    rows: &[String],
-    status: Status,
-) -> Result<Ended, RunError> {
-    write(&folder.timeseries(), &timeseries(head, rows))?;
-    folder.write_status(&status)?;
-    Ok(Ended::Finished(Box::new(status)))
-}
-
-/// The data lines of a CSV text whose first column is a time, up to `time`
-/// (a resumed run's rows up to its checkpoint).
-fn rows_until(text: &str, time: f64) -> Vec<String> {
-    text.lines()
-        .skip(1)
-        .filter(|l| {
-            l.split(',')
-                .next()
-                .and_then(|t| t.parse::<f64>().ok())
-                .is_some_and(|t| t <= time)
+/// The apical height field: each cell's apical centroid.
+fn height_field(t: &Tissue) -> Vec<HeightPoint> {
+    apical_height_field(t)
+        .iter()
+        .enumerate()
+        .map(|(cell, p)| HeightPoint {
+            cell,
+            x: p.x,
+            y: p.y,
+            z: p.z,
         })
-        .map(str::to_string)
         .collect()
 }
 
-/// Columns of `morphology.csv`: the time, the features, the label.
-fn morphology_header() -> String {
-    format!("t,{},label,confidence,rules_version", COLUMNS.join(","))
-}
-
-fn morphology_row(t: f64, features: &Features, label: &Label) -> String {
-    let mut row = t.to_string();
-    for v in features.values() {
-        write!(row, ",{v}").unwrap();
-    }
-    write!(
-        row,
-        ",{},{},{}",
-        label.morphology, label.confidence, label.rules_version
-    )
-    .unwrap();
-    row
-}
-
-fn height_field_csv(t: &Tissue) -> String {
-    let mut out = String::from("cell,x,y,z\n");
-    for (c, p) in apical_height_field(t).iter().enumerate() {
-        writeln!(out, "{c},{},{},{}", p.x, p.y, p.z).unwrap();
-    }
-    out
-}
-
-fn cells_csv(t: &Tissue, h0: f64) -> String {
-    let mut out = String::from("cell,x,y,z,height,thickness_modulation,neighbours\n");
-    for (c, (g, n)) in cell_geometry(t)
+/// The cells of `t`, their thickness modulation against the flat height `h0`.
+fn cells(t: &Tissue, h0: f64) -> Vec<CellRow> {
+    cell_geometry(t)
         .iter()
         .zip(t.neighbour_counts())
         .enumerate()
-    {
-        let p = g.apical_centroid;
-        writeln!(
-            out,
-            "{c},{},{},{},{},{},{n}",
-            p.x,
-            p.y,
-            p.z,
-            g.height,
-            (g.height - h0) / h0
-        )
-        .unwrap();
-    }
-    out
+        .map(|(cell, (g, neighbours))| CellRow {
+            cell,
+            x: g.apical_centroid.x,
+            y: g.apical_centroid.y,
+            z: g.apical_centroid.z,
+            height: g.height,
+            thickness_modulation: (g.height - h0) / h0,
+            neighbours,
+        })
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A rescue switches the basal penalty on mid-run: its lines keep the
-    /// columns of the run as planned (the penalty counts in the total energy
-    /// only), so that the time series stays one table.
+    /// A rescue switches the basal penalty on mid-run: its observations keep
+    /// the terms of the run as planned (the penalty counts in the total
+    /// energy only), so that the time series stays one table.
     #[test]
-    fn a_line_has_the_planned_columns_after_the_penalty_is_switched_on() {
+    fn an_observation_has_the_planned_terms_after_the_penalty_is_switched_on() {
         let planned = epimorph_core::SimParams::new(2.0, 0.4);
         let terms = term_names(&planned.energy());
         let mut params = planned.clone();
@@ -605,28 +605,26 @@ mod tests {
         let mut sim =
             Simulation::new(epimorph_core::honeycomb(4, 4, 2.0).unwrap(), params, 1).unwrap();
         assert!(term_names(sim.energy()).len() > terms.len());
-        let (line, snapshot, _) = observe(&mut sim, &terms).unwrap();
-        assert_eq!(
-            line.split(',').count(),
-            header(&terms).split(',').count(),
-            "{line}"
-        );
-        let cells: Vec<f64> = line
-            .split(',')
-            .map(|v| v.parse().unwrap_or(f64::NAN))
-            .collect();
+        let o = observe(&mut sim, &terms).unwrap();
+        assert_eq!(o.energy_terms.len(), terms.len());
+        let snapshot = Snapshot::of(&sim.tissue, sim.energy(), sim.time());
         for (k, term) in terms.iter().enumerate() {
             let (_, v) = snapshot
                 .energy_terms
                 .iter()
                 .find(|(n, _)| n == term)
                 .unwrap();
-            assert_eq!(cells[3 + k], *v, "{term}");
+            assert_eq!(o.energy_terms[k], *v, "{term}");
         }
         let all: f64 = snapshot.energy_terms.iter().map(|(_, v)| v).sum();
         assert!(
-            (cells[2] - all).abs() <= 1e-9 * all.abs(),
+            (o.energy - all).abs() <= 1e-9 * all.abs(),
             "the total has the penalty"
         );
+        let mut series = TimeSeries::new(terms.clone());
+        series.rows.push(o);
+        let text = String::from_utf8(series.to_csv()).unwrap();
+        let widths: Vec<usize> = text.lines().map(|l| l.split(',').count()).collect();
+        assert_eq!(widths[0], widths[1], "{text}");
     }
 }

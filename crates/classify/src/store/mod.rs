@@ -22,13 +22,16 @@
 
 pub mod lock;
 pub mod manifest;
+pub mod series;
 pub mod status;
 pub mod summary;
+mod table;
 
 use std::path::{Path, PathBuf};
 
 pub use epimorph_core::state::write_atomic;
 
+use series::{CellRow, HeightPoint, ShapeRow, TimeSeries};
 use status::Status;
 
 #[derive(Debug, thiserror::Error)]
@@ -408,6 +411,24 @@ impl RunFolder {
         }))
     }
 
+    /// The run's cell count and start time, from its `params.json`; `None`
+    /// without one that says.
+    pub fn read_start(&self) -> Option<(usize, f64)> {
+        #[derive(serde::Deserialize)]
+        struct RunFile {
+            rows: usize,
+            cols: usize,
+            params: Start,
+        }
+        #[derive(serde::Deserialize)]
+        struct Start {
+            t_start: f64,
+        }
+        let bytes = std::fs::read(self.params()).ok()?;
+        let r: RunFile = serde_json::from_slice(&bytes).ok()?;
+        Some((r.rows * r.cols, r.params.t_start))
+    }
+
     /// The run's finished status, if it has one.
     pub fn read_status(&self) -> Result<Option<Status>, StoreError> {
         Status::read(&self.status())
@@ -415,6 +436,39 @@ impl RunFolder {
 
     pub fn write_status(&self, status: &Status) -> Result<(), StoreError> {
         write_text(&self.status(), &status.to_json())
+    }
+
+    /// The run's time series so far; `None` before its first observation.
+    pub fn read_timeseries(&self) -> Result<Option<TimeSeries>, StoreError> {
+        TimeSeries::read(&self.timeseries())
+    }
+
+    pub fn write_timeseries(&self, series: &TimeSeries) -> Result<(), StoreError> {
+        let path = self.timeseries();
+        write_atomic(&path, &series.to_csv()).map_err(io(&path))
+    }
+
+    /// The run's morphology series; `None` where the plan asks for none.
+    pub fn read_shapes(&self) -> Result<Option<Vec<ShapeRow>>, StoreError> {
+        ShapeRow::read(&self.morphology())
+    }
+
+    pub fn write_shapes(&self, rows: &[ShapeRow]) -> Result<(), StoreError> {
+        let path = self.morphology();
+        write_atomic(&path, &ShapeRow::to_csv(rows)).map_err(io(&path))
+    }
+
+    /// The final state's cells; `None` for a run that has not finished.
+    pub fn read_cells(&self) -> Result<Option<Vec<CellRow>>, StoreError> {
+        series::read_rows(&self.cells())
+    }
+
+    pub fn write_cells(&self, rows: &[CellRow]) -> Result<(), StoreError> {
+        series::write_rows(&self.cells(), rows)
+    }
+
+    pub fn write_height_field(&self, points: &[HeightPoint]) -> Result<(), StoreError> {
+        series::write_rows(&self.height_field(), points)
     }
 
     /// A run whose failure is being retried: its earlier status kept aside,

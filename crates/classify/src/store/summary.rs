@@ -9,7 +9,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::status::{Outcome, Status};
-use super::{StoreError, io, write_atomic};
+use super::{StoreError, io, table, write_atomic};
 use crate::features::{COLUMNS as FEATURE_COLUMNS, Features};
 use crate::labels::Morphology;
 use crate::phase::{Measure, Phase};
@@ -103,36 +103,6 @@ pub type FeatureCells = [Option<String>; FEATURE_COLUMNS.len()];
 /// A record's cells in [`SummaryRow::header`] order.
 type Cells = (RunColumns, OutcomeColumns, FeatureCells, LabelColumns);
 
-/// The fields of a flat serde struct, in order: names and values.
-fn fields<T: Serialize>(x: &T) -> serde_json::Map<String, serde_json::Value> {
-    match serde_json::to_value(x) {
-        Ok(serde_json::Value::Object(map)) => map,
-        _ => unreachable!("a struct of scalars serialises as a map"),
-    }
-}
-
-fn names<T: Serialize + Default>() -> Vec<String> {
-    fields(&T::default()).keys().cloned().collect()
-}
-
-/// The cells of a flat struct's values as `summary.csv` has always written
-/// them: numbers as Rust prints them (`2`, not `2.0`), an absent value empty.
-fn push_cells<T: Serialize>(record: &mut csv::StringRecord, x: &T) {
-    for value in fields(x).values() {
-        match value {
-            serde_json::Value::Null => record.push_field(""),
-            serde_json::Value::String(s) => record.push_field(s),
-            serde_json::Value::Number(n) => match (n.as_u64(), n.as_i64(), n.as_f64()) {
-                (Some(u), _, _) => record.push_field(&u.to_string()),
-                (_, Some(i), _) => record.push_field(&i.to_string()),
-                (_, _, Some(f)) => record.push_field(&f.to_string()),
-                _ => record.push_field(&n.to_string()),
-            },
-            other => record.push_field(&other.to_string()),
-        }
-    }
-}
-
 impl SummaryRow {
     /// The row of a run: finished as `status` says, or pending.
     pub fn of(run: RunColumns, status: Option<&Status>) -> Self {
@@ -180,10 +150,10 @@ impl SummaryRow {
 
     /// The table's columns.
     pub fn header() -> Vec<String> {
-        let mut h = names::<RunColumns>();
-        h.extend(names::<OutcomeColumns>());
+        let mut h = table::names::<RunColumns>();
+        h.extend(table::names::<OutcomeColumns>());
         h.extend(FEATURE_COLUMNS.iter().map(|c| c.to_string()));
-        h.extend(names::<LabelColumns>());
+        h.extend(table::names::<LabelColumns>());
         h
     }
 
@@ -268,22 +238,16 @@ pub fn read(path: &Path) -> Result<Vec<SummaryRow>, StoreError> {
 
 /// The text of a table of `rows`.
 pub fn to_csv<'a>(rows: impl IntoIterator<Item = &'a SummaryRow>) -> Vec<u8> {
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(Vec::new());
-    w.write_record(SummaryRow::header())
-        .expect("writing to memory");
-    for row in rows {
-        let mut record = csv::StringRecord::new();
-        push_cells(&mut record, &row.run);
-        push_cells(&mut record, &row.outcome);
-        for v in &row.feature_cells {
-            record.push_field(v.as_deref().unwrap_or(""));
-        }
-        push_cells(&mut record, &row.label);
-        w.write_record(&record).expect("writing to memory");
-    }
-    w.into_inner().expect("writing to memory")
+    table::to_csv(
+        &SummaryRow::header(),
+        rows.into_iter().map(|row| {
+            let mut record: csv::StringRecord = table::cells(&row.run).collect();
+            record.extend(table::cells(&row.outcome));
+            record.extend(row.feature_cells.iter().map(|v| v.as_deref().unwrap_or("")));
+            record.extend(table::cells(&row.label));
+            record
+        }),
+    )
 }
 
 /// Writes `rows` as the table at `path`, atomically.
