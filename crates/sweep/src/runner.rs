@@ -35,6 +35,12 @@ pub enum RunError {
     State(#[from] StateError),
     #[error("{path}: {message}")]
     Corrupt { path: PathBuf, message: String },
+    /// A checkpoint that does not load (the error names its file).
+    #[error(
+        "{}; remove it and progress.json from that run's folder to run it again from its start",
+        epimorph_classify::error_text(.0)
+    )]
+    Checkpoint(StateError),
     #[error(transparent)]
     Report(#[from] ReportError),
     #[error(transparent)]
@@ -506,13 +512,7 @@ impl<'a> Going<'a> {
 /// The simulation of a checkpoint; one that does not load says how to start
 /// the run afresh.
 fn resumed(checkpoint: &Path) -> Result<Simulation, RunError> {
-    let state = SimState::load(checkpoint).map_err(|e| RunError::Corrupt {
-        path: checkpoint.into(),
-        message: format!(
-            "{}; remove it and progress.json from that run's folder to run it again from its start",
-            epimorph_classify::error_text(&e)
-        ),
-    })?;
+    let state = SimState::load(checkpoint).map_err(RunError::Checkpoint)?;
     state.into_simulation().map_err(|e| corrupt(checkpoint, e))
 }
 
@@ -626,5 +626,24 @@ mod tests {
         let text = String::from_utf8(series.to_csv()).unwrap();
         let widths: Vec<usize> = text.lines().map(|l| l.split(',').count()).collect();
         assert_eq!(widths[0], widths[1], "{text}");
+    }
+
+    /// A checkpoint that does not load fails the run's sweep with its path,
+    /// said once, and how to start the run afresh.
+    #[test]
+    fn a_corrupt_checkpoint_is_named_once_with_the_cure() {
+        let text = "version = 1\nname = \"c\"\nseed = 1\n[scene]\nrows = 4\ncols = 4\nalpha_plus_beta = 2.0\ndt = 0.01\nt_end = 0.1\ncadence = 0.05\nstrain = { mode = \"none\" }\n";
+        let plan = crate::plan::Plan::parse(text, Path::new("plan.toml")).unwrap();
+        let run = crate::expand::expand(&plan).unwrap().remove(0);
+        let dir = std::env::temp_dir().join(format!("epimorph-checkpoint-{}", std::process::id()));
+        let folder = RunFolder::at(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(folder.checkpoint(), "{\"time\": 1").unwrap();
+        let e = execute_run(&run, &folder, &AtomicBool::new(false), |_| {}).unwrap_err();
+        let said = epimorph_classify::error_text(&e);
+        let path = folder.checkpoint().display().to_string();
+        assert_eq!(said.matches(&path).count(), 1, "{said}");
+        assert!(said.contains("remove it and progress.json"), "{said}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
