@@ -1,12 +1,14 @@
-# epimorph: common tasks. `make test` is what CI runs.
+# epimorph: common tasks. CI (.ci/run) runs `make ci`: lint, test, quickstart-check, slurm-test.
 CARGO ?= cargo
 
-.PHONY: all build test lint quickstart doc clean
+.PHONY: all build ci test lint quickstart quickstart-check doc clean
 
 all: build
 
 build:
 	$(CARGO) build --release
+
+ci: lint test quickstart-check slurm-test
 
 # The README's test command.
 test:
@@ -20,6 +22,12 @@ lint:
 # The README's main command.
 quickstart:
 	$(CARGO) run --release --bin sweep -- sweeps/quickstart.toml
+
+# The README's main command into a scratch folder: its four runs done and
+# labelled, a state read back by `sweep inspect`, and every output identical
+# to the committed digests (tests/quickstart/check.sh).
+quickstart-check: build
+	bash tests/quickstart/run.sh target/release
 
 doc:
 	$(CARGO) doc --no-deps --workspace
