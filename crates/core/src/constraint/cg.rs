@@ -1,0 +1,58 @@
+//! Jacobi-preconditioned conjugate gradients on a [`CellMatrix`]: the solver
+//! of both of the constraint's systems, (J Jᵀ) λ = J F and (J Jᵀ) μ = 1 − V.
+//! J Jᵀ is symmetric positive definite, so CG converges; the diagonal
+//! preconditioner is the matrix's own diagonal, ∑ |∇V_c|².
+
+use super::matrix::CellMatrix;
+
+/// Solves `a` μ = rhs from the guess in `mu` to a relative residual of
+/// `rel_tol`; returns the number of iterations.
+pub(super) fn conjugate_gradients(
+    a: &CellMatrix,
+    rhs: &[f64],
+    mu: &mut [f64],
+    rel_tol: f64,
+    max_iter: usize,
+) -> usize {
+    let n = rhs.len();
+    let diag = &a.diagonal;
+    let mut gp = vec![0.0; n];
+    a.apply(mu, &mut gp);
+    let mut r: Vec<f64> = rhs.iter().zip(&gp).map(|(b, a)| b - a).collect();
+    let bnorm = rhs.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if bnorm == 0.0 {
+        mu.iter_mut().for_each(|m| *m = 0.0);
+        return 0;
+    }
+    let mut z: Vec<f64> = r.iter().zip(diag).map(|(r, d)| r / d).collect();
+    let mut p = z.clone();
+    let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+    for it in 0..max_iter {
+        let rnorm = r.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if rnorm <= rel_tol * bnorm {
+            return it;
+        }
+        a.apply(&p, &mut gp);
+        let pap: f64 = p.iter().zip(&gp).map(|(a, b)| a * b).sum();
+        // J Jᵀ is positive definite; a non-positive curvature means round-off
+        // has taken over (or NaN): stop with the best iterate.
+        if pap.is_nan() || pap <= 0.0 {
+            return it;
+        }
+        let a = rz / pap;
+        for i in 0..n {
+            mu[i] += a * p[i];
+            r[i] -= a * gp[i];
+        }
+        for i in 0..n {
+            z[i] = r[i] / diag[i];
+        }
+        let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let b = rz_new / rz;
+        rz = rz_new;
+        for i in 0..n {
+            p[i] = z[i] + b * p[i];
+        }
+    }
+    max_iter
+}
