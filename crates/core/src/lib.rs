@@ -15,10 +15,12 @@ pub mod generate;
 pub mod geometry;
 pub mod observe;
 pub mod par;
+pub mod params;
 pub mod rng;
 pub mod simulation;
 pub mod state;
 pub mod stepcontrol;
+pub mod timings;
 pub mod tissue;
 pub mod topology;
 

@@ -7,182 +7,25 @@ use serde::{Deserialize, Serialize};
 use rand_pcg::Pcg64;
 
 use crate::active::{OrnsteinUhlenbeck, add_line_gradient};
-use crate::constraint::{ConstraintError, ProjectionStats, Projector, VolumeConstraint};
-use crate::energy::{BasalAreaPenalty, Energy, Gradient};
+use crate::constraint::{ConstraintError, ProjectionStats, Projector};
+use crate::energy::{Energy, Gradient};
 use crate::geometry::junction_lengths;
 use crate::observe::MsdTracker;
+pub use crate::params::{Integrator, ParamError, SimParams};
 use crate::rng::{Purpose, stream};
 use crate::stepcontrol;
-use crate::topology::{RosetteTiming, T1Counts, T1Params, merge_junction, split_rosette};
-use crate::{PeriodicBox, Strain, Tissue, V3};
-
-/// How a step advances the constrained overdamped flow ṙ = P(r) F(r).
-///
-/// Both schemes have the same real stability interval (dt λ ∈ [−2, 0] for a
-/// relaxation mode of rate λ), so the stiffest mode (a short junction's lateral
-/// quad, see [`SimParams::new`]) limits both alike; Heun's gain is accuracy,
-/// O(dt²) against O(dt), at twice the force evaluations.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Integrator {
-    /// r ← r + dt F(r).
-    #[default]
-    Euler,
-    /// Explicit trapezoid (Heun): r* = r + dt F(r), r ← r + ½ dt [F(r) + F(r*)],
-    /// with the box's affine velocity in F (see `Simulation::heun_step`);
-    /// junction tensions held over the step.
-    Heun,
-}
-
-impl Integrator {
-    pub fn is_euler(&self) -> bool {
-        *self == Integrator::Euler
-    }
-}
-
-/// Everything that defines a run besides its initial tissue and seed.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimParams {
-    /// Reduced apical surface tension α.
-    pub alpha: f64,
-    /// Reduced basal surface tension β.
-    pub beta: f64,
-    /// Time step; with step control, the shortest step and the clock's tick.
-    pub dt: f64,
-    /// Step control (see [`crate::stepcontrol`]): steps are whole multiples of
-    /// `dt` up to this long, shortened so that no junction passes through the
-    /// T1 window unseen. Absent: every step is `dt`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt_max: Option<f64>,
-    /// Time integrator (explicit Euler unless stated; absent from older states).
-    #[serde(default, skip_serializing_if = "Integrator::is_euler")]
-    pub integrator: Integrator,
-    /// Standard deviation of the initial Gaussian displacement of every vertex.
-    pub initial_noise: f64,
-    pub strain: Strain,
-    /// Keep basal vertices in the plane z = 0 (the σ* protocol).
-    pub pinned_basal: bool,
-    /// Add the basal-area penalty with the paper's k_b and A0.
-    pub basal_penalty: bool,
-    /// Cell volumes are projected back to 1 within this tolerance every step.
-    pub volume_tolerance: f64,
-    /// Time at step 0 (negative for an unmeasured warm-up; strain starts at t = 0).
-    pub t_start: f64,
-    /// Stationary standard deviation σ of the junction tensions (0: no activity).
-    pub sigma: f64,
-    /// Myosin turnover time τ_m of the tension fluctuations.
-    pub tau_m: f64,
-    pub t1: T1Params,
-}
-
-impl SimParams {
-    /// The paper's defaults for given α+β and β−α: no strain, initial noise 0.03.
-    ///
-    /// dt = 0.005: explicit Euler is stable while dt is below 2/k for the stiffest
-    /// vertex mode; a lateral quad of height h ≈ 1.3 around a junction near the T1
-    /// threshold (length ≈ l0 = 0.01) has transverse stiffness k ≈ h / l0 ≈ 130,
-    /// so dt must stay below ≈ 0.015, and 0.005 keeps a factor of three in hand
-    /// and resolves the rosette hold of 0.02 with four steps.
-    pub fn new(alpha_plus_beta: f64, beta_minus_alpha: f64) -> Self {
-        Self {
-            alpha: 0.5 * (alpha_plus_beta - beta_minus_alpha),
-            beta: 0.5 * (alpha_plus_beta + beta_minus_alpha),
-            dt: 0.005,
-            dt_max: None,
-            integrator: Integrator::Euler,
-            initial_noise: 0.03,
-            strain: Strain::None,
-            pinned_basal: false,
-            basal_penalty: false,
-            volume_tolerance: 1e-10,
-            t_start: 0.0,
-            sigma: 0.0,
-            tau_m: 1.0,
-            t1: T1Params::default(),
-        }
-    }
-
-    pub fn alpha_plus_beta(&self) -> f64 {
-        self.alpha + self.beta
-    }
-
-    /// Checks the parameters for values the model cannot run with.
-    pub fn validate(&self) -> Result<(), String> {
-        let finite = [
-            ("alpha", self.alpha),
-            ("beta", self.beta),
-            ("dt", self.dt),
-            ("initial_noise", self.initial_noise),
-            ("volume_tolerance", self.volume_tolerance),
-            ("t_start", self.t_start),
-            ("sigma", self.sigma),
-            ("tau_m", self.tau_m),
-        ];
-        if let Some((k, v)) = finite.iter().find(|(_, v)| !v.is_finite()) {
-            return Err(format!("{k} must be finite, got {v}"));
-        }
-        if self.dt <= 0.0 {
-            return Err(format!("dt must be positive, got {}", self.dt));
-        }
-        if let Some(m) = self.dt_max
-            && !(m.is_finite() && m >= self.dt)
-        {
-            return Err(format!(
-                "dt_max must be finite and ≥ dt = {}, got {m}",
-                self.dt
-            ));
-        }
-        if self.alpha_plus_beta() <= 0.0 {
-            return Err(format!(
-                "alpha + beta must be positive, got {}",
-                self.alpha_plus_beta()
-            ));
-        }
-        if self.sigma < 0.0 {
-            return Err(format!("sigma must be ≥ 0, got {}", self.sigma));
-        }
-        if self.tau_m <= 0.0 {
-            return Err(format!("tau_m must be positive, got {}", self.tau_m));
-        }
-        self.t1.validate()?;
-        if self.initial_noise < 0.0 {
-            return Err(format!(
-                "initial_noise must be ≥ 0, got {}",
-                self.initial_noise
-            ));
-        }
-        if !(self.volume_tolerance > 0.0 && self.volume_tolerance <= 1e-6) {
-            return Err(format!(
-                "volume_tolerance must be in (0, 1e-6], got {}",
-                self.volume_tolerance
-            ));
-        }
-        self.strain.validate()
-    }
-
-    /// The energy these parameters define.
-    pub fn energy(&self) -> Energy {
-        let penalty = self
-            .basal_penalty
-            .then(|| BasalAreaPenalty::paper(self.alpha_plus_beta()));
-        Energy::new(self.alpha, self.beta, penalty)
-    }
-
-    fn constraint(&self) -> VolumeConstraint {
-        VolumeConstraint {
-            tolerance: self.volume_tolerance,
-            pinned_basal: self.pinned_basal,
-            ..VolumeConstraint::default()
-        }
-    }
-}
+pub use crate::timings::StageTimings;
+use crate::timings::lap;
+use crate::topology::{RosetteTiming, T1Counts, merge_junction, split_rosette};
+use crate::{PeriodicBox, Tissue, V3};
 
 /// Why a run stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
     #[error("invalid parameters: {0}")]
     Params(String),
+    #[error("invalid parameter {0}")]
+    Param(#[from] ParamError),
     #[error("t = {time}: {source}")]
     Constraint {
         time: f64,
@@ -218,7 +61,7 @@ impl SimError {
     /// Simulated time of the failure, if the failure happened during a run.
     pub fn time(&self) -> Option<f64> {
         match *self {
-            SimError::Params(_) => None,
+            SimError::Params(_) | SimError::Param(_) => None,
             SimError::Constraint { time, .. }
             | SimError::NonFinite { time, .. }
             | SimError::InvertedCell { time, .. }
@@ -257,63 +100,6 @@ pub struct Simulation {
     touched: Vec<u32>,
     /// Wall time per stage of [`Simulation::step`], when enabled (benchmarks).
     pub timings: Option<StageTimings>,
-}
-
-/// Cumulative wall time of each stage of a step, in seconds: what the
-/// benchmark's stage breakdown reports. A stage a scene does not need (active
-/// forces and tension updates at σ = 0, the box update without strain, MSD
-/// without tracking) stays at zero.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StageTimings {
-    pub steps: u64,
-    /// Passive energy gradient.
-    pub forces: f64,
-    /// Active line forces of the junction tensions.
-    pub active: f64,
-    /// Force made tangent to the fixed-volume manifold (from the gradient).
-    pub constrain: f64,
-    /// The step length under step control (the T1-window pass).
-    pub step_control: f64,
-    /// Euler move, wrap or box rescale, finiteness check.
-    pub move_and_box: f64,
-    /// Newton volume projection after the move.
-    pub project: f64,
-    /// T1 detection and execution, with its extra projection.
-    pub t1: f64,
-    /// Ornstein–Uhlenbeck tension update.
-    pub ou: f64,
-    /// MSD tracking at its cadence.
-    pub observables: f64,
-}
-
-impl StageTimings {
-    /// (name, seconds) of every stage, in step order.
-    pub fn stages(&self) -> [(&'static str, f64); 9] {
-        [
-            ("forces", self.forces),
-            ("active", self.active),
-            ("constrain", self.constrain),
-            ("step_control", self.step_control),
-            ("move_and_box", self.move_and_box),
-            ("project", self.project),
-            ("t1", self.t1),
-            ("ou", self.ou),
-            ("observables", self.observables),
-        ]
-    }
-}
-
-/// Adds the time since `*mark` to `slot` (if timing) and resets the mark.
-fn lap(
-    timings: &mut Option<StageTimings>,
-    mark: &mut Option<std::time::Instant>,
-    slot: fn(&mut StageTimings) -> &mut f64,
-) {
-    if let (Some(t), Some(m)) = (timings.as_mut(), mark.as_mut()) {
-        let now = std::time::Instant::now();
-        *slot(t) += (now - *m).as_secs_f64();
-        *m = now;
-    }
 }
 
 /// The state of a run beyond its tissue and clock: what a resumed run needs to
@@ -438,7 +224,7 @@ impl Simulation {
         box0: PeriodicBox,
         dynamics: Dynamics,
     ) -> Result<Self, SimError> {
-        params.validate().map_err(SimError::Params)?;
+        params.validate()?;
         let nv = tissue.n_vertices();
         let nj = tissue.junctions.len();
         if dynamics.tensions.len() != nj
@@ -499,7 +285,7 @@ impl Simulation {
         let taken = self.steps_taken();
         let mut params = self.params.clone();
         params.dt *= 0.5;
-        params.validate().map_err(SimError::Params)?;
+        params.validate()?;
         self.params = params;
         self.step *= 2;
         self.dynamics.ticks_saved = self.step - taken;

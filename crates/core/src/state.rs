@@ -125,7 +125,7 @@ impl SimState {
         }
         state.params.validate().map_err(|e| StateError::Sim {
             path: path.into(),
-            source: SimError::Params(e),
+            source: SimError::Param(e),
         })?;
         state.check().map_err(|message| StateError::Structure {
             path: path.into(),

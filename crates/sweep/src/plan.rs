@@ -472,20 +472,6 @@ impl Plan {
                 ),
             );
         }
-        if let Some(v) = s.volume_tolerance
-            && !(v > 0.0 && v <= 1e-6)
-        {
-            return err(
-                "scene.volume_tolerance",
-                format!("must be in (0, 1e-6], got {v}"),
-            );
-        }
-        if !(s.initial_noise >= 0.0 && s.initial_noise.is_finite()) {
-            return err(
-                "scene.initial_noise",
-                format!("must be ≥ 0, got {}", s.initial_noise),
-            );
-        }
         let g = &self.grid;
         let axes: [(&str, Option<usize>); 8] = [
             ("grid.sigma", g.sigma.as_ref().map(Vec::len)),
@@ -548,39 +534,20 @@ impl Plan {
                 };
                 format!("{}.{what}", if on_grid { "grid" } else { "scene" })
             };
-            if !(p.dt > 0.0 && p.dt.is_finite()) {
-                return err(&key_of("dt"), format!("must be positive, got {}", p.dt));
-            }
-            if let Some(m) = p.dt_max
-                && !(m.is_finite() && m >= p.dt)
-            {
-                return err(
-                    &key_of("dt_max"),
-                    format!("must be finite and ≥ dt = {}, got {m}", p.dt),
-                );
-            }
-            if !(p.sigma >= 0.0 && p.sigma.is_finite()) {
-                return err(&key_of("sigma"), format!("must be ≥ 0, got {}", p.sigma));
-            }
-            if !(p.alpha_plus_beta > 0.0 && p.alpha_plus_beta.is_finite()) {
-                return err(
-                    &key_of("alpha_plus_beta"),
-                    format!("must be positive, got {}", p.alpha_plus_beta),
-                );
-            }
             if let Some(d) = p.duration
                 && !(d > 0.0 && d.is_finite())
             {
                 return err(&key_of("duration"), format!("must be positive, got {d}"));
             }
             let params = self.params(&p).map_err(|m| (key_of("strain"), m))?;
-            params.validate().map_err(|m| {
-                let k = if m.contains("strain") {
-                    key_of("strain")
-                } else {
-                    "scene".into()
+            // The model's own check, its field named as the plan's key.
+            params.validate().map_err(|e| {
+                let key = match e.field {
+                    "alpha" | "beta" => key_of("alpha_plus_beta"),
+                    "t1" | "tau_m" => "scene".into(),
+                    field => key_of(field),
                 };
-                (k, m)
+                (key, e.message)
             })?;
             let t_end = self.t_end(&p).map_err(|m| ("scene.t_end".to_string(), m))?;
             self.check_times(&p, t_end, &key_of)?;

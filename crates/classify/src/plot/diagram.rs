@@ -1,0 +1,201 @@
+//! The state diagram (paper Fig. 5a): one marker per grid point, coloured by
+//! its majority label, with σ* and the paper's villi boundary.
+
+use super::height::wrap_path;
+use super::*;
+
+/// The colour of a grid point whose runs all failed.
+pub(super) const FAILED_GREY: RGBColor = RGBColor(150, 150, 150);
+
+/// Draws the marker of a strain mode at `at` (circle uniaxial, triangle
+/// isotropic, cross sequential, square none) on any drawing area, filled or
+/// (`hollow`) outlined.
+pub(super) fn draw_marker<DB: DrawingBackend, C: CoordTranslate>(
+    area: &DrawingArea<DB, C>,
+    mode: &str,
+    at: C::From,
+    c: RGBColor,
+    hollow: bool,
+) -> Result<(), String>
+where
+    C::From: Clone,
+{
+    // Hollow: the marker in its colour with a white one of about half its
+    // size inside (a stroked triangle is filled by plotters all the same).
+    let mut r = Ok(());
+    for (scale, colour) in [(1.0, c), (0.5, WHITE)]
+        .into_iter()
+        .take(1 + hollow as usize)
+    {
+        let size = |s: f64| (s * scale).round() as i32;
+        r = r.and(match mode {
+            "uniaxial-x" | "uniaxial-y" => {
+                area.draw(&Circle::new(at.clone(), size(7.0), colour.filled()))
+            }
+            "isotropic" => area.draw(&TriangleMarker::new(at.clone(), size(9.0), colour.filled())),
+            "sequential" => area.draw(&Cross::new(at.clone(), size(7.0), colour.stroke_width(3))),
+            _ => {
+                let h = size(6.0);
+                area.draw(
+                    &(EmptyElement::at(at.clone())
+                        + Rectangle::new([(-h, -h), (h, h)], colour.filled())),
+                )
+            }
+        });
+    }
+    r.map_err(|e| e.to_string())
+}
+
+/// Writes the state diagram: σ across, β−α up, colour = majority label,
+/// filled = fluid and hollow = solid (the majority phase, measured apart from
+/// the label; filled where unmeasured), marker = strain mode (circle uniaxial,
+/// triangle isotropic, cross sequential, square none), ringed where the
+/// point's replicas disagree on the label; `sigma_star` is drawn as a dashed
+/// vertical line, the paper's villi boundary as a dotted line.
+pub fn diagram_png(
+    points: &[Point],
+    sigma_star: Option<&SigmaStarLine>,
+    path: &Path,
+) -> Result<(), PlotError> {
+    register_font();
+    let err = fail(path);
+    let root = BitMapBackend::new(path, (900, 640)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (plot, legend) = root.split_horizontally(700);
+    let sigmas: Vec<f64> = points.iter().filter_map(|p| p.number("sigma")).collect();
+    let dbetas: Vec<f64> = points
+        .iter()
+        .filter_map(|p| p.number("beta_minus_alpha"))
+        .collect();
+    let xmax = sigmas.iter().cloned().fold(0.3, f64::max) * 1.08;
+    let ymax = dbetas.iter().cloned().fold(1.0, f64::max) * 1.08;
+    let mut chart = ChartBuilder::on(&plot)
+        .caption("State diagram", (FONT, 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .build_cartesian_2d(-0.02 * xmax..xmax, -0.05 * ymax..ymax)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("σ (tension fluctuations)")
+        .y_desc("β − α (differential tension)")
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series(DashedLineSeries::new(
+            PAPER_VILLI_BOUNDARY.iter().cloned(),
+            4,
+            4,
+            BLACK.mix(0.6).stroke_width(2),
+        ))
+        .map_err(|e| err(e.to_string()))?;
+    if let Some(s) = sigma_star.map(|l| l.value) {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(s, -0.05 * ymax), (s, ymax)],
+                10,
+                6,
+                RGBColor(120, 0, 120).stroke_width(2),
+            ))
+            .map_err(|e| err(e.to_string()))?;
+    }
+    // Modes side by side at a grid point.
+    let mut modes: Vec<&str> = points
+        .iter()
+        .filter_map(|p| p.text("strain_mode"))
+        .collect();
+    modes.sort();
+    modes.dedup();
+    let shift = 0.012 * xmax;
+    for p in points {
+        let (Some(s), Some(db)) = (p.number("sigma"), p.number("beta_minus_alpha")) else {
+            continue;
+        };
+        // A point whose runs all failed is drawn grey; one with nothing
+        // finished yet is left out.
+        let c = match p.majority {
+            Some(m) => colour(m),
+            None if p.all_failed() => FAILED_GREY,
+            None => continue,
+        };
+        let mode = p.text("strain_mode").unwrap_or("");
+        let k = modes.iter().position(|x| *x == mode).unwrap_or(0) as f64;
+        let x = s + shift * (k - (modes.len() as f64 - 1.0) / 2.0);
+        let solid = p.phase() == Some(crate::phase::Phase::Solid);
+        draw_marker(chart.plotting_area(), mode, (x, db), c, solid).map_err(&err)?;
+        if p.split() {
+            chart
+                .plotting_area()
+                .draw(&Circle::new((x, db), 10, BLACK.stroke_width(2)))
+                .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    let text = |s: &str, at: (i32, i32)| Text::new(s.to_string(), at, (FONT, 15).into_font());
+    let mut y = 60;
+    for m in Morphology::ALL {
+        legend
+            .draw(&Circle::new((20, y), 7, colour(m).filled()))
+            .and_then(|_| legend.draw(&text(m.name(), (35, y - 9))))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    if points.iter().any(Point::all_failed) {
+        legend
+            .draw(&Circle::new((20, y), 7, FAILED_GREY.filled()))
+            .and_then(|_| legend.draw(&text("failed, none done", (35, y - 9))))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    for (name, hollow) in [("fluid: filled", false), ("solid: hollow", true)] {
+        draw_marker(&legend, "uniaxial-x", (20, y), BLACK, hollow).map_err(&err)?;
+        legend
+            .draw(&text(name, (35, y - 9)))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    if points.iter().any(Point::split) {
+        legend
+            .draw(&Circle::new((20, y), 10, BLACK.stroke_width(2)))
+            .and_then(|_| legend.draw(&text("replicas disagree", (38, y - 9))))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    y += 20;
+    for (name, mode) in [
+        ("uniaxial", "uniaxial-x"),
+        ("isotropic", "isotropic"),
+        ("sequential", "sequential"),
+        ("none", "none"),
+    ] {
+        if !modes.contains(&mode) {
+            continue;
+        }
+        draw_marker(&legend, mode, (20, y), BLACK, false).map_err(&err)?;
+        legend
+            .draw(&text(name, (35, y - 9)))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    y += 20;
+    if let Some(l) = sigma_star {
+        legend
+            .draw(&text(&format!("σ* = {:.3} (dashed)", l.value), (10, y)))
+            .map_err(|e| err(e.to_string()))?;
+        for line in wrap_path(&format!("from {}", l.source), 24) {
+            y += 18;
+            legend
+                .draw(&text(&line, (10, y)))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        y += 26;
+    }
+    legend
+        .draw(&text("paper villi", (10, y)))
+        .and_then(|_| legend.draw(&text("boundary: dotted", (10, y + 18))))
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))
+}
