@@ -59,6 +59,37 @@ pub struct Tally {
 }
 
 impl Tally {
+    /// The sweep's closing line.
+    pub fn report(&self, plan: &str, dir: &std::path::Path) -> String {
+        format!(
+            "{plan}: {} done, {} failed, {} interrupted, {} left to other sweeps; results in {}",
+            self.done,
+            self.failed,
+            self.interrupted,
+            self.elsewhere,
+            dir.display()
+        )
+    }
+
+    /// The exit code of a sweep of `runs` runs that ended so, and why it is
+    /// not 0: 130 interrupted, 1 runs left to other sweeps or failed.
+    pub fn verdict(&self, runs: usize) -> (u8, Option<String>) {
+        if self.interrupted > 0 {
+            (130, None)
+        } else if self.elsewhere > 0 {
+            let why = format!(
+                "{} runs are being run by other sweeps; `sweep merge` once they end",
+                self.elsewhere
+            );
+            (1, Some(why))
+        } else if self.failed > 0 {
+            let why = format!("{} of {runs} runs failed (see summary.csv)", self.failed);
+            (1, Some(why))
+        } else {
+            (0, None)
+        }
+    }
+
     fn count(&mut self, standing: Standing) {
         match standing {
             Standing::Done => self.done += 1,

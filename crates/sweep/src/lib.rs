@@ -4,10 +4,12 @@
 //!
 //! The `sweep` binary is a thin layer over this library.
 
+pub mod dry_run;
 pub mod executor;
 pub mod expand;
 pub mod inspect;
 pub mod plan;
 pub mod runner;
 pub mod schedule;
+pub mod select;
 pub mod slurm;

@@ -14,14 +14,12 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use epimorph_classify::store::Folder;
 use epimorph_core::state::SimState;
-use epimorph_sweep::executor::{
-    Options, Standing, SweepError, expected_s, standing_of, summary_records, sweep, write_summary,
-};
-use epimorph_sweep::expand::{Only, Run, expand, fnv1a, runs};
+use epimorph_sweep::dry_run::write_dry_run;
+use epimorph_sweep::executor::{Options, SweepError, sweep, write_summary};
+use epimorph_sweep::expand::{Only, Run, expand};
 use epimorph_sweep::inspect::Inspection;
 use epimorph_sweep::plan::{Plan, PlanError};
-use epimorph_sweep::schedule::{Pace, lower_bound_s};
-use epimorph_sweep::slurm;
+use epimorph_sweep::{select, slurm};
 
 #[derive(Parser)]
 #[command(
@@ -156,24 +154,6 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
         }
 }
 
-fn shard_of(arg: Option<&str>) -> anyhow::Result<Option<(u64, u64)>> {
-    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<u64>().ok());
-    let parsed = match arg {
-        Some(s) => {
-            let (i, n) = s.split_once('/').context("--shard takes I/N, e.g. 0/4")?;
-            Some((i.trim().parse()?, n.trim().parse()?))
-        }
-        None => match (env("SLURM_ARRAY_TASK_ID"), env("SLURM_ARRAY_TASK_COUNT")) {
-            (Some(i), Some(n)) => Some((i, n)),
-            _ => None,
-        },
-    };
-    if let Some((i, n)) = parsed {
-        anyhow::ensure!(n > 0 && i < n, "shard {i}/{n}: need 0 ≤ I < N");
-    }
-    Ok(parsed)
-}
-
 /// Writes the labelled state diagram of the results in `folder` and prints it.
 fn report_diagram(folder: &Folder) -> anyhow::Result<()> {
     let paper = epimorph_classify::plot::SigmaStarLine::paper();
@@ -202,53 +182,9 @@ fn report_diagram(folder: &Folder) -> anyhow::Result<()> {
 fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
-        Some(Command::Compare { state, reference }) => {
-            let load = |p: &Path| SimState::load(p).map_err(|e| BadInput(e.into()));
-            let (a, b) = (load(&state)?, load(&reference)?);
-            let d = epimorph_core::observe::max_vertex_deviation(&a.tissue, &b.tissue)
-                .with_context(|| {
-                    format!(
-                        "{} and {}: different topologies; the vertices do not correspond",
-                        state.display(),
-                        reference.display()
-                    )
-                })?;
-            println!("{d:e}");
-            return Ok(ExitCode::SUCCESS);
-        }
-        Some(Command::Inspect { state }) => {
-            let loaded = SimState::load(&state).map_err(|e| BadInput(e.into()))?;
-            let inspection =
-                Inspection::of(loaded).with_context(|| format!("{}", state.display()))?;
-            println!("{}", serde_json::to_string_pretty(&inspection)?);
-            return Ok(ExitCode::SUCCESS);
-        }
-        Some(Command::Merge { dir, relabel }) => {
-            let folder = Folder::new(dir);
-            let plan = Plan::load(&folder.plan())?;
-            if relabel {
-                let mut n = 0;
-                for run in expand(&plan).map_err(|m| anyhow::anyhow!(m))? {
-                    n += epimorph_sweep::runner::relabel(&folder.run(&run.id))? as usize;
-                }
-                eprintln!("relabelled {n} runs");
-            }
-            let t = write_summary(&plan, &folder)?;
-            report_diagram(&folder)?;
-            eprintln!(
-                "{}: {} done, {} failed, {} pending; wrote {}",
-                plan.name,
-                t.done,
-                t.failed,
-                t.interrupted,
-                folder.summary().display()
-            );
-            return Ok(if t.failed + t.interrupted > 0 {
-                ExitCode::from(1)
-            } else {
-                ExitCode::SUCCESS
-            });
-        }
+        Some(Command::Compare { state, reference }) => compare(&state, &reference),
+        Some(Command::Inspect { state }) => inspect(&state),
+        Some(Command::Merge { dir, relabel }) => merge(Folder::new(dir), relabel),
         Some(Command::Slurm {
             plan,
             tasks,
@@ -261,9 +197,6 @@ fn run() -> anyhow::Result<ExitCode> {
             out,
             force,
         }) => {
-            let loaded = Plan::load(&plan)?;
-            let folder =
-                Folder::new(out.unwrap_or_else(|| Path::new("results").join(&loaded.name)));
             let spec = slurm::ArraySpec {
                 tasks,
                 cpus_per_task,
@@ -273,73 +206,123 @@ fn run() -> anyhow::Result<ExitCode> {
                 account: account.as_deref(),
                 extra: &sbatch,
             };
-            spec.head().map_err(BadInput)?;
-            epimorph_sweep::executor::keep_plan(&loaded, &folder, force)?;
-            let scripts = slurm::write_scripts(&folder, &spec)?;
-            println!("{}", scripts.submit);
-            return Ok(ExitCode::SUCCESS);
+            slurm_scripts(&plan, out, &spec, force)
         }
-        None => {}
+        None => match cli.plan.clone() {
+            Some(plan) => run_plan(&plan, &cli),
+            None => Err(BadInput(anyhow::anyhow!(
+                "give a plan file (e.g. `sweep sweeps/quickstart.toml`), or a subcommand; see --help"
+            ))
+            .into()),
+        },
     }
-    let Some(plan_path) = cli.plan else {
-        return Err(BadInput(anyhow::anyhow!(
-            "give a plan file (e.g. `sweep sweeps/quickstart.toml`), or a subcommand; see --help"
-        ))
-        .into());
-    };
-    let plan = Plan::load(&plan_path)?;
-    let shard = shard_of(cli.shard.as_deref()).map_err(BadInput)?;
-    let in_shard = |r: &Run| shard.is_none_or(|(i, n)| fnv1a(r.id.as_bytes()) % n == i);
-    let only = |r: &Run| cli.only.iter().all(|o| o.matches(r));
+}
+
+fn load(path: &Path) -> Result<SimState, BadInput> {
+    SimState::load(path).map_err(|e| BadInput(e.into()))
+}
+
+/// `sweep compare`: the largest vertex deviation between two states.
+fn compare(state: &Path, reference: &Path) -> anyhow::Result<ExitCode> {
+    let (a, b) = (load(state)?, load(reference)?);
+    let d =
+        epimorph_core::observe::max_vertex_deviation(&a.tissue, &b.tissue).with_context(|| {
+            format!(
+                "{} and {}: different topologies; the vertices do not correspond",
+                state.display(),
+                reference.display()
+            )
+        })?;
+    println!("{d:e}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `sweep inspect`: a state as one JSON object.
+fn inspect(state: &Path) -> anyhow::Result<ExitCode> {
+    let inspection =
+        Inspection::of(load(state)?).with_context(|| format!("{}", state.display()))?;
+    println!("{}", serde_json::to_string_pretty(&inspection)?);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `sweep merge`: the plan's table from its runs, and the diagram.
+fn merge(folder: Folder, relabel: bool) -> anyhow::Result<ExitCode> {
+    let plan = Plan::load(&folder.plan())?;
+    if relabel {
+        let mut n = 0;
+        for run in expand(&plan).map_err(|m| anyhow::anyhow!(m))? {
+            n += epimorph_sweep::runner::relabel(&folder.run(&run.id))? as usize;
+        }
+        eprintln!("relabelled {n} runs");
+    }
+    let t = write_summary(&plan, &folder)?;
+    report_diagram(&folder)?;
+    eprintln!(
+        "{}: {} done, {} failed, {} pending; wrote {}",
+        plan.name,
+        t.done,
+        t.failed,
+        t.interrupted,
+        folder.summary().display()
+    );
+    Ok(ExitCode::from(u8::from(t.failed + t.interrupted > 0)))
+}
+
+/// `sweep slurm`: the plan copy and the array and merge scripts.
+fn slurm_scripts(
+    plan: &Path,
+    out: Option<PathBuf>,
+    spec: &slurm::ArraySpec,
+    force: bool,
+) -> anyhow::Result<ExitCode> {
+    let plan = Plan::load(plan)?;
+    let folder = Folder::new(out.unwrap_or_else(|| Path::new("results").join(&plan.name)));
+    spec.head().map_err(BadInput)?;
+    epimorph_sweep::executor::keep_plan(&plan, &folder, force)?;
+    println!("{}", slurm::write_scripts(&folder, spec)?.submit);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `sweep PLAN`: the selected runs (or their list), then the diagram.
+fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
+    let plan = Plan::load(plan_path)?;
+    let bad = |m: String| BadInput(anyhow::anyhow!(m));
+    let shard = select::shard_of(cli.shard.as_deref()).map_err(bad)?;
     let out = Folder::new(
         cli.out
             .clone()
             .unwrap_or_else(|| Path::new("results").join(&plan.name)),
     );
-    let no_run_meets_only = || PlanError {
-        path: plan_path.clone(),
+    let plan_error = |key: &str, message: String| PlanError {
+        path: plan_path.into(),
         line: None,
-        key: "--only".into(),
-        message: "--only: no run of this plan meets every condition".into(),
+        key: key.into(),
+        message,
+    };
+    let no_run = || {
+        plan_error(
+            "--only",
+            "--only: no run of this plan meets every condition".into(),
+        )
     };
     if cli.dry_run {
-        let n = print_dry_run(&plan, |r| only(r) && in_shard(r), &out)?;
+        let chosen = |r: &Run| select::meets(r, &cli.only) && select::in_shard(r, shard);
+        let n = write_dry_run(&plan, chosen, &out, std::io::stdout().lock())?;
         if n == 0 && !cli.only.is_empty() && shard.is_none() {
-            return Err(no_run_meets_only().into());
+            return Err(no_run().into());
         }
         return Ok(ExitCode::SUCCESS);
     }
-    let mut n_chosen = 0;
-    let mut selected = Vec::new();
-    for run in runs(&plan) {
-        let run = run.map_err(|message| PlanError {
-            path: plan_path.clone(),
-            line: None,
-            key: String::new(),
-            message,
-        })?;
-        if only(&run) {
-            n_chosen += 1;
-            if in_shard(&run) {
-                selected.push(run);
-            }
-        }
+    let selection = select::select(&plan, &cli.only, shard).map_err(|m| plan_error("", m))?;
+    if !cli.only.is_empty() && selection.chosen == 0 {
+        return Err(no_run().into());
     }
-    if !cli.only.is_empty() && n_chosen == 0 {
-        return Err(no_run_meets_only().into());
-    }
-    // Equal runs (the same id) are one run.
-    let mut seen = std::collections::HashSet::new();
-    let runs: Vec<Run> = selected
-        .into_iter()
-        .filter(|r| seen.insert(r.id.clone()))
-        .collect();
     if let Some((i, n)) = shard
-        && runs.is_empty()
+        && selection.runs.is_empty()
     {
         eprintln!(
-            "{}: shard {i}/{n} has none of the plan's {n_chosen} runs; nothing to do",
-            plan.name
+            "{}: shard {i}/{n} has none of the plan's {} runs; nothing to do",
+            plan.name, selection.chosen
         );
         return Ok(ExitCode::SUCCESS);
     }
@@ -347,10 +330,7 @@ fn run() -> anyhow::Result<ExitCode> {
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if threads == 0 || cli.threads_per_run == 0 {
-        return Err(BadInput(anyhow::anyhow!(
-            "--threads and --threads-per-run: expected at least 1"
-        ))
-        .into());
+        return Err(bad("--threads and --threads-per-run: expected at least 1".into()).into());
     }
     ctrlc::set_handler(|| {
         if STOP.swap(true, Ordering::SeqCst) {
@@ -360,144 +340,20 @@ fn run() -> anyhow::Result<ExitCode> {
         eprintln!("interrupt: writing checkpoints of the active runs, then exiting");
     })
     .context("installing the interrupt handler")?;
-    let tally = sweep(
-        &plan,
-        &runs,
-        &out,
-        &Options {
-            threads_per_run: cli.threads_per_run,
-            retry_failed: cli.retry_failed,
-            ..Options::new(threads, cli.force, shard)
-        },
-        &STOP,
-    )?;
+    let options = Options {
+        threads_per_run: cli.threads_per_run,
+        retry_failed: cli.retry_failed,
+        ..Options::new(threads, cli.force, shard)
+    };
+    let tally = sweep(&plan, &selection.runs, &out, &options, &STOP)?;
     // A shard writes no shared table: `sweep merge` draws the diagram.
     if tally.interrupted == 0 && shard.is_none() {
         report_diagram(&out)?;
     }
-    eprintln!(
-        "{}: {} done, {} failed, {} interrupted, {} left to other sweeps; results in {}",
-        plan.name,
-        tally.done,
-        tally.failed,
-        tally.interrupted,
-        tally.elsewhere,
-        out.root().display()
-    );
-    Ok(if tally.interrupted > 0 {
-        ExitCode::from(130)
-    } else if tally.elsewhere > 0 {
-        eprintln!(
-            "error: {} runs are being run by other sweeps; `sweep merge` once they end",
-            tally.elsewhere
-        );
-        ExitCode::from(1)
-    } else if tally.failed > 0 {
-        eprintln!(
-            "error: {} of {} runs failed (see summary.csv)",
-            tally.failed,
-            runs.len()
-        );
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
-    })
-}
-
-/// Writes the dry-run table to stdout: the runs `chosen` of the plan with
-/// their a-priori cost and, where `folder` holds results of the plan, where
-/// each stands (done, failed, at its checkpoint's time, pending), the cost
-/// still to come, and what that comes to at the pace of the plan's done runs
-/// there. The runs are made, looked up and written one at a time, so that a
-/// plan of 10⁶ runs lists in seconds in the memory of its grid points. A
-/// reader that closes the pipe early (`sweep PLAN --dry-run | head`) ends it
-/// quietly. Returns the number of runs listed.
-fn print_dry_run(
-    plan: &Plan,
-    chosen: impl Fn(&Run) -> bool,
-    folder: &Folder,
-) -> anyhow::Result<usize> {
-    use std::io::Write as _;
-    let existing = folder.run_ids();
-    let records = summary_records(folder)?;
-    let present: Vec<Run> = runs(plan)
-        .filter_map(Result::ok)
-        .filter(|r| existing.contains(&r.id))
-        .collect();
-    let pace = Pace::of_folder(folder, &present);
-    drop(present);
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    let listed = (|| -> std::io::Result<usize> {
-        writeln!(out, "plan {}", plan.name)?;
-        if plan.points().iter().any(|p| p.dt_max.is_some()) {
-            writeln!(
-                out,
-                "(step control: steps and cost are lower bounds, every step dt_max long)"
-            )?;
-        }
-        writeln!(
-            out,
-            "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\texpected_left_s\tstatus"
-        )?;
-        let (mut n, mut total, mut remaining, mut paced_s) = (0, 0.0, 0.0, 0.0);
-        for run in runs(plan) {
-            let r = run.map_err(std::io::Error::other)?;
-            if !chosen(&r) {
-                continue;
-            }
-            let standing =
-                standing_of(folder, &r, &records, &existing).map_err(std::io::Error::other)?;
-            let expected = expected_s(std::slice::from_ref(&r), &[standing], &pace)[0];
-            let cost = lower_bound_s(&r, r.params.t_start);
-            let (status, left) = match standing {
-                Standing::Done => ("done".to_string(), 0.0),
-                Standing::Failed => ("failed".to_string(), 0.0),
-                Standing::At(t) => (format!("at t = {t}"), lower_bound_s(&r, t)),
-                Standing::Pending => ("pending".to_string(), cost),
-            };
-            n += 1;
-            total += cost;
-            remaining += left;
-            paced_s += expected;
-            writeln!(
-                out,
-                "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}\t{expected:.0}\t{status}",
-                r.id,
-                r.replica,
-                r.seed,
-                r.alpha_plus_beta,
-                r.beta_minus_alpha,
-                r.params.sigma,
-                r.strain_mode,
-                r.duration.map(|d| d.to_string()).unwrap_or_default(),
-                r.t_end,
-                r.steps(),
-                cost
-            )?;
-        }
-        writeln!(
-            out,
-            "{n} runs: estimated total {:.0} CPU s ({:.1} CPU h); still to run in {}: {:.0} CPU s ({:.1} CPU h)",
-            total,
-            total / 3600.0,
-            folder.root().display(),
-            remaining,
-            remaining / 3600.0
-        )?;
-        if pace.runs() > 0 {
-            writeln!(
-                out,
-                "at the pace of its {} done runs there: {paced_s:.0} s ({:.1} h) on one worker",
-                pace.runs(),
-                paced_s / 3600.0
-            )?;
-        }
-        out.flush()?;
-        Ok(n)
-    })();
-    match listed {
-        Ok(n) => Ok(n),
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(0),
-        Err(e) => Err(e).context("writing the dry run to stdout"),
+    eprintln!("{}", tally.report(&plan.name, out.root()));
+    let (code, why) = tally.verdict(selection.runs.len());
+    if let Some(why) = why {
+        eprintln!("error: {why}");
     }
+    Ok(ExitCode::from(code))
 }
