@@ -176,7 +176,7 @@ impl MeanStd {
 
 /// One grid point of the diagram.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Point {
+pub struct DiagramPoint {
     /// Values of [`KEY_COLUMNS`], as written in the summary.
     pub key: Vec<String>,
     pub runs: usize,
@@ -194,7 +194,7 @@ pub struct Point {
     pub order: Vec<Option<MeanStd>>,
 }
 
-impl Point {
+impl DiagramPoint {
     /// Whether every finished run of the point failed (none done, some failed).
     pub fn all_failed(&self) -> bool {
         self.majority.is_none() && self.failed > 0
@@ -225,7 +225,7 @@ impl Point {
 }
 
 /// Groups the runs of a summary into grid points, in order of first appearance.
-pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<Point>, DiagramError> {
+pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<DiagramPoint>, DiagramError> {
     let mut groups: Vec<(Vec<String>, Vec<usize>)> = Vec::new();
     for (i, row) in rows.iter().enumerate() {
         let key = key_of(row);
@@ -276,7 +276,7 @@ pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<Point>, Diagram
                 .collect();
             order.push(MeanStd::of(&xs));
         }
-        points.push(Point {
+        points.push(DiagramPoint {
             key,
             runs: members.len(),
             done: done.len(),
@@ -294,7 +294,7 @@ pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<Point>, Diagram
 }
 
 /// `diagram.csv`: one tidy row per grid point.
-pub fn diagram_csv(points: &[Point]) -> String {
+pub fn diagram_csv(points: &[DiagramPoint]) -> String {
     let mut out = KEY_COLUMNS.join(",");
     out.push_str(",runs,done,failed,label");
     for m in Morphology::ALL {
@@ -341,8 +341,8 @@ pub fn diagram_csv(points: &[Point]) -> String {
 /// across, the majority label of each grid point (`-` none done yet, `*`
 /// after a label whose replicas disagree) and its majority phase (`S` solid,
 /// `F` fluid, `?` unmeasured; `S/F` where its replicas disagree).
-pub fn diagram_text(points: &[Point]) -> String {
-    let mut panels: BTreeMap<(String, String), Vec<&Point>> = BTreeMap::new();
+pub fn diagram_text(points: &[DiagramPoint]) -> String {
+    let mut panels: BTreeMap<(String, String), Vec<&DiagramPoint>> = BTreeMap::new();
     for p in points {
         let key = (
             p.text("strain_mode").unwrap_or("").to_string(),
@@ -400,7 +400,7 @@ pub fn diagram_text(points: &[Point]) -> String {
         }
         out.push('\n');
     }
-    if points.iter().any(Point::split) {
+    if points.iter().any(DiagramPoint::split) {
         out.push_str("* the replicas of this point disagree; diagram.csv has the fractions\n");
     }
     out.push_str("S solid, F fluid (the phase, measured apart from the label: phase_measure in summary.csv)\n");

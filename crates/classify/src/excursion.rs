@@ -14,7 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::field::Grid;
+use crate::field::HeightGrid;
 
 /// Threshold k in units of the field's standard deviation.
 pub const LEVEL: f64 = 1.0;
@@ -44,7 +44,7 @@ struct Region {
 
 /// The regions above `+LEVEL·δz` and below `−LEVEL·δz`; `cell_area` is the
 /// area of one cell (regions smaller than it are dropped).
-pub fn excursion_sets(grid: &Grid, cell_area: f64) -> (ExcursionSet, ExcursionSet) {
+pub fn excursion_sets(grid: &HeightGrid, cell_area: f64) -> (ExcursionSet, ExcursionSet) {
     let dz = grid.std();
     let mean = grid.values.iter().sum::<f64>() / grid.values.len() as f64;
     let above = regions(grid, |v| v - mean > LEVEL * dz && dz > 0.0);
@@ -79,7 +79,7 @@ pub fn excursion_sets(grid: &Grid, cell_area: f64) -> (ExcursionSet, ExcursionSe
     (summarise(above), summarise(below))
 }
 
-fn regions(grid: &Grid, inside: impl Fn(f64) -> bool) -> Vec<Region> {
+fn regions(grid: &HeightGrid, inside: impl Fn(f64) -> bool) -> Vec<Region> {
     let nx = grid.nx as i64;
     // Unwrapped (i, j) of each visited node.
     let mut seen: Vec<Option<(i64, i64)>> = vec![None; grid.values.len()];
@@ -130,7 +130,7 @@ mod tests {
     use crate::field::synthetic::{dist2, grid_of};
     use std::f64::consts::TAU;
 
-    fn grid(lx: f64, ly: f64, f: impl Fn(f64, f64) -> f64) -> Grid {
+    fn grid(lx: f64, ly: f64, f: impl Fn(f64, f64) -> f64) -> HeightGrid {
         grid_of(lx, ly, 48, f)
     }
 

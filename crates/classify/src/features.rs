@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::excursion::excursion_sets;
-use crate::field::{Grid, Scene};
+use crate::field::{HeightGrid, Scene};
 use crate::moments::HeightMoments;
 use crate::orientation::orientation;
 use crate::spectrum::spectrum;
@@ -101,7 +101,7 @@ impl Features {
         let z = scene.heights();
         let m = HeightMoments::of(&z);
         let s = spectrum(&scene.points(), &z, scene.lx, scene.ly, MAX_MODE);
-        let grid = Grid::of_heights(scene);
+        let grid = HeightGrid::of_heights(scene);
         let ell = scene.spacing();
         let window = (0.25 * s.dominant_wavelength).max(ell);
         let o = orientation(&grid, window);

@@ -99,7 +99,7 @@ impl Scene {
 /// A periodic scalar field on an `nx × ny` grid of spacing `dx × dy`, row-major
 /// in y (index `j * nx + i` is the node at (i dx, j dy)).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Grid {
+pub struct HeightGrid {
     pub nx: usize,
     pub ny: usize,
     pub dx: f64,
@@ -107,7 +107,7 @@ pub struct Grid {
     pub values: Vec<f64>,
 }
 
-impl Grid {
+impl HeightGrid {
     /// The scene's heights resampled with nodes about half a cell spacing apart.
     pub fn of_heights(scene: &Scene) -> Self {
         let ell = scene.spacing();
@@ -243,10 +243,10 @@ pub(crate) mod synthetic {
     }
 
     /// `f` sampled at `n × n` cell-like points, resampled onto the grid.
-    pub fn grid_of(lx: f64, ly: f64, n: usize, f: impl Fn(f64, f64) -> f64) -> super::Grid {
+    pub fn grid_of(lx: f64, ly: f64, n: usize, f: impl Fn(f64, f64) -> f64) -> super::HeightGrid {
         let p = points(lx, ly, n);
         let z: Vec<f64> = p.iter().map(|&(x, y)| f(x, y)).collect();
-        super::Grid::of_heights(&super::Scene::of_heights(lx, ly, &p, &z))
+        super::HeightGrid::of_heights(&super::Scene::of_heights(lx, ly, &p, &z))
     }
 
     /// Minimum-image distance squared in an `lx × ly` box.
@@ -270,7 +270,7 @@ mod tests {
         let (lx, ly) = (20.0, 16.0);
         let p = points(lx, ly, 40);
         let z: Vec<f64> = p.iter().map(|&(x, _)| (TAU * 2.0 * x / lx).sin()).collect();
-        let g = Grid::of_heights(&Scene::of_heights(lx, ly, &p, &z));
+        let g = HeightGrid::of_heights(&Scene::of_heights(lx, ly, &p, &z));
         // Gaussian smoothing of width s damps a mode of wave number q by e^{−q²s²/2}.
         let s = 0.75 * (lx * ly / p.len() as f64).sqrt();
         let q = TAU * 2.0 / lx;
@@ -296,7 +296,7 @@ mod tests {
     fn smoothing_conserves_the_mean_and_damps_the_variance() {
         let p = points(10.0, 10.0, 20);
         let z: Vec<f64> = (0..p.len()).map(|i| ((i * 7919) % 13) as f64).collect();
-        let g = Grid::of_heights(&Scene::of_heights(10.0, 10.0, &p, &z));
+        let g = HeightGrid::of_heights(&Scene::of_heights(10.0, 10.0, &p, &z));
         let s = g.smoothed(1.0);
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
         assert!((mean(&g.values) - mean(&s.values)).abs() < 1e-9);

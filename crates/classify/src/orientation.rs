@@ -20,7 +20,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::field::Grid;
+use crate::field::HeightGrid;
 
 /// Number of bins of the orientation histogram over [−90°, 90°).
 pub const HISTOGRAM_BINS: usize = 18;
@@ -41,9 +41,9 @@ pub struct Orientation {
 }
 
 /// Orientation statistics of `grid`, with the structure-tensor window `window`.
-pub fn orientation(grid: &Grid, window: f64) -> Orientation {
+pub fn orientation(grid: &HeightGrid, window: f64) -> Orientation {
     let grad = grid.gradient();
-    let component = |f: fn((f64, f64)) -> f64| Grid {
+    let component = |f: fn((f64, f64)) -> f64| HeightGrid {
         values: grad.iter().map(|&g| f(g)).collect(),
         ..grid.clone()
     };
@@ -109,7 +109,7 @@ mod tests {
     use crate::field::synthetic::grid_of;
     use std::f64::consts::TAU;
 
-    fn grid(lx: f64, ly: f64, f: impl Fn(f64, f64) -> f64) -> Grid {
+    fn grid(lx: f64, ly: f64, f: impl Fn(f64, f64) -> f64) -> HeightGrid {
         grid_of(lx, ly, 60, f)
     }
 

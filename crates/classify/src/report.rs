@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use epimorph_core::Simulation;
 use epimorph_core::state::write_atomic;
 
-use crate::diagram::{DiagramError, Point, aggregate, diagram_csv, diagram_text, read_summary};
+use crate::diagram::{
+    DiagramError, DiagramPoint, aggregate, diagram_csv, diagram_text, read_summary,
+};
 use crate::features::Features;
 use crate::field::Scene;
 use crate::figures::ProfileClass;
@@ -69,7 +71,7 @@ fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<(), PlotError>) -> Result
 /// A drawn state diagram.
 #[derive(Clone, Debug)]
 pub struct Drawn {
-    pub points: Vec<Point>,
+    pub points: Vec<DiagramPoint>,
     /// The text diagram.
     pub text: String,
     /// Why `summary.csv` was rebuilt from the runs first, if it was.

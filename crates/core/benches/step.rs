@@ -298,8 +298,8 @@ fn from_state(path: &std::path::Path, stretch: Stretch, adjust: impl Fn(&mut Sim
     let (newton, cg) = match stretch {
         Stretch::Steps(steps) => timed_steps(&mut sim, steps),
         Stretch::Time(duration) => {
-            let end = sim.step_index_at(t0 + duration);
-            steps_while(&mut sim, end, |sim| sim.step < end)
+            let end = sim.tick_at(t0 + duration);
+            steps_while(&mut sim, end, |sim| sim.tick < end)
         }
     };
     let after = sim.dynamics.t1_counts;

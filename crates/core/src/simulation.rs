@@ -85,13 +85,16 @@ pub struct Simulation {
     pub params: SimParams,
     /// The box at t = 0, from which the strain protocol is measured.
     pub box0: PeriodicBox,
-    /// Steps taken since t_start.
-    pub step: u64,
+    /// Ticks (time steps of `params.dt`) since t_start: the clock. Under step
+    /// control a step spans several ticks ([`Simulation::steps_taken`]).
+    pub tick: u64,
     pub seed: u64,
     pub dynamics: Dynamics,
     energy: Energy,
     projector: Projector,
-    grad: Gradient,
+    /// ṙ of the current step: the force made tangent to the fixed volumes
+    /// (the flow is overdamped, so force and velocity are one).
+    velocity: Gradient,
     /// Heun's scratch: the force at the start of the step, the start positions
     /// and the predictor's Lagrange multipliers.
     heun: Option<HeunScratch>,
@@ -220,7 +223,7 @@ impl Simulation {
         tissue: Tissue,
         params: SimParams,
         seed: u64,
-        step: u64,
+        tick: u64,
         box0: PeriodicBox,
         dynamics: Dynamics,
     ) -> Result<Self, SimError> {
@@ -248,11 +251,11 @@ impl Simulation {
             tissue,
             params,
             box0,
-            step,
+            tick,
             seed,
             dynamics,
             projector: Projector::default(),
-            grad: Gradient::zeros(nv),
+            velocity: Gradient::zeros(nv),
             heun: None,
             touched: Vec::new(),
             timings: None,
@@ -260,11 +263,11 @@ impl Simulation {
     }
 
     pub fn time(&self) -> f64 {
-        self.params.t_start + self.step as f64 * self.params.dt
+        self.params.t_start + self.tick as f64 * self.params.dt
     }
 
     /// The step index (in ticks of dt) nearest to time `t`.
-    pub fn step_index_at(&self, t: f64) -> u64 {
+    pub fn tick_at(&self, t: f64) -> u64 {
         ((t - self.params.t_start) / self.params.dt)
             .round()
             .max(0.0) as u64
@@ -272,7 +275,7 @@ impl Simulation {
 
     /// Steps taken so far (fewer than [`Simulation::step`] under step control).
     pub fn steps_taken(&self) -> u64 {
-        self.step - self.dynamics.ticks_saved
+        self.tick - self.dynamics.ticks_saved
     }
 
     /// Halves the tick dt from now on: every step is half as long without
@@ -287,8 +290,8 @@ impl Simulation {
         params.dt *= 0.5;
         params.validate()?;
         self.params = params;
-        self.step *= 2;
-        self.dynamics.ticks_saved = self.step - taken;
+        self.tick *= 2;
+        self.dynamics.ticks_saved = self.tick - taken;
         for r in &mut self.tissue.rosettes {
             r.resolve_step *= 2;
         }
@@ -353,7 +356,7 @@ impl Simulation {
         let active = self.params.sigma > 0.0;
         let ticks = match self.params.integrator {
             Integrator::Euler => {
-                self.constrained_force_into_grad(&mut mark, None, None, STEP_FORCE_TOLERANCE);
+                self.constrained_velocity_into(&mut mark, None, None, STEP_FORCE_TOLERANCE);
                 // The box update after the move carries the tissue affinely.
                 let affine = if self.params.strain.is_static() {
                     (0.0, 0.0)
@@ -407,7 +410,7 @@ impl Simulation {
         lap(&mut self.timings, &mut mark, |t| &mut t.ou);
         let stride = self.msd_stride();
         if let Some(m) = &mut self.dynamics.msd
-            && self.step.is_multiple_of(stride)
+            && self.tick.is_multiple_of(stride)
         {
             m.update(&self.tissue);
         }
@@ -426,12 +429,12 @@ impl Simulation {
 
     /// Advances the clock by `ticks` ticks of dt.
     fn advance_clock(&mut self, ticks: u64) {
-        self.step += ticks;
+        self.tick += ticks;
         self.dynamics.ticks_saved += ticks - 1;
     }
 
     /// The length of the next step in ticks of dt, given the projected velocity
-    /// in `self.grad` and the box's affine rate the move adds to it: 1 without
+    /// in `self.velocity` and the box's affine rate the move adds to it: 1 without
     /// step control; with it, as many as `dt_max` allows, no more than
     /// [`stepcontrol::t1_window_dt`] allows (at least one), and never past
     /// `limit`, a rosette's resolution or an MSD update.
@@ -440,11 +443,12 @@ impl Simulation {
             return 1;
         };
         let dt = self.params.dt;
-        let window = stepcontrol::t1_window_dt(&self.tissue, &self.grad, affine, self.params.t1.l0);
+        let window =
+            stepcontrol::t1_window_dt(&self.tissue, &self.velocity, affine, self.params.t1.l0);
         let mut ticks = ((dt_max.min(window) / dt + 1e-9).floor() as u64).max(1);
         let mut cap = |at: u64| {
-            if at > self.step {
-                ticks = ticks.min(at - self.step);
+            if at > self.tick {
+                ticks = ticks.min(at - self.tick);
             }
         };
         cap(limit);
@@ -455,7 +459,7 @@ impl Simulation {
         }
         if self.dynamics.msd.is_some() {
             let stride = self.msd_stride();
-            cap((self.step / stride + 1) * stride);
+            cap((self.tick / stride + 1) * stride);
         }
         ticks
     }
@@ -481,7 +485,7 @@ impl Simulation {
             basal: Vec::new(),
             lambda: Vec::new(),
         });
-        self.constrained_force_into_grad(mark, None, rate(self), STEP_FORCE_TOLERANCE);
+        self.constrained_velocity_into(mark, None, rate(self), STEP_FORCE_TOLERANCE);
         // Heun's force already holds the affine velocity.
         let ticks = self.controlled_ticks(limit, (0.0, 0.0));
         lap(&mut self.timings, mark, |t| &mut t.step_control);
@@ -494,23 +498,18 @@ impl Simulation {
             self.tissue.bbox = self.params.strain.box_at(self.box0, self.time());
         }
         self.check_finite()?;
-        std::mem::swap(&mut h.force, &mut self.grad);
+        std::mem::swap(&mut h.force, &mut self.velocity);
         // The predictor's multipliers start from the step's own (in the run
         // state), so a resumed run solves from the same guess.
         h.lambda.clone_from(&self.dynamics.pressures);
         lap(&mut self.timings, mark, |t| &mut t.move_and_box);
-        self.constrained_force_into_grad(
-            mark,
-            Some(&mut h.lambda),
-            rate(self),
-            STEP_FORCE_TOLERANCE,
-        );
+        self.constrained_velocity_into(mark, Some(&mut h.lambda), rate(self), STEP_FORCE_TOLERANCE);
         let t = &mut self.tissue;
         for ((p, p0), (f0, f1)) in t
             .apical
             .iter_mut()
             .zip(&h.apical)
-            .zip(h.force.apical.iter().zip(&self.grad.apical))
+            .zip(h.force.apical.iter().zip(&self.velocity.apical))
         {
             *p = p0 + 0.5 * dt * (f0 + f1);
         }
@@ -518,7 +517,7 @@ impl Simulation {
             .basal
             .iter_mut()
             .zip(&h.basal)
-            .zip(h.force.basal.iter().zip(&self.grad.basal))
+            .zip(h.force.basal.iter().zip(&self.velocity.basal))
         {
             *p = p0 + 0.5 * dt * (f0 + f1);
         }
@@ -540,31 +539,31 @@ impl Simulation {
         }
     }
 
-    /// Overwrites `self.grad` with the force −∇w (+ the active line forces, + the
+    /// Overwrites `self.velocity` with the force −∇w (+ the active line forces, + the
     /// affine velocity (a_x x, a_y y, 0) of a deforming box if given) made tangent
     /// to the fixed-volume manifold; the multipliers warm-start from and end in
     /// `lambda`, or in the run's pressures.
-    fn constrained_force_into_grad(
+    fn constrained_velocity_into(
         &mut self,
         mark: &mut Option<std::time::Instant>,
         lambda: Option<&mut Vec<f64>>,
         affine_rate: Option<(f64, f64)>,
         rel_tol: f64,
     ) {
-        self.energy.gradient(&self.tissue, &mut self.grad);
+        self.energy.gradient(&self.tissue, &mut self.velocity);
         lap(&mut self.timings, mark, |t| &mut t.forces);
         if self.params.sigma > 0.0 {
-            add_line_gradient(&self.tissue, &self.dynamics.tensions, &mut self.grad);
+            add_line_gradient(&self.tissue, &self.dynamics.tensions, &mut self.velocity);
         }
         lap(&mut self.timings, mark, |t| &mut t.active);
-        for g in self.grad.iter_mut() {
+        for g in self.velocity.iter_mut() {
             *g = -*g;
         }
 
         let lambda = lambda.unwrap_or(&mut self.dynamics.pressures);
         self.projector.constrain_force(
             &self.tissue,
-            &mut self.grad,
+            &mut self.velocity,
             self.params.pinned_basal,
             lambda,
             rel_tol,
@@ -573,13 +572,13 @@ impl Simulation {
         lap(&mut self.timings, mark, |t| &mut t.constrain);
     }
 
-    /// r ← r + dt · `self.grad`, unwrapped (the box update wraps).
+    /// r ← r + dt · `self.velocity`, unwrapped (the box update wraps).
     fn move_by(&mut self, dt: f64) {
         let t = &mut self.tissue;
-        for (p, f) in t.apical.iter_mut().zip(&self.grad.apical) {
+        for (p, f) in t.apical.iter_mut().zip(&self.velocity.apical) {
             *p += dt * f;
         }
-        for (p, f) in t.basal.iter_mut().zip(&self.grad.basal) {
+        for (p, f) in t.basal.iter_mut().zip(&self.velocity.basal) {
             *p += dt * f;
         }
     }
@@ -606,8 +605,8 @@ impl Simulation {
             self.dynamics.t1_counts.resolved,
         );
         let due = match t1.timing {
-            RosetteTiming::Exact => self.step,
-            RosetteTiming::NearestStepEnd => self.step + ticks / 2,
+            RosetteTiming::Exact => self.tick,
+            RosetteTiming::NearestStepEnd => self.tick + ticks / 2,
         };
         let mut i = 0;
         while i < self.tissue.rosettes.len() {
@@ -617,7 +616,7 @@ impl Simulation {
             }
             self.resolve(i);
         }
-        let resolve_step = self.step + t1.hold_steps(self.params.dt);
+        let resolve_step = self.tick + t1.hold_steps(self.params.dt);
         for k in 0..self.tissue.junctions.len() {
             if self.tissue.junctions[k].is_collapsed() {
                 continue;
@@ -682,7 +681,7 @@ impl Simulation {
 
     /// Steps until the clock reaches `t_end` (to within half a step).
     pub fn run_until(&mut self, t_end: f64) -> Result<(), SimError> {
-        let limit = self.step_index_at(t_end);
+        let limit = self.tick_at(t_end);
         while self.time() < t_end - 0.5 * self.params.dt {
             self.step_within(limit)?;
         }
@@ -741,7 +740,7 @@ impl Simulation {
     /// multipliers of the cells (solved afresh to a relative residual of 1e-13).
     pub fn constrained_force(&mut self) -> (Gradient, Vec<f64>) {
         let mut lambda = Vec::new();
-        self.constrained_force_into_grad(&mut None, Some(&mut lambda), None, 1e-13);
-        (self.grad.clone(), lambda)
+        self.constrained_velocity_into(&mut None, Some(&mut lambda), None, 1e-13);
+        (self.velocity.clone(), lambda)
     }
 }

@@ -73,7 +73,7 @@ impl SimState {
             version: VERSION,
             params: sim.params.clone(),
             seed: sim.seed,
-            step: sim.step,
+            step: sim.tick,
             time: sim.time(),
             box0: sim.box0,
             tissue: sim.tissue.clone(),

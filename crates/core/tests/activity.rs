@@ -139,7 +139,7 @@ fn active_run_resumes_bit_identically(integrator: Integrator, control: Option<(f
     );
     if control.is_some() {
         assert!(
-            2 * straight.steps_taken() < straight.step,
+            2 * straight.steps_taken() < straight.tick,
             "{integrator:?}: step control must take long steps"
         );
     }
@@ -251,7 +251,7 @@ fn step_control_catches_a_t1_that_long_fixed_steps_skip() {
         sim.dynamics.tensions[33] = 2.0;
         sim.run_until(3.0).unwrap();
         sim.check_health().unwrap();
-        (sim.dynamics.t1_counts.merged, sim.steps_taken(), sim.step)
+        (sim.dynamics.t1_counts.merged, sim.steps_taken(), sim.tick)
     };
     let fine = run(0.005, None);
     let fixed = run(0.08, None);
@@ -298,10 +298,10 @@ fn step_control_sees_a_fresh_junction_shrink_back() {
     assert_eq!(sim.dynamics.t1_counts.merged, 2);
     sim.run_until(sim.time() + 2.0).unwrap();
     assert!(
-        20 * sim.steps_taken() < sim.step,
+        20 * sim.steps_taken() < sim.tick,
         "{} steps for {} ticks",
         sim.steps_taken(),
-        sim.step
+        sim.tick
     );
 }
 
@@ -330,7 +330,7 @@ fn rosettes_resolve_on_time_or_at_the_nearest_step_end() {
         let (mut worst, mut resolved, mut early, mut late) = (0.0_f64, 0, 0, 0);
         while sim.time() < 4.0 {
             let (before, due): (u64, Vec<(u32, u64)>) = (
-                sim.step,
+                sim.tick,
                 sim.tissue
                     .rosettes
                     .iter()
@@ -338,10 +338,10 @@ fn rosettes_resolve_on_time_or_at_the_nearest_step_end() {
                     .collect(),
             );
             sim.step().unwrap();
-            let ticks = sim.step - before;
+            let ticks = sim.tick - before;
             for (vertex, at) in due {
                 if !sim.tissue.rosettes.iter().any(|r| r.vertex == vertex) {
-                    let off = sim.step as f64 - at as f64;
+                    let off = sim.tick as f64 - at as f64;
                     resolved += 1;
                     early += usize::from(off < 0.0);
                     late += usize::from(off > 0.0);

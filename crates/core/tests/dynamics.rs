@@ -149,7 +149,7 @@ fn save_load_continue_is_bit_identical() {
     second.run_until(6.0).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
 
-    assert_eq!(second.step, straight.step);
+    assert_eq!(second.tick, straight.tick);
     assert_eq!(second.tissue.bbox, straight.tissue.bbox);
     let bits = |v: &[V3]| -> Vec<u64> {
         v.iter()
@@ -385,7 +385,7 @@ fn halving_the_tick_keeps_the_rosettes_resolving_on_time() {
     while sim.dynamics.t1_counts.resolved == resolved {
         sim.step().unwrap();
     }
-    assert_eq!(sim.step, first, "resolved at its resolve step");
+    assert_eq!(sim.tick, first, "resolved at its resolve step");
     let earliest = before
         .iter()
         .map(|&b| f64::from_bits(b))

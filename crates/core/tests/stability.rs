@@ -54,7 +54,7 @@ fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
         if err > 1e-6 {
             fail(&last_good, format!("t = {}: |V − 1| = {err:e}", sim.time()));
         }
-        if sim.step.is_multiple_of(100) {
+        if sim.tick.is_multiple_of(100) {
             if let Err(e) = sim.check_health() {
                 fail(&last_good, format!("health check failed: {e}"));
             }
@@ -62,7 +62,7 @@ fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
             most_non_simple = most_non_simple.max(non_simple_faces(&sim.tissue, sim.params.t1.l0));
             checks += 1;
         }
-        if sim.step.is_multiple_of(20_000) {
+        if sim.tick.is_multiple_of(20_000) {
             eprintln!(
                 "t = {:7.1}  δz_a = {:.3}  T1 merged {}  refused {}  rosettes now {}  non-simple faces now {} (most {most_non_simple})  max|V−1| so far {worst:.1e}  wall {:.0} s",
                 sim.time(),
@@ -77,6 +77,6 @@ fn strongly_active_villus_regime_runs_for_thousands_of_time_units() {
     }
     eprintln!(
         "done: t = {t_end}, {} steps, {checks} health checks passed, max |V − 1| = {worst:.1e}, at most {most_non_simple} non-simple faces at a check, T1s: {:?}",
-        sim.step, sim.dynamics.t1_counts
+        sim.tick, sim.dynamics.t1_counts
     );
 }

@@ -78,7 +78,7 @@ fn run(rows: usize, params: SimParams, t_end: f64, seed: u64) -> Outcome {
         let checked = match sim.step() {
             Ok(stats) => {
                 outcome.max_volume_error = outcome.max_volume_error.max(stats.max_error);
-                if sim.step % check_every == 0 {
+                if sim.tick % check_every == 0 {
                     sim.check_health()
                 } else {
                     Ok(())
@@ -92,7 +92,7 @@ fn run(rows: usize, params: SimParams, t_end: f64, seed: u64) -> Outcome {
         }
     }
     outcome.t = sim.time();
-    outcome.steps = sim.step;
+    outcome.steps = sim.tick;
     outcome.t1s = sim.dynamics.t1_counts.merged;
     outcome.delta_z = delta_z_apical(&sim.tissue);
     outcome.wall_s = start.elapsed().as_secs_f64();

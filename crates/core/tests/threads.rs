@@ -38,7 +38,7 @@ fn a_run_is_bit_identical_on_one_two_and_three_threads() {
     let reference = SimState::of(&serial);
     for threads in [2, 3] {
         let parallel = run(threads);
-        assert_eq!(parallel.step, serial.step);
+        assert_eq!(parallel.tick, serial.tick);
         assert!(
             SimState::of(&parallel) == reference,
             "{threads} threads: the state differs"

@@ -43,7 +43,7 @@ impl Inspection {
         let volumes = geo.iter().map(|g| g.volume);
         let mut inspection = Inspection {
             time: sim.time(),
-            step: sim.step,
+            step: sim.tick,
             n_cells: t.n_cells(),
             n_vertices: t.n_vertices(),
             n_junctions: t.junctions.len(),

@@ -361,7 +361,7 @@ impl<'a> Going<'a> {
                 msd_from = None;
             }
             let until = msd_from.map_or(target, |m| m.min(target));
-            sim.step_within(sim.step_index_at(until))?;
+            sim.step_within(sim.tick_at(until))?;
         }
         if msd_from.is_some_and(|m| sim.time() >= m - 0.5 * dt) {
             sim.start_msd();

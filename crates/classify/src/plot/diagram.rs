@@ -53,7 +53,7 @@ where
 /// point's replicas disagree on the label; `sigma_star` is drawn as a dashed
 /// vertical line, the paper's villi boundary as a dotted line.
 pub fn diagram_png(
-    points: &[Point],
+    points: &[DiagramPoint],
     sigma_star: Option<&SigmaStarLine>,
     path: &Path,
 ) -> Result<(), PlotError> {
@@ -143,7 +143,7 @@ pub fn diagram_png(
             .map_err(|e| err(e.to_string()))?;
         y += 28;
     }
-    if points.iter().any(Point::all_failed) {
+    if points.iter().any(DiagramPoint::all_failed) {
         legend
             .draw(&Circle::new((20, y), 7, FAILED_GREY.filled()))
             .and_then(|_| legend.draw(&text("failed, none done", (35, y - 9))))
@@ -157,7 +157,7 @@ pub fn diagram_png(
             .map_err(|e| err(e.to_string()))?;
         y += 28;
     }
-    if points.iter().any(Point::split) {
+    if points.iter().any(DiagramPoint::split) {
         legend
             .draw(&Circle::new((20, y), 10, BLACK.stroke_width(2)))
             .and_then(|_| legend.draw(&text("replicas disagree", (38, y - 9))))

@@ -14,7 +14,7 @@ use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::diagram::Point;
+use crate::diagram::DiagramPoint;
 use crate::figures::{MorphologySeries, SeriesPoint};
 use crate::labels::Morphology;
 
