@@ -135,7 +135,7 @@ pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
         let of_reference = |rep: &String| runs.get(&(reference.clone(), rep.clone()));
         let mean = |f: &dyn Fn(&Observed) -> Option<f64>| {
             let v: Vec<f64> = members.iter().filter_map(|(_, o)| f(o)).collect();
-            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+            crate::stats::mean(&v)
         };
         let rel = |f: &dyn Fn(&Observed) -> Option<f64>| {
             let v: Vec<f64> = members
@@ -145,7 +145,7 @@ pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
                     (x0 != 0.0).then(|| ((x - x0) / x0).abs())
                 })
                 .collect();
-            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+            crate::stats::mean(&v)
         };
         let exact = members
             .iter()

@@ -160,16 +160,11 @@ pub struct MeanStd {
 
 impl MeanStd {
     pub fn of(xs: &[f64]) -> Option<Self> {
-        if xs.is_empty() {
-            return None;
-        }
-        let n = xs.len() as f64;
-        let mean = xs.iter().sum::<f64>() / n;
-        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        let s = crate::stats::Sample::of(xs)?;
         Some(Self {
-            mean,
-            std: var.sqrt(),
-            n: xs.len(),
+            mean: s.mean,
+            std: s.population_sd(),
+            n: s.n,
         })
     }
 }

@@ -20,17 +20,10 @@ pub type GroupCurve = (f64, Vec<(f64, f64, f64)>);
 
 /// Mean, standard deviation (sample, n − 1) and count of `v`.
 pub fn mean_sd(v: &[f64]) -> (f64, f64, usize) {
-    let n = v.len();
-    if n == 0 {
-        return (f64::NAN, f64::NAN, 0);
+    match crate::stats::Sample::of(v) {
+        Some(s) => (s.mean, s.sample_sd(), s.n),
+        None => (f64::NAN, f64::NAN, 0),
     }
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let sd = if n > 1 {
-        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-    } else {
-        0.0
-    };
-    (mean, sd, n)
 }
 
 /// The error for a file a finished run must have and lacks.

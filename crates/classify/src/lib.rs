@@ -13,12 +13,14 @@ pub mod figures;
 pub mod labels;
 pub mod moments;
 pub mod orientation;
+pub mod paper;
 pub mod phase;
 pub mod plot;
 pub mod relabel;
 pub mod report;
 pub mod sigma_star;
 pub mod spectrum;
+pub mod stats;
 pub mod store;
 pub mod vtk;
 

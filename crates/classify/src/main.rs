@@ -225,8 +225,9 @@ fn run(cli: Cli) -> Result<()> {
                 }
             }
             if let Some(f) = &a.fit {
+                use epimorph_classify::paper;
                 println!(
-                    "σ* = {:.4} (α+β)^{:.3}; A ∈ [{:.4}, {:.4}], b ∈ [{:.3}, {:.3}]; σ*(2) = {:.4} [{:.4}, {:.4}]  (paper: 0.123 (α+β)^0.42, σ*(2) ≈ 0.165)",
+                    "σ* = {:.4} (α+β)^{:.3}; A ∈ [{:.4}, {:.4}], b ∈ [{:.3}, {:.3}]; σ*(2) = {:.4} [{:.4}, {:.4}]  (paper: {} (α+β)^{}, σ*(2) ≈ {})",
                     f.prefactor,
                     f.exponent,
                     f.prefactor_ci.0,
@@ -235,7 +236,10 @@ fn run(cli: Cli) -> Result<()> {
                     f.exponent_ci.1,
                     f.sigma_star_at_2,
                     f.sigma_star_at_2_ci.0,
-                    f.sigma_star_at_2_ci.1
+                    f.sigma_star_at_2_ci.1,
+                    paper::SIGMA_STAR_PREFACTOR,
+                    paper::SIGMA_STAR_EXPONENT,
+                    paper::SIGMA_STAR_AT_2,
                 );
             }
         }

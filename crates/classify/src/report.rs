@@ -141,7 +141,11 @@ pub fn write_sigma_star(sweeps: &[PathBuf], out: &Path) -> Result<Analysis, Repo
         "sweeps": sweeps.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
         "transitions": analysis.transitions,
         "law": analysis.fit,
-        "paper": { "prefactor": 0.123, "exponent": 0.42, "sigma_star_at_2": 0.165 },
+        "paper": {
+            "prefactor": crate::paper::SIGMA_STAR_PREFACTOR,
+            "exponent": crate::paper::SIGMA_STAR_EXPONENT,
+            "sigma_star_at_2": crate::paper::SIGMA_STAR_AT_2,
+        },
     });
     write(
         &out.join("fit.json"),

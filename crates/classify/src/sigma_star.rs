@@ -356,13 +356,10 @@ pub fn d_eff_csv(series: &[Series]) -> String {
 
 /// Mean and standard error (0 for one value).
 pub fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    if v.len() < 2 {
-        return (m, 0.0);
+    match crate::stats::Sample::of(v) {
+        Some(s) => (s.mean, s.standard_error()),
+        None => (f64::NAN, 0.0),
     }
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
 }
 
 #[cfg(test)]

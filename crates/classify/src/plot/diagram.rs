@@ -87,7 +87,7 @@ pub fn diagram_png(
         .map_err(|e| err(e.to_string()))?;
     chart
         .draw_series(DashedLineSeries::new(
-            PAPER_VILLI_BOUNDARY.iter().cloned(),
+            crate::paper::VILLI_BOUNDARY.iter().cloned(),
             4,
             4,
             BLACK.mix(0.6).stroke_width(2),

@@ -67,14 +67,6 @@ pub fn colour(m: Morphology) -> RGBColor {
     }
 }
 
-/// The paper's villi boundary in the (σ, β−α) plane, read from §3's text: at
-/// β−α ≈ 1 just above σ* ≈ 0.17, down to ≈ 0.4 quickly, ≈ 0.2 by σ = 0.3.
-pub const PAPER_VILLI_BOUNDARY: [(f64, f64); 4] =
-    [(0.17, 1.0), (0.2, 0.4), (0.25, 0.3), (0.3, 0.2)];
-
-/// The paper's σ* at α+β = 2 (§2).
-pub const PAPER_SIGMA_STAR: f64 = 0.165;
-
 /// The σ* line of a diagram and where its value comes from (shown in the legend).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SigmaStarLine {
@@ -85,7 +77,7 @@ pub struct SigmaStarLine {
 impl SigmaStarLine {
     pub fn paper() -> Self {
         Self {
-            value: PAPER_SIGMA_STAR,
+            value: crate::paper::SIGMA_STAR_AT_2,
             source: "paper".into(),
         }
     }
