@@ -1,6 +1,6 @@
-//! The plan corpus under `tests/plans/`: every good plan expands, every bad plan
-//! fails with exit code 2, the error it declares in its first line, the file's
-//! name, and nothing written.
+//! The plan corpus under `tests/plans/`: every good plan expands, every bad
+//! plan fails with exit code 2, the error it declares in its first line, the
+//! file's name, and nothing written.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,0 +1,149 @@
+//! Run ids and seeds: stable under expansion, and the committed results are
+//! the runs their plans expand to.
+
+mod common;
+
+use epimorph_core::topology::RosetteTiming;
+use std::path::Path;
+
+use epimorph_sweep::expand::expand;
+use epimorph_sweep::plan::Plan;
+
+use common::*;
+
+/// The ids of committed results are those their plans expand to today: a
+/// change of the id or seed function (or of the one-at-a-time expansion)
+/// would orphan every results folder.
+#[test]
+fn committed_results_are_the_runs_their_plans_expand_to() {
+    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results");
+    for name in ["quickstart_replicas", "fig5a", "sigma_star_8", "fig2c"] {
+        let folder = epimorph_classify::store::Folder::new(results.join(name));
+        let plan = Plan::load(&folder.plan()).unwrap();
+        let runs = expand(&plan).unwrap();
+        assert_eq!(runs.len(), plan.run_count(), "{name}");
+        let one_at_a_time: Vec<_> = epimorph_sweep::expand::runs(&plan)
+            .map(Result::unwrap)
+            .collect();
+        assert_eq!(one_at_a_time, runs, "{name}");
+        // Run folders where they are kept, else the table's rows.
+        let mut committed = folder.run_ids();
+        if committed.is_empty() {
+            let rows = epimorph_classify::store::summary::read(&folder.summary()).unwrap();
+            committed = rows.into_iter().map(|r| r.run.run_id).collect();
+        }
+        assert_eq!(committed.len(), runs.len(), "{name}");
+        for r in &runs {
+            assert!(
+                committed.contains(&r.id),
+                "{name}: run {} is not committed",
+                r.id
+            );
+        }
+    }
+}
+
+#[test]
+fn expansion_ids_and_seeds_are_stable() {
+    let dir = scratch("expand");
+    let path = write_plan(&dir, TINY);
+    let plan = Plan::load(&path).unwrap();
+    let runs = expand(&plan).unwrap();
+    assert_eq!(runs.len(), 4);
+    let ids: std::collections::BTreeSet<_> = runs.iter().map(|r| r.id.clone()).collect();
+    let seeds: std::collections::BTreeSet<_> = runs.iter().map(|r| r.seed).collect();
+    assert_eq!(
+        (ids.len(), seeds.len()),
+        (4, 4),
+        "ids and seeds are distinct"
+    );
+    // Same plan, same runs.
+    assert_eq!(expand(&Plan::load(&path).unwrap()).unwrap(), runs);
+    // A new axis value and a new axis leave the existing runs' ids and seeds be.
+    let grown = TINY.replace("sigma = [0.0, 0.3]", "sigma = [0.0, 0.1, 0.3]");
+    let more = expand(&Plan::parse(&grown, &path).unwrap()).unwrap();
+    assert_eq!(more.len(), 6);
+    for r in &runs {
+        assert!(
+            more.iter().any(|m| m.id == r.id && m.seed == r.seed),
+            "run {} changed",
+            r.id
+        );
+    }
+    let other_seed =
+        expand(&Plan::parse(&TINY.replace("seed = 3", "seed = 4"), &path).unwrap()).unwrap();
+    assert!(other_seed.iter().all(|r| !ids.contains(&r.id)));
+    // A dt axis: one physical run at several resolutions, so its runs share the
+    // seed of the scene's dt (the existing runs, at that dt, are unchanged) and
+    // differ in id.
+    let with_dt = TINY.replace(
+        "sigma = [0.0, 0.3]",
+        "sigma = [0.0, 0.3]\ndt = [0.01, 0.005]",
+    );
+    let resolved = expand(&Plan::parse(&with_dt, &path).unwrap()).unwrap();
+    assert_eq!(resolved.len(), 8);
+    for r in &runs {
+        assert!(resolved.iter().any(|m| m.id == r.id && m.seed == r.seed));
+        let finer = resolved
+            .iter()
+            .find(|m| {
+                m.params.dt == 0.005 && m.params.sigma == r.params.sigma && m.replica == r.replica
+            })
+            .unwrap();
+        assert_eq!(finer.seed, r.seed);
+        assert_ne!(finer.id, r.id);
+        assert_eq!(finer.steps(), 2 * r.steps());
+    }
+    // Another integrator is the same physical run too: same seeds, other ids; and
+    // an explicit `euler` is the default, the very same runs.
+    let with_integrator = |name: &str| {
+        let text = TINY.replace("dt = 0.01", &format!("dt = 0.01\nintegrator = \"{name}\""));
+        expand(&Plan::parse(&text, &path).unwrap()).unwrap()
+    };
+    let heun = with_integrator("heun");
+    for (h, r) in heun.iter().zip(&runs) {
+        assert_eq!(h.params.integrator, epimorph_core::Integrator::Heun);
+        assert_eq!(h.seed, r.seed);
+        assert_ne!(h.id, r.id);
+    }
+    assert_eq!(with_integrator("euler"), runs);
+    // A looser volume tolerance reaches the run: another run of the same seed.
+    let loose = TINY.replace("dt = 0.01", "dt = 0.01\nvolume_tolerance = 1e-8");
+    let loose = expand(&Plan::parse(&loose, &path).unwrap()).unwrap();
+    for (l, r) in loose.iter().zip(&runs) {
+        assert_eq!(l.params.volume_tolerance, 1e-8);
+        assert_eq!(r.params.volume_tolerance, 1e-10);
+        assert_eq!(l.seed, r.seed);
+        assert_ne!(l.id, r.id);
+    }
+    // So is a run under step control.
+    let controlled = TINY.replace("dt = 0.01", "dt = 0.01\ndt_max = 0.04");
+    let controlled = expand(&Plan::parse(&controlled, &path).unwrap()).unwrap();
+    for (c, r) in controlled.iter().zip(&runs) {
+        assert_eq!(c.params.dt_max, Some(0.04));
+        assert_eq!(c.seed, r.seed);
+        assert_ne!(c.id, r.id);
+    }
+    // And one whose rosettes resolve at the nearest step end; an explicit
+    // `exact` is the default, the very same runs; another value is refused.
+    let timing = |value: &str| {
+        let text = TINY.replace(
+            "dt = 0.01",
+            &format!("dt = 0.01\ndt_max = 0.04\nrosette_timing = \"{value}\""),
+        );
+        Plan::parse(&text, &path).map(|p| expand(&p).unwrap())
+    };
+    let nearest = timing("nearest-step-end").unwrap();
+    for (n, c) in nearest.iter().zip(&controlled) {
+        assert_eq!(n.params.t1.timing, RosetteTiming::NearestStepEnd);
+        assert_eq!(n.seed, c.seed);
+        assert_ne!(n.id, c.id);
+    }
+    assert_eq!(timing("exact").unwrap(), controlled);
+    let err = timing("late").unwrap_err().to_string();
+    assert!(
+        err.contains("rosette_timing") && err.contains("nearest-step-end"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,245 @@
+//! Resumption: killed and interrupted sweeps resume to the bits of an
+//! uninterrupted one; folders holding only kept records or a summary are
+//! skipped.
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::*;
+
+/// A fresh clone holds only the small records git keeps of each run
+/// (`status.json`, `params.json`, `timeseries.csv`): the sweep skips the runs
+/// they mark finished and rewrites the same summary.
+#[test]
+fn a_folder_with_only_the_kept_records_is_skipped() {
+    let dir = scratch("kept");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    let go = || sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert!(go().status.success());
+    let before = summary(&out);
+    for run in std::fs::read_dir(out.join("runs")).unwrap() {
+        for f in std::fs::read_dir(run.unwrap().path()).unwrap() {
+            let f = f.unwrap().path();
+            let name = f.file_name().unwrap().to_string_lossy().into_owned();
+            if !["status.json", "params.json", "timeseries.csv"].contains(&name.as_str()) {
+                std::fs::remove_file(f).unwrap();
+            }
+        }
+    }
+    std::fs::remove_file(out.join("summary.csv")).unwrap();
+    assert!(go().status.success());
+    assert_eq!(summary(&out), before);
+    let states = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .filter(|r| r.as_ref().unwrap().path().join("final.state.json").exists())
+        .count();
+    assert_eq!(states, 0, "no run was redone");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Results committed before the runs' records were kept have only their
+/// `summary.csv`, some with an older header: its finished rows are their
+/// record, so nothing is redone and no row turns `pending`.
+#[test]
+fn a_folder_with_only_its_summary_is_skipped_and_keeps_its_rows() {
+    let dir = scratch("summary-only");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    let go = || sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert!(go().status.success());
+    let text = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    std::fs::remove_dir_all(out.join("runs")).unwrap();
+    // An older table without the `t1_reversed` column, and one run not in it.
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let gone = header.iter().position(|h| *h == "t1_reversed").unwrap();
+    let drop_column = |l: &str| {
+        let mut cells: Vec<&str> = l.split(',').collect();
+        cells.remove(gone);
+        cells.join(",")
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let older: Vec<String> = lines[..lines.len() - 1]
+        .iter()
+        .map(|l| drop_column(l))
+        .collect();
+    std::fs::write(out.join("summary.csv"), older.join("\n") + "\n").unwrap();
+    let missing = lines.last().unwrap().split(',').next().unwrap().to_string();
+
+    assert!(go().status.success());
+    let before = |l: &str| -> Vec<String> {
+        let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
+        cells[gone].clear();
+        cells
+    };
+    let after = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let after: Vec<&str> = after.lines().collect();
+    assert_eq!(after[0], lines[0], "the current header");
+    for (old, new) in lines[1..lines.len() - 1].iter().zip(&after[1..]) {
+        let new: Vec<String> = new.split(',').map(str::to_string).collect();
+        assert_eq!(
+            new,
+            before(old),
+            "the kept row, with the column it lacked empty"
+        );
+    }
+    let redone: Vec<String> = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .map(|r| r.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        redone,
+        std::slice::from_ref(&missing),
+        "only the run the table lacked ran"
+    );
+    assert!(after.last().unwrap().starts_with(&format!("{missing},")));
+    assert!(after.last().unwrap().contains(",done,"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn killed_and_resumed_sweeps_match_an_uninterrupted_one() {
+    killed_and_resumed_sweep_matches("kill", &long_enough_to_interrupt());
+}
+
+/// The same under step control: a controlled run's steps depend on its state
+/// and on the observation times only, so a resumed run takes the same steps.
+/// Its morphology series too resumes where its checkpoint was.
+#[test]
+fn killed_and_resumed_controlled_sweeps_match_an_uninterrupted_one() {
+    let text = long_enough_to_interrupt()
+        .replace(
+            "dt = 0.005",
+            "dt = 0.0003125\ndt_max = 0.01\nmorphology_every = 5.0",
+        )
+        .replace("t_end = 60.0", "t_end = 40.0");
+    killed_and_resumed_sweep_matches("kill-controlled", &text);
+}
+
+fn killed_and_resumed_sweep_matches(name: &str, text: &str) {
+    let dir = scratch(name);
+    let plan = write_plan(&dir, text);
+    let straight = dir.join("straight");
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), straight.as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let resumed = dir.join("resumed");
+    let mut kills = 0;
+    for delay_ms in [400u64, 700, 300, 900, 500, 1100, 600, 800] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_sweep"))
+            .arg(&plan)
+            .arg("--out")
+            .arg(&resumed)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert!(
+        kills >= 3,
+        "the sweep finished too soon to be killed ({kills} kills)"
+    );
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), resumed.as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&resumed), summary(&straight));
+    assert_eq!(outputs(&resumed), outputs(&straight));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_interrupt_checkpoints_and_exits_130_and_the_resumed_sweep_is_identical() {
+    interrupted_sweep_matches("sigint", &long_enough_to_interrupt(), false);
+}
+
+/// With halvings allowed, what an interrupt saves is the state of the last
+/// observation (the one a failure would go back to), not that of the step it
+/// came in: observations are every 1.0, and 200 steps apart.
+#[test]
+fn an_interrupt_with_halvings_allowed_checkpoints_the_last_observation() {
+    let text = long_enough_to_interrupt().replace("cadence", "tick_halvings = 1\ncadence");
+    interrupted_sweep_matches("sigint-halvings", &text, true);
+}
+
+fn interrupted_sweep_matches(name: &str, text: &str, on_observations: bool) {
+    let dir = scratch(name);
+    let text = text.replace("checkpoint_every = 2.0", "checkpoint_every = 1000.0");
+    let plan = write_plan(&dir, &text);
+    let straight = dir.join("straight");
+    assert!(
+        sweep(&[plan.as_os_str(), "--out".as_ref(), straight.as_os_str()])
+            .status
+            .success()
+    );
+
+    let out = dir.join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .arg(&plan)
+        .arg("--out")
+        .arg(&out)
+        .args(["--threads", "2"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(600));
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // With checkpoints only every 1000 time units, any checkpoint here was
+    // written by the interrupt.
+    let checkpoints: Vec<PathBuf> = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path().join("checkpoint.state.json"))
+        .filter(|p| p.exists())
+        .collect();
+    let off_grid = checkpoints
+        .iter()
+        .filter(|p| {
+            let state: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+            let t = state["time"].as_f64().unwrap();
+            (t - t.round()).abs() > 1e-9
+        })
+        .count();
+    if on_observations {
+        assert_eq!(
+            off_grid, 0,
+            "an interrupt saved a state between observations"
+        );
+    }
+    let checkpoints = checkpoints.len();
+    assert!(checkpoints > 0, "no checkpoint written on interrupt");
+    // Only the runs in progress (two workers) checkpoint; none is begun after
+    // the interrupt.
+    assert!(checkpoints <= 2, "{checkpoints} checkpoints from 2 workers");
+    assert!(!out.join(".lock").exists(), "the lock outlived the sweep");
+    assert!(
+        sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()])
+            .status
+            .success()
+    );
+    assert_eq!(summary(&out), summary(&straight));
+    assert_eq!(outputs(&out), outputs(&straight));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
