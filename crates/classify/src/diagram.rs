@@ -41,7 +41,7 @@ pub const ORDER_COLUMNS: [&str; 13] = [
     "excess_kurtosis",
     "anisotropy",
     "nematic_order",
-    "zigzag_angle",
+    "zigzag_angle_deg",
     "bumps",
     "pits",
     "d_eff",

@@ -27,17 +27,17 @@ pub struct Features {
     pub excess_kurtosis: f64,
     /// Structure factor: wavelength and fold counts of the dominant mode, the
     /// spectral anisotropy (1 parallel folds, 0 isotropic) and the dominant wave
-    /// direction (radians; 0 for folds along y).
+    /// direction (degrees, in (−180, 180]; 0 for folds along y).
     pub dominant_wavelength: f64,
     pub folds_x: u32,
     pub folds_y: u32,
     pub anisotropy: f64,
-    pub orientation: f64,
+    pub orientation_deg: f64,
     /// Structure tensor: mean local coherence, nematic order of the local wave
     /// directions, zig-zag angle (degrees) and zig-zag order.
     pub coherence: f64,
     pub nematic_order: f64,
-    pub zigzag_angle: f64,
+    pub zigzag_angle_deg: f64,
     pub zigzag_order: f64,
     /// Excursion sets: count, mean area (cells), elongation, spanning fraction.
     pub bumps: usize,
@@ -72,10 +72,10 @@ pub const COLUMNS: [&str; 28] = [
     "folds_x",
     "folds_y",
     "anisotropy",
-    "orientation",
+    "orientation_deg",
     "coherence",
     "nematic_order",
-    "zigzag_angle",
+    "zigzag_angle_deg",
     "zigzag_order",
     "bumps",
     "bump_area",
@@ -122,10 +122,10 @@ impl Features {
             folds_x: s.folds_x,
             folds_y: s.folds_y,
             anisotropy: s.anisotropy,
-            orientation: s.orientation,
+            orientation_deg: s.orientation.to_degrees(),
             coherence: o.coherence,
             nematic_order: o.nematic_order,
-            zigzag_angle: o.zigzag_angle,
+            zigzag_angle_deg: o.zigzag_angle,
             zigzag_order: o.zigzag_order,
             bumps: up.count,
             bump_area: up.mean_area,
@@ -159,10 +159,10 @@ impl Features {
             self.folds_x.to_string(),
             self.folds_y.to_string(),
             f(self.anisotropy),
-            f(self.orientation),
+            f(self.orientation_deg),
             f(self.coherence),
             f(self.nematic_order),
-            f(self.zigzag_angle),
+            f(self.zigzag_angle_deg),
             f(self.zigzag_order),
             self.bumps.to_string(),
             f(self.bump_area),
@@ -190,7 +190,16 @@ impl Features {
     pub fn from_columns<'a>(
         column: impl Fn(&str) -> Option<&'a str>,
     ) -> Result<Self, &'static str> {
-        let x = |name: &'static str| column(name).and_then(|v| v.parse::<f64>().ok()).ok_or(name);
+        let number = |name: &str| column(name).and_then(|v| v.parse::<f64>().ok());
+        // A column of an older name (and unit) stands for its renamed one.
+        let x = |name: &'static str| {
+            number(name)
+                .or_else(|| {
+                    let (old, convert) = renamed_from(name)?;
+                    number(old).map(convert)
+                })
+                .ok_or(name)
+        };
         let n = |name: &'static str| column(name).and_then(|v| v.parse::<u64>().ok()).ok_or(name);
         Ok(Self {
             roughness: x("roughness")?,
@@ -200,10 +209,10 @@ impl Features {
             folds_x: n("folds_x")? as u32,
             folds_y: n("folds_y")? as u32,
             anisotropy: x("anisotropy")?,
-            orientation: x("orientation")?,
+            orientation_deg: x("orientation_deg")?,
             coherence: x("coherence")?,
             nematic_order: x("nematic_order")?,
-            zigzag_angle: x("zigzag_angle")?,
+            zigzag_angle_deg: x("zigzag_angle_deg")?,
             zigzag_order: x("zigzag_order")?,
             bumps: n("bumps")? as usize,
             bump_area: x("bump_area")?,
@@ -223,6 +232,25 @@ impl Features {
             thickness_height_correlation: x("thickness_height_correlation")?,
         })
     }
+}
+
+/// A renamed feature's old value to its new one.
+pub type Convert = fn(f64) -> f64;
+
+/// Features renamed since results were first written, so that angles carry
+/// their unit: (old name, new name, old value → new value). Readers of older
+/// tables and statuses map them ([`renamed_from`]).
+pub const RENAMED: [(&str, &str, Convert); 2] = [
+    ("orientation", "orientation_deg", f64::to_degrees),
+    ("zigzag_angle", "zigzag_angle_deg", std::convert::identity),
+];
+
+/// The older name of feature `name` and its conversion, if it was renamed.
+pub fn renamed_from(name: &str) -> Option<(&'static str, Convert)> {
+    RENAMED
+        .iter()
+        .find(|(_, new, _)| *new == name)
+        .map(|&(old, _, convert)| (old, convert))
 }
 
 /// Pearson correlation; 0 when either sample is constant.

@@ -338,7 +338,7 @@ pub struct SeriesPoint {
     pub label: Morphology,
     pub confidence: f64,
     pub nematic_order: f64,
-    pub zigzag_angle: f64,
+    pub zigzag_angle_deg: f64,
     pub zigzag_order: f64,
     pub coherence: f64,
     pub bump_spanning: f64,
@@ -372,7 +372,7 @@ pub fn morphology_series(dir: &Path) -> Result<Vec<MorphologySeries>, DiagramErr
                 label: r.label.morphology,
                 confidence: r.label.confidence,
                 nematic_order: r.features.nematic_order,
-                zigzag_angle: r.features.zigzag_angle,
+                zigzag_angle_deg: r.features.zigzag_angle_deg,
                 zigzag_order: r.features.zigzag_order,
                 coherence: r.features.coherence,
                 bump_spanning: r.features.bump_spanning,
@@ -396,7 +396,7 @@ pub fn morphology_series(dir: &Path) -> Result<Vec<MorphologySeries>, DiagramErr
 /// `morphology_series.csv`: every run's series, one row per observation.
 pub fn series_csv(series: &[MorphologySeries]) -> String {
     let mut out = String::from(
-        "run_id,replica,t,label,confidence,nematic_order,zigzag_angle,zigzag_order,coherence,bump_spanning,pit_spanning,folds_x\n",
+        "run_id,replica,t,label,confidence,nematic_order,zigzag_angle_deg,zigzag_order,coherence,bump_spanning,pit_spanning,folds_x\n",
     );
     for s in series {
         for p in &s.points {
@@ -409,7 +409,7 @@ pub fn series_csv(series: &[MorphologySeries]) -> String {
                 p.label,
                 p.confidence,
                 p.nematic_order,
-                p.zigzag_angle,
+                p.zigzag_angle_deg,
                 p.zigzag_order,
                 p.coherence,
                 p.bump_spanning,

@@ -277,8 +277,8 @@ fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
     }
     if ridges >= 0.0 {
         let zigzag = [
-            above(f.zigzag_angle, th.zigzag_angle_min),
-            -above(f.zigzag_angle, th.zigzag_angle_max),
+            above(f.zigzag_angle_deg, th.zigzag_angle_min),
+            -above(f.zigzag_angle_deg, th.zigzag_angle_max),
             above(f.zigzag_order, th.zigzag_order),
             above(f.coherence, th.zigzag_coherence),
             spanning,

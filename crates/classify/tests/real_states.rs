@@ -35,7 +35,7 @@ fn a_solid_tissue_compressed_uniaxially_folds_longitudinally() {
             "β−α = {beta_minus_alpha}: {f:?}"
         );
         // Folds run along y: the wave vector is along the compression.
-        assert!(f.orientation.abs() < 0.3, "{f:?}");
+        assert!(f.orientation_deg.abs() < 0.3f64.to_degrees(), "{f:?}");
         // No T1 in a solid tissue: every cell keeps six neighbours.
         assert_eq!(f.sides6, 1.0, "{f:?}");
     }

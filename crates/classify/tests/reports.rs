@@ -393,7 +393,7 @@ fn a_morphology_series_is_tabled_and_drawn_with_its_labels() {
                 t,
                 features: Features {
                     nematic_order: n,
-                    zigzag_angle: za,
+                    zigzag_angle_deg: za,
                     zigzag_order: zo,
                     coherence: c,
                     bump_spanning: bs,

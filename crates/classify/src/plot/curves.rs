@@ -355,7 +355,7 @@ pub fn series_png(series: &MorphologySeries, path: &Path) -> Result<(), PlotErro
     let curves: [(&str, Feature); 5] = [
         ("nematic order", |q| q.nematic_order),
         ("zig-zag order", |q| q.zigzag_order),
-        ("zig-zag angle / 45°", |q| q.zigzag_angle / 45.0),
+        ("zig-zag angle / 45°", |q| q.zigzag_angle_deg / 45.0),
         ("coherence", |q| q.coherence),
         ("crest spanning", |q| q.bump_spanning),
     ];

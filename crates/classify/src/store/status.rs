@@ -117,7 +117,19 @@ impl Status {
     }
 
     fn parse(bytes: &[u8]) -> Result<Status, String> {
-        let status: Status = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+        let mut value: serde_json::Value =
+            serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+        // Features of an older name (and unit) read as their renamed ones.
+        if let Some(features) = value.get_mut("features").and_then(|f| f.as_object_mut()) {
+            for (old, new, convert) in crate::features::RENAMED {
+                if !features.contains_key(new)
+                    && let Some(v) = features.remove(old).and_then(|v| v.as_f64())
+                {
+                    features.insert(new.into(), convert(v).into());
+                }
+            }
+        }
+        let status: Status = serde_json::from_value(value).map_err(|e| e.to_string())?;
         status.check()?;
         Ok(status)
     }
@@ -203,5 +215,37 @@ mod tests {
         }
         std::fs::remove_dir_all(&dir).unwrap();
         assert!(Status::read(&path).unwrap().is_none());
+    }
+
+    /// A status written before the angles carried their unit reads as the
+    /// renamed features: `orientation` (radians) as `orientation_deg`,
+    /// `zigzag_angle` as `zigzag_angle_deg`; written back, it has the new names.
+    #[test]
+    fn a_status_of_the_older_feature_names_reads_in_degrees() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../results/fig5b/runs/43b515562e0ff94d/status.json");
+        let current = Status::read(&path).unwrap().unwrap();
+        let f = current.features.unwrap();
+        let mut old: serde_json::Value = serde_json::from_str(&current.to_json()).unwrap();
+        let features = old["features"].as_object_mut().unwrap();
+        let (o, z) = (
+            features.remove("orientation_deg").unwrap(),
+            features.remove("zigzag_angle_deg").unwrap(),
+        );
+        features.insert(
+            "orientation".into(),
+            (o.as_f64().unwrap().to_radians()).into(),
+        );
+        features.insert("zigzag_angle".into(), z);
+        let read = Status::parse(old.to_string().as_bytes()).unwrap();
+        let g = read.features.unwrap();
+        assert!(
+            (g.orientation_deg - f.orientation_deg).abs() < 1e-12,
+            "{} vs {}",
+            g.orientation_deg,
+            f.orientation_deg
+        );
+        assert_eq!(g.zigzag_angle_deg, f.zigzag_angle_deg);
+        assert!(read.to_json().contains("\"orientation_deg\""));
     }
 }

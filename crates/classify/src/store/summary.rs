@@ -214,9 +214,17 @@ pub fn read(path: &Path) -> Result<Vec<SummaryRow>, StoreError> {
         }
     }
     let same = found.iter().eq(header.iter().map(String::as_str));
-    let at: Vec<Option<usize>> = header
+    // Each column's place in the table; a feature renamed since (angles that
+    // now carry their unit) is read from its older column, converted.
+    let place = |c: &str| found.iter().position(|h| h == c);
+    let at: Vec<Option<(usize, Option<crate::features::Convert>)>> = header
         .iter()
-        .map(|c| found.iter().position(|h| h == c))
+        .map(|c| {
+            place(c).map(|k| (k, None)).or_else(|| {
+                let (old, convert) = crate::features::renamed_from(c)?;
+                Some((place(old)?, Some(convert)))
+            })
+        })
         .collect();
     let mut rows = Vec::new();
     for (i, record) in reader.records().enumerate() {
@@ -225,7 +233,14 @@ pub fn read(path: &Path) -> Result<Vec<SummaryRow>, StoreError> {
             record
         } else {
             at.iter()
-                .map(|k| k.map_or("", |k| &record[k]))
+                .map(|k| match *k {
+                    None => String::new(),
+                    Some((k, None)) => record[k].to_string(),
+                    Some((k, Some(convert))) => match record[k].parse::<f64>() {
+                        Ok(v) => convert(v).to_string(),
+                        Err(_) => record[k].to_string(),
+                    },
+                })
                 .collect::<csv::StringRecord>()
         };
         let cells: Cells = record
@@ -329,6 +344,41 @@ mod tests {
             let e = read(&path).unwrap_err().to_string();
             assert!(e.contains("row 3"), "{from} → {to}: {e}");
         }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A table of the older angle columns reads as the renamed ones:
+    /// `orientation` (radians) as `orientation_deg`, `zigzag_angle` as
+    /// `zigzag_angle_deg`; every other cell as it stands.
+    #[test]
+    fn a_table_of_the_older_angle_columns_reads_in_degrees() {
+        let rows = read(&committed("fig5b")).unwrap();
+        let text = String::from_utf8(to_csv(&rows)).unwrap();
+        let k = |name: &str| FEATURE_COLUMNS.iter().position(|c| *c == name).unwrap();
+        let deg: f64 = rows[0].feature_cells[k("orientation_deg")]
+            .as_deref()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        lines[0] = lines[0]
+            .replace("orientation_deg", "orientation")
+            .replace("zigzag_angle_deg", "zigzag_angle");
+        lines[1] = lines[1].replace(&format!(",{deg},"), &format!(",{},", deg.to_radians()));
+        let dir = std::env::temp_dir().join(format!("epimorph-renamed-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("summary.csv");
+        std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+        let old = read(&path).unwrap();
+        assert!((old[0].feature("orientation_deg").unwrap() - deg).abs() < 1e-12);
+        assert_eq!(
+            old[0].feature("zigzag_angle_deg"),
+            rows[0].feature("zigzag_angle_deg")
+        );
+        assert_eq!(
+            old[0].run, rows[0].run,
+            "the seed and the other cells as they stand"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
