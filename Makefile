@@ -35,6 +35,13 @@ doc:
 clean:
 	$(CARGO) clean
 
+# Regressions that run the model (crates/sweep/tests/regress.rs): σ* bracketed
+# at α+β = 2 on 8 × 8, and the quickstart's solid buckling time and folds;
+# about four minutes.
+.PHONY: regress
+regress:
+	$(CARGO) test --release -p epimorph-sweep --test regress -- --ignored --nocapture
+
 # Step-cost benchmark (see docs/performance-log.md).
 .PHONY: bench
 bench:
