@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use epimorph_classify::features::Features;
 use epimorph_classify::field::Scene;
@@ -118,19 +118,6 @@ fn load(path: &Path) -> Result<SimState> {
     Ok(SimState::load(path)?)
 }
 
-fn sigma_star_from(fit: &Path) -> Result<f64> {
-    let text = std::fs::read_to_string(fit).with_context(|| format!("{}", fit.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", fit.display()))?;
-    match v["law"]["sigma_star_at_2"].as_f64() {
-        Some(s) => Ok(s),
-        None => bail!(
-            "{}: key `law.sigma_star_at_2` missing; expected a fit.json of `classify sigma-star`",
-            fit.display()
-        ),
-    }
-}
-
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Diagram {
@@ -143,10 +130,7 @@ fn run(cli: Cli) -> Result<()> {
                     value,
                     source: "--sigma-star".into(),
                 },
-                (None, Some(f)) => SigmaStarLine {
-                    value: sigma_star_from(&f)?,
-                    source: f.display().to_string(),
-                },
+                (None, Some(f)) => SigmaStarLine::from_fit(&f).map_err(anyhow::Error::msg)?,
                 (None, None) => SigmaStarLine::paper(),
             };
             let drawn = write_diagram(&results_dir, Some(&line))?;
@@ -213,35 +197,7 @@ fn run(cli: Cli) -> Result<()> {
             let out = out.unwrap_or_else(|| results_dir.clone());
             let sweeps: Vec<PathBuf> = std::iter::once(results_dir).chain(with).collect();
             let a = write_sigma_star(&sweeps, &out)?;
-            for t in &a.transitions {
-                match (t.sigma_star, t.ci_low, t.ci_high) {
-                    (Some(s), Some(lo), Some(hi)) => {
-                        println!(
-                            "α+β = {}: σ* = {s:.4} [{lo:.4}, {hi:.4}]",
-                            t.alpha_plus_beta
-                        )
-                    }
-                    _ => println!("α+β = {}: no transition in the σ range", t.alpha_plus_beta),
-                }
-            }
-            if let Some(f) = &a.fit {
-                use epimorph_classify::paper;
-                println!(
-                    "σ* = {:.4} (α+β)^{:.3}; A ∈ [{:.4}, {:.4}], b ∈ [{:.3}, {:.3}]; σ*(2) = {:.4} [{:.4}, {:.4}]  (paper: {} (α+β)^{}, σ*(2) ≈ {})",
-                    f.prefactor,
-                    f.exponent,
-                    f.prefactor_ci.0,
-                    f.prefactor_ci.1,
-                    f.exponent_ci.0,
-                    f.exponent_ci.1,
-                    f.sigma_star_at_2,
-                    f.sigma_star_at_2_ci.0,
-                    f.sigma_star_at_2_ci.1,
-                    paper::SIGMA_STAR_PREFACTOR,
-                    paper::SIGMA_STAR_EXPONENT,
-                    paper::SIGMA_STAR_AT_2,
-                );
-            }
+            print!("{}", a.text());
         }
         Command::Relabel { results_dir } => {
             let r = epimorph_classify::relabel::relabel(&results_dir)?;

@@ -214,6 +214,51 @@ pub struct Analysis {
     pub fit: Option<PowerLaw>,
 }
 
+impl Analysis {
+    /// The transitions and the law, as `classify sigma-star` prints them,
+    /// beside the paper's.
+    pub fn text(&self) -> String {
+        use std::fmt::Write as _;
+        let mut out = String::new();
+        for t in &self.transitions {
+            match (t.sigma_star, t.ci_low, t.ci_high) {
+                (Some(s), Some(lo), Some(hi)) => writeln!(
+                    out,
+                    "α+β = {}: σ* = {s:.4} [{lo:.4}, {hi:.4}]",
+                    t.alpha_plus_beta
+                ),
+                _ => writeln!(
+                    out,
+                    "α+β = {}: no transition in the σ range",
+                    t.alpha_plus_beta
+                ),
+            }
+            .unwrap();
+        }
+        if let Some(f) = &self.fit {
+            use crate::paper;
+            writeln!(
+                out,
+                "σ* = {:.4} (α+β)^{:.3}; A ∈ [{:.4}, {:.4}], b ∈ [{:.3}, {:.3}]; σ*(2) = {:.4} [{:.4}, {:.4}]  (paper: {} (α+β)^{}, σ*(2) ≈ {})",
+                f.prefactor,
+                f.exponent,
+                f.prefactor_ci.0,
+                f.prefactor_ci.1,
+                f.exponent_ci.0,
+                f.exponent_ci.1,
+                f.sigma_star_at_2,
+                f.sigma_star_at_2_ci.0,
+                f.sigma_star_at_2_ci.1,
+                paper::SIGMA_STAR_PREFACTOR,
+                paper::SIGMA_STAR_EXPONENT,
+                paper::SIGMA_STAR_AT_2,
+            )
+            .unwrap();
+        }
+        out
+    }
+}
+
 /// σ* = A (α+β)^b.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PowerLaw {

@@ -75,6 +75,24 @@ pub struct SigmaStarLine {
 }
 
 impl SigmaStarLine {
+    /// σ*(2) of a `fit.json` that `classify sigma-star` wrote; `Err` names the
+    /// file and what it lacks.
+    pub fn from_fit(fit: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(fit).map_err(|e| format!("{}: {e}", fit.display()))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", fit.display()))?;
+        match v["law"]["sigma_star_at_2"].as_f64() {
+            Some(value) => Ok(Self {
+                value,
+                source: fit.display().to_string(),
+            }),
+            None => Err(format!(
+                "{}: key `law.sigma_star_at_2` missing; expected a fit.json of `classify sigma-star`",
+                fit.display()
+            )),
+        }
+    }
+
     pub fn paper() -> Self {
         Self {
             value: crate::paper::SIGMA_STAR_AT_2,
