@@ -8,6 +8,28 @@ use crate::constraint::VolumeConstraint;
 use crate::energy::{BasalAreaPenalty, Energy};
 use crate::topology::T1Params;
 
+/// How the initial displacement of a vertex is drawn, at standard deviation s.
+/// The paper displaces "each vertex … in a random direction such that the
+/// displacements are normally distributed around zero with a standard
+/// deviation of 0.03" (§2), which reads two ways.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseMode {
+    /// Each Cartesian component from N(0, s²): an isotropic Gaussian vector,
+    /// of r.m.s. length √3 s.
+    #[default]
+    Components,
+    /// A uniformly random direction times a length from N(0, s²): r.m.s.
+    /// length s, each component of standard deviation s/√3.
+    RandomDirection,
+}
+
+impl NoiseMode {
+    pub fn is_components(&self) -> bool {
+        *self == NoiseMode::Components
+    }
+}
+
 /// A parameter the model cannot run with: which field, and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{field}: {message}")]
@@ -61,6 +83,9 @@ pub struct SimParams {
     pub integrator: Integrator,
     /// Standard deviation of the initial Gaussian displacement of every vertex.
     pub initial_noise: f64,
+    /// How that displacement is drawn (absent from older states: components).
+    #[serde(default, skip_serializing_if = "NoiseMode::is_components")]
+    pub initial_noise_mode: NoiseMode,
     pub strain: Strain,
     /// Keep basal vertices in the plane z = 0 (the σ* protocol).
     pub pinned_basal: bool,
@@ -93,6 +118,7 @@ impl SimParams {
             dt_max: None,
             integrator: Integrator::Euler,
             initial_noise: 0.03,
+            initial_noise_mode: NoiseMode::Components,
             strain: Strain::None,
             pinned_basal: false,
             basal_penalty: false,

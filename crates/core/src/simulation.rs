@@ -11,7 +11,7 @@ use crate::constraint::{ConstraintError, ProjectionStats, Projector};
 use crate::energy::{Energy, Gradient};
 use crate::geometry::junction_lengths;
 use crate::observe::MsdTracker;
-pub use crate::params::{Integrator, ParamError, SimParams};
+pub use crate::params::{Integrator, NoiseMode, ParamError, SimParams};
 use crate::rng::{Purpose, stream};
 use crate::stepcontrol;
 pub use crate::timings::StageTimings;
@@ -311,9 +311,18 @@ impl Simulation {
         let mut gauss = || -> f64 { StandardNormal.sample(&mut rng) };
         let pinned = self.params.pinned_basal;
         let t = &mut self.tissue;
+        let mode = self.params.initial_noise_mode;
+        let mut draw = || {
+            let v = V3::new(gauss(), gauss(), gauss());
+            match mode {
+                NoiseMode::Components => v * s,
+                // v/|v| is uniform on the sphere; the length is N(0, s²).
+                NoiseMode::RandomDirection => v.normalize() * (gauss() * s),
+            }
+        };
         for v in 0..t.n_vertices() {
-            let da = V3::new(gauss(), gauss(), gauss()) * s;
-            let mut db = V3::new(gauss(), gauss(), gauss()) * s;
+            let da = draw();
+            let mut db = draw();
             if pinned {
                 db.z = 0.0;
             }
@@ -742,5 +751,47 @@ impl Simulation {
         let mut lambda = Vec::new();
         self.constrained_velocity_into(&mut None, Some(&mut lambda), None, 1e-13);
         (self.velocity.clone(), lambda)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The r.m.s. length of the initial displacements: √3 s drawn by
+    /// components, s by random direction (before the volume projection).
+    #[test]
+    fn each_noise_mode_draws_the_displacement_it_names() {
+        let s = 0.03;
+        for (mode, rms) in [
+            (NoiseMode::Components, 3f64.sqrt() * s),
+            (NoiseMode::RandomDirection, s),
+        ] {
+            let flat = crate::honeycomb(16, 16, 2.0).unwrap();
+            let mut params = SimParams::new(2.0, 0.0);
+            params.initial_noise_mode = mode;
+            let mut sim = Simulation::from_parts(
+                flat.clone(),
+                params,
+                7,
+                0,
+                flat.bbox,
+                Simulation::new(flat.clone(), SimParams::new(2.0, 0.0), 7)
+                    .unwrap()
+                    .dynamics,
+            )
+            .unwrap();
+            sim.apply_initial_noise();
+            let t = &sim.tissue;
+            let squares: Vec<f64> = (t.apical.iter().zip(&flat.apical))
+                .chain(t.basal.iter().zip(&flat.basal))
+                .map(|(p, q)| t.bbox.min_image(p - q).norm_squared())
+                .collect();
+            let got = (squares.iter().sum::<f64>() / squares.len() as f64).sqrt();
+            assert!(
+                (got / rms - 1.0).abs() < 0.1,
+                "{mode:?}: r.m.s. {got}, expected {rms}"
+            );
+        }
     }
 }

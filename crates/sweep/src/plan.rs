@@ -22,6 +22,7 @@
 
 use std::path::{Path, PathBuf};
 
+use epimorph_core::params::NoiseMode;
 use epimorph_core::topology::RosetteTiming;
 use epimorph_core::{Integrator, SimParams, Strain, StrainStage};
 use serde::{Deserialize, Serialize};
@@ -84,6 +85,10 @@ pub struct SceneSpec {
     pub rosette_timing: RosetteTiming,
     #[serde(default = "default_noise")]
     pub initial_noise: f64,
+    /// How the initial displacement is drawn: `components` (default) or
+    /// `random-direction` (the paper's §2, read literally).
+    #[serde(default, skip_serializing_if = "NoiseMode::is_components")]
+    pub initial_noise_mode: NoiseMode,
     #[serde(default)]
     pub strain: StrainSpec,
     /// Compression time T of a uniaxial or isotropic strain.
@@ -374,6 +379,7 @@ impl Plan {
         params.integrator = s.integrator;
         params.t1.timing = s.rosette_timing;
         params.initial_noise = s.initial_noise;
+        params.initial_noise_mode = s.initial_noise_mode;
         params.strain = p.strain()?;
         params.t_start = s.t_start;
         params.basal_penalty = s.basal_penalty;
