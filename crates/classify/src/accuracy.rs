@@ -178,7 +178,7 @@ pub fn dt_table(dir: &Path, with: &[&Path]) -> Result<String, DiagramError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::store::series::{Observation, TimeSeries};
+    use crate::store::series::TimeSeries;
 
     #[test]
     fn the_crossing_of_an_exponential_is_found_between_samples() {
@@ -226,19 +226,10 @@ mod tests {
             rows.push(row);
             let run = folder.run(id);
             std::fs::create_dir_all(run.dir()).unwrap();
-            let ts = TimeSeries {
-                terms: Vec::new(),
-                rows: (0..100)
-                    .map(|k| {
-                        let t = 5.0 * k as f64;
-                        Observation {
-                            t,
-                            delta_z_apical: BUCKLED * ((t - rate) / 20.0).exp(),
-                            ..Observation::default()
-                        }
-                    })
-                    .collect(),
-            };
+            let ts = TimeSeries::of_delta_z((0..100).map(|k| {
+                let t = 5.0 * k as f64;
+                (t, BUCKLED * ((t - rate) / 20.0).exp())
+            }));
             run.write_timeseries(&ts).unwrap();
         }
         summary::write(&folder.summary(), &rows).unwrap();

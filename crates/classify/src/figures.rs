@@ -425,7 +425,7 @@ pub fn series_csv(series: &[MorphologySeries]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::store::series::{CellRow, Observation, TimeSeries};
+    use crate::store::series::{CellRow, TimeSeries};
 
     fn scratch(name: &str) -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!("epimorph-fig-{name}-{}", std::process::id()));
@@ -469,19 +469,10 @@ mod tests {
             }));
             let run = Folder::new(&dir).run(id);
             std::fs::create_dir_all(run.dir()).unwrap();
-            let ts = TimeSeries {
-                terms: Vec::new(),
-                rows: (0..=100)
-                    .map(|k| {
-                        let t = 10.0 * k as f64;
-                        Observation {
-                            t,
-                            delta_z_apical: BUCKLED * ((t - at) / 30.0).exp(),
-                            ..Observation::default()
-                        }
-                    })
-                    .collect(),
-            };
+            let ts = TimeSeries::of_delta_z((0..=100).map(|k| {
+                let t = 10.0 * k as f64;
+                (t, BUCKLED * ((t - at) / 30.0).exp())
+            }));
             run.write_timeseries(&ts).unwrap();
         }
         summary.push(row("d", RowStatus::Failed, |r| {

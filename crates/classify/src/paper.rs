@@ -11,12 +11,6 @@ pub const SIGMA_STAR_PREFACTOR: f64 = 0.123;
 /// … and its exponent b.
 pub const SIGMA_STAR_EXPONENT: f64 = 0.42;
 
-/// σ* at `alpha_plus_beta` by the paper's Eq. 9: a value derived by us from
-/// the paper's law, not one the paper states (except near α+β = 2).
-pub fn sigma_star_eq9(alpha_plus_beta: f64) -> f64 {
-    SIGMA_STAR_PREFACTOR * alpha_plus_beta.powf(SIGMA_STAR_EXPONENT)
-}
-
 /// The villi boundary of Fig. 5a in the (σ, β−α) plane, derived by us from
 /// §3's text (the paper draws it, but gives no numbers): villi "appear at
 /// β−α ≈ 1 just above the solid-fluid transition" (σ* ≈ 0.17), the boundary
@@ -31,6 +25,7 @@ mod tests {
     /// Eq. 9 at α+β = 2 gives the §2 value to the paper's precision.
     #[test]
     fn the_law_meets_the_stated_sigma_star() {
-        assert!((sigma_star_eq9(2.0) - SIGMA_STAR_AT_2).abs() < 0.002);
+        let eq9 = SIGMA_STAR_PREFACTOR * 2f64.powf(SIGMA_STAR_EXPONENT);
+        assert!((eq9 - SIGMA_STAR_AT_2).abs() < 0.002);
     }
 }

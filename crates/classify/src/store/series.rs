@@ -43,6 +43,16 @@ pub struct Observation {
 const TERMS_AFTER: &str = "energy";
 const TERM_PREFIX: &str = "energy_";
 
+/// Where the terms' columns go among [`Observation`]'s: after `energy`.
+fn terms_at() -> usize {
+    let names = table::names::<Observation>();
+    names
+        .iter()
+        .position(|n| n == TERMS_AFTER)
+        .expect("a field `energy`")
+        + 1
+}
+
 /// A run's time series: its energy terms (the run's as planned) and its
 /// observations in time order.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -59,26 +69,31 @@ impl TimeSeries {
         }
     }
 
-    fn with_terms<T: Clone>(&self, fixed: Vec<T>, term: impl Fn(usize, &str) -> T) -> Vec<T> {
-        let names = table::names::<Observation>();
-        let at = names.iter().position(|n| n == TERMS_AFTER).unwrap() + 1;
-        let mut out = fixed;
+    /// `fixed` (the fields' cells) with the terms' cells spliced in after
+    /// `energy`, at `at` ([`terms_at`]).
+    fn with_terms<T>(
+        &self,
+        at: usize,
+        mut fixed: Vec<T>,
+        term: impl Fn(usize, &str) -> T,
+    ) -> Vec<T> {
         let terms = self.terms.iter().enumerate().map(|(k, t)| term(k, t));
-        out.splice(at..at, terms);
-        out
+        fixed.splice(at..at, terms);
+        fixed
     }
 
     pub fn header(&self) -> Vec<String> {
-        self.with_terms(table::names::<Observation>(), |_, t| {
+        self.with_terms(terms_at(), table::names::<Observation>(), |_, t| {
             format!("{TERM_PREFIX}{t}")
         })
     }
 
     pub fn to_csv(&self) -> Vec<u8> {
+        let at = terms_at();
         table::to_csv(
             &self.header(),
             self.rows.iter().map(|o| {
-                self.with_terms(table::cells(o).collect(), |k, _| {
+                self.with_terms(at, table::cells(o).collect(), |k, _| {
                     o.energy_terms
                         .get(k)
                         .map_or_else(String::new, f64::to_string)
@@ -117,6 +132,23 @@ impl TimeSeries {
     /// The `(t, t1_merged)` samples.
     pub fn t1_samples(&self) -> Vec<(f64, u64)> {
         self.rows.iter().map(|o| (o.t, o.t1_merged)).collect()
+    }
+
+    /// A series of `(t, δz_a)` samples alone (every other observable 0): what
+    /// the buckling analyses read, for their tests.
+    #[cfg(test)]
+    pub(crate) fn of_delta_z(samples: impl IntoIterator<Item = (f64, f64)>) -> Self {
+        Self {
+            terms: Vec::new(),
+            rows: samples
+                .into_iter()
+                .map(|(t, delta_z_apical)| Observation {
+                    t,
+                    delta_z_apical,
+                    ..Observation::default()
+                })
+                .collect(),
+        }
     }
 
     /// The `(t, δz_a)` samples.
