@@ -1,48 +1,57 @@
-//! `REPRODUCTION.md` against the committed results: every label and σ* in its
-//! tables must be what the named results folder holds.
+//! `REPRODUCTION.md` against the committed results and against the paper:
+//! every label, σ* and figure number in its tables must be what the named
+//! results hold, every verdict must follow from the paper's value, the
+//! tolerance and ours, and the "where we differ" list is generated from the
+//! verdicts (`REPRODUCTION_UPDATE=1 cargo test -p epimorph-classify --test
+//! reproduction` rewrites it).
 
+#[path = "reproduction/claims.rs"]
+mod claims;
+
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use claims::{Table, numbers, parse_paper, parse_tolerance, quoted, table, verdict};
 use epimorph_classify::diagram::read_table;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// The body rows of the markdown table whose header starts with `header`.
-fn table(text: &str, header: &str) -> Vec<Vec<String>> {
-    let mut lines = text.lines().skip_while(|l| !l.starts_with(header));
-    assert!(lines.next().is_some(), "no table `{header}`");
-    lines
-        .skip(1)
-        .take_while(|l| l.starts_with('|'))
-        .map(|l| {
-            l.trim_matches('|')
-                .split('|')
-                .map(|c| c.trim().to_string())
-                .collect()
-        })
-        .collect()
+fn reproduction() -> String {
+    std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap()
 }
+
+const MORPHOLOGY: &str = "| id | claim | paper says (where) | strain |";
+const FIGURES: &str = "| id | claim | paper says (where) | paper |";
+const SIGMA_STAR: &str = "| id | α+β |";
+const LAW: &str = "| id | law |";
+const PATCH: &str = "| id | patch |";
+const CONCLUSIONS: &str = "| ids | conclusion |";
 
 fn same_number(a: &str, b: &str) -> bool {
     matches!((a.parse::<f64>(), b.parse::<f64>()), (Ok(x), Ok(y)) if x == y)
 }
 
+/// The numbers of a cell as written (`0.165 [0.157, 0.170]` gives its three).
+fn written(cell: &str) -> Vec<&str> {
+    cell.split(|c: char| "[](),/±".contains(c) || c.is_whitespace())
+        .filter(|s| s.parse::<f64>().is_ok())
+        .collect()
+}
+
 /// `ours` is a label that every done run of the row's grid point carries, or
 /// `label (k of n)`: k of its n done runs carry it; the replicas column ends
-/// with n, the number of done runs; `agrees` says whether `ours` is the
-/// paper's label (`yes`), is it in only some runs (`split`) or is not (`no`),
-/// followed by the label of rules v4 where v5 changed it.
+/// with n, the number of done runs. The verdict: `agrees` where every run
+/// carries the paper's label, `split` where some do, `differs` where none
+/// does, `no number in the paper` where the paper names none (`—`).
 #[test]
 fn the_morphology_table_matches_the_committed_summaries() {
-    let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
-    let rows = table(&text, "| claim | strain |");
+    let rows = table(&reproduction(), MORPHOLOGY).rows;
     assert!(rows.len() >= 9);
     for row in rows {
-        let [_, strain, sigma, db, paper, ours, patch, results, agrees] = &row[..] else {
-            panic!("row {row:?} does not have 9 columns");
-        };
+        let [strain, sigma, db, ours, patch, results] =
+            ["strain", "σ", "β−α", "ours", "patch, replicas", "results"].map(|k| &row[k]);
         let summary = read_table(&repo().join(results).join("summary.csv"), &["label"]).unwrap();
         let labels: Vec<&str> = summary
             .iter()
@@ -54,7 +63,7 @@ fn the_morphology_table_matches_the_committed_summaries() {
             })
             .map(|r| r["label"].as_str())
             .collect();
-        let what = format!("{results}: {strain} σ = {sigma} β−α = {db}");
+        let what = format!("{} ({results}: {strain} σ = {sigma} β−α = {db})", row["id"]);
         assert!(!labels.is_empty(), "{what}: no done run");
         let (label, k) = match ours.split_once(" (") {
             Some((label, count)) => {
@@ -67,17 +76,6 @@ fn the_morphology_table_matches_the_committed_summaries() {
             }
             None => (ours.as_str(), labels.len()),
         };
-        let paper_label = paper.replace("previllous bumps", "previlli");
-        let verdict = match (label == paper_label, k == labels.len()) {
-            (true, true) => "yes",
-            (true, false) => "split",
-            (false, _) => "no",
-        };
-        assert_eq!(
-            agrees.split(" (v4: ").next(),
-            Some(verdict),
-            "{what}: paper {paper}, ours {ours}"
-        );
         let carrying = labels.iter().filter(|l| **l == label).count();
         assert_eq!(
             carrying, k,
@@ -89,13 +87,36 @@ fn the_morphology_table_matches_the_committed_summaries() {
             Some(labels.len()),
             "{what}: `{patch}`"
         );
+        assert_eq!(
+            row["verdict"],
+            label_verdict(&row, &labels),
+            "{what}: ours {labels:?}"
+        );
     }
 }
 
-fn numbers(cell: &str) -> Vec<&str> {
-    cell.split(|c: char| c == '[' || c == ']' || c == ',' || c.is_whitespace())
-        .filter(|s| !s.is_empty())
-        .collect()
+/// The verdict of a morphology row from its runs' labels.
+fn label_verdict(row: &HashMap<String, String>, labels: &[&str]) -> &'static str {
+    let paper = row["paper"].split(" (derived: ").next().unwrap();
+    if paper == "—" {
+        return claims::NO_NUMBER;
+    }
+    let quote = &row["paper says (where)"];
+    let words: &[&str] = match paper {
+        "previlli" => &["previll", "protovilli"],
+        "villi" => &["villi", "villus"],
+        other => &[other],
+    };
+    assert!(
+        row["paper"].contains("(derived: ") || words.iter().any(|w| quote.contains(w)),
+        "{}: the label `{paper}` is neither in the quote nor marked derived",
+        row["id"]
+    );
+    match labels.iter().filter(|l| **l == paper).count() {
+        k if k == labels.len() => claims::AGREES,
+        0 => claims::DIFFERS,
+        _ => "split",
+    }
 }
 
 /// Checks a σ* row (`ours` as `σ* [low, high]`, `bracket` as `solid, fluid`)
@@ -110,7 +131,7 @@ fn check_sigma_star_row(apb: &str, ours: &str, bracket: &str, results: &str) {
         .iter()
         .find(|r| same_number(&r["alpha_plus_beta"], apb))
         .unwrap_or_else(|| panic!("{results}: no α+β = {apb}"));
-    for (shown, column) in numbers(ours)
+    for (shown, column) in written(ours)
         .iter()
         .zip(["sigma_star", "ci_low", "ci_high"])
     {
@@ -121,7 +142,7 @@ fn check_sigma_star_row(apb: &str, ours: &str, bracket: &str, results: &str) {
             "{results}: α+β = {apb}, {column}"
         );
     }
-    for (shown, column) in numbers(bracket).iter().zip(["last_solid", "first_fluid"]) {
+    for (shown, column) in written(bracket).iter().zip(["last_solid", "first_fluid"]) {
         assert!(
             same_number(&r[column], shown),
             "{results}: α+β = {apb}, {column}"
@@ -131,29 +152,31 @@ fn check_sigma_star_row(apb: &str, ours: &str, bracket: &str, results: &str) {
 
 #[test]
 fn the_sigma_star_tables_match_the_committed_analysis() {
-    let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
-    let rows = table(&text, "| α+β | paper σ* |");
+    let text = reproduction();
+    let rows = table(&text, SIGMA_STAR).rows;
     assert_eq!(rows.len(), 5);
-    for row in &rows {
-        let [apb, _, ours, bracket, _, results] = &row[..] else {
-            panic!("row {row:?} does not have 6 columns");
-        };
-        check_sigma_star_row(apb, ours, bracket, results);
+    for r in &rows {
+        check_sigma_star_row(
+            &r["α+β"],
+            &r["ours σ* [95 % CI]"],
+            &r["last solid, first fluid σ"],
+            &r["results"],
+        );
     }
-    // The finite-size check: the same α+β on two patch sizes.
-    for row in table(&text, "| patch | α+β |") {
-        let [_, apb, ours, bracket, _, results] = &row[..] else {
-            panic!("row {row:?} does not have 6 columns");
-        };
-        check_sigma_star_row(apb, ours, bracket, results);
+    // The finite-size and step checks: the same α+β on other patches and steps.
+    for r in table(&text, PATCH).rows {
+        check_sigma_star_row(
+            &r["α+β"],
+            &r["ours σ* [95 % CI]"],
+            &r["last solid, first fluid σ"],
+            &r["results"],
+        );
     }
     // The law σ* = A (α+β)^b against fit.json.
-    let fits = table(&text, "| law | paper |");
+    let fits = table(&text, LAW).rows;
     assert_eq!(fits.len(), 3);
-    for row in fits {
-        let [quantity, _, ours, _, results] = &row[..] else {
-            panic!("row {row:?} does not have 5 columns");
-        };
+    for r in fits {
+        let (quantity, results) = (&r["law"], &r["results"]);
         let fit: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(repo().join(results).join("fit.json")).unwrap(),
         )
@@ -170,24 +193,22 @@ fn the_sigma_star_tables_match_the_committed_analysis() {
             law[ci][0].as_f64().unwrap(),
             law[ci][1].as_f64().unwrap(),
         ];
-        for (shown, v) in numbers(ours).iter().zip(expected) {
+        for (shown, v) in written(&r["ours [95 % CI]"]).iter().zip(expected) {
             assert_eq!(format!("{v:.3}"), *shown, "{results}: {quantity}");
         }
     }
 }
 
-/// Every number of the figure tables: the `ours` cell's numbers, in order,
+/// Every number of the figure table: the `ours` cell's numbers, in order,
 /// are the named columns (`a, b`) of the row of `file` whose `key = value`
 /// pairs (`k1 = v1; k2 = v2`) match, printed at the cell's precision.
 #[test]
-fn the_figure_tables_match_the_committed_analyses() {
-    let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
-    let rows = table(&text, "| figure claim | paper |");
+fn the_figure_table_matches_the_committed_analyses() {
+    let rows = table(&reproduction(), FIGURES).rows;
     assert!(!rows.is_empty(), "no figure rows");
     for row in rows {
-        let [claim, _, ours, file, key, columns] = &row[..] else {
-            panic!("row {row:?} does not have 6 columns");
-        };
+        let [id, ours, file, key, columns] =
+            ["id", "ours", "file", "key", "columns"].map(|k| &row[k]);
         let columns: Vec<&str> = columns.split(',').map(str::trim).collect();
         let data = read_table(&repo().join(file), &columns).unwrap();
         let keys: Vec<(&str, &str)> = key
@@ -203,14 +224,11 @@ fn the_figure_tables_match_the_committed_analyses() {
                 keys.iter()
                     .all(|(k, v)| same_number(&r[*k], v) || r[*k] == *v)
             })
-            .unwrap_or_else(|| panic!("{file}: no row {key} ({claim})"));
-        let shown: Vec<&str> = numbers(ours)
-            .into_iter()
-            .filter(|s| s.parse::<f64>().is_ok())
-            .collect();
+            .unwrap_or_else(|| panic!("{file}: no row {key} ({id})"));
+        let shown = written(ours);
         assert!(
             shown.len() >= columns.len(),
-            "{claim}: `{ours}` shows fewer numbers than {columns:?}"
+            "{id}: `{ours}` shows fewer numbers than {columns:?}"
         );
         for (s, c) in shown.iter().zip(&columns) {
             let decimals = s.split_once('.').map_or(0, |(_, d)| d.len());
@@ -218,9 +236,161 @@ fn the_figure_tables_match_the_committed_analyses() {
             assert_eq!(
                 format!("{value:.decimals$}"),
                 *s,
-                "{file}: {c} of {key} ({claim})"
+                "{file}: {c} of {key} ({id})"
             );
         }
+    }
+}
+
+/// The numeric tables' rows (figures, σ*, the law, the patch checks), each
+/// with its id, quote, paper, tolerance, ours and verdict cells.
+fn numeric_rows(text: &str) -> Vec<HashMap<String, String>> {
+    let rename = |mut r: HashMap<String, String>, from: &[&str]| {
+        for (to, from) in ["paper", "ours"].iter().zip(from) {
+            let v = r
+                .remove(*from)
+                .unwrap_or_else(|| panic!("no column {from}"));
+            r.insert(to.to_string(), v);
+        }
+        r
+    };
+    let mut rows = table(text, FIGURES).rows;
+    for (header, paper, ours) in [
+        (SIGMA_STAR, "paper σ*", "ours σ* [95 % CI]"),
+        (LAW, "paper", "ours [95 % CI]"),
+        (PATCH, "paper σ*", "ours σ* [95 % CI]"),
+    ] {
+        rows.extend(
+            table(text, header)
+                .rows
+                .into_iter()
+                .map(|r| rename(r, &[paper, ours])),
+        );
+    }
+    rows
+}
+
+/// Every verdict of the numeric tables follows from the paper's value, the
+/// tolerance and ours; a value the paper states is in its quote, one that is
+/// not is marked derived; every tolerance says why.
+#[test]
+fn every_verdict_follows_from_the_numbers() {
+    let text = reproduction();
+    let rows = numeric_rows(&text);
+    let mut first: HashMap<String, f64> = HashMap::new();
+    for r in &rows {
+        let value = numbers(&r["ours"]).first().copied();
+        let id = r["id"].clone();
+        assert!(
+            first
+                .insert(id.clone(), value.unwrap_or(f64::NAN))
+                .is_none(),
+            "id {id} twice"
+        );
+    }
+    let mut judged = [0usize; 3];
+    for r in &rows {
+        let id = &r["id"];
+        let paper = parse_paper(&r["paper"]).unwrap_or_else(|e| panic!("{id}: {e}"));
+        let tolerance =
+            parse_tolerance(&r["tolerance (why)"]).unwrap_or_else(|e| panic!("{id}: {e}"));
+        let quote = &r["paper says (where)"];
+        assert!(
+            quote.contains('§') || quote.contains("Fig."),
+            "{id}: the quote names no section or figure"
+        );
+        for c in &paper.conditions {
+            if let claims::Condition::Value(x) = c {
+                assert!(
+                    paper.derived || quoted(*x, quote),
+                    "{id}: {x} is not in the quote `{quote}`, nor marked derived"
+                );
+            }
+        }
+        let expected = verdict(&paper, tolerance, &numbers(&r["ours"]), &first)
+            .unwrap_or_else(|e| panic!("{id}: {e}"));
+        assert_eq!(
+            r["verdict"], expected,
+            "{id}: paper {}, ours {}",
+            r["paper"], r["ours"]
+        );
+        judged[[claims::AGREES, claims::DIFFERS, claims::NO_NUMBER]
+            .iter()
+            .position(|v| *v == expected)
+            .unwrap()] += 1;
+    }
+    assert!(
+        judged.iter().all(|n| *n > 0),
+        "agrees, differs, no number: {judged:?}"
+    );
+}
+
+const BEGIN: &str = "<!-- where we differ: generated from the verdicts and the conclusions table by crates/classify/tests/reproduction.rs -->";
+const END: &str = "<!-- end of the generated list -->";
+
+/// The "where we differ" list: each conclusion (its ids, what it is, what
+/// was measured) with the rows it covers, their paper and ours.
+fn differences(text: &str) -> String {
+    let mut verdicts: Vec<HashMap<String, String>> = table(text, MORPHOLOGY).rows;
+    verdicts.extend(numeric_rows(text));
+    let differing: Vec<&HashMap<String, String>> = verdicts
+        .iter()
+        .filter(|r| ["differs", "split"].contains(&r["verdict"].as_str()))
+        .collect();
+    let Table { rows: conclusions } = table(text, CONCLUSIONS);
+    let mut covered: HashMap<&str, usize> = HashMap::new();
+    let mut out = String::new();
+    for c in &conclusions {
+        let kind = c["conclusion"].as_str();
+        assert!(
+            ["explained", "fixed", "real difference"].contains(&kind),
+            "conclusion `{kind}`: explained, fixed or real difference"
+        );
+        let ids: Vec<&str> = c["ids"].split(',').map(str::trim).collect();
+        let mut shown = Vec::new();
+        for id in &ids {
+            let r = differing
+                .iter()
+                .find(|r| r["id"] == *id)
+                .unwrap_or_else(|| panic!("conclusion for `{id}`, which is not a differing row"));
+            *covered.entry(r["id"].as_str()).or_default() += 1;
+            shown.push(format!("`{id}` (paper {}; ours {})", r["paper"], r["ours"]));
+        }
+        out.push_str(&format!(
+            "- **{kind}**: {} Rows: {}.\n",
+            c["what was measured"],
+            shown.join(", ")
+        ));
+    }
+    for r in &differing {
+        assert_eq!(
+            covered.get(r["id"].as_str()),
+            Some(&1),
+            "the differing row `{}` needs exactly one conclusion",
+            r["id"]
+        );
+    }
+    out
+}
+
+/// The list between the markers is what the verdicts give; with
+/// `REPRODUCTION_UPDATE=1` it is rewritten instead.
+#[test]
+fn the_list_of_differences_is_generated_from_the_verdicts() {
+    let text = reproduction();
+    let (before, rest) = text.split_once(BEGIN).expect("the list's begin marker");
+    let (list, after) = rest.split_once(END).expect("the list's end marker");
+    let expected = format!("\n{}", differences(&text));
+    if std::env::var_os("REPRODUCTION_UPDATE").is_some() {
+        let path = repo().join("REPRODUCTION.md");
+        let tmp = path.with_extension("md.tmp");
+        std::fs::write(&tmp, format!("{before}{BEGIN}{expected}{END}{after}")).unwrap();
+        std::fs::rename(tmp, path).unwrap();
+    } else {
+        assert_eq!(
+            list, expected,
+            "REPRODUCTION.md's list of differences is stale: REPRODUCTION_UPDATE=1 cargo test -p epimorph-classify --test reproduction"
+        );
     }
 }
 
