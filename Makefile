@@ -177,6 +177,21 @@ MONTAGE_fig5a = --sigma 0,0.15,0.2 --beta-minus-alpha 0,0.2,0.8 --name fig2a-mon
 # the points where they differ).
 MONTAGE2_fig5a = --replica 1
 
+# Issue 27's measurements beside the paper's claims (REPRODUCTION.md): σ* at
+# β−α = 0.4 and 1, the unstrained σ = 0 tissue up to β−α = 1.8, Fig. 5a's
+# corners at a second compression, the previlli's order against patch size,
+# and Fig. 3b's thickness measures (from fig2b's final states).
+FIDELITY_PLANS := unstrained_sigma0 second_compression sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48
+.PHONY: fidelity
+fidelity: build
+	for p in $(FIDELITY_PLANS); do ./target/release/sweep sweeps/fidelity/$$p.toml || exit 1; done
+	./target/release/classify sigma-star results/sigma_star_8_ba1_0
+	./target/release/classify sigma-star results/sigma_star_8_ba0_4
+	./target/release/classify montage results/unstrained_sigma0
+	./target/release/classify montage results/second_compression
+	./target/release/sweep sweeps/paper/fig2b.toml --out results/fig2b_states
+	python3 tests/thickness_metrics.py results/fig2b_states results/fig2b/thickness_metrics.csv
+
 # Unfinished runs' checkpoints are not kept in git (.gitignore); a machine
 # that loses its untracked files loses their progress. Before such a machine
 # goes, this stages the checkpoints (and their wall-time records) of the runs

@@ -211,6 +211,12 @@ fn run(cli: Cli) -> Result<()> {
             for c in &r.changes {
                 println!("run {}: {} → {}", c.run_id, c.from, c.to);
             }
+            if r.series_rows > 0 {
+                println!(
+                    "morphology series: {} rows relabelled, {} changed",
+                    r.series_rows, r.series_changes
+                );
+            }
         }
         Command::Label { state } => {
             let sim = load(&state)?

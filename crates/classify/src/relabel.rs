@@ -40,12 +40,15 @@ pub struct Change {
 }
 
 /// What [`relabel`] did: labelled rows of `summary.csv`, run statuses
-/// rewritten, and the labels that changed (from the summary, else the runs).
+/// rewritten, the labels that changed (from the summary, else the runs), and
+/// the rows of the runs' morphology series relabelled and changed.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Relabelled {
     pub summary_rows: usize,
     pub statuses: usize,
     pub changes: Vec<Change>,
+    pub series_rows: usize,
+    pub series_changes: usize,
 }
 
 /// Relabels the finished runs of the results folder `dir` under the current
@@ -61,12 +64,25 @@ pub fn relabel(dir: &Path) -> Result<Relabelled, RelabelError> {
         None
     };
     let mut statuses = Vec::new();
+    let mut series = Vec::new();
     for run in folder.run_folders()? {
+        if let Some(shapes) = run.read_shapes()? {
+            series.push((run.clone(), shapes));
+        }
         if let Some(status) = run.read_status()? {
             statuses.push((run, status));
         }
     }
     let mut done = Relabelled::default();
+    for (run, mut shapes) in series {
+        for row in &mut shapes {
+            let new = label(&row.features);
+            done.series_changes += usize::from(new.morphology != row.label.morphology);
+            row.label = new;
+        }
+        done.series_rows += shapes.len();
+        run.write_shapes(&shapes)?;
+    }
     let mut run_changes = Vec::new();
     let mut phases = HashMap::new();
     for (run, mut status) in statuses {
@@ -190,6 +206,7 @@ fn relabel_rows(
 mod tests {
     use super::*;
     use crate::features::Features;
+    use crate::labels::Label;
     use crate::phase::Phase;
     use crate::store::series::{Observation, TimeSeries};
     use crate::store::summary::{RowStatus, RunColumns, SummaryRow};
@@ -257,8 +274,21 @@ mod tests {
         done.label.t1_rate = Some(0.0025);
         std::fs::write(folder.summary(), old_table(&[pending, done])).unwrap();
 
+        // Its morphology series, labelled by rules v2.
+        let old_label: Label = serde_json::from_str(v2).unwrap();
+        let shapes = |label| {
+            vec![crate::store::series::ShapeRow {
+                t: 500.0,
+                features: f,
+                label,
+            }]
+        };
+        run.write_shapes(&shapes(old_label)).unwrap();
+
         let r = relabel(&dir).unwrap();
         assert_eq!((r.summary_rows, r.statuses), (1, 1));
+        assert_eq!((r.series_rows, r.series_changes), (1, 1));
+        assert_eq!(run.read_shapes().unwrap(), Some(shapes(label(&f))));
         let change = Change {
             run_id: "r1".into(),
             from: Morphology::Labyrinth,
@@ -293,7 +323,8 @@ mod tests {
             serde_json::from_str(&std::fs::read_to_string(run.status()).unwrap()).unwrap();
         assert!(written["features"].get("t1_rate").is_none(), "{written}");
         // Again: nothing left to change, the same files.
-        assert_eq!(relabel(&dir).unwrap().changes, vec![]);
+        let again = relabel(&dir).unwrap();
+        assert_eq!((again.changes, again.series_changes), (vec![], 0));
         assert_eq!(std::fs::read_to_string(folder.summary()).unwrap(), text);
         std::fs::remove_dir_all(&dir).unwrap();
     }
