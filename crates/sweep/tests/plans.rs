@@ -38,20 +38,19 @@ fn good_plans_expand() {
     }
 }
 
-/// Every plan shipped under `sweeps/` (the figures' under `sweeps/paper/` too)
-/// is valid and expands to at least one run.
+/// Every plan shipped under `sweeps/` and its folders (`paper/`,
+/// `sigma_star_fine/`, `fidelity/` …) is valid and expands to at least one run.
 #[test]
 fn shipped_plans_expand() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sweeps");
     let mut plans = Vec::new();
-    for dir in [
-        root.clone(),
-        root.join("paper"),
-        root.join("sigma_star_fine"),
-    ] {
+    let mut dirs = vec![root];
+    while let Some(dir) = dirs.pop() {
         for e in std::fs::read_dir(&dir).unwrap() {
             let p = e.unwrap().path();
-            if p.extension().is_some_and(|e| e == "toml") {
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|e| e == "toml") {
                 plans.push(p);
             }
         }
