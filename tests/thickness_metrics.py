@@ -27,6 +27,8 @@ import pathlib
 import statistics
 import sys
 
+from tables import write_atomic
+
 
 def fourier(values, m):
     n = len(values)
@@ -100,10 +102,7 @@ def main():
             v = [r[n] for r in g]
             cells += [f"{statistics.fmean(v):.6g}", f"{statistics.stdev(v) if len(v) > 1 else 0:.6g}"]
         lines.append(",".join(cells))
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.rename(out)
-    print("\n".join(lines))
+    write_atomic(out, lines)
 
 
 if __name__ == "__main__":
