@@ -33,10 +33,13 @@ fn same_number(a: &str, b: &str) -> bool {
     matches!((a.parse::<f64>(), b.parse::<f64>()), (Ok(x), Ok(y)) if x == y)
 }
 
-/// The numbers of a cell as written (`0.165 [0.157, 0.170]` gives its three).
-fn written(cell: &str) -> Vec<&str> {
-    cell.split(|c: char| "[](),/±".contains(c) || c.is_whitespace())
+/// The numbers of a cell as written (`0.165 [0.157, 0.170]` gives its three;
+/// a typographic minus as `-`, as Rust prints it).
+fn written(cell: &str) -> Vec<String> {
+    cell.replace('−', "-")
+        .split(|c: char| "[](),/±".contains(c) || c.is_whitespace())
         .filter(|s| s.parse::<f64>().is_ok())
+        .map(str::to_string)
         .collect()
 }
 
