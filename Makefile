@@ -181,14 +181,15 @@ MONTAGE2_fig5a = --replica 1
 # β−α = 0.4 and 1, the unstrained σ = 0 tissue up to β−α = 1.8, Fig. 5a's
 # corners at a second compression, the previlli's order against patch size,
 # and Fig. 3b's thickness measures (from fig2b's final states).
-FIDELITY_PLANS := unstrained_sigma0 second_compression sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48
+FIDELITY_PLANS := unstrained_sigma0 second_compression second_compression_48 sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48
 .PHONY: fidelity
 fidelity: build
 	for p in $(FIDELITY_PLANS); do ./target/release/sweep sweeps/fidelity/$$p.toml || exit 1; done
 	./target/release/classify sigma-star results/sigma_star_8_ba1_0
 	./target/release/classify sigma-star results/sigma_star_8_ba0_4
-	./target/release/classify montage results/unstrained_sigma0
-	./target/release/classify montage results/second_compression
+	for d in unstrained_sigma0 second_compression second_compression_48 previlli_12 previlli_32 previlli_48; do \
+		./target/release/classify montage results/$$d || exit 1; done
+	python3 tests/previlli_orientation.py results/previlli_orientation.csv
 	./target/release/sweep sweeps/paper/fig2b.toml --out results/fig2b_states
 	python3 tests/thickness_metrics.py results/fig2b_states results/fig2b/thickness_metrics.csv
 
