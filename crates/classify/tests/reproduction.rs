@@ -331,8 +331,9 @@ fn every_verdict_follows_from_the_numbers() {
 const BEGIN: &str = "<!-- where we differ: generated from the verdicts and the conclusions table by crates/classify/tests/reproduction.rs -->";
 const END: &str = "<!-- end of the generated list -->";
 
-/// The "where we differ" list: each conclusion (its ids, what it is, what
-/// was measured) with the rows it covers, their paper and ours.
+/// The "where we differ" list: per conclusion, the claim of its first row,
+/// what the conclusion is, and the rows it covers with their paper and ours
+/// (what was measured stays in the conclusions table).
 fn differences(text: &str) -> String {
     let mut verdicts: Vec<HashMap<String, String>> = table(text, MORPHOLOGY).rows;
     verdicts.extend(numeric_rows(text));
@@ -359,9 +360,14 @@ fn differences(text: &str) -> String {
             *covered.entry(r["id"].as_str()).or_default() += 1;
             shown.push(format!("`{id}` (paper {}; ours {})", r["paper"], r["ours"]));
         }
+        assert!(
+            c["what was measured"].len() > 40,
+            "the conclusion for {ids:?} says nothing of what was measured"
+        );
+        let first = differing.iter().find(|r| r["id"] == ids[0]).unwrap();
         out.push_str(&format!(
-            "- **{kind}**: {} Rows: {}.\n",
-            c["what was measured"],
+            "- {}, **{kind}**: {}.\n",
+            first["claim"],
             shown.join(", ")
         ));
     }
