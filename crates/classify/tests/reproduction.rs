@@ -11,7 +11,7 @@ mod claims;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use claims::{Table, numbers, parse_paper, parse_tolerance, quoted, table, verdict};
+use claims::{Table, numbers, parse_paper, parse_tolerance, quoted, table, verdict, written};
 use epimorph_classify::diagram::read_table;
 
 fn repo() -> PathBuf {
@@ -31,16 +31,6 @@ const CONCLUSIONS: &str = "| ids | conclusion |";
 
 fn same_number(a: &str, b: &str) -> bool {
     matches!((a.parse::<f64>(), b.parse::<f64>()), (Ok(x), Ok(y)) if x == y)
-}
-
-/// The numbers of a cell as written (`0.165 [0.157, 0.170]` gives its three;
-/// a typographic minus as `-`, as Rust prints it).
-fn written(cell: &str) -> Vec<String> {
-    cell.replace('−', "-")
-        .split(|c: char| "[](),/±".contains(c) || c.is_whitespace())
-        .filter(|s| s.parse::<f64>().is_ok())
-        .map(str::to_string)
-        .collect()
 }
 
 /// `ours` is a label that every done run of the row's grid point carries, or

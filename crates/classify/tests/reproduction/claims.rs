@@ -51,11 +51,23 @@ fn cells(line: &str) -> Vec<String> {
 /// The numbers of a cell, in order (`569 ± 15 (10 runs, 24 × 24)` gives 569,
 /// 15, 10, 24, 24; a typographic minus is a minus).
 pub fn numbers(cell: &str) -> Vec<f64> {
-    tokens(cell).into_iter().map(|(x, _)| x).collect()
+    tokens(cell).into_iter().map(|t| t.value).collect()
 }
 
-/// Each number of `text` with the text that follows it.
-fn tokens(text: &str) -> Vec<(f64, String)> {
+/// The numbers of a cell as written, for their precision (`0.170` stays
+/// `0.170`; a typographic minus as `-`, as Rust prints it).
+pub fn written(cell: &str) -> Vec<String> {
+    tokens(cell).into_iter().map(|t| t.text).collect()
+}
+
+/// A number of a text: its value, as written, and the text after it.
+struct Token {
+    value: f64,
+    text: String,
+    after: String,
+}
+
+fn tokens(text: &str) -> Vec<Token> {
     let text = text.replace('−', "-");
     let mut out = Vec::new();
     let mut rest = text.as_str();
@@ -64,8 +76,13 @@ fn tokens(text: &str) -> Vec<(f64, String)> {
             .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
             .unwrap_or(rest.len());
         let (token, after) = rest.split_at(end);
-        if let Ok(x) = token.trim_end_matches('.').parse() {
-            out.push((x, after.to_string()));
+        let token = token.trim_end_matches('.');
+        if let Ok(value) = token.parse() {
+            out.push(Token {
+                value,
+                text: token.to_string(),
+                after: after.to_string(),
+            });
         }
         let skip = after.chars().next().map_or(0, char::len_utf8);
         rest = &after[skip..];
@@ -219,11 +236,11 @@ pub fn verdict(
 /// Whether a value the paper states, `x`, is in the row's quote as the paper
 /// writes it (`500` in "t ≈ 500", 0.25 as "25 %").
 pub fn quoted(x: f64, quote: &str) -> bool {
-    tokens(quote).iter().any(|(q, after)| {
-        let q = if after.trim_start().starts_with('%') {
-            q / 100.0
+    tokens(quote).iter().any(|t| {
+        let q = if t.after.trim_start().starts_with('%') {
+            t.value / 100.0
         } else {
-            *q
+            t.value
         };
         (q - x).abs() <= 1e-9 * x.abs().max(1.0)
     })
