@@ -86,7 +86,7 @@ pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, DiagramError> {
 }
 
 /// A run's values of [`KEY_COLUMNS`], as the summary writes them.
-fn key_of(r: &SummaryRow) -> Vec<String> {
+pub fn key_of(r: &SummaryRow) -> Vec<String> {
     let c = &r.run;
     vec![
         c.strain_mode.clone(),

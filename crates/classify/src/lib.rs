@@ -5,6 +5,7 @@
 //! finishes; the `classify` binary aggregates finished sweeps.
 
 pub mod accuracy;
+pub mod boundary;
 pub mod diagram;
 pub mod excursion;
 pub mod features;

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use epimorph_core::Simulation;
 use epimorph_core::state::write_atomic;
 
+use crate::boundary::{boundaries_csv, boundaries_text, diagram_crossings};
 use crate::diagram::{
     DiagramError, DiagramPoint, aggregate, diagram_csv, diagram_text, read_summary,
 };
@@ -102,11 +103,16 @@ pub fn write_diagram(dir: &Path, sigma_star: Option<&SigmaStarLine>) -> Result<D
         return Err(ReportError::NothingToDraw(summary));
     }
     let points = aggregate(&summary, &rows)?;
+    let crossings = diagram_crossings(&points);
     write(&folder.diagram_csv(), &diagram_csv(&points))?;
+    write(
+        &folder.boundaries_csv(),
+        &boundaries_csv(&points, &crossings),
+    )?;
     png(&folder.diagram_png(), |p| {
-        diagram_png(&points, sigma_star, p)
+        diagram_png(&points, &crossings, sigma_star, p)
     })?;
-    let text = diagram_text(&points);
+    let text = diagram_text(&points) + &boundaries_text(&points, &crossings);
     Ok(Drawn {
         points,
         text,

@@ -12,7 +12,7 @@
 
 use std::collections::{HashMap, HashSet};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -24,7 +24,7 @@ use epimorph_classify::store::summary::{self, RowStatus, SummaryRow};
 use epimorph_classify::store::{Folder, Shard, StoreError, write_text};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
-use crate::expand::{RUN_FORMAT, Run};
+use crate::expand::{RUN_FORMAT, Run, expand, runs as runs_of};
 use crate::plan::Plan;
 use crate::runner::{Ended, RunError, execute_run};
 use crate::schedule::{Pace, longest_first, lower_bound_s};
@@ -391,7 +391,9 @@ fn run_one(
 }
 
 /// Stores `plan` as the folder's plan copy; a folder that holds another
-/// plan's results is refused unless `force`.
+/// plan's results is refused unless `force`. A plan that keeps every run of
+/// the folder's plan and adds runs (a refinement, `sweep refine`) is not
+/// another plan: it replaces the copy.
 pub fn keep_plan(plan: &Plan, folder: &Folder, force: bool) -> Result<(), SweepError> {
     std::fs::create_dir_all(folder.root()).map_err(|source| SweepError::Io {
         path: folder.root().into(),
@@ -399,10 +401,21 @@ pub fn keep_plan(plan: &Plan, folder: &Folder, force: bool) -> Result<(), SweepE
     })?;
     let text = plan.to_toml();
     match std::fs::read_to_string(folder.plan()) {
-        Ok(old) if old != text && !force => Err(SweepError::PlanMismatch(folder.root().into())),
+        Ok(old) if old != text && !force && !extends(plan, &old, &folder.plan()) => {
+            Err(SweepError::PlanMismatch(folder.root().into()))
+        }
         Ok(old) if old == text => Ok(()),
         _ => Ok(write_text(&folder.plan(), &text)?),
     }
+}
+
+/// Whether `plan` has every run of the plan text `old` (read from `path`).
+fn extends(plan: &Plan, old: &str, path: &Path) -> bool {
+    let (Ok(old), Ok(new)) = (Plan::parse(old, path), expand(plan)) else {
+        return false;
+    };
+    let ids: HashSet<String> = new.into_iter().map(|r| r.id).collect();
+    runs_of(&old).all(|r| r.is_ok_and(|r| ids.contains(&r.id)))
 }
 
 /// Sets the failed statuses of `runs` aside (`status.failed.json`), so that

@@ -97,8 +97,8 @@ fn fnv1a_on(h: u64, bytes: &[u8]) -> u64 {
     })
 }
 
-/// Every run of the plan in a fixed order: grid points in [`Plan::points`] order,
-/// replicas innermost.
+/// Every run of the plan in a fixed order: points in [`Plan::points`] order
+/// (the grid's, then the listed ones), replicas innermost.
 pub fn expand(plan: &Plan) -> Result<Vec<Run>, String> {
     runs(plan).collect()
 }
@@ -112,7 +112,7 @@ pub fn runs(plan: &Plan) -> impl Iterator<Item = Result<Run, String>> + '_ {
             .and_then(|params| Ok((plan.t_end(&point)?, params)))
             .map(|(t_end, params)| PointKey::of(plan, &point, params, t_end));
         let replicas = match &resolved {
-            Ok(_) => 0..plan.replicas,
+            Ok(_) => point.replicas.clone(),
             Err(_) => 0..1,
         };
         replicas.map(move |replica| match &resolved {

@@ -19,7 +19,7 @@ use epimorph_sweep::executor::{Options, SweepError, sweep, write_summary};
 use epimorph_sweep::expand::{Only, Run, expand};
 use epimorph_sweep::inspect::Inspection;
 use epimorph_sweep::plan::{Plan, PlanError};
-use epimorph_sweep::{select, slurm};
+use epimorph_sweep::{refine, select, slurm};
 
 #[derive(Parser)]
 #[command(
@@ -83,6 +83,41 @@ enum Command {
         /// from its final state (after a change of the classification rules).
         #[arg(long)]
         relabel: bool,
+    },
+    /// Refine a state diagram where its labels change: a plan with the
+    /// midpoints of neighbouring grid points whose majority label or phase
+    /// differ, and more replicas of undecided points, run into the same
+    /// folder (the runs done there are kept).
+    Refine {
+        /// The results folder (holding plan.toml, runs/ and summary.csv).
+        dir: PathBuf,
+        /// The grid axes to refine along, separated by commas (sigma,
+        /// beta_minus_alpha, alpha_plus_beta, duration).
+        #[arg(long, default_value = "sigma,beta_minus_alpha", value_delimiter = ',')]
+        axes: Vec<refine::Axis>,
+        /// Run K levels here, each level's runs before the next is planned
+        /// (threads as for a plan); without it, write the next level's plan
+        /// and print the command that runs it.
+        #[arg(long)]
+        levels: Option<u32>,
+        /// Replicas of each midpoint, and more replicas of each undecided
+        /// point (default: the plan's).
+        #[arg(long)]
+        replicas: Option<u32>,
+        /// The plan file to write (default: DIR/refine-LEVEL.toml; not with
+        /// --levels, whose plans are always there).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Refine only where the runs have KEY=VALUE (repeatable, as for a
+        /// plan), e.g. `--only strain=uniaxial-x` for one half of Fig. 5a.
+        #[arg(long)]
+        only: Vec<Only>,
+        /// Runs side by side (with --levels; default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Threads inside each run (with --levels).
+        #[arg(long, default_value_t = 1)]
+        threads_per_run: usize,
     },
     /// Write Slurm batch scripts that run a plan as a job array and merge it.
     Slurm {
@@ -185,6 +220,35 @@ fn run() -> anyhow::Result<ExitCode> {
         Some(Command::Compare { state, reference }) => compare(&state, &reference),
         Some(Command::Inspect { state }) => inspect(&state),
         Some(Command::Merge { dir, relabel }) => merge(Folder::new(dir), relabel),
+        Some(Command::Refine {
+            dir,
+            axes,
+            levels,
+            replicas,
+            out,
+            only,
+            threads,
+            threads_per_run,
+        }) => {
+            let opts = refine::Options {
+                axes,
+                replicas,
+                only,
+            };
+            let runner = Cli {
+                command: None,
+                plan: None,
+                dry_run: false,
+                threads,
+                threads_per_run,
+                out: Some(dir.clone()),
+                force: false,
+                shard: None,
+                only: Vec::new(),
+                retry_failed: false,
+            };
+            refine_levels(&Folder::new(dir), &opts, levels, out, runner)
+        }
         Some(Command::Slurm {
             plan,
             tasks,
@@ -268,6 +332,67 @@ fn merge(folder: Folder, relabel: bool) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::from(u8::from(t.failed + t.interrupted > 0)))
 }
 
+/// `sweep refine`: the next level's plan, or (`levels`) that many levels
+/// planned and run here in turn.
+fn refine_levels(
+    folder: &Folder,
+    opts: &refine::Options,
+    levels: Option<u32>,
+    out: Option<PathBuf>,
+    mut runner: Cli,
+) -> anyhow::Result<ExitCode> {
+    use refine::RefineError;
+    let bad = |m: String| BadInput(anyhow::anyhow!(m));
+    if levels.is_some() && out.is_some() {
+        return Err(
+            bad("--out and --levels: each level's plan is DIR/refine-LEVEL.toml".into()).into(),
+        );
+    }
+    if levels == Some(0) {
+        return Err(bad("--levels: expected at least 1".into()).into());
+    }
+    let dir = folder.root().display().to_string();
+    let mut code = ExitCode::SUCCESS;
+    for _ in 0..levels.unwrap_or(1) {
+        let r = refine::refine(folder, opts).map_err(|e| match e {
+            RefineError::Arguments(_) | RefineError::Plan(_) => bad(e.to_string()).into(),
+            RefineError::Store(e) => anyhow::Error::from(e),
+            e => anyhow::Error::from(e),
+        })?;
+        print!("{}", r.report(&dir));
+        if r.new_runs.is_empty() {
+            println!("nothing to refine: no neighbours differ and every point is decided");
+            break;
+        }
+        let path = out
+            .clone()
+            .unwrap_or_else(|| folder.root().join(format!("refine-{}.toml", r.level)));
+        let header = format!(
+            "# `sweep refine {dir}`, level {}: the folder's plan with {} midpoints and {} undecided\n# points' further replicas ({} new runs). Run it into the same folder:\n#     sweep {} --out {dir}\n# the runs done there are kept.\n",
+            r.level,
+            r.midpoints.len(),
+            r.extras.len(),
+            r.new_runs.len(),
+            path.display()
+        );
+        epimorph_classify::store::write_text(&path, &(header + &r.plan.to_toml()))?;
+        println!("wrote {}", path.display());
+        if levels.is_none() {
+            println!(
+                "next: sweep {} --out {dir}\n      then `sweep refine {dir}` for the level after",
+                path.display()
+            );
+            break;
+        }
+        runner.plan = Some(path.clone());
+        code = run_plan(&path, &runner)?;
+        if STOP.load(Ordering::SeqCst) {
+            return Ok(ExitCode::from(130));
+        }
+    }
+    Ok(code)
+}
+
 /// `sweep slurm`: the plan copy and the array and merge scripts.
 fn slurm_scripts(
     plan: &Path,
@@ -332,14 +457,18 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
     if threads == 0 || cli.threads_per_run == 0 {
         return Err(bad("--threads and --threads-per-run: expected at least 1".into()).into());
     }
-    ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            eprintln!("second interrupt: exiting without waiting for checkpoints");
-            std::process::exit(130);
-        }
-        eprintln!("interrupt: writing checkpoints of the active runs, then exiting");
-    })
-    .context("installing the interrupt handler")?;
+    // Once a process: `sweep refine --levels` runs several plans.
+    static HANDLED: AtomicBool = AtomicBool::new(false);
+    if !HANDLED.swap(true, Ordering::SeqCst) {
+        ctrlc::set_handler(|| {
+            if STOP.swap(true, Ordering::SeqCst) {
+                eprintln!("second interrupt: exiting without waiting for checkpoints");
+                std::process::exit(130);
+            }
+            eprintln!("interrupt: writing checkpoints of the active runs, then exiting");
+        })
+        .context("installing the interrupt handler")?;
+    }
     let options = Options {
         threads_per_run: cli.threads_per_run,
         retry_failed: cli.retry_failed,

@@ -18,6 +18,19 @@
 //! [grid]
 //! sigma = [0.0, 0.25]
 //! strain = [{ mode = "uniaxial-x", eps = 0.2775 }, { mode = "isotropic", eps = 0.15 }]
+//!
+//! # Points off the grid (what `sweep refine` writes): the scene with these
+//! # keys put in, with replicas of their own.
+//! [[points]]
+//! sigma = 0.125
+//! strain = { mode = "uniaxial-x", eps = 0.2775 }
+//! level = 1           # the refinement that added it (provenance only)
+//!
+//! [[points]]
+//! sigma = 0.25        # a grid point's replicas 2 and 3
+//! strain = { mode = "isotropic", eps = 0.15 }
+//! first_replica = 2
+//! replicas = 2
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -53,6 +66,10 @@ pub struct Plan {
     pub scene: SceneSpec,
     #[serde(default, skip_serializing_if = "Grid::is_empty")]
     pub grid: Grid,
+    /// Points off the grid, each with its replicas: a refined diagram's
+    /// midpoints and the extra replicas of its undecided points.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub points: Vec<PointSpec>,
 }
 
 fn one() -> u32 {
@@ -225,6 +242,39 @@ impl Grid {
     }
 }
 
+/// A point off the grid: the scene with the keys given put in (as a grid
+/// axis would), run as replicas `first_replica …` of that point.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta_minus_alpha: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_plus_beta: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
+    /// How many replicas (default: the plan's `replicas`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replicas: Option<u32>,
+    /// The first replica's index: a grid point's extra replicas start after
+    /// the grid's, so that their seeds and ids are new.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub first_replica: u32,
+    /// The refinement level that added the point (`sweep refine`); provenance
+    /// only, not part of the runs' ids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub level: Option<u32>,
+    /// Last, so that TOML writes it as the point's own sub-table.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain: Option<StrainSpec>,
+}
+
 /// One point of the grid: the scene with the axes' values put in.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Point {
@@ -235,9 +285,22 @@ pub struct Point {
     pub duration: Option<f64>,
     pub dt: f64,
     pub dt_max: Option<f64>,
+    /// The replicas run at this point.
+    pub replicas: std::ops::Range<u32>,
 }
 
 impl Point {
+    /// Whether two points are one set of parameters (their replicas aside).
+    pub fn same_parameters(&self, other: &Point) -> bool {
+        self.sigma == other.sigma
+            && self.beta_minus_alpha == other.beta_minus_alpha
+            && self.alpha_plus_beta == other.alpha_plus_beta
+            && self.duration == other.duration
+            && self.dt == other.dt
+            && self.dt_max == other.dt_max
+            && self.strain == other.strain
+    }
+
     /// The strain protocol of this point.
     pub fn strain(&self) -> Result<Strain, String> {
         let eps = || {
@@ -322,8 +385,32 @@ impl Plan {
         toml::to_string(self).expect("a plan always serialises")
     }
 
-    /// Every grid point, axes varying in a fixed order (later axes faster).
+    /// Every point: the grid's, axes varying in a fixed order (later axes
+    /// faster), then the listed `points` in their order.
     pub fn points(&self) -> Vec<Point> {
+        let mut points = self.grid_points();
+        points.extend(self.points.iter().map(|p| self.listed_point(p)));
+        points
+    }
+
+    /// A listed point resolved against the scene.
+    fn listed_point(&self, p: &PointSpec) -> Point {
+        let s = &self.scene;
+        let first = p.first_replica;
+        Point {
+            sigma: p.sigma.unwrap_or(s.sigma),
+            beta_minus_alpha: p.beta_minus_alpha.unwrap_or(s.beta_minus_alpha),
+            alpha_plus_beta: p.alpha_plus_beta.unwrap_or(s.alpha_plus_beta),
+            strain: p.strain.clone().unwrap_or_else(|| s.strain.clone()),
+            duration: p.duration.or(s.duration),
+            dt: p.dt.unwrap_or(s.dt),
+            dt_max: p.dt_max.or(s.dt_max),
+            replicas: first..first.saturating_add(p.replicas.unwrap_or(self.replicas)),
+        }
+    }
+
+    /// The points of the grid alone, with the plan's replicas.
+    pub fn grid_points(&self) -> Vec<Point> {
         let s = &self.scene;
         let g = &self.grid;
         let mut points = vec![Point {
@@ -334,6 +421,7 @@ impl Plan {
             duration: s.duration,
             dt: s.dt,
             dt_max: s.dt_max,
+            replicas: 0..self.replicas,
         }];
         fn expand<T>(
             points: Vec<Point>,
@@ -366,7 +454,7 @@ impl Plan {
 
     /// How many runs the plan expands to.
     pub fn run_count(&self) -> usize {
-        self.points().len() * self.replicas as usize
+        self.points().iter().map(|p| p.replicas.len()).sum()
     }
 
     /// The simulation parameters of a grid point.
@@ -519,18 +607,39 @@ impl Plan {
                 format!("must be finite and after t_start = {}, got {t}", s.t_start),
             );
         }
-        let n_points = self.points().len() as u64;
-        let n_runs = n_points.saturating_mul(u64::from(self.replicas));
+        self.check_points()?;
+        let grid_points = self.grid_points().len();
+        let n_runs: u64 = self.points().iter().map(|p| p.replicas.len() as u64).sum();
         if n_runs > MAX_RUNS {
             return err(
                 "replicas",
                 format!("the plan has {n_runs} runs; at most {MAX_RUNS} in one plan"),
             );
         }
-        for p in self.points() {
+        for (i, p) in self.points().into_iter().enumerate() {
+            // The key a point's value comes from: a listed point's own, the
+            // grid's axis, or the scene's.
+            let listed = i.checked_sub(grid_points).map(|j| (j, &self.points[j]));
             let key_of = |what: &str| {
+                if let Some((j, spec)) = listed {
+                    let own = match what {
+                        "sigma" => spec.sigma.is_some(),
+                        "beta_minus_alpha" => spec.beta_minus_alpha.is_some(),
+                        "alpha_plus_beta" => spec.alpha_plus_beta.is_some(),
+                        "strain" => spec.strain.is_some(),
+                        "duration" => spec.duration.is_some(),
+                        "dt" => spec.dt.is_some(),
+                        "dt_max" => spec.dt_max.is_some(),
+                        _ => false,
+                    };
+                    if own {
+                        return format!("points[{j}].{what}");
+                    }
+                    return format!("scene.{what}");
+                }
                 let on_grid = match what {
                     "sigma" => g.sigma.is_some(),
+                    "beta_minus_alpha" => g.beta_minus_alpha.is_some(),
                     "alpha_plus_beta" => g.alpha_plus_beta.is_some(),
                     "strain" => g.strain.is_some() || g.eps.is_some(),
                     "duration" => g.duration.is_some(),
@@ -560,13 +669,8 @@ impl Plan {
             let alpha = 0.5 * (p.alpha_plus_beta - p.beta_minus_alpha);
             let beta = 0.5 * (p.alpha_plus_beta + p.beta_minus_alpha);
             if !(alpha >= 0.0 && beta >= 0.0) {
-                let k = if g.beta_minus_alpha.is_some() {
-                    "grid.beta_minus_alpha"
-                } else {
-                    "scene.beta_minus_alpha"
-                };
                 return err(
-                    k,
+                    &key_of("beta_minus_alpha"),
                     format!(
                         "β−α = {} at α+β = {} makes α = {alpha} and β = {beta}: both tensions must be ≥ 0 (|β−α| ≤ α+β)",
                         p.beta_minus_alpha, p.alpha_plus_beta
@@ -641,6 +745,63 @@ impl Plan {
         Ok(())
     }
 
+    /// Each listed point runs replicas of its own: at least one, none of them
+    /// a run the grid or an earlier point already has (one run twice).
+    fn check_points(&self) -> Result<(), (String, String)> {
+        let grid = self.grid_points();
+        for (j, spec) in self.points.iter().enumerate() {
+            if spec.replicas == Some(0) {
+                return Err((format!("points[{j}].replicas"), "must be at least 1".into()));
+            }
+            if spec
+                .first_replica
+                .checked_add(spec.replicas.unwrap_or(self.replicas))
+                .is_none()
+            {
+                return Err((
+                    format!("points[{j}].first_replica"),
+                    format!(
+                        "{} and the replicas after it pass the largest index",
+                        spec.first_replica
+                    ),
+                ));
+            }
+            if spec.level == Some(0) {
+                return Err((
+                    format!("points[{j}].level"),
+                    "refinement levels count from 1 (the grid is level 0)".into(),
+                ));
+            }
+            let p = self.listed_point(spec);
+            let earlier = self.points[..j].iter().map(|q| self.listed_point(q));
+            let overlaps = |q: &Point| {
+                q.same_parameters(&p)
+                    && q.replicas.start < p.replicas.end
+                    && p.replicas.start < q.replicas.end
+            };
+            if let Some(q) = grid.iter().find(|q| overlaps(q)) {
+                return Err((
+                    format!("points[{j}]"),
+                    format!(
+                        "repeats replicas {:?} of a grid point, which runs replicas {:?}: give `first_replica` = {} or more",
+                        p.replicas, q.replicas, q.replicas.end
+                    ),
+                ));
+            }
+            if let Some(k) = earlier
+                .enumerate()
+                .find(|(_, q)| overlaps(q))
+                .map(|(k, _)| k)
+            {
+                return Err((
+                    format!("points[{j}]"),
+                    format!("repeats replicas of points[{k}], the same parameters"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Grid values equal after parsing (`0.1` and `0.10`) would be one run
     /// twice: refused, naming the axis.
     fn check_distinct(&self) -> Result<(), (String, String)> {
@@ -702,23 +863,48 @@ fn multiple_of(x: f64, unit: f64) -> bool {
 /// The dotted key that line `line` (1-based) of a plan sets, if it sets one:
 /// the inverse of [`find_key`], to name the key of a value TOML rejects.
 fn key_at(text: &str, line: usize) -> Option<String> {
-    let mut table = String::new();
+    let mut tables = Tables::default();
     for l in text.lines().take(line - 1) {
-        let l = l.trim();
-        if let Some(h) = l.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
-            table = h.trim().to_string();
-        }
+        tables.header(l.trim());
     }
     let (name, _) = text.lines().nth(line - 1)?.split_once('=')?;
     let name = name.trim();
     if name.is_empty() || name.starts_with('[') {
         return None;
     }
-    Some(if table.is_empty() {
+    Some(if tables.current.is_empty() {
         name.to_string()
     } else {
-        format!("{table}.{name}")
+        format!("{}.{name}", tables.current)
     })
+}
+
+/// The table a plan's lines are in, as [`PlanError`] names keys: `scene`,
+/// `grid`, the `j`-th `[[points]]` as `points[j]` (and its sub-tables).
+#[derive(Default)]
+struct Tables {
+    current: String,
+    points: usize,
+}
+
+impl Tables {
+    /// Follows a header line; whether `l` was one.
+    fn header(&mut self, l: &str) -> bool {
+        if l == "[[points]]" {
+            self.current = format!("points[{}]", self.points);
+            self.points += 1;
+            return true;
+        }
+        let Some(h) = l.strip_prefix('[').and_then(|h| h.strip_suffix(']')) else {
+            return false;
+        };
+        let h = h.trim();
+        self.current = match h.strip_prefix("points.") {
+            Some(sub) if self.points > 0 => format!("points[{}].{sub}", self.points - 1),
+            _ => h.to_string(),
+        };
+        true
+    }
 }
 
 fn find_key(text: &str, key: &str) -> Option<usize> {
@@ -726,14 +912,17 @@ fn find_key(text: &str, key: &str) -> Option<usize> {
         Some((t, n)) => (t, n),
         None => ("", key),
     };
-    let mut current = String::new();
+    let mut tables = Tables::default();
     for (i, line) in text.lines().enumerate() {
         let l = line.trim();
-        if let Some(h) = l.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
-            current = h.trim().to_string();
+        if tables.header(l) {
+            // A whole listed point (`points[j]`) is found at its header.
+            if tables.current == key {
+                return Some(i + 1);
+            }
             continue;
         }
-        if current == table && l.split('=').next().is_some_and(|k| k.trim() == name) {
+        if tables.current == table && l.split('=').next().is_some_and(|k| k.trim() == name) {
             return Some(i + 1);
         }
     }

@@ -147,3 +147,34 @@ fn expansion_ids_and_seeds_are_stable() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A point listed off the grid is the run the grid would have made there,
+/// replica for replica: a refined diagram's runs are those of a finer grid,
+/// and listing points leaves the grid's ids as they were.
+#[test]
+fn listed_points_are_the_runs_of_a_grid_with_their_values() {
+    let grid = |sigmas: &str, replicas: u32, points: &str| {
+        let text = format!(
+            "version = 1\nname = \"p\"\nseed = 4\nreplicas = {replicas}\n[scene]\nrows = 4\ncols = 4\nalpha_plus_beta = 2.0\nt_end = 1.0\n[grid]\nsigma = [{sigmas}]\n{points}"
+        );
+        expand(&Plan::parse(&text, Path::new("p.toml")).unwrap()).unwrap()
+    };
+    let coarse = grid("0.0, 0.2", 2, "");
+    let listed = grid(
+        "0.0, 0.2",
+        2,
+        "[[points]]\nsigma = 0.1\n[[points]]\nsigma = 0.2\nfirst_replica = 2\nreplicas = 2\n",
+    );
+    let fine = grid("0.0, 0.1, 0.2", 4, "");
+    assert_eq!(listed.len(), 4 + 2 + 2);
+    assert_eq!(listed[..4], coarse[..]);
+    let id = |sigma: f64, replica: u32, runs: &[epimorph_sweep::expand::Run]| {
+        runs.iter()
+            .find(|r| r.params.sigma == sigma && r.replica == replica)
+            .map(|r| (r.id.clone(), r.seed))
+    };
+    for (sigma, replica) in [(0.1, 0), (0.1, 1), (0.2, 2), (0.2, 3)] {
+        assert_eq!(id(sigma, replica, &listed), id(sigma, replica, &fine));
+        assert!(id(sigma, replica, &listed).is_some());
+    }
+}

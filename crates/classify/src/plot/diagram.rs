@@ -1,8 +1,13 @@
 //! The state diagram (paper Fig. 5a): one marker per grid point, coloured by
 //! its majority label, with σ* and the paper's villi boundary.
 
+use std::collections::BTreeMap;
+
+use plotters::coord::types::RangedCoordf64;
+
 use super::height::wrap_path;
 use super::*;
+use crate::boundary::Crossing;
 
 /// The colour of a grid point whose runs all failed.
 pub(super) const FAILED_GREY: RGBColor = RGBColor(150, 150, 150);
@@ -46,14 +51,116 @@ where
     r.map_err(|e| e.to_string())
 }
 
+/// The bars of the boundaries' brackets.
+const BOUNDARY_GREY: RGBColor = RGBColor(120, 120, 120);
+/// The solid|fluid boundary's line.
+const PHASE_PURPLE: RGBColor = RGBColor(120, 0, 120);
+
+/// A place in the diagram's plane: (σ, β−α).
+type At = (f64, f64);
+
+/// One boundary line: its strain mode, α+β, axis and kind.
+type LineKey<'a> = (String, String, &'a str, String);
+
+/// A crossing's estimate and its bracket in the diagram's plane: the line's
+/// other coordinate fixed.
+fn plane(p: &DiagramPoint, c: &Crossing, dx: f64) -> Option<(At, [At; 2])> {
+    let (s, db) = (p.number("sigma")?, p.number("beta_minus_alpha")?);
+    Some(match c.axis {
+        "sigma" => ((c.estimate() + dx, db), [(c.lo + dx, db), (c.hi + dx, db)]),
+        "beta_minus_alpha" => ((s + dx, c.estimate()), [(s + dx, c.lo), (s + dx, c.hi)]),
+        _ => return None,
+    })
+}
+
+fn draw_boundaries<DB: DrawingBackend>(
+    chart: &mut ChartContext<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    points: &[DiagramPoint],
+    crossings: &[Crossing],
+    offset: &dyn Fn(&DiagramPoint) -> f64,
+    ymax: f64,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let tick = 0.012 * ymax;
+    // The lines: one per strain mode, α+β, axis and kind, along the other axis.
+    let mut lines: BTreeMap<LineKey, Vec<At>> = BTreeMap::new();
+    for c in crossings {
+        let p = &points[c.lower];
+        let Some((at, bar)) = plane(p, c, offset(p)) else {
+            continue;
+        };
+        chart
+            .draw_series([PathElement::new(
+                bar,
+                BOUNDARY_GREY.mix(0.45).stroke_width(6),
+            )])
+            .map_err(e)?;
+        let mark = match c.axis {
+            "sigma" => [(at.0, at.1 - tick), (at.0, at.1 + tick)],
+            _ => [(at.0 - 0.4 * tick, at.1), (at.0 + 0.4 * tick, at.1)],
+        };
+        chart
+            .draw_series([PathElement::new(mark, BLACK.stroke_width(2))])
+            .map_err(e)?;
+        let key = (
+            p.text("strain_mode").unwrap_or("").to_string(),
+            p.text("alpha_plus_beta").unwrap_or("").to_string(),
+            c.axis,
+            c.kind(),
+        );
+        lines.entry(key).or_default().push(at);
+    }
+    for ((_, _, axis, kind), mut at) in lines {
+        if axis == "sigma" {
+            at.sort_by(|a, b| a.1.total_cmp(&b.1));
+        } else {
+            at.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        if kind == "solid|fluid" {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    at,
+                    6,
+                    4,
+                    PHASE_PURPLE.mix(0.8).stroke_width(2),
+                ))
+                .map_err(e)?;
+            continue;
+        }
+        let blend = kind
+            .split('|')
+            .filter_map(|name| name.parse::<Morphology>().ok())
+            .map(colour)
+            .fold((0u32, 0u32, 0u32, 0u32), |(r, g, b, n), c| {
+                (r + c.0 as u32, g + c.1 as u32, b + c.2 as u32, n + 1)
+            });
+        let n = blend.3.max(1);
+        let c = RGBColor(
+            (blend.0 / n) as u8,
+            (blend.1 / n) as u8,
+            (blend.2 / n) as u8,
+        );
+        chart
+            .draw_series(LineSeries::new(at, c.stroke_width(3)))
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
 /// Writes the state diagram: σ across, β−α up, colour = majority label,
 /// filled = fluid and hollow = solid (the majority phase, measured apart from
 /// the label; filled where unmeasured), marker = strain mode (circle uniaxial,
 /// triangle isotropic, cross sequential, square none), ringed where the
 /// point's replicas disagree on the label; `sigma_star` is drawn as a dashed
-/// vertical line, the paper's villi boundary as a dotted line.
+/// vertical line, the paper's villi boundary as a dotted line. Each crossing
+/// (two neighbours that differ, [`crate::boundary`]) is drawn as a grey bar
+/// between them with a tick at its midpoint, the estimate; the estimates of
+/// one kind of boundary (`longitudinal|villi`, …) found along one axis are
+/// joined into a line in the blend of the two labels' colours (solid|fluid
+/// crossings: dashed purple).
 pub fn diagram_png(
     points: &[DiagramPoint],
+    crossings: &[Crossing],
     sigma_star: Option<&SigmaStarLine>,
     path: &Path,
 ) -> Result<(), PlotError> {
@@ -111,6 +218,12 @@ pub fn diagram_png(
     modes.sort();
     modes.dedup();
     let shift = 0.012 * xmax;
+    let offset = |p: &DiagramPoint| {
+        let mode = p.text("strain_mode").unwrap_or("");
+        let k = modes.iter().position(|x| *x == mode).unwrap_or(0) as f64;
+        shift * (k - (modes.len() as f64 - 1.0) / 2.0)
+    };
+    draw_boundaries(&mut chart, points, crossings, &offset, ymax).map_err(&err)?;
     for p in points {
         let (Some(s), Some(db)) = (p.number("sigma"), p.number("beta_minus_alpha")) else {
             continue;
@@ -123,8 +236,7 @@ pub fn diagram_png(
             None => continue,
         };
         let mode = p.text("strain_mode").unwrap_or("");
-        let k = modes.iter().position(|x| *x == mode).unwrap_or(0) as f64;
-        let x = s + shift * (k - (modes.len() as f64 - 1.0) / 2.0);
+        let x = s + offset(p);
         let solid = p.phase() == Some(crate::phase::Phase::Solid);
         draw_marker(chart.plotting_area(), mode, (x, db), c, solid).map_err(&err)?;
         if p.split() {
@@ -192,6 +304,18 @@ pub fn diagram_png(
                 .map_err(|e| err(e.to_string()))?;
         }
         y += 26;
+    }
+    if !crossings.is_empty() {
+        legend
+            .draw(&PathElement::new(
+                [(10, y + 6), (40, y + 6)],
+                BOUNDARY_GREY.stroke_width(6),
+            ))
+            .and_then(|_| legend.draw(&text("boundary: bar between", (45, y - 2))))
+            .and_then(|_| legend.draw(&text("neighbours, tick at", (45, y + 16))))
+            .and_then(|_| legend.draw(&text("the midpoint", (45, y + 34))))
+            .map_err(|e| err(e.to_string()))?;
+        y += 62;
     }
     legend
         .draw(&text("paper villi", (10, y)))

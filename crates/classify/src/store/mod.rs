@@ -16,6 +16,7 @@
 //! DIR/summary.csv                    one row per run of the plan
 //! DIR/summary.shard-I-of-N.csv       a shard's rows, joined by `sweep merge`
 //! DIR/diagram.csv, DIR/diagram.png   the state diagram (`classify diagram`)
+//! DIR/boundaries.csv                 where its labels change, ± half a spacing
 //! DIR/slurm/                         `sweep slurm`'s scripts and the tasks' logs
 //! DIR/runs/ID/                       one run (see [`RunFolder`])
 //! ```
@@ -133,6 +134,11 @@ impl Folder {
 
     pub fn diagram_png(&self) -> PathBuf {
         self.root.join("diagram.png")
+    }
+
+    /// Where the diagram's labels change ([`crate::boundary`]).
+    pub fn boundaries_csv(&self) -> PathBuf {
+        self.root.join("boundaries.csv")
     }
 
     /// The Slurm scripts and their logs (`sweep slurm`).

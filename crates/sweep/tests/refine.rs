@@ -1,0 +1,305 @@
+//! `sweep refine` on synthetic results folders: the labels are given by a
+//! known boundary, so the refined plan's points are known exactly, and two
+//! levels must bracket the boundary to a quarter of the grid's spacing.
+
+mod common;
+
+use std::collections::BTreeSet;
+
+use common::scratch;
+use epimorph_classify::boundary::crossings;
+use epimorph_classify::diagram::aggregate;
+use epimorph_classify::labels::Morphology;
+use epimorph_classify::phase::Phase;
+use epimorph_classify::store::Folder;
+use epimorph_classify::store::summary::{self, RowStatus, SummaryRow};
+use epimorph_sweep::executor::keep_plan;
+use epimorph_sweep::expand::{Run, expand};
+use epimorph_sweep::plan::Plan;
+use epimorph_sweep::refine::{Axis, Options, RefineError, refine};
+
+const COARSE: &str = r#"
+version = 1
+name = "refine-synthetic"
+seed = 9
+replicas = 2
+
+[scene]
+rows = 4
+cols = 4
+alpha_plus_beta = 2.0
+dt = 0.01
+duration = 4.0
+t_end = 4.0
+cadence = 1.0
+strain = { mode = "uniaxial-x", eps = 0.2 }
+
+[grid]
+sigma = [0.0, 0.1, 0.2, 0.3]
+beta_minus_alpha = [0.0, 0.5, 1.0]
+"#;
+
+/// The known folds boundary: folds (and solid) below σ_b(β−α).
+fn sigma_b(db: f64) -> f64 {
+    0.131 + 0.04 * db
+}
+
+/// The known previlli/villi boundary above σ_b.
+const DB_VILLI: f64 = 0.35;
+
+/// The label and phase the known boundaries give.
+fn truth(sigma: f64, db: f64) -> (Morphology, Phase) {
+    if sigma < sigma_b(db) {
+        (Morphology::Longitudinal, Phase::Solid)
+    } else if db < DB_VILLI {
+        (Morphology::Previlli, Phase::Fluid)
+    } else {
+        (Morphology::Villi, Phase::Fluid)
+    }
+}
+
+fn row(run: &Run, label: Morphology, phase: Phase, confidence: f64) -> SummaryRow {
+    let mut r = SummaryRow {
+        run: run.columns(),
+        ..SummaryRow::default()
+    };
+    r.outcome.status = RowStatus::Done;
+    r.label.label = Some(label);
+    r.label.confidence = Some(confidence);
+    r.label.phase = Some(phase);
+    r
+}
+
+/// A folder holding `plan` with every run finished as `label_of` says.
+fn finish(folder: &Folder, plan: &Plan, label_of: &dyn Fn(&Run) -> (Morphology, Phase, f64)) {
+    keep_plan(plan, folder, false).unwrap();
+    let rows: Vec<SummaryRow> = expand(plan)
+        .unwrap()
+        .iter()
+        .map(|run| {
+            let (m, p, c) = label_of(run);
+            row(run, m, p, c)
+        })
+        .collect();
+    summary::write(&folder.summary(), &rows).unwrap();
+}
+
+fn by_truth(run: &Run) -> (Morphology, Phase, f64) {
+    let (m, p) = truth(run.params.sigma, run.beta_minus_alpha);
+    (m, p, 0.9)
+}
+
+fn options() -> Options {
+    Options {
+        axes: vec![Axis::Sigma, Axis::BetaMinusAlpha],
+        replicas: None,
+        only: Vec::new(),
+    }
+}
+
+/// The (σ, β−α, first replica, replicas) of a plan's listed points of `level`.
+fn listed(plan: &Plan, level: u32) -> BTreeSet<(String, String, u32, usize)> {
+    plan.points()
+        .into_iter()
+        .skip(plan.grid_points().len())
+        .zip(&plan.points)
+        .filter(|(_, spec)| spec.level == Some(level))
+        .map(|(p, _)| {
+            (
+                p.sigma.to_string(),
+                p.beta_minus_alpha.to_string(),
+                p.replicas.start,
+                p.replicas.len(),
+            )
+        })
+        .collect()
+}
+
+fn points(list: &[(&str, &str, u32, usize)]) -> BTreeSet<(String, String, u32, usize)> {
+    list.iter()
+        .map(|(s, b, f, n)| (s.to_string(), b.to_string(), *f, *n))
+        .collect()
+}
+
+#[test]
+fn two_levels_run_the_midpoints_of_the_straddling_pairs_and_bracket_the_boundary() {
+    let dir = scratch("refine-levels");
+    let folder = Folder::new(&dir);
+    let coarse = Plan::parse(COARSE, &dir.join("coarse.toml")).unwrap();
+    finish(&folder, &coarse, &by_truth);
+
+    // Level 1: along σ every row crosses the folds boundary between 0.1 and
+    // 0.2; along β−α the columns σ = 0.2, 0.3 cross previlli/villi between 0
+    // and 0.5. Exactly those midpoints, nothing else.
+    let one = refine(&folder, &options()).unwrap();
+    assert_eq!(one.level, 1);
+    assert_eq!(
+        listed(&one.plan, 1),
+        points(&[
+            ("0.15", "0", 0, 2),
+            ("0.15", "0.5", 0, 2),
+            ("0.15", "1", 0, 2),
+            ("0.2", "0.25", 0, 2),
+            ("0.3", "0.25", 0, 2),
+        ])
+    );
+    assert!(one.extras.is_empty());
+    assert_eq!(one.new_runs.len(), 10);
+    // The plan is a normal plan: it reads back as written, and it continues
+    // in the folder of the plan it refines (a plan that drops runs does not).
+    let text = one.plan.to_toml();
+    assert_eq!(Plan::parse(&text, &dir.join("r.toml")).unwrap(), one.plan);
+    let mut fewer = coarse.clone();
+    fewer.replicas = 1;
+    assert!(keep_plan(&fewer, &folder, false).is_err());
+    finish(&folder, &one.plan, &by_truth);
+    assert_eq!(
+        std::fs::read_to_string(folder.plan()).unwrap(),
+        one.plan.to_toml()
+    );
+
+    // Level 2: each crossing's bracket halves again. The line σ = 0.15 that
+    // level 1 made (previlli at β−α = 0, folds above) is not a grid line: not
+    // refined.
+    let two = refine(&folder, &options()).unwrap();
+    assert_eq!(two.level, 2);
+    assert_eq!(
+        listed(&two.plan, 2),
+        points(&[
+            ("0.125", "0", 0, 2),
+            ("0.175", "0.5", 0, 2),
+            ("0.175", "1", 0, 2),
+            ("0.2", "0.375", 0, 2),
+            ("0.3", "0.375", 0, 2),
+        ])
+    );
+    assert_eq!(listed(&two.plan, 1), listed(&one.plan, 1));
+    // Runs: 12 + 5 + 5 points of 2 replicas, against the uniform grid of
+    // spacing 0.025 × 0.125: 13 × 9 points.
+    assert_eq!((two.refined.runs, two.uniform.runs), (44, 234));
+    finish(&folder, &two.plan, &by_truth);
+
+    // Converged: every crossing on a grid line brackets the known boundary
+    // in a quarter of the grid's spacing, its estimate within an eighth.
+    let rows = summary::read(&folder.summary()).unwrap();
+    let diagram = aggregate(&folder.summary(), &rows).unwrap();
+    let along_sigma: Vec<_> = crossings(&diagram, "sigma")
+        .into_iter()
+        .filter(|c| [0.0, 0.5, 1.0].contains(&diagram[c.lower].number("beta_minus_alpha").unwrap()))
+        .collect();
+    assert_eq!(along_sigma.len(), 3);
+    for c in &along_sigma {
+        let db = diagram[c.lower].number("beta_minus_alpha").unwrap();
+        assert!((c.hi - c.lo - 0.025).abs() < 1e-12, "{c:?}");
+        assert!(c.lo < sigma_b(db) && sigma_b(db) < c.hi, "{c:?}");
+        assert!((c.estimate() - sigma_b(db)).abs() <= c.half_width());
+    }
+    let along_db: Vec<_> = crossings(&diagram, "beta_minus_alpha")
+        .into_iter()
+        .filter(|c| [0.2, 0.3].contains(&diagram[c.lower].number("sigma").unwrap()))
+        .collect();
+    assert_eq!(along_db.len(), 2);
+    for c in &along_db {
+        assert_eq!((c.lo, c.hi), (0.25, 0.375));
+        assert_eq!(c.kind(), "previlli|villi");
+    }
+    // A third level halves them once more; a level after a finished one
+    // never repeats a run.
+    let three = refine(&folder, &options()).unwrap();
+    let before: BTreeSet<String> = expand(&two.plan)
+        .unwrap()
+        .into_iter()
+        .map(|r| r.id)
+        .collect();
+    assert!(three.new_runs.iter().all(|r| !before.contains(&r.id)));
+    assert_eq!(three.new_runs.len(), 10);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_undecided_point_gets_more_replicas_after_its_own() {
+    let dir = scratch("refine-replicas");
+    let folder = Folder::new(&dir);
+    let coarse = Plan::parse(COARSE, &dir.join("coarse.toml")).unwrap();
+    // Deep in the villi, replica 1 says previlli: the point is undecided
+    // (its majority, villi by the higher confidence, holds half the runs).
+    let split = |run: &Run| {
+        let (m, p, c) = by_truth(run);
+        if run.params.sigma == 0.3 && run.beta_minus_alpha == 1.0 && run.replica == 1 {
+            (Morphology::Previlli, p, 0.5)
+        } else {
+            (m, p, c)
+        }
+    };
+    finish(&folder, &coarse, &split);
+    let opts = Options {
+        replicas: Some(3),
+        ..options()
+    };
+    let one = refine(&folder, &opts).unwrap();
+    assert_eq!(one.extras.len(), 1);
+    let extra = &one.extras[0].point;
+    assert_eq!((extra.sigma, extra.beta_minus_alpha), (0.3, 1.0));
+    assert_eq!(extra.replicas, 2..5);
+    assert_eq!(one.extras[0].label_share, 0.5);
+    // Midpoints run the asked-for replicas too.
+    assert!(one.midpoints.iter().all(|m| m.point.replicas == (0..3)));
+    assert_eq!(one.new_runs.len(), 5 * 3 + 3);
+    // With its extra replicas villi, the point is decided: no more of them.
+    finish(&folder, &one.plan, &split);
+    let two = refine(&folder, &opts).unwrap();
+    assert!(two.extras.is_empty(), "{:?}", two.extras);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn unfinished_runs_and_bad_axes_are_refused() {
+    let dir = scratch("refine-refused");
+    let folder = Folder::new(&dir);
+    let coarse = Plan::parse(COARSE, &dir.join("coarse.toml")).unwrap();
+    finish(&folder, &coarse, &by_truth);
+    let mut rows = summary::read(&folder.summary()).unwrap();
+    rows[3].outcome.status = RowStatus::Pending;
+    summary::write(&folder.summary(), &rows).unwrap();
+    let e = refine(&folder, &options()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            RefineError::Unfinished {
+                pending: 1,
+                runs: 24,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    finish(&folder, &coarse, &by_truth);
+    let e = refine(
+        &folder,
+        &Options {
+            axes: vec![Axis::AlphaPlusBeta],
+            ..options()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("`alpha_plus_beta` is not an axis"), "{e}");
+    assert!(
+        "tau"
+            .parse::<Axis>()
+            .unwrap_err()
+            .contains("unknown axis `tau`")
+    );
+    // Only the uniaxial points refine under `--only strain=…`; this plan has
+    // no isotropic runs, so nothing is chosen.
+    let none = refine(
+        &folder,
+        &Options {
+            only: vec!["strain=isotropic".parse().unwrap()],
+            ..options()
+        },
+    )
+    .unwrap();
+    assert!(none.new_runs.is_empty() && none.refined.runs == 0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
