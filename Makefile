@@ -193,6 +193,15 @@ fidelity: build
 	./target/release/sweep sweeps/paper/fig2b.toml --out results/fig2b_states
 	python3 tests/thickness_metrics.py results/fig2b_states results/fig2b/thickness_metrics.csv
 
+# Issue 28: the uniaxial half of Fig. 5a (12 x 12) on a coarse grid, then two
+# levels of `sweep refine` (the runs done are kept; each level runs only its
+# new points), and the refined diagram with its boundaries.
+.PHONY: refine-fig5a
+refine-fig5a: build
+	./target/release/sweep sweeps/refine/fig5a_uniaxial_12.toml
+	./target/release/sweep refine results/fig5a_uniaxial_12 --levels 2
+	./target/release/classify montage results/fig5a_uniaxial_12
+
 # Unfinished runs' checkpoints are not kept in git (.gitignore); a machine
 # that loses its untracked files loses their progress. Before such a machine
 # goes, this stages the checkpoints (and their wall-time records) of the runs

@@ -92,8 +92,9 @@ enum Command {
         /// The results folder (holding plan.toml, runs/ and summary.csv).
         dir: PathBuf,
         /// The grid axes to refine along, separated by commas (sigma,
-        /// beta_minus_alpha, alpha_plus_beta, duration).
-        #[arg(long, default_value = "sigma,beta_minus_alpha", value_delimiter = ',')]
+        /// beta_minus_alpha, alpha_plus_beta, duration); default: σ and β−α,
+        /// those of them the grid varies.
+        #[arg(long, value_delimiter = ',')]
         axes: Vec<refine::Axis>,
         /// Run K levels here, each level's runs before the next is planned
         /// (threads as for a plan); without it, write the next level's plan
@@ -368,7 +369,7 @@ fn refine_levels(
             .clone()
             .unwrap_or_else(|| folder.root().join(format!("refine-{}.toml", r.level)));
         let header = format!(
-            "# `sweep refine {dir}`, level {}: the folder's plan with {} midpoints and {} undecided\n# points' further replicas ({} new runs). Run it into the same folder:\n#     sweep {} --out {dir}\n# the runs done there are kept.\n",
+            "# `sweep refine {dir}`, level {}: the folder's plan with the level's points\n# (midpoints: {}; undecided points' further replicas: {}; new runs: {}).\n# Run it into the same folder, where the runs done are kept:\n#     sweep {} --out {dir}\n",
             r.level,
             r.midpoints.len(),
             r.extras.len(),

@@ -96,6 +96,8 @@ impl Axis {
 /// What to refine.
 #[derive(Clone, Debug)]
 pub struct Options {
+    /// The axes to refine along; empty: σ and β−α, those of them that the
+    /// grid varies.
     pub axes: Vec<Axis>,
     /// Replicas of each midpoint and extra replicas of each undecided point
     /// (default: the plan's `replicas`).
@@ -250,13 +252,26 @@ pub fn refine_plan(
     rows: &[SummaryRow],
     opts: &Options,
 ) -> Result<Refinement, RefineError> {
-    if opts.axes.is_empty() {
+    let two_values = |a: &Axis| a.grid_values(plan).is_some_and(|v| v.len() >= 2);
+    let axes: Vec<Axis> = if opts.axes.is_empty() {
+        [Axis::Sigma, Axis::BetaMinusAlpha]
+            .into_iter()
+            .filter(two_values)
+            .collect()
+    } else {
+        opts.axes.clone()
+    };
+    if axes.is_empty() {
         return Err(RefineError::Arguments(
-            "--axes: give at least one axis".into(),
+            "the plan's grid has neither σ nor β−α with two or more values: name the axes to refine with --axes".into(),
         ));
     }
+    let opts = &Options {
+        axes,
+        ..opts.clone()
+    };
     for axis in &opts.axes {
-        if axis.grid_values(plan).is_none_or(|v| v.len() < 2) {
+        if !two_values(axis) {
             return Err(RefineError::Arguments(format!(
                 "--axes: `{}` is not an axis of two or more values of the plan's grid",
                 axis.column()
@@ -447,7 +462,7 @@ impl Refinement {
         let h = |s: f64| s / 3600.0;
         writeln!(
             out,
-            "{dir}: refinement level {}: {} midpoints of neighbours that differ, {} undecided points with more replicas",
+            "{dir}: refinement level {}: midpoints of neighbours that differ: {}; undecided points given more replicas: {}",
             self.level,
             self.midpoints.len(),
             self.extras.len()

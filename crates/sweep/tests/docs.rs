@@ -72,7 +72,7 @@ fn same(documented: BTreeSet<String>, code: BTreeSet<String>, what: &str) {
 
 #[test]
 fn every_plan_key_is_documented_and_every_documented_key_exists() {
-    use epimorph_sweep::plan::{Grid, Plan, SceneSpec, StrainSpec};
+    use epimorph_sweep::plan::{Grid, Plan, PointSpec, SceneSpec, StrainSpec};
     let text = page("plan-format.md");
     same(
         keys_under(&text, "## Top level"),
@@ -95,6 +95,11 @@ fn every_plan_key_is_documented_and_every_documented_key_exists() {
         "strain.stages",
     );
     same(keys_under(&text, "## `[grid]`"), fields::<Grid>(), "[grid]");
+    same(
+        keys_under(&text, "## `[[points]]`"),
+        fields::<PointSpec>(),
+        "[[points]]",
+    );
 }
 
 #[test]
@@ -158,6 +163,9 @@ fn every_output_column_is_documented_and_every_documented_column_is_written() {
     let diagram = epimorph_classify::diagram::diagram_csv(&[]);
     let diagram: Vec<String> = diagram.trim().split(',').map(String::from).collect();
     check("## diagram.csv", diagram);
+    let boundaries = epimorph_classify::boundary::boundaries_csv(&[], &[]);
+    let boundaries: Vec<String> = boundaries.trim().split(',').map(String::from).collect();
+    check("## boundaries.csv", boundaries);
     // Every term a run can have: the planned ones and the basal penalty.
     let mut params = epimorph_core::SimParams::new(2.0, 0.0);
     params.basal_penalty = true;
@@ -211,6 +219,7 @@ fn every_file_of_a_run_is_listed() {
         folder.summary(),
         folder.diagram_csv(),
         folder.diagram_png(),
+        folder.boundaries_csv(),
     ] {
         let name = path.file_name().unwrap().to_string_lossy().to_string();
         assert!(files.contains(&name), "{name} is not in outputs.md's files");

@@ -303,3 +303,79 @@ fn unfinished_runs_and_bad_axes_are_refused() {
     assert!(none.new_runs.is_empty() && none.refined.runs == 0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The binary end to end on real runs: a tiny σ grid (its σ = 0.3 point
+/// undecided between solid and fluid), two levels planned and run in turn
+/// into the folder, then one more planned and not run.
+#[test]
+fn the_command_plans_and_runs_levels_into_the_same_folder() {
+    let dir = scratch("refine-cli");
+    let plan = common::write_plan(&dir, common::TINY);
+    let out = dir.join("r");
+    let sweep = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_sweep"))
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .unwrap()
+    };
+    let ran = sweep(&[plan.to_str().unwrap(), "--out", "r", "--threads", "1"]);
+    assert!(
+        ran.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ran.stderr)
+    );
+    let refined = sweep(&["refine", "r", "--levels", "2", "--threads", "1"]);
+    let text = String::from_utf8_lossy(&refined.stdout);
+    assert!(
+        refined.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&refined.stderr)
+    );
+    assert!(
+        text.contains("refinement level 1") && text.contains("refinement level 2"),
+        "{text}"
+    );
+    assert!(
+        text.contains("a uniform grid of the same spacing (5 values of σ)"),
+        "{text}"
+    );
+    // Each level's plan is a plan of the folder; the last is its plan now,
+    // every one of its runs finished, none run twice.
+    let folder = Folder::new(&out);
+    let two = Plan::load(&out.join("refine-2.toml")).unwrap();
+    let one = Plan::load(&out.join("refine-1.toml")).unwrap();
+    assert_eq!(Plan::load(&folder.plan()).unwrap(), two);
+    let ids: BTreeSet<String> = expand(&two).unwrap().into_iter().map(|r| r.id).collect();
+    assert!(expand(&one).unwrap().iter().all(|r| ids.contains(&r.id)));
+    let rows = summary::read(&folder.summary()).unwrap();
+    assert_eq!(rows.len(), ids.len());
+    assert!(rows.iter().all(|r| r.outcome.status == RowStatus::Done));
+    assert!(
+        std::fs::read_to_string(folder.boundaries_csv())
+            .unwrap()
+            .lines()
+            .count()
+            >= 2
+    );
+    // Without --levels: one plan written, and the command to run it.
+    let next = sweep(&["refine", "r"]);
+    let text = String::from_utf8_lossy(&next.stdout);
+    assert!(next.status.success(), "{text}");
+    assert!(
+        text.contains("next: sweep r/refine-3.toml --out r"),
+        "{text}"
+    );
+    assert_eq!(
+        expand(&Plan::load(&folder.plan()).unwrap()).unwrap().len(),
+        ids.len()
+    );
+    // Bad arguments: exit 2, named.
+    let bad = sweep(&["refine", "r", "--levels", "1", "--out", "x.toml"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--out and --levels"));
+    let bad = sweep(&["refine", "r", "--axes", "beta_minus_alpha"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("`beta_minus_alpha` is not an axis"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
