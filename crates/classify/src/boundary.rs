@@ -141,7 +141,7 @@ pub fn boundaries_csv(points: &[DiagramPoint], crossings: &[Crossing]) -> String
         let a = KEY_COLUMNS.iter().position(|k| *k == c.axis);
         let mut key = points[c.lower].key.clone();
         if let Some(a) = a {
-            key[a] = c.estimate().to_string();
+            key[a] = round(c.estimate()).to_string();
         }
         let phase = |s: &Side| s.phase.map(Phase::name).unwrap_or("");
         writeln!(
@@ -150,8 +150,8 @@ pub fn boundaries_csv(points: &[DiagramPoint], crossings: &[Crossing]) -> String
             c.axis,
             c.kind(),
             key.join(","),
-            c.estimate(),
-            c.half_width(),
+            round(c.estimate()),
+            round(c.half_width()),
             c.lo,
             c.hi,
             c.below.label.name(),
@@ -273,11 +273,10 @@ mod tests {
         let csv = boundaries_csv(&points, &diagram_crossings(&points));
         assert_eq!(csv.lines().count(), 1 + 6);
         assert!(
-            csv.lines()
-                .any(|l| l.starts_with("sigma,longitudinal|previlli,uniaxial-x,")
-                    && l.contains(
-                        ",0.15000000000000002,0.05,0.1,0.2,longitudinal,previlli,solid,fluid"
-                    )),
+            csv.lines().any(
+                |l| l.starts_with("sigma,longitudinal|previlli,uniaxial-x,0,0,0.15,")
+                    && l.contains(",0.15,0.05,0.1,0.2,longitudinal,previlli,solid,fluid")
+            ),
             "{csv}"
         );
         let text = boundaries_text(&points, &along_sigma);

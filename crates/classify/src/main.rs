@@ -185,7 +185,14 @@ fn run(cli: Cli) -> Result<()> {
                 name,
                 replica,
             };
-            for path in write_montages(&results_dir, &select)? {
+            let m = write_montages(&results_dir, &select)?;
+            if !m.without_state.is_empty() {
+                eprintln!(
+                    "classify: warning: {} done runs have no final.state.json here (states are not kept in git); their panels are blank",
+                    m.without_state.len()
+                );
+            }
+            for path in m.written {
                 println!("wrote {}", path.display());
             }
         }

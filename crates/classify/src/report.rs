@@ -228,9 +228,10 @@ impl Default for MontageSelection {
 /// Height-map montages of the sweep in `dir`, one per strain mode and α+β:
 /// `<name>-<mode>.png` (`<name>-<mode>-apb<α+β>.png` when α+β varies), σ
 /// across and β−α down, the chosen replica of every selected grid point that
-/// is done (a grid point not done yet stays blank; a mode and α+β with none
-/// done gets no file). Returns the files written.
-pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathBuf>, ReportError> {
+/// is done (a grid point not done yet, or whose final state is not here —
+/// a fresh clone keeps no states — stays blank; a mode and α+β with no state
+/// to show gets no file). Returns the files written and the runs passed over.
+pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Montages, ReportError> {
     let folder = Folder::new(dir);
     let summary = folder.summary();
     let rows = store::summary::read(&summary)?;
@@ -253,10 +254,8 @@ pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathB
     apbs.dedup();
     let several_apb = apbs.len() > 1;
     let mut written = Vec::new();
+    let mut without_state = Vec::new();
     for ((mode, apb), members) in groups {
-        if !members.iter().any(|r| done(r)) {
-            continue;
-        }
         // The grid of every selected point, done or not; panels for the done.
         let axis = |value: fn(&SummaryRow) -> f64| {
             let mut v: Vec<f64> = members.iter().map(|r| value(r)).collect();
@@ -270,6 +269,10 @@ pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathB
         let mut states = Vec::new();
         for r in members.iter().filter(|r| done(r)) {
             let path = folder.run(&r.run.run_id).final_state();
+            if !path.exists() {
+                without_state.push(r.run.run_id.clone());
+                continue;
+            }
             let state = epimorph_core::state::SimState::load(&path)?;
             let label = r.label.label.map(|m| m.to_string()).unwrap_or_default();
             states.push((
@@ -281,6 +284,9 @@ pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathB
                 ),
                 state.tissue,
             ));
+        }
+        if states.is_empty() {
+            continue;
         }
         let panels: Vec<Panel> = states
             .iter()
@@ -305,7 +311,19 @@ pub fn write_montages(dir: &Path, select: &MontageSelection) -> Result<Vec<PathB
         })?;
         written.push(path);
     }
-    Ok(written)
+    Ok(Montages {
+        written,
+        without_state,
+    })
+}
+
+/// What [`write_montages`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Montages {
+    pub written: Vec<PathBuf>,
+    /// Done runs of the selection whose final state is not in the folder,
+    /// left blank.
+    pub without_state: Vec<String>,
 }
 
 /// `dt_table.csv` of a sweep with a dt or dt_max axis, pooled with `with`

@@ -225,6 +225,8 @@ fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
     let dir = montage_folder();
     // The whole grid, 3 σ across and 2 β−α down, the pending point blank.
     let all = write_montages(&dir, &MontageSelection::default()).unwrap();
+    assert!(all.without_state.is_empty());
+    let all = all.written;
     assert_eq!(all, [dir.join("montage-none.png")]);
     assert_eq!(png_size(&all[0]), (3 * 360 + 120, 2 * 360));
     // Two σ columns of it, under another name.
@@ -234,7 +236,7 @@ fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
         name: "corners".into(),
         replica: 0,
     };
-    let corners = write_montages(&dir, &select).unwrap();
+    let corners = write_montages(&dir, &select).unwrap().written;
     assert_eq!(corners, [dir.join("corners-none.png")]);
     assert_eq!(png_size(&corners[0]), (2 * 360 + 120, 2 * 360));
     // Nothing done among the selection: no file.
@@ -245,7 +247,7 @@ fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
         replica: 0,
     };
     assert_eq!(
-        write_montages(&dir, &pending).unwrap(),
+        write_montages(&dir, &pending).unwrap().written,
         Vec::<PathBuf>::new()
     );
     // The second replica: its own file, one σ column and two β−α rows (the
@@ -254,9 +256,23 @@ fn a_montage_keeps_every_grid_point_in_its_place_and_shows_a_selection() {
         replica: 1,
         ..MontageSelection::default()
     };
-    let second = write_montages(&dir, &second).unwrap();
+    let second = write_montages(&dir, &second).unwrap().written;
     assert_eq!(second, [dir.join("montage-none-replica1.png")]);
     assert_eq!(png_size(&second[0]), (360 + 120, 2 * 360));
+    // A done run whose state is not here (a fresh clone's): blank, named,
+    // and the grid keeps its size; with no state at all, no file.
+    std::fs::remove_file(dir.join("runs/run0/final.state.json")).unwrap();
+    let clone = write_montages(&dir, &MontageSelection::default()).unwrap();
+    assert_eq!(clone.without_state, ["run0"]);
+    assert_eq!(png_size(&clone.written[0]), (3 * 360 + 120, 2 * 360));
+    let only = MontageSelection {
+        sigma: vec![0.0],
+        beta_minus_alpha: vec![0.0],
+        name: "gone".into(),
+        replica: 0,
+    };
+    let gone = write_montages(&dir, &only).unwrap();
+    assert_eq!((gone.written.len(), gone.without_state.len()), (0, 1));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
