@@ -11,6 +11,7 @@ pub mod excursion;
 pub mod features;
 pub mod field;
 pub mod figures;
+pub mod frames;
 pub mod labels;
 pub mod moments;
 pub mod orientation;

@@ -7,13 +7,14 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use epimorph_classify::features::Features;
 use epimorph_classify::field::Scene;
+use epimorph_classify::frames::{MovieOptions, write_movie, write_paraview};
 use epimorph_classify::labels::label;
 use epimorph_classify::plot::SigmaStarLine;
 use epimorph_classify::report::{
     MontageSelection, classify_state, write_buckling, write_diagram, write_dt_table, write_folds,
     write_montages, write_profiles, write_series, write_sigma_star,
 };
-use epimorph_classify::vtk::vtp;
+use epimorph_classify::vtk::{Encoding, vtp};
 use epimorph_core::state::{SimState, write_atomic};
 
 #[derive(Parser)]
@@ -98,6 +99,10 @@ enum Command {
     /// the features in RESULTS_DIR/runs/*/status.json and summary.csv (no
     /// states needed); then `classify diagram` redraws the diagram.
     Relabel { results_dir: PathBuf },
+    /// The long tables: every run's time series and morphology series stacked
+    /// under its id and parameters, RESULTS_DIR/timeseries_all.csv and
+    /// morphology_all.csv (a sweep writes them at its end too).
+    Collect { results_dir: PathBuf },
     /// Features and label of one state file, as JSON on standard output.
     Label { state: PathBuf },
     /// Apical height map of one state file, titled with its label.
@@ -106,11 +111,30 @@ enum Command {
         #[arg(short, long, default_value = "height.png")]
         output: PathBuf,
     },
-    /// ParaView export (.vtp) of one state file.
+    /// ParaView export: of one state file, a .vtp (OUTPUT); of a run folder,
+    /// RUN_DIR/paraview/tT.vtp for each saved state and run.pvd over them.
     Vtk {
-        state: PathBuf,
+        /// A state file, or a run folder (results/NAME/runs/ID).
+        path: PathBuf,
+        /// The .vtp of a state file.
         #[arg(short, long, default_value = "tissue.vtp")]
         output: PathBuf,
+        /// Decimal text instead of compressed binary (larger; for reading by eye).
+        #[arg(long)]
+        ascii: bool,
+    },
+    /// A run's movie from its saved states (set `morphology_every` in the plan
+    /// for frames): RUN_DIR/movie/frame-NNN.png and RUN_DIR/movie.gif.
+    Movie {
+        run_dir: PathBuf,
+        /// Frame width and height in pixels.
+        #[arg(long, default_value_t = 420)]
+        width: u32,
+        #[arg(long, default_value_t = 400)]
+        height: u32,
+        /// Seconds each frame is shown.
+        #[arg(long, default_value_t = 0.25)]
+        frame_s: f64,
     },
 }
 
@@ -225,6 +249,25 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
         }
+        Command::Collect { results_dir } => {
+            let folder = epimorph_classify::store::Folder::new(&results_dir);
+            let c = epimorph_classify::store::long::collect(&folder)?;
+            println!(
+                "{}: {} runs, {} rows",
+                c.timeseries.display(),
+                c.timeseries_runs,
+                c.timeseries_rows
+            );
+            match &c.morphology {
+                Some(m) => println!(
+                    "{}: {} runs, {} rows",
+                    m.display(),
+                    c.morphology_runs,
+                    c.morphology_rows
+                ),
+                None => println!("no run has a morphology series (`morphology_every`)"),
+            }
+        }
         Command::Label { state } => {
             let sim = load(&state)?
                 .into_simulation()
@@ -245,11 +288,57 @@ fn run(cli: Cli) -> Result<()> {
                 l.confidence
             );
         }
-        Command::Vtk { state, output } => {
-            let s = load(&state)?;
-            let doc = vtp(&s.tissue, s.params.alpha_plus_beta());
-            write_atomic(&output, doc.as_bytes())
-                .with_context(|| format!("{}", output.display()))?;
+        Command::Vtk {
+            path,
+            output,
+            ascii,
+        } => {
+            let encoding = if ascii {
+                Encoding::Ascii
+            } else {
+                Encoding::Binary
+            };
+            if path.is_dir() {
+                let w = write_paraview(&path, encoding)?;
+                println!(
+                    "{}: {} states ({})",
+                    w.path.display(),
+                    w.frames,
+                    w.folder.display()
+                );
+            } else {
+                let s = load(&path)?;
+                let doc = vtp(&s.tissue, s.params.alpha_plus_beta(), encoding);
+                write_atomic(&output, doc.as_bytes())
+                    .with_context(|| format!("{}", output.display()))?;
+            }
+        }
+        Command::Movie {
+            run_dir,
+            width,
+            height,
+            frame_s,
+        } => {
+            if !(frame_s.is_finite() && (0.01..=600.0).contains(&frame_s)) {
+                anyhow::bail!("--frame-s: expected seconds between 0.01 and 600; got {frame_s}");
+            }
+            if !(120..=4000).contains(&width) || !(120..=4000).contains(&height) {
+                anyhow::bail!(
+                    "--width and --height: expected pixels between 120 and 4000; got {width} × {height}"
+                );
+            }
+            let opts = MovieOptions {
+                width,
+                height,
+                delay_cs: (frame_s * 100.0).round() as u16,
+            };
+            let w = write_movie(&run_dir, &opts)?;
+            println!(
+                "{}: {} frames ({})",
+                w.path.display(),
+                w.frames,
+                w.folder.display()
+            );
         }
     }
     Ok(())

@@ -46,6 +46,8 @@ pub enum ReportError {
     Store(#[from] StoreError),
     #[error("{0}: no finished run to draw; the diagram is left as it was")]
     NothingToDraw(PathBuf),
+    #[error("{0}: {1}")]
+    NoStates(PathBuf, String),
 }
 
 fn write(path: &Path, text: &str) -> Result<(), ReportError> {

@@ -26,6 +26,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 use crate::expand::{RUN_FORMAT, Run, expand, runs as runs_of};
 use crate::plan::Plan;
+use crate::progress::{Expected, Progress, duration_text};
 use crate::runner::{Ended, RunError, execute_run};
 use crate::schedule::{Pace, longest_first, lower_bound_s};
 
@@ -116,6 +117,9 @@ pub struct Options {
     /// The longest wait between two writes of the sweep's table while runs
     /// finish (it is always written at the end).
     pub table_every: Duration,
+    /// Without bars: the wait between two log lines of a running run, and
+    /// between two of the sweep's standing.
+    pub log_every: Duration,
 }
 
 impl Options {
@@ -128,6 +132,7 @@ impl Options {
             shard,
             retry_failed: false,
             table_every: Duration::from_secs(10),
+            log_every: Duration::from_secs(30),
         }
     }
 }
@@ -138,10 +143,9 @@ pub enum Event<'a> {
     /// The run stood finished when the sweep began.
     Known(Standing),
     Started,
-    /// An observation at simulated time `t`, at `rate` steps per second.
+    /// An observation at simulated time `t`.
     Observed {
         t: f64,
-        rate: f64,
     },
     /// The run finished: in this sweep, or (`here` false) in another since
     /// this one began.
@@ -154,47 +158,97 @@ pub enum Event<'a> {
     Elsewhere(&'a ClaimError),
 }
 
-/// Progress bars on a terminal, else a log line a run's end and one every
-/// 30 s of a running run.
+/// Progress bars on a terminal, else log lines: one at a run's start and
+/// end, one every `log_every` of a running run, and one every `log_every`
+/// of the whole sweep. Both measure the sweep in expected seconds of work
+/// ([`Progress`]), not in runs.
 struct Reporter {
     bars: MultiProgress,
     overall: Option<ProgressBar>,
     lines: Mutex<HashMap<String, (Option<ProgressBar>, Instant)>>,
+    progress: Mutex<Progress>,
+    /// Each run's index in the sweep's runs.
+    index: HashMap<String, usize>,
     begun: Instant,
+    log_every: Duration,
+    logged: Mutex<Instant>,
+}
+
+/// Milliseconds of expected work: the bar's unit.
+fn ms(s: f64) -> u64 {
+    (s * 1e3).round() as u64
 }
 
 impl Reporter {
-    fn new(runs: usize, bars: bool) -> Self {
+    fn new(runs: &[Run], progress: Progress, opts: &Options) -> Self {
         let multi = MultiProgress::new();
-        let overall = bars.then(|| {
-            let b = multi.add(ProgressBar::new(runs as u64));
+        let overall = opts.bars.then(|| {
+            let b = multi.add(ProgressBar::new(ms(progress.total_s()).max(1)));
             b.set_style(
-                ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} runs  elapsed {elapsed}  eta {eta}",
-                )
-                .expect("a valid template"),
+                ProgressStyle::with_template("{bar:40} {percent:>3}% of the expected work  {msg}")
+                    .expect("a valid template"),
             );
             b
         });
+        let begun = Instant::now();
         Self {
             bars: multi,
             overall,
             lines: Mutex::new(HashMap::new()),
-            begun: Instant::now(),
+            progress: Mutex::new(progress),
+            index: runs
+                .iter()
+                .enumerate()
+                .map(|(k, r)| (r.id.clone(), k))
+                .collect(),
+            begun,
+            log_every: opts.log_every,
+            logged: Mutex::new(begun),
         }
+    }
+
+    fn now(&self) -> f64 {
+        self.begun.elapsed().as_secs_f64()
     }
 
     fn say(&self, msg: String) {
         match &self.overall {
             Some(b) => b.println(msg),
-            None => eprintln!("[{:6.0} s] {msg}", self.begun.elapsed().as_secs_f64()),
+            None => eprintln!("[{:7.1} s] {msg}", self.now()),
         }
     }
 
+    /// The sweep's standing in one line: runs, work, elapsed, time left.
+    fn standing(&self, p: &Progress, now: f64) -> String {
+        let (ended, live) = p.counts();
+        let mut text = format!(
+            "{ended}/{live} runs, elapsed {}, eta {}",
+            duration_text(now),
+            duration_text(p.eta(now))
+        );
+        if self.overall.is_none() {
+            let percent = 100.0 * p.done_s() / p.total_s().max(1e-9);
+            text = format!("progress: {percent:.0} % of the expected work, {text}");
+            if let Some((i, left)) = p.slowest(now) {
+                let id = self.index.iter().find(|(_, k)| **k == i).map(|(id, _)| id);
+                if let Some(id) = id {
+                    text.push_str(&format!("; slowest run {id}, {} left", duration_text(left)));
+                }
+            }
+        }
+        text
+    }
+
     fn tell(&self, run: &Run, event: &Event) {
+        let now = self.now();
+        let mut p = self.progress.lock().unwrap();
+        let i = self.index.get(&run.id).copied();
         let mut lines = self.lines.lock().unwrap();
         match event {
             Event::Started => {
+                if let Some(i) = i {
+                    p.start(i, now);
+                }
                 let line = self.overall.as_ref().map(|_| {
                     let b = self.bars.add(ProgressBar::new_spinner());
                     b.set_style(
@@ -203,14 +257,36 @@ impl Reporter {
                     b.set_prefix(run.id.clone());
                     b
                 });
+                if line.is_none() {
+                    let expected = i.map_or(0.0, |i| p.run_eta(i, now).unwrap_or(0.0));
+                    self.say(format!(
+                        "run {} (σ = {}, β−α = {:.3}, {}): started, expected {}",
+                        run.id,
+                        run.params.sigma,
+                        run.beta_minus_alpha,
+                        run.strain_mode,
+                        duration_text(expected)
+                    ));
+                }
                 lines.insert(run.id.clone(), (line, Instant::now()));
             }
-            Event::Observed { t, rate } => {
+            Event::Observed { t } => {
+                if let Some(i) = i {
+                    p.observe(i, *t, now);
+                }
                 if let Some((line, last)) = lines.get_mut(&run.id) {
-                    let msg = format!("t = {t:.1} / {:.0}, {rate:.0} steps/s", run.t_end);
+                    let pace = i.and_then(|i| p.pace(i));
+                    let eta = i.and_then(|i| p.run_eta(i, now));
+                    let mut msg = format!("t = {t:.1} / {:.0}", run.t_end);
+                    if let Some(pace) = pace {
+                        msg.push_str(&format!(", {pace:.3} τ/s"));
+                    }
+                    if let Some(eta) = eta {
+                        msg.push_str(&format!(", eta {}", duration_text(eta)));
+                    }
                     match line {
                         Some(b) => b.set_message(msg),
-                        None if last.elapsed().as_secs() >= 30 => {
+                        None if last.elapsed() >= self.log_every => {
                             *last = Instant::now();
                             self.say(format!("run {}: {msg}", run.id));
                         }
@@ -218,8 +294,18 @@ impl Reporter {
                     }
                 }
             }
-            Event::Known(_) | Event::Finished { here: false, .. } => {}
+            Event::Known(_) | Event::Finished { here: false, .. } | Event::Elsewhere(_) => {
+                if let Some(i) = i {
+                    p.skip(i);
+                }
+                if let Event::Elsewhere(e) = event {
+                    self.say(format!("run {}: skipped: {e}", run.id));
+                }
+            }
             Event::Finished { status, .. } => {
+                if let Some(i) = i {
+                    p.end(i, now);
+                }
                 if let Some((Some(b), _)) = lines.remove(&run.id) {
                     b.finish_and_clear();
                 }
@@ -241,16 +327,28 @@ impl Reporter {
                 ));
             }
             Event::Interrupted => {
+                if let Some(i) = i {
+                    p.end(i, now);
+                }
                 if let Some((Some(b), _)) = lines.remove(&run.id) {
                     b.finish_and_clear();
                 }
             }
-            Event::Elsewhere(e) => self.say(format!("run {}: skipped: {e}", run.id)),
         }
-        if !matches!(event, Event::Started | Event::Observed { .. })
-            && let Some(b) = &self.overall
-        {
-            b.inc(1);
+        drop(lines);
+        match &self.overall {
+            Some(b) => {
+                b.set_length(ms(p.total_s()).max(1));
+                b.set_position(ms(p.done_s()));
+                b.set_message(self.standing(&p, now));
+            }
+            None => {
+                let mut logged = self.logged.lock().unwrap();
+                if logged.elapsed() >= self.log_every {
+                    *logged = Instant::now();
+                    self.say(self.standing(&p, now));
+                }
+            }
         }
     }
 
@@ -375,13 +473,8 @@ fn run_one(
         return Ok(listeners.tell(run, event)?);
     }
     listeners.tell(run, Event::Started)?;
-    // Rate since the first report, so that a resumed run counts only the
-    // steps of this process.
-    let mut first: Option<(f64, Instant)> = None;
     let ended = execute_run(run, &run_folder, stop, |t| {
-        let (t0, since) = *first.get_or_insert((t, Instant::now()));
-        let rate = (t - t0) / run.params.dt / since.elapsed().as_secs_f64().max(1e-9);
-        listeners.reporter.tell(run, &Event::Observed { t, rate });
+        listeners.reporter.tell(run, &Event::Observed { t });
     })?;
     let event = match &ended {
         Ended::Finished(status) => Event::Finished { status, here: true },
@@ -502,20 +595,30 @@ pub fn sweep(
     };
     let covered: &[Run] = if opts.shard.is_some() { runs } else { &all };
     let standing = standings_with(folder, runs, &records)?;
-    let listeners = Listeners {
-        reporter: Reporter::new(runs.len(), opts.bars),
-        tally: Mutex::default(),
-        table: Mutex::new(Table::of(folder, covered, &records, opts)?),
-    };
     // Workers take the runs longest expected first (`schedule`); each steps
     // its runs on a pool of `threads_per_run` threads (none for one).
     let pending = standing.iter().filter(|s| !s.is_finished()).count();
     let workers = opts.threads.max(1).min(pending.max(1));
-    let order = longest_first(&expected_s(
-        runs,
-        &standing,
-        &Pace::of_folder(folder, covered),
-    ));
+    let costs = expected_s(runs, &standing, &Pace::of_folder(folder, covered));
+    let order = longest_first(&costs);
+    let expected: Vec<Expected> = runs
+        .iter()
+        .zip(&standing)
+        .zip(&costs)
+        .map(|((run, standing), &expected_s)| Expected {
+            from: match *standing {
+                Standing::At(t) => t,
+                _ => run.params.t_start,
+            },
+            t_end: run.t_end,
+            expected_s,
+        })
+        .collect();
+    let listeners = Listeners {
+        reporter: Reporter::new(runs, Progress::new(&expected, &order, workers), opts),
+        tally: Mutex::default(),
+        table: Mutex::new(Table::of(folder, covered, &records, opts)?),
+    };
     let results = on_workers(&order, workers, manifest.threads_per_run, stop, |i| {
         run_one(&runs[i], standing[i], folder, &listeners, stop)
     });

@@ -9,6 +9,7 @@ pub mod executor;
 pub mod expand;
 pub mod inspect;
 pub mod plan;
+pub mod progress;
 pub mod refine;
 pub mod runner;
 pub mod schedule;

@@ -62,6 +62,11 @@ struct Cli {
     /// status is kept as `status.failed.json`.
     #[arg(long)]
     retry_failed: bool,
+    /// Without a terminal (a log): seconds between two lines of a running
+    /// run, and between two lines of the sweep's standing (done runs, the
+    /// expected work done, the time left, the slowest run).
+    #[arg(long, default_value_t = 30.0)]
+    log_every: f64,
 }
 
 #[derive(Subcommand)]
@@ -215,6 +220,27 @@ fn report_diagram(folder: &Folder) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Writes the folder's long tables (every run's series under its
+/// parameters) and says where they are.
+fn report_tables(folder: &Folder) -> anyhow::Result<()> {
+    let c = epimorph_classify::store::long::collect(folder)?;
+    println!(
+        "wrote {} ({} runs, {} rows)",
+        c.timeseries.display(),
+        c.timeseries_runs,
+        c.timeseries_rows
+    );
+    if let Some(m) = &c.morphology {
+        println!(
+            "wrote {} ({} runs, {} rows)",
+            m.display(),
+            c.morphology_runs,
+            c.morphology_rows
+        );
+    }
+    Ok(())
+}
+
 fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
@@ -247,6 +273,7 @@ fn run() -> anyhow::Result<ExitCode> {
                 shard: None,
                 only: Vec::new(),
                 retry_failed: false,
+                log_every: 30.0,
             };
             refine_levels(&Folder::new(dir), &opts, levels, out, runner)
         }
@@ -322,6 +349,7 @@ fn merge(folder: Folder, relabel: bool) -> anyhow::Result<ExitCode> {
     }
     let t = write_summary(&plan, &folder)?;
     report_diagram(&folder)?;
+    report_tables(&folder)?;
     eprintln!(
         "{}: {} done, {} failed, {} pending; wrote {}",
         plan.name,
@@ -470,15 +498,24 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
         })
         .context("installing the interrupt handler")?;
     }
+    if !(cli.log_every.is_finite() && cli.log_every >= 0.0) {
+        return Err(bad(format!(
+            "--log-every: expected seconds, a number ≥ 0; got {}",
+            cli.log_every
+        ))
+        .into());
+    }
     let options = Options {
         threads_per_run: cli.threads_per_run,
         retry_failed: cli.retry_failed,
+        log_every: std::time::Duration::from_secs_f64(cli.log_every),
         ..Options::new(threads, cli.force, shard)
     };
     let tally = sweep(&plan, &selection.runs, &out, &options, &STOP)?;
     // A shard writes no shared table: `sweep merge` draws the diagram.
     if tally.interrupted == 0 && shard.is_none() {
         report_diagram(&out)?;
+        report_tables(&out)?;
     }
     eprintln!("{}", tally.report(&plan.name, out.root()));
     let (code, why) = tally.verdict(selection.runs.len());

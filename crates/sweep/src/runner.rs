@@ -414,6 +414,8 @@ impl<'a> Going<'a> {
             let t = (time * 1e6).round() / 1e6;
             let (features, label) = classify_state(&self.sim, &self.folder.height_png_at(t))?;
             self.shapes.push(ShapeRow { t, features, label });
+            // The state too: the frames of `classify movie` and ParaView's series.
+            SimState::of(&self.sim).save(&self.folder.state_at(t))?;
         }
         Ok(())
     }

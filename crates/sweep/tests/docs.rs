@@ -177,6 +177,24 @@ fn every_output_column_is_documented_and_every_documented_column_is_written() {
         .collect();
     check("## timeseries.csv", TimeSeries::new(terms).header());
     check("## morphology.csv", ShapeRow::header());
+    use epimorph_classify::store::long;
+    check(
+        "## timeseries_all.csv",
+        long::timeseries_header(
+            &params
+                .energy()
+                .terms
+                .iter()
+                .map(|t| t.name().to_string())
+                .collect::<Vec<_>>(),
+        ),
+    );
+    check("## morphology_all.csv", long::morphology_header());
+    let arrays: Vec<String> = epimorph_classify::vtk::CELL_ARRAYS
+        .iter()
+        .map(|a| a.to_string())
+        .collect();
+    check("## ParaView files", arrays);
     check("## cells.csv", fields::<CellRow>().into_iter().collect());
     check(
         "## height_field.csv",
@@ -220,6 +238,8 @@ fn every_file_of_a_run_is_listed() {
         folder.diagram_csv(),
         folder.diagram_png(),
         folder.boundaries_csv(),
+        folder.timeseries_all(),
+        folder.morphology_all(),
     ] {
         let name = path.file_name().unwrap().to_string_lossy().to_string();
         assert!(files.contains(&name), "{name} is not in outputs.md's files");

@@ -31,15 +31,18 @@ pub(super) fn heights_of(t: &Tissue) -> (Vec<f64>, f64) {
 
 /// Draws a tissue's apical height map into `area`: every cell's apical polygon
 /// seen from above (lowest first, so steep overlapping sides look right),
-/// coloured by its height relative to ±`range` about the mean.
+/// coloured by its height relative to ±`range` about the mean, on axes of
+/// `extent` (default: the tissue's box).
 pub(super) fn draw_height_map<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     t: &Tissue,
     title: &str,
     caption_size: u32,
     range: Option<f64>,
+    extent: Option<(f64, f64)>,
 ) -> Result<(), String> {
     let (lx, ly) = (t.bbox.lx, t.bbox.ly);
+    let (ex, ey) = extent.unwrap_or((lx, ly));
     let (heights, own_range) = heights_of(t);
     let range = range.unwrap_or(own_range);
     let mut chart = ChartBuilder::on(area)
@@ -47,7 +50,7 @@ pub(super) fn draw_height_map<DB: DrawingBackend>(
         .margin(8)
         .x_label_area_size(25)
         .y_label_area_size(35)
-        .build_cartesian_2d(0.0..lx, 0.0..ly)
+        .build_cartesian_2d(0.0..ex, 0.0..ey)
         .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
@@ -142,10 +145,46 @@ pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError>
     let root = BitMapBackend::new(path, (w, side + 60)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let (plot, bar) = root.split_horizontally(w - 120);
-    draw_height_map(&plot, t, title, 20, None).map_err(&err)?;
+    draw_height_map(&plot, t, title, 20, None, None).map_err(&err)?;
     let range = heights_of(t).1;
     draw_colour_bar(&bar, "z − ⟨z⟩", &height_ticks(range), 40, side as i32 - 20).map_err(&err)?;
     root.present().map_err(|e| err(e.to_string()))
+}
+
+/// One frame of a movie: the apical height map of `t` on axes of `extent`
+/// (the largest box of the movie, so that the tissue is seen to shrink) and
+/// the colour scale ±`range` (the movie's), as RGB pixels of `width` ×
+/// `height`.
+pub fn height_frame(
+    t: &Tissue,
+    title: &str,
+    range: f64,
+    extent: (f64, f64),
+    (width, height): (u32, u32),
+) -> Result<Vec<u8>, String> {
+    register_font();
+    let mut rgb = vec![0u8; 3 * width as usize * height as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (plot, bar) = root.split_horizontally(width - 90);
+        draw_height_map(&plot, t, title, 15, Some(range), Some(extent))?;
+        draw_colour_bar(
+            &bar,
+            "z − ⟨z⟩",
+            &height_ticks(range),
+            40,
+            height as i32 - 20,
+        )?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(rgb)
+}
+
+/// The largest |z − ⟨z⟩| of a tissue's apical heights: a movie's colour
+/// scale is the largest of its frames'.
+pub fn height_range(t: &Tissue) -> f64 {
+    heights_of(t).1
 }
 
 /// One height map of a montage, at (row, column) of its grid.
@@ -196,7 +235,7 @@ pub fn montage_png(
     let areas = grid.split_evenly((rows, columns));
     for p in panels.iter().filter(|p| p.row < rows && p.column < columns) {
         let area = &areas[p.row * columns + p.column];
-        draw_height_map(area, p.tissue, &p.title, 15, Some(range)).map_err(&err)?;
+        draw_height_map(area, p.tissue, &p.title, 15, Some(range), None).map_err(&err)?;
     }
     draw_colour_bar(&bar, "z − ⟨z⟩", &height_ticks(range), 60, h as i32 - 40).map_err(&err)?;
     root.present().map_err(|e| err(e.to_string()))

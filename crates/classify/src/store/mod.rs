@@ -17,11 +17,14 @@
 //! DIR/summary.shard-I-of-N.csv       a shard's rows, joined by `sweep merge`
 //! DIR/diagram.csv, DIR/diagram.png   the state diagram (`classify diagram`)
 //! DIR/boundaries.csv                 where its labels change, ± half a spacing
+//! DIR/timeseries_all.csv             every run's time series, under its parameters
+//! DIR/morphology_all.csv             every run's morphology series, likewise
 //! DIR/slurm/                         `sweep slurm`'s scripts and the tasks' logs
 //! DIR/runs/ID/                       one run (see [`RunFolder`])
 //! ```
 
 pub mod lock;
+pub mod long;
 pub mod manifest;
 pub mod series;
 pub mod status;
@@ -142,6 +145,16 @@ impl Folder {
     }
 
     /// The Slurm scripts and their logs (`sweep slurm`).
+    /// Every run's `timeseries.csv`, stacked ([`long::collect`]).
+    pub fn timeseries_all(&self) -> PathBuf {
+        self.root.join("timeseries_all.csv")
+    }
+
+    /// Every run's `morphology.csv`, stacked ([`long::collect`]).
+    pub fn morphology_all(&self) -> PathBuf {
+        self.root.join("morphology_all.csv")
+    }
+
     pub fn slurm(&self) -> PathBuf {
         self.root.join("slurm")
     }
@@ -293,9 +306,25 @@ impl Folder {
     }
 }
 
+/// The simulated time a state file holds, read without the rest of it.
+fn state_time(path: &Path) -> Result<f64, StoreError> {
+    #[derive(serde::Deserialize)]
+    struct Time {
+        time: f64,
+    }
+    let bytes = std::fs::read(path).map_err(io(path))?;
+    serde_json::from_slice::<Time>(&bytes)
+        .map(|t| t.time)
+        .map_err(|e| StoreError::Corrupt {
+            path: path.into(),
+            message: format!("not a state file: {e}"),
+        })
+}
+
 /// One run's folder: `params.json` (the resolved run), `timeseries.csv`,
 /// `checkpoint.state.json` and `progress.json` while unfinished,
-/// `morphology.csv` and `height-tT.png` where the plan asks, and at the end
+/// `morphology.csv`, `height-tT.png` and `state-tT.state.json` where the
+/// plan asks, and at the end
 /// `final.state.json`, `height_field.csv`, `cells.csv`, `height.png` and
 /// `status.json`, written last: its presence marks the run finished.
 /// `status.failed.json` keeps an earlier failure of a run being retried;
@@ -357,6 +386,39 @@ impl RunFolder {
         self.dir.join("height.png")
     }
     /// The height map of the state at time `t` (plan key `morphology_every`).
+    /// The state at time `t` of a run with `morphology_every`.
+    pub fn state_at(&self, t: f64) -> PathBuf {
+        self.dir.join(format!("state-t{t}.state.json"))
+    }
+
+    /// The run's saved states — its `morphology_every` snapshots, its
+    /// checkpoint and its final state — as `(t, path)` in time order; of
+    /// two at one time, the final state or the checkpoint. Times are the
+    /// snapshots' names' and the states' own (read from each file).
+    pub fn saved_states(&self) -> Result<Vec<(f64, PathBuf)>, StoreError> {
+        let entries = std::fs::read_dir(&self.dir).map_err(io(&self.dir))?;
+        let mut states: Vec<(f64, u8, PathBuf)> = Vec::new();
+        for e in entries {
+            let path = e.map_err(io(&self.dir))?.path();
+            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            if let Some(t) = name
+                .strip_prefix("state-t")
+                .and_then(|n| n.strip_suffix(".state.json"))
+                .and_then(|t| t.parse::<f64>().ok())
+            {
+                states.push((t, 1, path));
+            }
+        }
+        for (rank, path) in [(0, self.final_state()), (0, self.checkpoint())] {
+            if path.exists() {
+                states.push((state_time(&path)?, rank, path));
+            }
+        }
+        states.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        states.dedup_by(|later, earlier| later.0 == earlier.0);
+        Ok(states.into_iter().map(|(t, _, p)| (t, p)).collect())
+    }
+
     pub fn height_png_at(&self, t: f64) -> PathBuf {
         self.dir.join(format!("height-t{t}.png"))
     }
