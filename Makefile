@@ -1,4 +1,4 @@
-# epimorph: common tasks. CI (.ci/run) runs `make ci`: lint, test, quickstart-check, slurm-test.
+# epimorph: common tasks. CI (.ci/run) runs `make ci`: lint, test, quickstart-check, slurm-test, clients.
 CARGO ?= cargo
 
 .PHONY: all build ci test lint quickstart quickstart-check doc clean
@@ -8,7 +8,7 @@ all: build
 build:
 	$(CARGO) build --release
 
-ci: lint test quickstart-check slurm-test
+ci: lint test quickstart-check slurm-test clients
 
 # The README's test command.
 test:
@@ -31,6 +31,21 @@ quickstart-check: build
 
 doc:
 	$(CARGO) doc --no-deps --workspace
+
+# The Python clients of the outputs (tests/clients/run.sh): polars and pandas
+# read a fresh quickstart's tables, VTK its ParaView files; skipped, and said,
+# where Python is missing.
+.PHONY: clients
+clients: build
+	bash tests/clients/run.sh target/release
+
+# The README's movie: the quickstart's villus run (σ = 0.25, β−α = 0.8) as
+# an animated GIF, from its states every 10 τ (docs/quickstart-villi.gif).
+.PHONY: quickstart-movie
+quickstart-movie: build
+	./target/release/sweep sweeps/quickstart.toml
+	./target/release/classify movie results/quickstart/runs/0e9f4aec4f51bc7f
+	cp results/quickstart/runs/0e9f4aec4f51bc7f/movie.gif docs/quickstart-villi.gif
 
 clean:
 	$(CARGO) clean

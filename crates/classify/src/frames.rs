@@ -13,7 +13,7 @@ use epimorph_core::state::{SimState, write_atomic};
 use crate::features::Features;
 use crate::field::Scene;
 use crate::labels::label;
-use crate::plot::{height_frame, height_range};
+use crate::plot::{frame_width, height_frame, height_range};
 use crate::report::ReportError;
 use crate::store::RunFolder;
 use crate::vtk::{Encoding, pvd, vtp};
@@ -83,8 +83,7 @@ pub fn write_paraview(run_dir: &Path, encoding: Encoding) -> Result<Written, Rep
 /// How a movie is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MovieOptions {
-    /// Frame size in pixels (the height map and its colour bar).
-    pub width: u32,
+    /// Frame height in pixels; the width follows from the box's shape.
     pub height: u32,
     /// Time each frame is shown, in hundredths of a second.
     pub delay_cs: u16,
@@ -93,7 +92,6 @@ pub struct MovieOptions {
 impl Default for MovieOptions {
     fn default() -> Self {
         Self {
-            width: 420,
             height: 400,
             delay_cs: 25,
         }
@@ -123,7 +121,7 @@ pub fn write_movie(run_dir: &Path, opts: &MovieOptions) -> Result<Written, Repor
     let gif_path = run_dir.join("movie.gif");
     let tmp = run_dir.join(format!(".movie.gif.{}.tmp", std::process::id()));
     let file = File::create(&tmp).map_err(io(&tmp))?;
-    let (w, h) = (opts.width, opts.height);
+    let (w, h) = (frame_width(extent, opts.height), opts.height);
     let gif_err = |e: gif::EncodingError| ReportError::Io {
         path: gif_path.clone(),
         source: std::io::Error::other(e),
@@ -140,7 +138,7 @@ pub fn write_movie(run_dir: &Path, opts: &MovieOptions) -> Result<Written, Repor
             })?;
         let l = label(&Features::of(&Scene::of_simulation(&sim)));
         let title = format!(
-            "σ = {}, β−α = {}   t = {t:.0}: {} ({:.2})",
+            "σ {}, β−α {}, t = {t:.0}: {} ({:.2})",
             sim.params.sigma,
             ((sim.params.beta - sim.params.alpha) * 1e9).round() / 1e9,
             l.morphology,

@@ -127,9 +127,7 @@ enum Command {
     /// for frames): RUN_DIR/movie/frame-NNN.png and RUN_DIR/movie.gif.
     Movie {
         run_dir: PathBuf,
-        /// Frame width and height in pixels.
-        #[arg(long, default_value_t = 420)]
-        width: u32,
+        /// Frame height in pixels (the width follows the box's shape).
         #[arg(long, default_value_t = 400)]
         height: u32,
         /// Seconds each frame is shown.
@@ -315,20 +313,16 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Movie {
             run_dir,
-            width,
             height,
             frame_s,
         } => {
             if !(frame_s.is_finite() && (0.01..=600.0).contains(&frame_s)) {
                 anyhow::bail!("--frame-s: expected seconds between 0.01 and 600; got {frame_s}");
             }
-            if !(120..=4000).contains(&width) || !(120..=4000).contains(&height) {
-                anyhow::bail!(
-                    "--width and --height: expected pixels between 120 and 4000; got {width} × {height}"
-                );
+            if !(160..=4000).contains(&height) {
+                anyhow::bail!("--height: expected pixels between 160 and 4000; got {height}");
             }
             let opts = MovieOptions {
-                width,
                 height,
                 delay_cs: (frame_s * 100.0).round() as u16,
             };

@@ -16,6 +16,8 @@ pub struct Inspection {
     pub n_cells: usize,
     pub n_vertices: usize,
     pub n_junctions: usize,
+    /// How many cells have each number of sides (the polygon distribution).
+    pub sides: BTreeMap<usize, usize>,
     /// Energy of each term and the total.
     pub energy: BTreeMap<String, f64>,
     pub min_volume: f64,
@@ -47,6 +49,10 @@ impl Inspection {
             n_cells: t.n_cells(),
             n_vertices: t.n_vertices(),
             n_junctions: t.junctions.len(),
+            sides: t.cells.iter().fold(BTreeMap::new(), |mut m, ring| {
+                *m.entry(ring.len()).or_insert(0) += 1;
+                m
+            }),
             energy,
             min_volume: volumes.clone().fold(f64::INFINITY, f64::min),
             max_volume: volumes.fold(f64::NEG_INFINITY, f64::max),

@@ -128,6 +128,7 @@ fn runs_are_taken_longest_expected_first() {
     let log = String::from_utf8_lossy(&o.stderr);
     let finished: Vec<&str> = log
         .lines()
+        .filter(|l| l.ends_with("): done"))
         .filter_map(|l| l.split("run ").nth(1)?.split(' ').next())
         .collect();
     let id = |sigma: f64| {

@@ -91,6 +91,20 @@ pub(super) fn draw_height_map<DB: DrawingBackend>(
             }
         }
     }
+    if (ex, ey) != (lx, ly) {
+        // Axes wider than the box (a movie's): blank the images beyond it
+        // and draw its outline.
+        let blank = WHITE.filled();
+        plot.draw(&Rectangle::new([(lx, 0.0), (ex, ey)], blank))
+            .and_then(|_| plot.draw(&Rectangle::new([(0.0, ly), (ex, ey)], blank)))
+            .and_then(|_| {
+                plot.draw(&PathElement::new(
+                    vec![(0.0, 0.0), (lx, 0.0), (lx, ly), (0.0, ly), (0.0, 0.0)],
+                    BLACK.mix(0.6),
+                ))
+            })
+            .map_err(|e| e.to_string())?;
+    }
     Ok(())
 }
 
@@ -151,6 +165,17 @@ pub fn height_png(t: &Tissue, title: &str, path: &Path) -> Result<(), PlotError>
     root.present().map_err(|e| err(e.to_string()))
 }
 
+/// The width of a movie frame's colour bar, in pixels.
+const FRAME_BAR: u32 = 110;
+
+/// The width of a movie frame `height` pixels high whose map spans
+/// `extent`: the map's cells keep their shape.
+pub fn frame_width(extent: (f64, f64), height: u32) -> u32 {
+    // The map's own margins: caption, axis labels and the chart's margin.
+    let map_height = height.saturating_sub(70) as f64;
+    (map_height * extent.0 / extent.1.max(1e-9)).round() as u32 + 51 + FRAME_BAR
+}
+
 /// One frame of a movie: the apical height map of `t` on axes of `extent`
 /// (the largest box of the movie, so that the tissue is seen to shrink) and
 /// the colour scale ±`range` (the movie's), as RGB pixels of `width` ×
@@ -167,7 +192,7 @@ pub fn height_frame(
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let (plot, bar) = root.split_horizontally(width - 90);
+        let (plot, bar) = root.split_horizontally(width - FRAME_BAR);
         draw_height_map(&plot, t, title, 15, Some(range), Some(extent))?;
         draw_colour_bar(
             &bar,

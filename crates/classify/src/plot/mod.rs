@@ -24,7 +24,9 @@ mod height;
 
 pub use curves::{Axes, Curve, DeffCurve, curves_png, deff_map_png, deff_png, series_png};
 pub use diagram::diagram_png;
-pub use height::{Panel, height_colour, height_frame, height_png, height_range, montage_png};
+pub use height::{
+    Panel, frame_width, height_colour, height_frame, height_png, height_range, montage_png,
+};
 
 #[derive(Debug, thiserror::Error)]
 #[error("{path}: drawing failed: {message}")]

@@ -20,7 +20,6 @@ use super::{Folder, RunFolder, StoreError, table, write_atomic};
 /// Columns every long table leads with, after the run's parameters.
 const SEED_HEX: &str = "seed_hex";
 const STATUS: &str = "status";
-
 /// What [`collect`] wrote.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Collected {
@@ -43,17 +42,47 @@ fn lead_header() -> Vec<String> {
     h
 }
 
-fn lead_cells(run: &RunColumns, status: RowStatus) -> Vec<String> {
-    let mut cells: Vec<String> = table::cells(run).collect();
-    cells.push(format!("{:016x}", run.seed));
-    cells.extend(table::cells(&Wrapped { status }));
-    cells
+/// A value as a typed cell: a float always with a decimal point (`10.0`,
+/// not `10`), so that a reader infers a column of floats as floats even
+/// where its first rows happen to be whole; integers and text as they are.
+fn typed(value: &serde_json::Value) -> String {
+    match value {
+        serde_json::Value::Null => String::new(),
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Number(n) if n.is_f64() => float(n.as_f64().unwrap_or(f64::NAN)),
+        serde_json::Value::Number(n) => n.to_string(),
+        other => other.to_string(),
+    }
 }
 
-/// The status as the summary writes it (`done`, `failed`, `pending`).
-#[derive(serde::Serialize)]
-struct Wrapped {
-    status: RowStatus,
+fn float(x: f64) -> String {
+    if x.is_finite() && x.fract() == 0.0 {
+        format!("{x:.1}")
+    } else {
+        x.to_string()
+    }
+}
+
+/// The named cells of a flat serde struct, typed.
+fn named_cells<T: serde::Serialize>(x: &T) -> Vec<(String, String)> {
+    match serde_json::to_value(x) {
+        Ok(serde_json::Value::Object(map)) => {
+            map.iter().map(|(k, v)| (k.clone(), typed(v))).collect()
+        }
+        _ => unreachable!("a struct of scalars serialises as a map"),
+    }
+}
+
+fn lead_cells(run: &RunColumns, status: RowStatus) -> Vec<String> {
+    let mut cells: Vec<String> = named_cells(run).into_iter().map(|(_, c)| c).collect();
+    cells.push(format!("{:016x}", run.seed));
+    cells.push(
+        serde_json::to_value(status)
+            .ok()
+            .and_then(|v| v.as_str().map(String::from))
+            .unwrap_or_default(),
+    );
+    cells
 }
 
 /// The order of runs in a long table.
@@ -98,6 +127,20 @@ fn entries(folder: &Folder) -> Result<Vec<Entry>, StoreError> {
     Ok(entries)
 }
 
+/// A record of `header`'s columns from a row's named cells (empty where
+/// the row has no such column), after the run's leading cells.
+fn record(lead: &[String], header: &[String], cells: &[(String, String)]) -> csv::StringRecord {
+    let mut record: csv::StringRecord = lead.iter().cloned().collect();
+    for name in header {
+        let cell = cells
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, c)| c.as_str());
+        record.push_field(cell.unwrap_or(""));
+    }
+    record
+}
+
 /// Stacks the time series of `entries` into one table.
 fn timeseries_table(entries: &[Entry]) -> Result<(Vec<u8>, usize, usize), StoreError> {
     let mut series: Vec<(&Entry, TimeSeries)> = Vec::new();
@@ -114,36 +157,52 @@ fn timeseries_table(entries: &[Entry]) -> Result<(Vec<u8>, usize, usize), StoreE
             }
         }
     }
-    let header_of = |s: &TimeSeries| TimeSeries::new(s.terms.clone()).header();
-    let union = TimeSeries::new(terms.clone());
+    let columns = TimeSeries::new(terms.clone()).header();
     let mut header = lead_header();
-    header.extend(union.header());
+    header.extend(columns.iter().cloned());
     let mut records = Vec::new();
     for (e, s) in &series {
         let lead = lead_cells(&e.run, e.status);
-        // The run's own rows, re-spread onto the union's columns.
-        let own = header_of(s);
-        let text = s.to_csv();
-        let mut reader = csv::Reader::from_reader(text.as_slice());
-        for row in reader.records() {
-            let row = row.expect("a series written here reads back");
-            let mut record: csv::StringRecord = lead.iter().cloned().collect();
-            for name in union.header() {
-                let cell = own.iter().position(|h| *h == name).and_then(|k| row.get(k));
-                record.push_field(cell.unwrap_or(""));
-            }
-            records.push(record);
+        // The terms' columns are named as the series names them.
+        let term_names = TimeSeries::new(s.terms.clone()).header();
+        let term_names: Vec<&String> = term_names
+            .iter()
+            .filter(|h| !columns_of_observation().contains(h))
+            .collect();
+        for o in &s.rows {
+            let mut cells = named_cells(o);
+            cells.extend(
+                term_names
+                    .iter()
+                    .zip(&o.energy_terms)
+                    .map(|(name, &v)| (name.to_string(), float(v))),
+            );
+            records.push(record(&lead, &columns, &cells));
         }
     }
     let rows = records.len();
     Ok((table::to_csv(&header, records), series.len(), rows))
 }
 
+/// The columns of an observation's own fields.
+fn columns_of_observation() -> Vec<String> {
+    table::names::<super::series::Observation>()
+}
+
+/// The cells of a label, as `morphology.csv` names them.
+#[derive(serde::Serialize)]
+struct LabelCells {
+    label: crate::labels::Morphology,
+    confidence: f64,
+    rules_version: u32,
+}
+
 /// Stacks the morphology series of `entries` into one table; `None` where
 /// no run has one.
 fn morphology_table(entries: &[Entry]) -> Result<Option<(Vec<u8>, usize, usize)>, StoreError> {
+    let columns = ShapeRow::header();
     let mut header = lead_header();
-    header.extend(ShapeRow::header());
+    header.extend(columns.iter().cloned());
     let mut records = Vec::new();
     let mut runs = 0;
     for e in entries {
@@ -152,13 +211,15 @@ fn morphology_table(entries: &[Entry]) -> Result<Option<(Vec<u8>, usize, usize)>
         };
         runs += 1;
         let lead = lead_cells(&e.run, e.status);
-        let text = ShapeRow::to_csv(&rows);
-        let mut reader = csv::Reader::from_reader(text.as_slice());
-        for row in reader.records() {
-            let row = row.expect("a series written here reads back");
-            let mut record: csv::StringRecord = lead.iter().cloned().collect();
-            record.extend(row.iter());
-            records.push(record);
+        for r in &rows {
+            let mut cells = vec![("t".to_string(), float(r.t))];
+            cells.extend(named_cells(&r.features));
+            cells.extend(named_cells(&LabelCells {
+                label: r.label.morphology,
+                confidence: r.label.confidence,
+                rules_version: r.label.rules_version,
+            }));
+            records.push(record(&lead, &columns, &cells));
         }
     }
     if runs == 0 {
@@ -279,8 +340,14 @@ mod tests {
             cells("run_id"),
             ["cccc", "aaaa", "aaaa", "bbbb", "bbbb", "bbbb"]
         );
-        assert_eq!(cells("t"), ["0", "0", "1", "0", "1", "2"]);
-        assert_eq!(cells("energy"), ["10", "10", "11", "10", "11", "12"]);
+        assert_eq!(cells("t"), ["0.0", "0.0", "1.0", "0.0", "1.0", "2.0"]);
+        assert_eq!(
+            cells("energy"),
+            ["10.0", "10.0", "11.0", "10.0", "11.0", "12.0"]
+        );
+        // Integers stay integers; whole floats keep their point.
+        assert_eq!(cells("t1_merged")[0], "0");
+        assert_eq!(cells("alpha_plus_beta")[0], "2.0");
         assert_eq!(
             cells("energy_apical"),
             ["", "0.5", "0.5", "0.5", "0.5", "0.5"]
@@ -317,7 +384,12 @@ mod tests {
         assert_eq!(header, morphology_header());
         let col = |name: &str| header.iter().position(|h| h == name).unwrap();
         assert_eq!(&table.records[1][col("run_id")], "bbbb");
-        assert_eq!(&table.records[1][col("t")], "2");
+        assert_eq!(&table.records[1][col("t")], "2.0");
+        assert_eq!(&table.records[1][col("folds_x")], "2");
+        // Every feature and label cell is filled: the names agree.
+        for name in ShapeRow::header() {
+            assert!(!table.records[1][col(&name)].is_empty(), "{name} is empty");
+        }
         assert_eq!(&table.records[1][col("label")], "villi");
         assert_eq!(&table.records[1][col("roughness")], "0.25");
         assert_eq!(&table.records[1][col("seed_hex")], "fffffffffffffffe");
