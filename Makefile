@@ -35,6 +35,31 @@ doc:
 # The Python clients of the outputs (tests/clients/run.sh): polars and pandas
 # read a fresh quickstart's tables, VTK its ParaView files; skipped, and said,
 # where Python is missing.
+# Issue 26, part 3: σ* under step control with rosettes resolved exactly
+# (the default) and at the nearest step end, at every α+β of the σ* law
+# (sweeps/rosette_timing/; α+β = 2 exact is sweeps/sigma_star_8_controlled_ab2),
+# each fitted, and the paired runs compared (tests/rosette_timing_table.py).
+# About 3 CPU h; resumable.
+ROSETTE_TAGS := ab1 ab1_5 ab2 ab2_5 ab3
+.PHONY: rosette-timing-sigma-star
+rosette-timing-sigma-star: build
+	./target/release/sweep sweeps/sigma_star_8_controlled_ab2.toml
+	for tag in $(ROSETTE_TAGS); do \
+	  for kind in controlled nearest; do \
+	    f=sweeps/rosette_timing/sigma_star_8_$${kind}_$$tag.toml; \
+	    test -f $$f && { ./target/release/sweep $$f || exit 1; }; \
+	  done; \
+	done
+	./target/release/classify sigma-star results/sigma_star_8_controlled_ab2 \
+	  $(foreach t,$(filter-out ab2,$(ROSETTE_TAGS)),--with results/sigma_star_8_controlled_$(t)) \
+	  --out results/rosette_timing_exact
+	./target/release/classify sigma-star results/sigma_star_8_nearest_ab2 \
+	  $(foreach t,$(filter-out ab2,$(ROSETTE_TAGS)),--with results/sigma_star_8_nearest_$(t)) \
+	  --out results/rosette_timing_nearest
+	for tag in $(ROSETTE_TAGS); do \
+	  python3 tests/rosette_timing_table.py results/sigma_star_8_controlled_$$tag results/sigma_star_8_nearest_$$tag; \
+	done | tee results/rosette_timing_table.tsv
+
 .PHONY: clients
 clients: build
 	bash tests/clients/run.sh target/release
