@@ -14,18 +14,9 @@ from pathlib import Path
 
 import pandas as pd
 import polars as pl
+from verdict import expect, fail
 
 KEY = ["strain_mode", "alpha_plus_beta", "beta_minus_alpha", "sigma"]
-
-
-def fail(message):
-    print(f"check_tables: FAILED: {message}", file=sys.stderr)
-    sys.exit(1)
-
-
-def expect(condition, message):
-    if not condition:
-        fail(message)
 
 
 def main(out):

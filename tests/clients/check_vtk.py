@@ -16,19 +16,10 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import vtk
+from verdict import expect, fail
 from vtk.util.numpy_support import vtk_to_numpy
 
 TOLERANCE = 1e-9
-
-
-def fail(message):
-    print(f"check_vtk: FAILED: {message}", file=sys.stderr)
-    sys.exit(1)
-
-
-def expect(condition, message):
-    if not condition:
-        fail(message)
 
 
 def read(path):
