@@ -27,6 +27,11 @@ def mean(xs):
     return statistics.fmean(xs) if xs else float("nan")
 
 
+def number(cell):
+    """A cell's value; NaN where empty (no D_eff without `msd_from`)."""
+    return float(cell) if cell else float("nan")
+
+
 def main(exact_dir, nearest_dir):
     exact, nearest = runs(exact_dir), runs(nearest_dir)
     point = lambda s: (float(exact[s]["sigma"]), float(exact[s]["beta_minus_alpha"]))
@@ -40,9 +45,10 @@ def main(exact_dir, nearest_dir):
     total = {"steps_e": 0, "steps_n": 0}
     same_label = same_phase = 0
     for (sigma, db), group in sorted(by_sigma.items()):
-        d_e = [float(exact[s]["d_eff"]) for s in group]
-        d_n = [float(nearest[s]["d_eff"]) for s in group]
-        spread = statistics.stdev(d_e + d_n) if len(group) > 1 else float("nan")
+        d_e = [number(exact[s]["d_eff"]) for s in group]
+        d_n = [number(nearest[s]["d_eff"]) for s in group]
+        finite = [d for d in d_e + d_n if d == d]
+        spread = statistics.stdev(finite) if len(finite) > 1 else float("nan")
         t1 = lambda rows, key: mean([float(rows[s][key]) for s in group])
         labels = lambda rows: "/".join(rows[s]["label"] for s in group)
         label_same = sum(exact[s]["label"] == nearest[s]["label"] for s in group)
