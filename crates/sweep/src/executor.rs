@@ -169,6 +169,8 @@ struct Reporter {
     progress: Mutex<Progress>,
     /// Each run's index in the sweep's runs.
     index: HashMap<String, usize>,
+    /// Each index's run id (the progress names runs by index).
+    ids: Vec<String>,
     begun: Instant,
     log_every: Duration,
     logged: Mutex<Instant>,
@@ -201,6 +203,7 @@ impl Reporter {
                 .enumerate()
                 .map(|(k, r)| (r.id.clone(), k))
                 .collect(),
+            ids: runs.iter().map(|r| r.id.clone()).collect(),
             begun,
             log_every: opts.log_every,
             logged: Mutex::new(begun),
@@ -230,10 +233,11 @@ impl Reporter {
             let percent = 100.0 * p.done_s() / p.total_s().max(1e-9);
             text = format!("progress: {percent:.0} % of the expected work, {text}");
             if let Some((i, left)) = p.slowest(now) {
-                let id = self.index.iter().find(|(_, k)| **k == i).map(|(id, _)| id);
-                if let Some(id) = id {
-                    text.push_str(&format!("; slowest run {id}, {} left", duration_text(left)));
-                }
+                text.push_str(&format!(
+                    "; slowest run {}, {} left",
+                    self.ids[i],
+                    duration_text(left)
+                ));
             }
         }
         text
