@@ -320,12 +320,19 @@ pub fn cell_volumes(t: &Tissue) -> Vec<f64> {
 pub fn cell_volumes_into(t: &Tissue, out: &mut Vec<f64>) {
     out.clear();
     out.resize(t.n_cells(), 0.0);
+    let path = crate::lanes::Path::current();
     crate::par::for_each_block(out, |first, volumes| {
-        let mut pts = CellPoints::new();
-        for (c, v) in (first..).zip(volumes) {
-            pts.load(t, c);
-            *v = cell_volume(&pts.apical, &pts.basal);
-        }
+        let cells = first..first + volumes.len();
+        crate::lanes::block_pass(
+            path,
+            t,
+            cells,
+            crate::lanes::BlockOut {
+                surface: None,
+                volume_grad: None,
+                volume: Some(volumes),
+            },
+        );
     });
 }
 

@@ -13,6 +13,7 @@ pub mod constraint;
 pub mod energy;
 pub mod generate;
 pub mod geometry;
+pub mod lanes;
 pub mod observe;
 pub mod par;
 pub mod params;

@@ -41,6 +41,24 @@ pub fn map_blocks<R: Send>(n: usize, f: impl Fn(Range<usize>) -> R + Sync + Send
     }
 }
 
+/// `work` of every block of `0..n`, handed to `then` in block order: block by
+/// block where serial (the outputs of one block at a time, while in cache),
+/// all at once where parallel.
+pub fn blocks_in_order<R: Send>(
+    n: usize,
+    work: impl Fn(Range<usize>) -> R + Sync + Send,
+    mut then: impl FnMut(R),
+) {
+    if enabled() && n > BLOCK {
+        let done: Vec<R> = blocks(n).map(work).collect();
+        done.into_iter().for_each(then);
+    } else {
+        for b in 0..n.div_ceil(BLOCK) {
+            then(work(b * BLOCK..((b + 1) * BLOCK).min(n)));
+        }
+    }
+}
+
 /// `f(first item, its outputs)` for every block of `out`, one output per item.
 pub fn for_each_block<T: Send>(out: &mut [T], f: impl Fn(usize, &mut [T]) + Sync + Send) {
     if enabled() && out.len() > BLOCK {

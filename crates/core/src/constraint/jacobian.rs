@@ -160,21 +160,39 @@ impl VolumeJacobian {
         let basal = crate::par::split_by_blocks(&mut self.entries.basal, offsets);
         let volumes = self.entries.volumes.chunks_mut(crate::par::BLOCK);
         let parts: Vec<_> = apical.into_iter().zip(basal).zip(volumes).collect();
+        let path = crate::lanes::Path::current();
         crate::par::for_each_part(parts, |(((cells, ga), (_, gb)), volumes)| {
             let mut pts = CellPoints::new();
             let base = offsets[cells.start];
-            for (c, volume) in cells.zip(volumes) {
+            if before.is_none() {
+                // Every cell afresh: the block in lanes.
+                crate::lanes::block_pass(
+                    path,
+                    t,
+                    cells.clone(),
+                    crate::lanes::BlockOut {
+                        surface: None,
+                        volume_grad: Some((&mut *volumes, &mut *ga, &mut *gb)),
+                        volume: None,
+                    },
+                );
+            }
+            let first = cells.start;
+            for c in cells {
                 let range = offsets[c] - base..offsets[c + 1] - base;
                 let (ga, gb) = (&mut ga[range.clone()], &mut gb[range]);
-                if let Some((old, _)) = before.filter(|(_, current)| current[c]) {
-                    let kept = old.offsets[c]..old.offsets[c + 1];
-                    ga.copy_from_slice(&old.apical[kept.clone()]);
-                    gb.copy_from_slice(&old.basal[kept]);
-                    *volume = old.volumes[c];
-                    continue;
+                let volume = &mut volumes[c - first];
+                if let Some((old, current)) = before {
+                    if current[c] {
+                        let kept = old.offsets[c]..old.offsets[c + 1];
+                        ga.copy_from_slice(&old.apical[kept.clone()]);
+                        gb.copy_from_slice(&old.basal[kept]);
+                        *volume = old.volumes[c];
+                        continue;
+                    }
+                    pts.load(t, c);
+                    *volume = cell_volume_grad(&pts.apical, &pts.basal, ga, gb);
                 }
-                pts.load(t, c);
-                *volume = cell_volume_grad(&pts.apical, &pts.basal, ga, gb);
                 if pinned_basal {
                     for g in gb.iter_mut() {
                         g.z = 0.0;

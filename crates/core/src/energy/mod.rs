@@ -90,12 +90,25 @@ pub trait EnergyTerm: Send + Sync {
             })
             .sum()
     }
+    /// Which of the model's surface terms this is, if one: the energy's
+    /// gradient works those in lanes ([`crate::lanes`]).
+    fn surface(&self) -> Option<Surface> {
+        None
+    }
     /// Adds the term's gradient to `grad` and returns its energy.
     fn add_gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
         cell_pass(t, grad, |pts, ring, a, b| {
             self.add_cell_gradient(pts, ring, a, b)
         })
     }
+}
+
+/// The model's surface terms, with their weights.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Surface {
+    Apical(f64),
+    Basal(f64),
+    Lateral,
 }
 
 /// The sum of the model's energy terms.
@@ -126,16 +139,99 @@ impl Energy {
         self.terms.iter().map(|e| (e.name(), e.energy(t))).collect()
     }
 
+    /// α and β when the first three terms are the model's apical, basal and
+    /// lateral tensions, in that order (as [`Energy::new`] makes them).
+    fn surface_weights(&self) -> Option<(f64, f64)> {
+        let kinds: Vec<Option<Surface>> = self.terms.iter().take(3).map(|e| e.surface()).collect();
+        match kinds[..] {
+            [
+                Some(Surface::Apical(alpha)),
+                Some(Surface::Basal(beta)),
+                Some(Surface::Lateral),
+            ] => Some((alpha, beta)),
+            _ => None,
+        }
+    }
+
     /// Overwrites `grad` with ∇w and returns w: one pass over the cells for all
-    /// terms.
+    /// terms. The surface terms run in lanes ([`crate::lanes`]) on the path
+    /// this process picked, any further term after them cell by cell; the
+    /// bits are those of the scalar pass on every path.
     pub fn gradient(&self, t: &Tissue, grad: &mut Gradient) -> f64 {
         grad.reset(t.n_vertices());
-        cell_pass(t, grad, |pts, ring, a, b| {
-            self.terms
-                .iter()
-                .map(|e| e.add_cell_gradient(pts, ring, a, b))
-                .sum()
-        })
+        let path = crate::lanes::Path::current();
+        match self.surface_weights() {
+            Some(weights) if path != crate::lanes::Path::Scalar => {
+                self.gradient_in_lanes(t, grad, weights, path)
+            }
+            _ => cell_pass(t, grad, |pts, ring, a, b| {
+                self.terms
+                    .iter()
+                    .map(|e| e.add_cell_gradient(pts, ring, a, b))
+                    .sum()
+            }),
+        }
+    }
+
+    fn gradient_in_lanes(
+        &self,
+        t: &Tissue,
+        grad: &mut Gradient,
+        (alpha, beta): (f64, f64),
+        path: crate::lanes::Path,
+    ) -> f64 {
+        let extra = &self.terms[3..];
+        let mut energy = 0.0;
+        crate::par::blocks_in_order(
+            t.n_cells(),
+            |cells| {
+                let entries: usize = cells.clone().map(|c| t.cells[c].len()).sum();
+                let mut e = vec![0.0; cells.len()];
+                let (mut la, mut lb) = (vec![V3::zeros(); entries], vec![V3::zeros(); entries]);
+                crate::lanes::block_pass(
+                    path,
+                    t,
+                    cells.clone(),
+                    crate::lanes::BlockOut {
+                        surface: Some((alpha, beta, (&mut e, &mut la, &mut lb))),
+                        volume_grad: None,
+                        volume: None,
+                    },
+                );
+                if !extra.is_empty() {
+                    let mut pts = CellPoints::new();
+                    let mut start = 0;
+                    for (c, e) in cells.clone().zip(&mut e) {
+                        pts.load(t, c);
+                        let ring = &t.cells[c];
+                        let range = start..start + ring.len();
+                        start = range.end;
+                        for term in extra {
+                            *e += term.add_cell_gradient(
+                                &pts,
+                                ring,
+                                &mut la[range.clone()],
+                                &mut lb[range.clone()],
+                            );
+                        }
+                    }
+                }
+                (cells, e, la, lb)
+            },
+            |(cells, e, la, lb)| {
+                let mut start = 0;
+                for (c, e) in cells.zip(e) {
+                    let ring = &t.cells[c];
+                    energy += e;
+                    for ((&v, a), b) in ring.iter().zip(&la[start..]).zip(&lb[start..]) {
+                        grad.apical[v as usize] += a;
+                        grad.basal[v as usize] += b;
+                    }
+                    start += ring.len();
+                }
+            },
+        );
+        energy
     }
 }
 

@@ -1,6 +1,6 @@
 //! Surface tensions: α a_a, β a_b and the lateral term (each quad once, weight 1).
 
-use super::EnergyTerm;
+use super::{EnergyTerm, Surface};
 use crate::V3;
 use crate::geometry::{CellPoints, polygon_area, polygon_area_grad};
 
@@ -13,6 +13,9 @@ pub struct ApicalTension {
 impl EnergyTerm for ApicalTension {
     fn name(&self) -> &'static str {
         "apical"
+    }
+    fn surface(&self) -> Option<Surface> {
+        Some(Surface::Apical(self.alpha))
     }
     fn cell_energy(&self, cell: &CellPoints, _: &[u32]) -> f64 {
         self.alpha * polygon_area(&cell.apical)
@@ -37,6 +40,9 @@ pub struct BasalTension {
 impl EnergyTerm for BasalTension {
     fn name(&self) -> &'static str {
         "basal"
+    }
+    fn surface(&self) -> Option<Surface> {
+        Some(Surface::Basal(self.beta))
     }
     fn cell_energy(&self, cell: &CellPoints, _: &[u32]) -> f64 {
         self.beta * polygon_area(&cell.basal)
@@ -79,6 +85,9 @@ fn quad(cell: &CellPoints, k: usize, k1: usize) -> [V3; 4] {
 impl EnergyTerm for LateralTension {
     fn name(&self) -> &'static str {
         "lateral"
+    }
+    fn surface(&self) -> Option<Surface> {
+        Some(Surface::Lateral)
     }
     fn cell_energy(&self, cell: &CellPoints, ring: &[u32]) -> f64 {
         counted_quads(ring)

@@ -1,0 +1,970 @@
+//! Cells side by side: the cell pass's arithmetic four cells at a time.
+//!
+//! The energy's surface terms, the cell volumes and the volume gradients (the
+//! rows of the volume Jacobian) are most of a step's arithmetic, and each
+//! cell's is a short chain of cross products and square roots on a ring of
+//! 3–12 points: too short to fill SIMD lanes from within one cell (tried: the
+//! padding and gathering cost more than the lanes saved). Here the cells of a
+//! block ([`crate::par::BLOCK`]) are grouped by ring size and worked four at a
+//! time, structure of arrays per ring position, one cell a lane.
+//!
+//! Every lane does, operation for operation, what the scalar functions of
+//! [`crate::geometry`] and [`crate::energy`] do for its cell — the same sums in
+//! the same order, no fused multiply-adds, and a skipped contribution (a
+//! degenerate triangle, a lateral quad the neighbour counts) selected to the
+//! additive identity −0 — so each cell's results have the scalar path's bits
+//! whichever instructions ran. The wide instructions (AVX2) are picked at run
+//! time ([`Path`]); elsewhere the same code is compiled for the baseline target.
+
+use std::ops::Range;
+use std::sync::OnceLock;
+
+use crate::tissue::Layer;
+use crate::{Tissue, V3};
+
+/// Cells a batch: the lanes of one AVX2 register of f64.
+const W: usize = 4;
+
+/// Longest ring worked in lanes, each ring size with code of its own;
+/// longer rings (rare: a cell of many rosettes) take the scalar functions,
+/// which give the same bits.
+const MAX_RING: usize = 12;
+
+/// `$body` with the const `$n` set to the ring size `$size` (3 to
+/// [`MAX_RING`]).
+macro_rules! by_size {
+    ($size:expr, $n:ident => $body:expr) => {
+        match $size {
+            3 => {
+                const $n: usize = 3;
+                $body
+            }
+            4 => {
+                const $n: usize = 4;
+                $body
+            }
+            5 => {
+                const $n: usize = 5;
+                $body
+            }
+            6 => {
+                const $n: usize = 6;
+                $body
+            }
+            7 => {
+                const $n: usize = 7;
+                $body
+            }
+            8 => {
+                const $n: usize = 8;
+                $body
+            }
+            9 => {
+                const $n: usize = 9;
+                $body
+            }
+            10 => {
+                const $n: usize = 10;
+                $body
+            }
+            11 => {
+                const $n: usize = 11;
+                $body
+            }
+            12 => {
+                const $n: usize = 12;
+                $body
+            }
+            n => unreachable!("a ring of {n} in lanes"),
+        }
+    };
+}
+
+/// Which code runs the cell passes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Path {
+    /// One cell at a time, through the scalar functions (the reference).
+    Scalar,
+    /// Cells in lanes, compiled for the baseline target.
+    Lanes,
+    /// Cells in lanes, compiled with AVX2 (picked where the CPU has it).
+    LanesAvx2,
+}
+
+impl Path {
+    /// The path this process uses: `EPIMORPH_CELL_PASS` = `scalar`, `lanes` or
+    /// `avx2` if set (for benchmarks and tests; `avx2` falls back to `lanes`
+    /// where the CPU lacks it), else the fastest the CPU has.
+    pub fn current() -> Path {
+        static PATH: OnceLock<Path> = OnceLock::new();
+        *PATH.get_or_init(|| {
+            let best = if has_avx2() {
+                Path::LanesAvx2
+            } else {
+                Path::Lanes
+            };
+            match std::env::var("EPIMORPH_CELL_PASS").as_deref() {
+                Ok("scalar") => Path::Scalar,
+                Ok("lanes") => Path::Lanes,
+                _ => best,
+            }
+        })
+    }
+
+    /// Every path this CPU can run, the reference first.
+    pub fn available() -> Vec<Path> {
+        let mut paths = vec![Path::Scalar, Path::Lanes];
+        if has_avx2() {
+            paths.push(Path::LanesAvx2);
+        }
+        paths
+    }
+}
+
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Four f64, one a cell: the arithmetic the kernels need, IEEE operations
+/// lane by lane. A mask is a lane value too: all bits set where true.
+trait Lane:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+{
+    fn splat(x: f64) -> Self;
+    fn load(x: &[f64; W]) -> Self;
+    fn store(self, out: &mut [f64; W]);
+    fn sqrt(self) -> Self;
+    /// The mask of the lanes that are not at or below `x` (a NaN is not).
+    fn not_le(self, x: f64) -> Self;
+    /// `self` where `mask`, else `other`.
+    fn select(self, mask: Self, other: f64) -> Self;
+}
+
+/// The lanes as an array, for any target.
+#[derive(Clone, Copy, Debug)]
+struct Arr([f64; W]);
+
+macro_rules! lanewise {
+    ($t:ident, $trait:ident, $fn:ident, $op:tt, $intrinsic:ident) => {
+        impl std::ops::$trait for Arr {
+            type Output = Arr;
+            #[inline(always)]
+            fn $fn(self, o: Arr) -> Arr {
+                Arr(std::array::from_fn(|i| self.0[i] $op o.0[i]))
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        impl std::ops::$trait for Avx {
+            type Output = Avx;
+            #[inline(always)]
+            fn $fn(self, o: Avx) -> Avx {
+                // SAFETY: an `Avx` exists only in code compiled for AVX2 and run
+                // where the CPU has it (see `Avx`).
+                Avx(unsafe { std::arch::x86_64::$intrinsic(self.0, o.0) })
+            }
+        }
+    };
+}
+lanewise!(Arr, Add, add, +, _mm256_add_pd);
+lanewise!(Arr, Sub, sub, -, _mm256_sub_pd);
+lanewise!(Arr, Mul, mul, *, _mm256_mul_pd);
+lanewise!(Arr, Div, div, /, _mm256_div_pd);
+
+impl Lane for Arr {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Arr([x; W])
+    }
+    #[inline(always)]
+    fn load(x: &[f64; W]) -> Self {
+        Arr(*x)
+    }
+    #[inline(always)]
+    fn store(self, out: &mut [f64; W]) {
+        *out = self.0;
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Arr(self.0.map(f64::sqrt))
+    }
+    #[inline(always)]
+    fn not_le(self, x: f64) -> Self {
+        Arr(self.0.map(|y| if y <= x { 0.0 } else { TRUE }))
+    }
+    #[inline(always)]
+    fn select(self, mask: Self, other: f64) -> Self {
+        Arr(std::array::from_fn(|i| {
+            if mask.0[i].to_bits() != 0 {
+                self.0[i]
+            } else {
+                other
+            }
+        }))
+    }
+}
+
+/// A mask's true: all bits set.
+const TRUE: f64 = f64::from_bits(u64::MAX);
+
+/// The lanes in an AVX register. Made only inside the [`Avx2`] kernels,
+/// which run only where the CPU has AVX2; its operations are always inlined
+/// there.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+struct Avx(std::arch::x86_64::__m256d);
+
+#[cfg(target_arch = "x86_64")]
+impl Lane for Avx {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        // SAFETY (here and below): see `Avx`.
+        Avx(unsafe { std::arch::x86_64::_mm256_set1_pd(x) })
+    }
+    #[inline(always)]
+    fn load(x: &[f64; W]) -> Self {
+        Avx(unsafe { std::arch::x86_64::_mm256_loadu_pd(x.as_ptr()) })
+    }
+    #[inline(always)]
+    fn store(self, out: &mut [f64; W]) {
+        unsafe { std::arch::x86_64::_mm256_storeu_pd(out.as_mut_ptr(), self.0) }
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Avx(unsafe { std::arch::x86_64::_mm256_sqrt_pd(self.0) })
+    }
+    #[inline(always)]
+    fn not_le(self, x: f64) -> Self {
+        use std::arch::x86_64::*;
+        Avx(unsafe { _mm256_cmp_pd::<_CMP_NLE_UQ>(self.0, _mm256_set1_pd(x)) })
+    }
+    #[inline(always)]
+    fn select(self, mask: Self, other: f64) -> Self {
+        use std::arch::x86_64::*;
+        Avx(unsafe { _mm256_blendv_pd(_mm256_set1_pd(other), self.0, mask.0) })
+    }
+}
+
+/// Four points, one a cell: nalgebra's arithmetic on [`V3`], lane by lane.
+#[derive(Clone, Copy, Debug)]
+struct P<L> {
+    x: L,
+    y: L,
+    z: L,
+}
+
+impl<L: Lane> P<L> {
+    #[inline(always)]
+    fn zero() -> Self {
+        P {
+            x: L::splat(0.0),
+            y: L::splat(0.0),
+            z: L::splat(0.0),
+        }
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        P {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        P {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+    #[inline(always)]
+    fn scale(self, s: L) -> Self {
+        P {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+    #[inline(always)]
+    fn div(self, s: L) -> Self {
+        P {
+            x: self.x / s,
+            y: self.y / s,
+            z: self.z / s,
+        }
+    }
+    /// nalgebra's `cross`.
+    #[inline(always)]
+    fn cross(self, o: Self) -> Self {
+        P {
+            x: self.y * o.z - self.z * o.y,
+            y: self.z * o.x - self.x * o.z,
+            z: self.x * o.y - self.y * o.x,
+        }
+    }
+    /// nalgebra's `dot` of 3-vectors.
+    #[inline(always)]
+    fn dot(self, o: Self) -> L {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// nalgebra's `norm`: the square root of 0 + the dot product with itself.
+    #[inline(always)]
+    fn norm(self) -> L {
+        (L::splat(0.0) + self.dot(self)).sqrt()
+    }
+    #[inline(always)]
+    fn select(self, mask: L, other: f64) -> Self {
+        P {
+            x: self.x.select(mask, other),
+            y: self.y.select(mask, other),
+            z: self.z.select(mask, other),
+        }
+    }
+    #[inline(always)]
+    fn load(s: &Soa) -> Self {
+        P {
+            x: L::load(&s[0]),
+            y: L::load(&s[1]),
+            z: L::load(&s[2]),
+        }
+    }
+    #[inline(always)]
+    fn store(self, s: &mut Soa) {
+        self.x.store(&mut s[0]);
+        self.y.store(&mut s[1]);
+        self.z.store(&mut s[2]);
+    }
+}
+
+/// A point of every lane, stored: x, y, z each four lanes wide.
+type Soa = [[f64; W]; 3];
+
+#[inline(always)]
+fn next(k: usize, n: usize) -> usize {
+    if k + 1 == n { 0 } else { k + 1 }
+}
+
+/// [`crate::geometry::centroid`]: the sum from zero, then divided by n.
+#[inline(always)]
+fn centroid<L: Lane>(p: &[P<L>]) -> P<L> {
+    let mut s = P::zero();
+    for q in p {
+        s = s.add(*q);
+    }
+    s.div(L::splat(p.len() as f64))
+}
+
+/// The geometry's `area_grad`: a face's area about its vertex centroid,
+/// adding `weight · ∂A/∂p_k` to `grad[k]`.
+#[inline(always)]
+fn area_grad<L: Lane>(p: &[P<L>], weight: f64, grad: &mut [P<L>]) -> L {
+    let n = p.len();
+    let c = centroid(p);
+    let mut area = L::splat(0.0);
+    let mut dc = P::zero();
+    for k in 0..n {
+        let k1 = next(k, n);
+        let (u, w) = (p[k].sub(c), p[k1].sub(c));
+        let nrm = u.cross(w);
+        let len = nrm.norm();
+        area = area + L::splat(0.5) * len;
+        let kept = len.not_le(f64::MIN_POSITIVE);
+        let nh = nrm.scale(L::splat(0.5 * weight) / len);
+        let gk = w.cross(nh);
+        let gk1 = nh.cross(u);
+        grad[k] = grad[k].add(gk.select(kept, -0.0));
+        grad[k1] = grad[k1].add(gk1.select(kept, -0.0));
+        dc = dc.sub(gk.add(gk1).select(kept, 0.0));
+    }
+    let dc = dc.div(L::splat(n as f64));
+    for g in grad.iter_mut() {
+        *g = g.add(dc);
+    }
+    area
+}
+
+/// The geometry's `face_volume`.
+#[inline(always)]
+fn face_volume<L: Lane>(p: &[P<L>]) -> L {
+    let n = p.len();
+    let c = centroid(p);
+    let mut s = L::splat(-0.0);
+    for k in 0..n {
+        s = s + c.dot(p[k].cross(p[next(k, n)]));
+    }
+    s / L::splat(6.0)
+}
+
+/// The geometry's `face_volume_grad`, adding to `grad`.
+#[inline(always)]
+fn face_volume_grad<L: Lane>(p: &[P<L>], sign: f64, grad: &mut [P<L>]) -> L {
+    let n = p.len();
+    let c = centroid(p);
+    let s = L::splat(sign / 6.0);
+    let mut sum = P::zero();
+    for k in 0..n {
+        sum = sum.add(p[k].cross(p[next(k, n)]));
+    }
+    let common = sum.scale(s / L::splat(n as f64));
+    for j in 0..n {
+        let prev = p[if j == 0 { n - 1 } else { j - 1 }];
+        grad[j] = grad[j].add(common.add(c.cross(prev.sub(p[next(j, n)])).scale(s)));
+    }
+    c.dot(sum) / L::splat(6.0)
+}
+
+/// The geometry's `quad_volume_grad`.
+#[inline(always)]
+fn quad_volume_grad<L: Lane>(p: [P<L>; 4]) -> (L, [P<L>; 4]) {
+    let c = p[0].add(p[1]).add(p[2]).add(p[3]).scale(L::splat(0.25));
+    let (d1, d2) = (p[2].sub(p[0]), p[3].sub(p[1]));
+    let s = d1.cross(d2);
+    let common = s.div(L::splat(24.0));
+    let six = L::splat(6.0);
+    let g02 = d2.cross(c).div(six);
+    let g13 = c.cross(d1).div(six);
+    (
+        c.dot(s) / six,
+        [
+            common.sub(g02),
+            common.sub(g13),
+            common.add(g02),
+            common.add(g13),
+        ],
+    )
+}
+
+/// Four cells of one ring size, unwrapped as [`crate::geometry::CellPoints`]
+/// unwraps them, and which of their lateral quads each counts.
+struct Batch {
+    n: usize,
+    apical: [Soa; MAX_RING],
+    basal: [Soa; MAX_RING],
+    /// Lane i counts the quad from ring position k to k + 1 (a mask).
+    counted: [[f64; W]; MAX_RING],
+}
+
+/// A cell's results in ring order, four lanes wide.
+type Ring = [Soa; MAX_RING];
+
+impl Batch {
+    fn new() -> Self {
+        Batch {
+            n: 0,
+            apical: [[[0.0; W]; 3]; MAX_RING],
+            basal: [[[0.0; W]; 3]; MAX_RING],
+            counted: [[0.0; W]; MAX_RING],
+        }
+    }
+
+    /// Loads `cells` (all of ring size `n`) into the lanes; lanes past them
+    /// repeat the first cell, and their results are not used.
+    #[inline(always)]
+    fn load(&mut self, t: &Tissue, cells: &[u32], n: usize) {
+        self.n = n;
+        for lane in 0..W {
+            let ring = &t.cells[cells[lane.min(cells.len() - 1)] as usize];
+            let o = ring[0] as usize;
+            for (k, &v) in ring.iter().enumerate() {
+                let d = t.seen_from(o, v as usize, Layer::Apical);
+                let b = d + t.lateral_edge(v as usize);
+                for axis in 0..3 {
+                    self.apical[k][axis][lane] = d[axis];
+                    self.basal[k][axis][lane] = b[axis];
+                }
+                self.counted[k][lane] = if v < ring[next(k, n)] { TRUE } else { 0.0 };
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn points<L: Lane, const N: usize>(&self) -> ([P<L>; N], [P<L>; N]) {
+        (
+            std::array::from_fn(|k| P::load(&self.apical[k])),
+            std::array::from_fn(|k| P::load(&self.basal[k])),
+        )
+    }
+
+    /// Σ of the surface terms α a_a + β a_b + Σ_counted a_quad and their
+    /// gradients, as [`crate::Energy::gradient`] computes them.
+    #[inline(always)]
+    fn surface_grad<L: Lane, const N: usize>(
+        &self,
+        alpha: f64,
+        beta: f64,
+        oa: &mut Ring,
+        ob: &mut Ring,
+    ) -> L {
+        let n = N;
+        let (a, b) = self.points::<L, N>();
+        let mut ga = [P::zero(); N];
+        let mut gb = [P::zero(); N];
+        let apical = L::splat(alpha) * area_grad(&a, alpha, &mut ga);
+        let basal = L::splat(beta) * area_grad(&b, beta, &mut gb);
+        let mut lateral = L::splat(0.0);
+        for k in 0..n {
+            let k1 = next(k, n);
+            let quad = [a[k], a[k1], b[k1], b[k]];
+            let mut g = [P::zero(); 4];
+            let area = area_grad(&quad, 1.0, &mut g);
+            let m = L::load(&self.counted[k]);
+            lateral = lateral + area.select(m, -0.0);
+            ga[k] = ga[k].add(g[0].select(m, -0.0));
+            ga[k1] = ga[k1].add(g[1].select(m, -0.0));
+            gb[k1] = gb[k1].add(g[2].select(m, -0.0));
+            gb[k] = gb[k].add(g[3].select(m, -0.0));
+        }
+        for k in 0..n {
+            ga[k].store(&mut oa[k]);
+            gb[k].store(&mut ob[k]);
+        }
+        // The terms' energies summed as `Iterator::sum` does, from −0.
+        L::splat(-0.0) + apical + basal + lateral
+    }
+
+    /// [`crate::geometry::cell_volume_grad`].
+    #[inline(always)]
+    fn volume_grad<L: Lane, const N: usize>(&self, oa: &mut Ring, ob: &mut Ring) -> L {
+        let n = N;
+        let (a, b) = self.points::<L, N>();
+        let mut ga = [P::zero(); N];
+        let mut gb = [P::zero(); N];
+        let mut v = face_volume_grad(&a, 1.0, &mut ga);
+        v = v - face_volume_grad(&b, -1.0, &mut gb);
+        for k in 0..n {
+            let k1 = next(k, n);
+            let (vq, g) = quad_volume_grad([a[k], b[k], b[k1], a[k1]]);
+            v = v + vq;
+            ga[k] = ga[k].add(g[0]);
+            gb[k] = gb[k].add(g[1]);
+            gb[k1] = gb[k1].add(g[2]);
+            ga[k1] = ga[k1].add(g[3]);
+        }
+        for k in 0..n {
+            ga[k].store(&mut oa[k]);
+            gb[k].store(&mut ob[k]);
+        }
+        v
+    }
+
+    /// [`crate::geometry::cell_volume`].
+    #[inline(always)]
+    fn volume<L: Lane, const N: usize>(&self) -> L {
+        let n = N;
+        let (a, b) = self.points::<L, N>();
+        let mut v = face_volume(&a) - face_volume(&b);
+        for k in 0..n {
+            let k1 = next(k, n);
+            let p = [a[k], b[k], b[k1], a[k1]];
+            let c = p[0].add(p[1]).add(p[2]).add(p[3]).scale(L::splat(0.25));
+            v = v + c.dot(p[2].sub(p[0]).cross(p[3].sub(p[1]))) / L::splat(6.0);
+        }
+        v
+    }
+}
+
+/// A value per cell and a gradient per ring entry (apical, basal).
+pub(crate) type PerCell<'a> = (&'a mut [f64], &'a mut [V3], &'a mut [V3]);
+
+/// What a block pass computes for every cell of its block, in ring order
+/// from the block's first entry (`first` in the tissue's ring-ordered arrays).
+pub(crate) struct BlockOut<'a> {
+    /// α, β and, per cell, the surface energy and its gradient.
+    pub surface: Option<(f64, f64, PerCell<'a>)>,
+    /// Per cell, the volume and its gradient.
+    pub volume_grad: Option<PerCell<'a>>,
+    /// Per cell, the volume alone.
+    pub volume: Option<&'a mut [f64]>,
+}
+
+/// Runs the block pass of `cells` on `path`, writing `out`: the energies and
+/// volumes at `c − cells.start`, the gradients at the cell's ring entries
+/// counted from the block's first.
+pub(crate) fn block_pass(path: Path, t: &Tissue, cells: Range<usize>, out: BlockOut) {
+    match path {
+        Path::Scalar => scalar_block(t, cells, out),
+        #[cfg(target_arch = "x86_64")]
+        Path::LanesAvx2 if has_avx2() => lanes_block::<Avx2>(t, cells, out),
+        Path::Lanes | Path::LanesAvx2 => lanes_block::<Baseline>(t, cells, out),
+    }
+}
+
+/// A batch's three kernels, compiled for one instruction set; each returns
+/// its four cells' energies or volumes and writes their gradients.
+trait Kernels {
+    fn surface_grad(b: &Batch, alpha: f64, beta: f64, ga: &mut Ring, gb: &mut Ring) -> [f64; W];
+    fn volume_grad(b: &Batch, ga: &mut Ring, gb: &mut Ring) -> [f64; W];
+    fn volume(b: &Batch) -> [f64; W];
+}
+
+/// The kernels for the baseline target.
+struct Baseline;
+
+impl Kernels for Baseline {
+    #[inline(never)]
+    fn surface_grad(b: &Batch, alpha: f64, beta: f64, ga: &mut Ring, gb: &mut Ring) -> [f64; W] {
+        let mut e = [0.0; W];
+        by_size!(b.n, N => b.surface_grad::<Arr, N>(alpha, beta, ga, gb)).store(&mut e);
+        e
+    }
+    #[inline(never)]
+    fn volume_grad(b: &Batch, ga: &mut Ring, gb: &mut Ring) -> [f64; W] {
+        let mut v = [0.0; W];
+        by_size!(b.n, N => b.volume_grad::<Arr, N>(ga, gb)).store(&mut v);
+        v
+    }
+    #[inline(never)]
+    fn volume(b: &Batch) -> [f64; W] {
+        let mut v = [0.0; W];
+        by_size!(b.n, N => b.volume::<Arr, N>()).store(&mut v);
+        v
+    }
+}
+
+/// The kernels in AVX2 registers: used only where the CPU has AVX2
+/// ([`block_pass`] checks).
+#[cfg(target_arch = "x86_64")]
+struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl Kernels for Avx2 {
+    fn surface_grad(b: &Batch, alpha: f64, beta: f64, ga: &mut Ring, gb: &mut Ring) -> [f64; W] {
+        debug_assert!(has_avx2());
+        // SAFETY: the CPU has AVX2 (see `Avx2`).
+        unsafe { surface_grad_avx2(b, alpha, beta, ga, gb) }
+    }
+    fn volume_grad(b: &Batch, ga: &mut Ring, gb: &mut Ring) -> [f64; W] {
+        debug_assert!(has_avx2());
+        // SAFETY: as above.
+        unsafe { volume_grad_avx2(b, ga, gb) }
+    }
+    fn volume(b: &Batch) -> [f64; W] {
+        debug_assert!(has_avx2());
+        // SAFETY: as above.
+        unsafe { volume_avx2(b) }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn surface_grad_avx2(b: &Batch, alpha: f64, beta: f64, ga: &mut Ring, gb: &mut Ring) -> [f64; W] {
+    let mut e = [0.0; W];
+    by_size!(b.n, N => b.surface_grad::<Avx, N>(alpha, beta, ga, gb)).store(&mut e);
+    e
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn volume_grad_avx2(b: &Batch, ga: &mut Ring, gb: &mut Ring) -> [f64; W] {
+    let mut v = [0.0; W];
+    by_size!(b.n, N => b.volume_grad::<Avx, N>(ga, gb)).store(&mut v);
+    v
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn volume_avx2(b: &Batch) -> [f64; W] {
+    let mut v = [0.0; W];
+    by_size!(b.n, N => b.volume::<Avx, N>()).store(&mut v);
+    v
+}
+
+/// One cell at a time through the scalar functions.
+fn scalar_block(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
+    let mut pts = crate::geometry::CellPoints::new();
+    let mut start = 0;
+    for c in cells.clone() {
+        let i = c - cells.start;
+        scalar_cell(t, c, &mut pts, i, start, &mut out);
+        start += t.cells[c].len();
+    }
+}
+
+/// Cell `c` (the block's `i`-th, its entries from `start`) through the
+/// scalar functions.
+fn scalar_cell(
+    t: &Tissue,
+    c: usize,
+    pts: &mut crate::geometry::CellPoints,
+    i: usize,
+    start: usize,
+    out: &mut BlockOut,
+) {
+    use crate::energy::{ApicalTension, BasalTension, EnergyTerm, LateralTension};
+    pts.load(t, c);
+    let ring = &t.cells[c];
+    let range = start..start + ring.len();
+    if let Some((alpha, beta, (e, ga, gb))) = &mut out.surface {
+        let (ga, gb) = (&mut ga[range.clone()], &mut gb[range.clone()]);
+        ga.fill(V3::zeros());
+        gb.fill(V3::zeros());
+        let terms: [&dyn EnergyTerm; 3] = [
+            &ApicalTension { alpha: *alpha },
+            &BasalTension { beta: *beta },
+            &LateralTension,
+        ];
+        e[i] = terms
+            .iter()
+            .map(|term| term.add_cell_gradient(pts, ring, ga, gb))
+            .sum();
+    }
+    if let Some((v, ga, gb)) = &mut out.volume_grad {
+        let (ga, gb) = (&mut ga[range.clone()], &mut gb[range]);
+        ga.fill(V3::zeros());
+        gb.fill(V3::zeros());
+        v[i] = crate::geometry::cell_volume_grad(&pts.apical, &pts.basal, ga, gb);
+    }
+    if let Some(v) = &mut out.volume {
+        v[i] = crate::geometry::cell_volume(&pts.apical, &pts.basal);
+    }
+}
+
+/// The cells grouped by ring size and worked four at a time.
+fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
+    // Each cell's first entry, and the cells in order of ring size (counting
+    // sort; rings too short or too long for the lanes go last, one by one).
+    let mut starts = Vec::with_capacity(cells.len());
+    let mut count = [0usize; MAX_RING + 2];
+    let bucket = |n: usize| {
+        if (3..=MAX_RING).contains(&n) {
+            n
+        } else {
+            MAX_RING + 1
+        }
+    };
+    let mut start = 0;
+    for c in cells.clone() {
+        starts.push(start);
+        let n = t.cells[c].len();
+        start += n;
+        count[bucket(n)] += 1;
+    }
+    let mut first = [0usize; MAX_RING + 3];
+    for n in 0..MAX_RING + 2 {
+        first[n + 1] = first[n] + count[n];
+    }
+    let mut order = vec![0u32; cells.len()];
+    let mut fill = first;
+    for c in cells.clone() {
+        let b = bucket(t.cells[c].len());
+        order[fill[b]] = c as u32;
+        fill[b] += 1;
+    }
+    let mut pts = crate::geometry::CellPoints::new();
+    for &c in &order[first[MAX_RING + 1]..] {
+        let i = c as usize - cells.start;
+        scalar_cell(t, c as usize, &mut pts, i, starts[i], &mut out);
+    }
+    let mut batch = Batch::new();
+    let (mut la, mut lb): (Ring, Ring) = ([[[0.0; W]; 3]; MAX_RING], [[[0.0; W]; 3]; MAX_RING]);
+    let get =
+        |r: &Ring, k: usize, lane: usize| V3::new(r[k][0][lane], r[k][1][lane], r[k][2][lane]);
+    for n in 3..=MAX_RING {
+        for group in order[first[n]..first[n + 1]].chunks(W) {
+            batch.load(t, group, n);
+            let lanes = group.iter().map(|&c| {
+                let i = c as usize - cells.start;
+                (i, starts[i])
+            });
+            if let Some((alpha, beta, (e, ga, gb))) = &mut out.surface {
+                let energy = K::surface_grad(&batch, *alpha, *beta, &mut la, &mut lb);
+                for (lane, (i, s)) in lanes.clone().enumerate() {
+                    e[i] = energy[lane];
+                    for k in 0..n {
+                        ga[s + k] = get(&la, k, lane);
+                        gb[s + k] = get(&lb, k, lane);
+                    }
+                }
+            }
+            if let Some((v, ga, gb)) = &mut out.volume_grad {
+                let volume = K::volume_grad(&batch, &mut la, &mut lb);
+                for (lane, (i, s)) in lanes.clone().enumerate() {
+                    v[i] = volume[lane];
+                    for k in 0..n {
+                        ga[s + k] = get(&la, k, lane);
+                        gb[s + k] = get(&lb, k, lane);
+                    }
+                }
+            }
+            if let Some(v) = &mut out.volume {
+                let volume = K::volume(&batch);
+                for (lane, (i, _)) in lanes.enumerate() {
+                    v[i] = volume[lane];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tissue of irregular, non-planar cells of 3 to 9 sides (a honeycomb
+    /// after T1s and noise), and a few degenerate faces.
+    fn rough_tissue() -> Tissue {
+        let mut t = crate::honeycomb(8, 8, 2.0).unwrap();
+        let mut s = 17u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for v in 0..t.n_vertices() {
+            let d = V3::new(0.3 * rnd(), 0.3 * rnd(), 0.4 * rnd());
+            t.apical[v] += d;
+            t.basal[v] += V3::new(0.3 * rnd(), 0.3 * rnd(), 0.3 * rnd());
+        }
+        t.wrap_positions();
+        // Ring sizes from 3 up: rosettes on a spread of junctions, half of
+        // them resolved.
+        let mut merged = 0;
+        for j in (0..t.junctions.len()).step_by(5) {
+            if crate::topology::merge_junction(&mut t, j, 0).is_ok() {
+                merged += 1;
+            }
+        }
+        assert!(merged > 5, "{merged} rosettes");
+        for r in (0..t.rosettes.len()).rev().step_by(2) {
+            crate::topology::split_rosette(&mut t, r, 0.0005);
+        }
+        // A degenerate apical face: one cell's ring collapsed onto a point.
+        let ring = t.cells[3].clone();
+        for &v in &ring {
+            t.apical[v as usize] = t.apical[ring[0] as usize];
+        }
+        t
+    }
+
+    /// Every output of a block pass over the whole tissue, as bits.
+    fn run(path: Path, t: &Tissue) -> Vec<(&'static str, Vec<u64>)> {
+        let n = t.n_cells();
+        let entries: usize = t.cells.iter().map(Vec::len).sum();
+        let mut e = vec![f64::NAN; n];
+        let (mut ea, mut eb) = (vec![V3::zeros(); entries], vec![V3::zeros(); entries]);
+        let mut v = vec![f64::NAN; n];
+        let (mut va, mut vb) = (vec![V3::zeros(); entries], vec![V3::zeros(); entries]);
+        let mut vol = vec![f64::NAN; n];
+        block_pass(
+            path,
+            t,
+            0..n,
+            BlockOut {
+                surface: Some((0.6, 1.4, (&mut e, &mut ea, &mut eb))),
+                volume_grad: Some((&mut v, &mut va, &mut vb)),
+                volume: Some(&mut vol),
+            },
+        );
+        assert!(e.iter().chain(&v).chain(&vol).all(|x| x.is_finite()));
+        let bits = |x: &[f64]| x.iter().map(|x| x.to_bits()).collect();
+        let flat = |g: &[V3]| {
+            g.iter()
+                .flat_map(|v| v.iter().map(|x| x.to_bits()))
+                .collect()
+        };
+        vec![
+            ("surface energies", bits(&e)),
+            ("surface gradients, apical", flat(&ea)),
+            ("surface gradients, basal", flat(&eb)),
+            ("volumes", bits(&v)),
+            ("volume gradients, apical", flat(&va)),
+            ("volume gradients, basal", flat(&vb)),
+            ("volumes alone", bits(&vol)),
+        ]
+    }
+
+    fn assert_paths_agree(t: &Tissue) {
+        let reference = run(Path::Scalar, t);
+        for path in Path::available() {
+            for ((what, got), (_, want)) in run(path, t).iter().zip(&reference) {
+                assert!(got == want, "{path:?}: {what} differ from the scalar pass");
+            }
+        }
+    }
+
+    /// Cells of every ring size from 3 to beyond [`MAX_RING`], skew and
+    /// non-planar, many straddling the box's edge, their vertices numbered at
+    /// random (so each counts a random set of its lateral quads), some with
+    /// a collapsed face; five of each size, so that groups fill lanes unevenly.
+    fn ring_zoo() -> Tissue {
+        let mut s = 5u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let bbox = crate::PeriodicBox::new(6.0, 5.0);
+        let (mut apical, mut basal, mut cells) = (Vec::new(), Vec::new(), Vec::new());
+        for n in 3..=MAX_RING + 2 {
+            for copy in 0..5 {
+                let centre = V3::new(6.0 * (rnd() + 0.5), 5.0 * (rnd() + 0.5), rnd());
+                let first = apical.len() as u32;
+                for k in 0..n {
+                    let a = std::f64::consts::TAU * (k as f64 + 0.3 * rnd()) / n as f64;
+                    let r = 0.6 * (1.0 + 0.4 * rnd());
+                    let mut p = centre + V3::new(r * a.cos(), r * a.sin(), 0.3 * rnd());
+                    if copy == 4 && n % 3 == 0 {
+                        p = centre;
+                    }
+                    apical.push(bbox.wrap(p));
+                    basal
+                        .push(bbox.wrap(p) + V3::new(0.2 * rnd(), 0.2 * rnd(), -1.0 + 0.3 * rnd()));
+                }
+                let mut ring: Vec<u32> = (first..first + n as u32).collect();
+                // Renumber the ring's vertices at random, keeping its order.
+                let mut ids = ring.clone();
+                for i in (1..n).rev() {
+                    let j = ((rnd() + 0.5) * (i + 1) as f64) as usize % (i + 1);
+                    ids.swap(i, j);
+                }
+                let (a0, b0): (Vec<V3>, Vec<V3>) = ring
+                    .iter()
+                    .map(|&v| (apical[v as usize], basal[v as usize]))
+                    .unzip();
+                for (k, &id) in ids.iter().enumerate() {
+                    apical[id as usize] = a0[k];
+                    basal[id as usize] = b0[k];
+                }
+                ring.copy_from_slice(&ids);
+                cells.push(ring);
+            }
+        }
+        Tissue {
+            bbox,
+            apical,
+            basal,
+            cells,
+            junctions: Vec::new(),
+            rosettes: Vec::new(),
+        }
+    }
+
+    /// The lane paths against the scalar reference on cells of every ring size.
+    #[test]
+    fn every_ring_size_gives_the_scalar_bits() {
+        assert_paths_agree(&ring_zoo());
+    }
+
+    /// Every lane path gives the scalar reference's bits on every term, for
+    /// every ring size present, degenerate faces included.
+    #[test]
+    fn lanes_give_the_scalar_bits() {
+        let t = rough_tissue();
+        let sizes: std::collections::BTreeSet<usize> = t.cells.iter().map(Vec::len).collect();
+        assert!(sizes.len() >= 4, "ring sizes {sizes:?}");
+        assert_paths_agree(&t);
+    }
+}
