@@ -328,9 +328,8 @@ pub fn cell_volumes_into(t: &Tissue, out: &mut Vec<f64>) {
             t,
             cells,
             crate::lanes::BlockOut {
-                surface: None,
-                volume_grad: None,
                 volume: Some(volumes),
+                ..Default::default()
             },
         );
     });

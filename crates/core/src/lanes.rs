@@ -579,6 +579,7 @@ pub(crate) type PerCell<'a> = (&'a mut [f64], &'a mut [V3], &'a mut [V3]);
 
 /// What a block pass computes for every cell of its block, in ring order
 /// from the block's first entry (`first` in the tissue's ring-ordered arrays).
+#[derive(Default)]
 pub(crate) struct BlockOut<'a> {
     /// α, β and, per cell, the surface energy and its gradient.
     pub surface: Option<(f64, f64, PerCell<'a>)>,
@@ -586,6 +587,8 @@ pub(crate) struct BlockOut<'a> {
     pub volume_grad: Option<PerCell<'a>>,
     /// Per cell, the volume alone.
     pub volume: Option<&'a mut [f64]>,
+    /// The cells to leave as they are, indexed by cell (none if `None`).
+    pub skip: Option<&'a [bool]>,
 }
 
 /// Runs the block pass of `cells` on `path`, writing `out`: the energies and
@@ -686,7 +689,9 @@ fn scalar_block(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
     let mut start = 0;
     for c in cells.clone() {
         let i = c - cells.start;
-        scalar_cell(t, c, &mut pts, i, start, &mut out);
+        if out.skip.is_none_or(|skip| !skip[c]) {
+            scalar_cell(t, c, &mut pts, i, start, &mut out);
+        }
         start += t.cells[c].len();
     }
 }
@@ -744,19 +749,22 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
         }
     };
     let mut start = 0;
+    let wanted = |c: usize| out.skip.is_none_or(|skip| !skip[c]);
     for c in cells.clone() {
         starts.push(start);
         let n = t.cells[c].len();
         start += n;
-        count[bucket(n)] += 1;
+        if wanted(c) {
+            count[bucket(n)] += 1;
+        }
     }
     let mut first = [0usize; MAX_RING + 3];
     for n in 0..MAX_RING + 2 {
         first[n + 1] = first[n] + count[n];
     }
-    let mut order = vec![0u32; cells.len()];
+    let mut order = vec![0u32; first[MAX_RING + 2]];
     let mut fill = first;
-    for c in cells.clone() {
+    for c in cells.clone().filter(|&c| wanted(c)) {
         let b = bucket(t.cells[c].len());
         order[fill[b]] = c as u32;
         fill[b] += 1;
@@ -767,7 +775,7 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
         scalar_cell(t, c as usize, &mut pts, i, starts[i], &mut out);
     }
     let mut batch = Batch::new();
-    let (mut la, mut lb): (Ring, Ring) = ([[[0.0; W]; 3]; MAX_RING], [[[0.0; W]; 3]; MAX_RING]);
+    let [mut la, mut lb]: [Ring; 2] = [[[[0.0; W]; 3]; MAX_RING]; 2];
     let get =
         |r: &Ring, k: usize, lane: usize| V3::new(r[k][0][lane], r[k][1][lane], r[k][2][lane]);
     for n in 3..=MAX_RING {
@@ -865,6 +873,7 @@ mod tests {
                 surface: Some((0.6, 1.4, (&mut e, &mut ea, &mut eb))),
                 volume_grad: Some((&mut v, &mut va, &mut vb)),
                 volume: Some(&mut vol),
+                skip: None,
             },
         );
         assert!(e.iter().chain(&v).chain(&vol).all(|x| x.is_finite()));
@@ -956,6 +965,44 @@ mod tests {
     #[test]
     fn every_ring_size_gives_the_scalar_bits() {
         assert_paths_agree(&ring_zoo());
+    }
+
+    /// Skipped cells keep their outputs; the others get the full pass's.
+    #[test]
+    fn skipped_cells_are_left_as_they_are() {
+        let t = ring_zoo();
+        let n = t.n_cells();
+        let skip: Vec<bool> = (0..n).map(|c| c % 3 == 1).collect();
+        let mut full = vec![0.0; n];
+        block_pass(
+            Path::Scalar,
+            &t,
+            0..n,
+            BlockOut {
+                volume: Some(&mut full),
+                ..Default::default()
+            },
+        );
+        for path in Path::available() {
+            let mut v = vec![f64::NAN; n];
+            block_pass(
+                path,
+                &t,
+                0..n,
+                BlockOut {
+                    volume: Some(&mut v),
+                    skip: Some(&skip),
+                    ..Default::default()
+                },
+            );
+            for c in 0..n {
+                if skip[c] {
+                    assert!(v[c].is_nan(), "{path:?}: cell {c} was skipped");
+                } else {
+                    assert_eq!(v[c].to_bits(), full[c].to_bits(), "{path:?}: cell {c}");
+                }
+            }
+        }
     }
 
     /// Every lane path gives the scalar reference's bits on every term, for

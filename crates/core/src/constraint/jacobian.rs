@@ -8,7 +8,6 @@ use super::matrix::CellMatrix;
 use super::pattern::Pattern;
 use crate::boxdef::PeriodicBox;
 use crate::energy::Gradient;
-use crate::geometry::{CellPoints, cell_volume_grad};
 use crate::{Tissue, V3};
 
 /// Volumes and per-cell volume gradients, stored in ring order
@@ -162,37 +161,31 @@ impl VolumeJacobian {
         let parts: Vec<_> = apical.into_iter().zip(basal).zip(volumes).collect();
         let path = crate::lanes::Path::current();
         crate::par::for_each_part(parts, |(((cells, ga), (_, gb)), volumes)| {
-            let mut pts = CellPoints::new();
             let base = offsets[cells.start];
-            if before.is_none() {
-                // Every cell afresh: the block in lanes.
-                crate::lanes::block_pass(
-                    path,
-                    t,
-                    cells.clone(),
-                    crate::lanes::BlockOut {
-                        surface: None,
-                        volume_grad: Some((&mut *volumes, &mut *ga, &mut *gb)),
-                        volume: None,
-                    },
-                );
-            }
+            // The cells not current in `before` afresh, in lanes.
+            crate::lanes::block_pass(
+                path,
+                t,
+                cells.clone(),
+                crate::lanes::BlockOut {
+                    volume_grad: Some((&mut *volumes, &mut *ga, &mut *gb)),
+                    skip: before.map(|(_, current)| current),
+                    ..Default::default()
+                },
+            );
             let first = cells.start;
             for c in cells {
                 let range = offsets[c] - base..offsets[c + 1] - base;
-                let (ga, gb) = (&mut ga[range.clone()], &mut gb[range]);
-                let volume = &mut volumes[c - first];
-                if let Some((old, current)) = before {
-                    if current[c] {
-                        let kept = old.offsets[c]..old.offsets[c + 1];
-                        ga.copy_from_slice(&old.apical[kept.clone()]);
-                        gb.copy_from_slice(&old.basal[kept]);
-                        *volume = old.volumes[c];
-                        continue;
-                    }
-                    pts.load(t, c);
-                    *volume = cell_volume_grad(&pts.apical, &pts.basal, ga, gb);
+                if let Some((old, current)) = before
+                    && current[c]
+                {
+                    let kept = old.offsets[c]..old.offsets[c + 1];
+                    ga[range.clone()].copy_from_slice(&old.apical[kept.clone()]);
+                    gb[range].copy_from_slice(&old.basal[kept]);
+                    volumes[c - first] = old.volumes[c];
+                    continue;
                 }
+                let (ga, gb) = (&mut ga[range.clone()], &mut gb[range]);
                 if pinned_basal {
                     for g in gb.iter_mut() {
                         g.z = 0.0;

@@ -194,8 +194,7 @@ impl Energy {
                     cells.clone(),
                     crate::lanes::BlockOut {
                         surface: Some((alpha, beta, (&mut e, &mut la, &mut lb))),
-                        volume_grad: None,
-                        volume: None,
+                        ..Default::default()
                     },
                 );
                 if !extra.is_empty() {
