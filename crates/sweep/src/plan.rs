@@ -40,8 +40,11 @@ use epimorph_core::topology::RosetteTiming;
 use epimorph_core::{Integrator, SimParams, Strain, StrainStage};
 use serde::{Deserialize, Serialize};
 
-/// The plan format this build reads.
-pub const PLAN_VERSION: u32 = 1;
+/// The newest plan format, which this build reads and new plans should name;
+/// it reads version 1 too, with version 1's defaults (rosettes resolved
+/// exactly under step control), so old plans and the plan copies in results
+/// folders keep their runs and ids.
+pub const PLAN_VERSION: u32 = 2;
 
 /// A bad plan: the file, the line (when known), the key and what was expected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -96,10 +99,11 @@ pub struct SceneSpec {
     /// Time integrator: `euler` (default) or `heun`.
     #[serde(default, skip_serializing_if = "Integrator::is_euler")]
     pub integrator: Integrator,
-    /// Under step control, when rosettes resolve: `exact` (default; steps are
-    /// cut to end on each resolution) or `nearest-step-end` (docs/performance-log.md).
-    #[serde(default, skip_serializing_if = "RosetteTiming::is_exact")]
-    pub rosette_timing: RosetteTiming,
+    /// Under step control, when rosettes resolve: `exact` (steps are cut to
+    /// end on each resolution) or `nearest-step-end`; absent, the plan
+    /// version's default ([`Plan::rosette_timing`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rosette_timing: Option<RosetteTiming>,
     #[serde(default = "default_noise")]
     pub initial_noise: f64,
     /// How the initial displacement is drawn: `components` (default) or
@@ -457,6 +461,23 @@ impl Plan {
         self.points().iter().map(|p| p.replicas.len()).sum()
     }
 
+    /// When a point's rosettes resolve: as the scene says, else by default at
+    /// the end of the step in which their hold ends — as the paper's own
+    /// integration does (it has no step control), with answers unmoved beyond
+    /// the replicas' scatter and up to a third fewer steps in developed tissues
+    /// (docs/performance-log.md, issue 26) — in version 2 plans under step
+    /// control, and exactly otherwise (version 1's default; without step
+    /// control the two are one).
+    pub fn rosette_timing(&self, p: &Point) -> RosetteTiming {
+        self.scene
+            .rosette_timing
+            .unwrap_or(if self.version >= 2 && p.dt_max.is_some() {
+                RosetteTiming::NearestStepEnd
+            } else {
+                RosetteTiming::Exact
+            })
+    }
+
     /// The simulation parameters of a grid point.
     pub fn params(&self, p: &Point) -> Result<SimParams, String> {
         let s = &self.scene;
@@ -465,7 +486,7 @@ impl Plan {
         params.dt = p.dt;
         params.dt_max = p.dt_max;
         params.integrator = s.integrator;
-        params.t1.timing = s.rosette_timing;
+        params.t1.timing = self.rosette_timing(p);
         params.initial_noise = s.initial_noise;
         params.initial_noise_mode = s.initial_noise_mode;
         params.strain = p.strain()?;
@@ -496,11 +517,11 @@ impl Plan {
     /// Semantic checks, as (key, message).
     fn check(&self) -> Result<(), (String, String)> {
         let err = |k: &str, m: String| Err((k.to_string(), m));
-        if self.version != PLAN_VERSION {
+        if !(1..=PLAN_VERSION).contains(&self.version) {
             return err(
                 "version",
                 format!(
-                    "this build reads plan version {PLAN_VERSION}, got {}",
+                    "this build reads plan versions 1 to {PLAN_VERSION}, got {}",
                     self.version
                 ),
             );

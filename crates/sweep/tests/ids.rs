@@ -140,6 +140,25 @@ fn expansion_ids_and_seeds_are_stable() {
         assert_ne!(n.id, c.id);
     }
     assert_eq!(timing("exact").unwrap(), controlled);
+    // Version 2 plans resolve rosettes at the nearest step end by default
+    // under step control (the same runs as naming it), exactly without it
+    // (version 1's runs) or where they name `exact`.
+    let v2 = |text: &str| {
+        let text = text.replace("version = 1", "version = 2");
+        expand(&Plan::parse(&text, &path).unwrap()).unwrap()
+    };
+    assert_eq!(
+        v2(&TINY.replace("dt = 0.01", "dt = 0.01\ndt_max = 0.04")),
+        nearest
+    );
+    assert_eq!(v2(TINY), runs);
+    assert_eq!(
+        v2(&TINY.replace(
+            "dt = 0.01",
+            "dt = 0.01\ndt_max = 0.04\nrosette_timing = \"exact\""
+        )),
+        controlled
+    );
     let err = timing("late").unwrap_err().to_string();
     assert!(
         err.contains("rosette_timing") && err.contains("nearest-step-end"),
