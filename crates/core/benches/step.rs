@@ -3,8 +3,10 @@
 //! For each patch size (rows = cols) it runs a uniaxially compressed, noisy tissue
 //! for a fixed number of steps and reports the cost of a whole step and of its
 //! energy-gradient stage in ns per vertex per step (a vertex = one network vertex,
-//! which carries an apical and a basal position). The rest of a step is the
-//! volume projection (Newton + conjugate gradients) and the box update.
+//! which carries an apical and a basal position), and the cost of one volume
+//! Jacobian (volumes and gradients) and of the volumes alone, each computed
+//! afresh at the run's last positions. The rest of a step is the volume
+//! projection (Newton + conjugate gradients) and the box update.
 //!
 //! A second table breaks the step into its stages ([`StageTimings`]) for this
 //! solid scene and for an active one (σ = 0.2, β−α = 0.8, dt = 0.005, the same
@@ -40,7 +42,9 @@
 
 use std::time::Instant;
 
+use epimorph_core::constraint::VolumeJacobian;
 use epimorph_core::energy::Gradient;
+use epimorph_core::geometry::cell_volumes_into;
 use epimorph_core::{SimParams, Simulation, StageTimings, Strain, honeycomb};
 
 fn main() {
@@ -129,7 +133,7 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
         sizes
     };
     println!(
-        "cells\tvertices\tsteps\tstep_ns_per_vertex\tfastest\tslowest\tenergy_ns_per_vertex\tnewton_per_step\tcg_per_step"
+        "cells\tvertices\tsteps\tstep_ns_per_vertex\tfastest\tslowest\tenergy_ns_per_vertex\tjacobian_ns_per_vertex\tvolumes_ns_per_vertex\tnewton_per_step\tcg_per_step"
     );
     for &n in &sizes {
         let mut params = SimParams::new(2.0, 0.0);
@@ -160,8 +164,22 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
             sim.energy().gradient(&sim.tissue, &mut g);
         }
         let energy_ns = start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64;
+        // The volume Jacobian (volumes and their gradients) and the volumes
+        // alone, each computed afresh at the same positions.
+        let mut jacobian = VolumeJacobian::default();
+        let start = Instant::now();
+        for _ in 0..steps {
+            jacobian.compute(&sim.tissue, false);
+        }
+        let jacobian_ns = start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64;
+        let mut volumes = Vec::new();
+        let start = Instant::now();
+        for _ in 0..steps {
+            cell_volumes_into(&sim.tissue, &mut volumes);
+        }
+        let volumes_ns = start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64;
         println!(
-            "{}\t{nv}\t{all_steps}\t{step_ns:.0}\t{fastest:.0}\t{slowest:.0}\t{energy_ns:.0}\t{:.2}\t{:.2}",
+            "{}\t{nv}\t{all_steps}\t{step_ns:.0}\t{fastest:.0}\t{slowest:.0}\t{energy_ns:.0}\t{jacobian_ns:.0}\t{volumes_ns:.0}\t{:.2}\t{:.2}",
             n * n,
             newton as f64 / all_steps as f64,
             cg as f64 / all_steps as f64

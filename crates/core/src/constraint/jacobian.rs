@@ -148,11 +148,9 @@ impl VolumeJacobian {
             self.entries.offsets.push(self.entries.vertices.len());
         }
         let entries = self.entries.vertices.len();
-        self.entries.volumes.clear();
+        // Every entry is written below (computed or copied): sized, not zeroed.
         self.entries.volumes.resize(t.n_cells(), 0.0);
-        self.entries.apical.clear();
         self.entries.apical.resize(entries, V3::zeros());
-        self.entries.basal.clear();
         self.entries.basal.resize(entries, V3::zeros());
         let offsets = &self.entries.offsets;
         let apical = crate::par::split_by_blocks(&mut self.entries.apical, offsets);
