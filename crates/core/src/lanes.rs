@@ -149,6 +149,16 @@ trait Lane:
     fn not_le(self, x: f64) -> Self;
     /// `self` where `mask`, else `other`.
     fn select(self, mask: Self, other: f64) -> Self;
+    /// `self` where `mask`, else `other`'s lane.
+    fn blend(self, mask: Self, other: Self) -> Self;
+    /// The masks of `<`, `>` and `>=` (false where either is a NaN, as in Rust).
+    fn lt(self, o: Self) -> Self;
+    fn gt(self, o: Self) -> Self;
+    fn ge(self, o: Self) -> Self;
+    /// Both masks.
+    fn and(self, o: Self) -> Self;
+    /// The lane-wise minimum (of numbers that are not NaN).
+    fn min(self, o: Self) -> Self;
 }
 
 /// The lanes as an array, for any target.
@@ -204,14 +214,45 @@ impl Lane for Arr {
     }
     #[inline(always)]
     fn select(self, mask: Self, other: f64) -> Self {
+        self.blend(mask, Arr::splat(other))
+    }
+    #[inline(always)]
+    fn blend(self, mask: Self, other: Self) -> Self {
         Arr(std::array::from_fn(|i| {
             if mask.0[i].to_bits() != 0 {
                 self.0[i]
             } else {
-                other
+                other.0[i]
             }
         }))
     }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self {
+        Arr(std::array::from_fn(|i| mask(self.0[i] < o.0[i])))
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self {
+        Arr(std::array::from_fn(|i| mask(self.0[i] > o.0[i])))
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self {
+        Arr(std::array::from_fn(|i| mask(self.0[i] >= o.0[i])))
+    }
+    #[inline(always)]
+    fn and(self, o: Self) -> Self {
+        Arr(std::array::from_fn(|i| {
+            f64::from_bits(self.0[i].to_bits() & o.0[i].to_bits())
+        }))
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        Arr(std::array::from_fn(|i| self.0[i].min(o.0[i])))
+    }
+}
+
+#[inline(always)]
+fn mask(b: bool) -> f64 {
+    if b { TRUE } else { 0.0 }
 }
 
 /// A mask's true: all bits set.
@@ -250,8 +291,37 @@ impl Lane for Avx {
     }
     #[inline(always)]
     fn select(self, mask: Self, other: f64) -> Self {
+        self.blend(mask, Avx::splat(other))
+    }
+    #[inline(always)]
+    fn blend(self, mask: Self, other: Self) -> Self {
         use std::arch::x86_64::*;
-        Avx(unsafe { _mm256_blendv_pd(_mm256_set1_pd(other), self.0, mask.0) })
+        Avx(unsafe { _mm256_blendv_pd(other.0, self.0, mask.0) })
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self {
+        use std::arch::x86_64::*;
+        Avx(unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self {
+        use std::arch::x86_64::*;
+        Avx(unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self {
+        use std::arch::x86_64::*;
+        Avx(unsafe { _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn and(self, o: Self) -> Self {
+        use std::arch::x86_64::*;
+        Avx(unsafe { _mm256_and_pd(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        use std::arch::x86_64::*;
+        Avx(unsafe { _mm256_min_pd(self.0, o.0) })
     }
 }
 
@@ -815,6 +885,107 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
     }
 }
 
+/// [`crate::stepcontrol::t1_window_dt`] on `path`: the junctions four at a
+/// time, each lane the scalar function's arithmetic for its junction, and
+/// the minimum over lanes and junctions (exact in any order).
+pub(crate) fn t1_window_dt(
+    path: Path,
+    t: &Tissue,
+    velocity: &crate::energy::Gradient,
+    affine_rate: (f64, f64),
+    l0: f64,
+) -> f64 {
+    match path {
+        Path::Scalar => crate::stepcontrol::t1_window_dt_scalar(t, velocity, affine_rate, l0),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has AVX2 (checked in the guard).
+        Path::LanesAvx2 if has_avx2() => unsafe { window_avx2(t, velocity, affine_rate, l0) },
+        Path::Lanes | Path::LanesAvx2 => window::<Arr>(t, velocity, affine_rate, l0),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn window_avx2(
+    t: &Tissue,
+    velocity: &crate::energy::Gradient,
+    affine_rate: (f64, f64),
+    l0: f64,
+) -> f64 {
+    window::<Avx>(t, velocity, affine_rate, l0)
+}
+
+#[inline(always)]
+fn window<L: Lane>(
+    t: &Tissue,
+    velocity: &crate::energy::Gradient,
+    affine_rate: (f64, f64),
+    l0: f64,
+) -> f64 {
+    let (va, vb) = (&velocity.apical, &velocity.basal);
+    let live: Vec<[usize; 2]> = t
+        .live_junctions()
+        .map(|(_, j)| j.vertices.map(|v| v as usize))
+        .collect();
+    let mut dt = L::splat(f64::INFINITY);
+    // Edges and the vertices' relative velocities, x y z four lanes wide.
+    let (mut ea, mut eb, mut da, mut db): (Soa, Soa, Soa, Soa) = Default::default();
+    for group in live.chunks(W) {
+        for lane in 0..W {
+            let [v0, v1] = group[lane.min(group.len() - 1)];
+            let a = t.edge(v0, v1, Layer::Apical);
+            let b = t.edge(v0, v1, Layer::Basal);
+            let (dva, dvb) = (va[v1] - va[v0], vb[v1] - vb[v0]);
+            for axis in 0..3 {
+                ea[axis][lane] = a[axis];
+                eb[axis][lane] = b[axis];
+                da[axis][lane] = dva[axis];
+                db[axis][lane] = dvb[axis];
+            }
+        }
+        let (ea, eb) = (P::<L>::load(&ea), P::<L>::load(&eb));
+        let (la, lb) = (ea.norm(), eb.norm());
+        let length = L::splat(0.5) * (la + lb);
+        let rate_a = edge_rate(ea, la, P::load(&da), affine_rate);
+        let rate_b = edge_rate(eb, lb, P::load(&db), affine_rate);
+        let rate = L::splat(0.5) * (rate_a + rate_b);
+        dt = dt.min(window_candidate(length, rate, l0));
+    }
+    let mut lanes = [0.0; W];
+    dt.store(&mut lanes);
+    lanes.into_iter().fold(f64::INFINITY, f64::min)
+}
+
+/// The step control's `edge_rate`, lane by lane.
+#[inline(always)]
+fn edge_rate<L: Lane>(e: P<L>, len: L, dv: P<L>, affine_rate: (f64, f64)) -> L {
+    let (ax, ay) = (L::splat(affine_rate.0), L::splat(affine_rate.1));
+    let rate = (e.dot(dv) + ax * e.x * e.x + ay * e.y * e.y) / len;
+    rate.blend(len.not_le(0.0), L::splat(0.0))
+}
+
+/// The step control's window for a junction of `length` changing at `rate`,
+/// lane by lane: +∞ where the junction sets none.
+#[inline(always)]
+fn window_candidate<L: Lane>(length: L, rate: L, l0: f64) -> L {
+    use crate::stepcontrol::T1_WINDOW_SAFETY;
+    let (s, zero, l0v) = (L::splat(T1_WINDOW_SAFETY), L::splat(0.0), L::splat(l0));
+    let (long, short) = (length.ge(l0v), length.lt(l0v));
+    let (closing, opening) = (rate.lt(zero), rate.gt(zero));
+    // −rate where rate < 0, exactly.
+    let neg = zero - rate;
+    let shrinking = s * (length - L::splat(0.5 * l0)) / neg;
+    let reopening = s * (L::splat(1.5 * l0) - length) / rate;
+    let closing_inside = s * length / neg;
+    shrinking.blend(
+        long.and(closing),
+        reopening.blend(
+            short.and(opening),
+            closing_inside.blend(short.and(closing), L::splat(f64::INFINITY)),
+        ),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -965,6 +1136,93 @@ mod tests {
     #[test]
     fn every_ring_size_gives_the_scalar_bits() {
         assert_paths_agree(&ring_zoo());
+    }
+
+    /// The step control's window on every path, against the scalar one:
+    /// junctions inside, entering and leaving the T1 window, edges of zero
+    /// length, collapsed junctions, a deforming box; and the minimum is that
+    /// of the junction that sets it wherever it lies among the lanes.
+    #[test]
+    fn the_t1_window_has_the_scalar_bits() {
+        let mut s = 29u64;
+        let mut rnd = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        // A noisy honeycomb (every junction far above l0), and the same with
+        // every seventh junction inside the window, opening fast.
+        let mut long = crate::honeycomb(8, 8, 2.0).unwrap();
+        for p in long.apical.iter_mut().chain(long.basal.iter_mut()) {
+            *p += V3::new(0.1 * rnd(), 0.1 * rnd(), 0.1 * rnd());
+        }
+        long.wrap_positions();
+        let mut v = crate::energy::Gradient::zeros(long.n_vertices());
+        for g in v.iter_mut() {
+            *g = V3::new(rnd(), rnd(), rnd()) * 0.01;
+        }
+        let mut short = long.clone();
+        let mut opening = v.clone();
+        for k in (0..short.junctions.len()).step_by(7) {
+            let [v0, v1] = short.junctions[k].vertices.map(|v| v as usize);
+            let e = short.edge(v0, v1, Layer::Apical).normalize();
+            short.apical[v1] = short
+                .bbox
+                .wrap(short.apical[v0] + e * (0.009 * (rnd() + 0.5)));
+            // The basal edge as short: v1's lateral edge that of v0.
+            short.basal[v1] = short.apical[v1] + short.basal[v0] - short.apical[v0];
+            for layer in [&mut opening.apical, &mut opening.basal] {
+                layer[v1] += e;
+                layer[v0] -= e;
+            }
+        }
+        let minus = |g: &crate::energy::Gradient| {
+            let mut m = g.clone();
+            m.iter_mut().for_each(|x| *x = -*x);
+            m
+        };
+        // Entering, leaving and shrinking inside the window each set the step
+        // in one of these cases (and rosettes, their fresh junctions and a
+        // zero-length edge in the last).
+        let mut rough = rough_tissue();
+        let mut vr = crate::energy::Gradient::zeros(rough.n_vertices());
+        vr.iter_mut()
+            .for_each(|g| *g = V3::new(rnd(), rnd(), rnd()));
+        // A junction whose apical edge has no length and whose basal edge
+        // closes fast: it sets the step through its basal rate alone.
+        let (_, j) = rough.live_junctions().next().unwrap();
+        let [v0, v1] = j.vertices.map(|v| v as usize);
+        rough.apical[v1] = rough.apical[v0];
+        rough.basal[v1] = rough.basal[v0] + V3::new(0.004, 0.0, 0.0);
+        vr.basal[v1] = V3::new(-10.0, 0.0, 0.0);
+        let cases = [
+            (&long, v.clone()),
+            (&long, minus(&v)),
+            (&short, opening.clone()),
+            (&short, minus(&opening)),
+            (&rough, vr),
+        ];
+        let mut bounds = std::collections::BTreeSet::new();
+        for (t, v) in &cases {
+            for affine in [(0.0, 0.0), (-2.5e-4, 0.0), (-1e-3, 3e-4)] {
+                let want = crate::stepcontrol::t1_window_dt_scalar(t, v, affine, 0.01);
+                assert!(want.is_finite() && want > 0.0, "{want}");
+                bounds.insert(want.to_bits());
+                for path in Path::available() {
+                    let got = t1_window_dt(path, t, v, affine, 0.01);
+                    assert_eq!(got.to_bits(), want.to_bits(), "{path:?} {affine:?}");
+                }
+            }
+        }
+        assert!(bounds.len() >= 10, "the cases set different steps");
+        let still = crate::energy::Gradient::zeros(short.n_vertices());
+        for path in Path::available() {
+            assert_eq!(
+                t1_window_dt(path, &short, &still, (0.0, 0.0), 0.01),
+                f64::INFINITY
+            );
+        }
     }
 
     /// Skipped cells keep their outputs; the others get the full pass's.

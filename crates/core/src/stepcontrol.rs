@@ -40,6 +40,16 @@ fn edge_rate(e: V3, len: f64, v0: V3, v1: V3, affine_rate: (f64, f64)) -> f64 {
 /// inside), c (3 l0/2 − L)/L̇ if L < l0 and L̇ > 0 (leaving). Infinite when
 /// nothing bounds it.
 pub fn t1_window_dt(t: &Tissue, velocity: &Gradient, affine_rate: (f64, f64), l0: f64) -> f64 {
+    crate::lanes::t1_window_dt(crate::lanes::Path::current(), t, velocity, affine_rate, l0)
+}
+
+/// [`t1_window_dt`] one junction at a time: the reference of the lanes.
+pub(crate) fn t1_window_dt_scalar(
+    t: &Tissue,
+    velocity: &Gradient,
+    affine_rate: (f64, f64),
+    l0: f64,
+) -> f64 {
     let mut dt = f64::INFINITY;
     for (k, j) in t.live_junctions() {
         let [v0, v1] = j.vertices.map(|v| v as usize);
