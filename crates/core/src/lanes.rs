@@ -956,6 +956,58 @@ fn window<L: Lane>(
     lanes.into_iter().fold(f64::INFINITY, f64::min)
 }
 
+/// The mean of every junction's apical and basal lengths (the length the T1
+/// rule tests, [`crate::geometry::junction_lengths`]'s norms averaged), into
+/// `out` by junction index; a collapsed junction's entry is 0.
+pub(crate) fn mean_junction_lengths(path: Path, t: &Tissue, out: &mut Vec<f64>) {
+    out.clear();
+    out.resize(t.junctions.len(), 0.0);
+    match path {
+        Path::Scalar => {
+            for (k, o) in out.iter_mut().enumerate() {
+                if !t.junctions[k].is_collapsed() {
+                    let (la, lb) = crate::geometry::junction_lengths(t, k);
+                    *o = 0.5 * (la + lb);
+                }
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has AVX2 (checked in the guard).
+        Path::LanesAvx2 if has_avx2() => unsafe { lengths_avx2(t, out) },
+        Path::Lanes | Path::LanesAvx2 => lengths::<Arr>(t, out),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn lengths_avx2(t: &Tissue, out: &mut [f64]) {
+    lengths::<Avx>(t, out)
+}
+
+#[inline(always)]
+fn lengths<L: Lane>(t: &Tissue, out: &mut [f64]) {
+    let (mut ea, mut eb): (Soa, Soa) = Default::default();
+    for (group, out) in t.junctions.chunks(W).zip(out.chunks_mut(W)) {
+        for lane in 0..W {
+            let j = &group[lane.min(group.len() - 1)];
+            let [v0, v1] = if j.is_collapsed() {
+                [0, 0]
+            } else {
+                j.vertices.map(|v| v as usize)
+            };
+            let (a, b) = (t.edge(v0, v1, Layer::Apical), t.edge(v0, v1, Layer::Basal));
+            for axis in 0..3 {
+                ea[axis][lane] = a[axis];
+                eb[axis][lane] = b[axis];
+            }
+        }
+        let (la, lb) = (P::<L>::load(&ea).norm(), P::<L>::load(&eb).norm());
+        let mut mean = [0.0; W];
+        (L::splat(0.5) * (la + lb)).store(&mut mean);
+        out.copy_from_slice(&mean[..out.len()]);
+    }
+}
+
 /// The step control's `edge_rate`, lane by lane.
 #[inline(always)]
 fn edge_rate<L: Lane>(e: P<L>, len: L, dv: P<L>, affine_rate: (f64, f64)) -> L {
@@ -1222,6 +1274,31 @@ mod tests {
                 t1_window_dt(path, &short, &still, (0.0, 0.0), 0.01),
                 f64::INFINITY
             );
+        }
+    }
+
+    /// The junctions' mean lengths on every path, against the scalar ones.
+    #[test]
+    fn junction_lengths_have_the_scalar_bits() {
+        let t = rough_tissue();
+        assert!(t.junctions.iter().any(|j| j.is_collapsed()));
+        let mut want = Vec::new();
+        mean_junction_lengths(Path::Scalar, &t, &mut want);
+        for (k, w) in want.iter().enumerate() {
+            if !t.junctions[k].is_collapsed() {
+                let (la, lb) = crate::geometry::junction_lengths(&t, k);
+                assert_eq!(w.to_bits(), (0.5 * (la + lb)).to_bits());
+            }
+        }
+        for path in Path::available() {
+            let mut got = vec![1.0; 3];
+            mean_junction_lengths(path, &t, &mut got);
+            assert_eq!(got.len(), t.junctions.len());
+            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                if !t.junctions[k].is_collapsed() {
+                    assert_eq!(g.to_bits(), w.to_bits(), "{path:?}: junction {k}");
+                }
+            }
         }
     }
 

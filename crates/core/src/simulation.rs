@@ -101,6 +101,10 @@ pub struct Simulation {
     /// The vertices T1s moved in this step: they get [`T1_MOBILITY`] in the
     /// projection after the T1s.
     touched: Vec<u32>,
+    /// Scratch of the T1 test: every junction's length, and which vertices
+    /// this step's merges moved.
+    lengths: Vec<f64>,
+    moved: Vec<bool>,
     /// Wall time per stage of [`Simulation::step`], when enabled (benchmarks).
     pub timings: Option<StageTimings>,
 }
@@ -258,6 +262,8 @@ impl Simulation {
             velocity: Gradient::zeros(nv),
             heun: None,
             touched: Vec::new(),
+            lengths: Vec::new(),
+            moved: Vec::new(),
             timings: None,
         })
     }
@@ -626,11 +632,28 @@ impl Simulation {
             self.resolve(i);
         }
         let resolve_step = self.tick + t1.hold_steps(self.params.dt);
-        for k in 0..self.tissue.junctions.len() {
+        // Every junction's length at once (in lanes); a merge moves its tail
+        // vertex and gives it the head's junctions, whose lengths are then
+        // measured again.
+        let mut lengths = std::mem::take(&mut self.lengths);
+        crate::lanes::mean_junction_lengths(
+            crate::lanes::Path::current(),
+            &self.tissue,
+            &mut lengths,
+        );
+        let mut moved = std::mem::take(&mut self.moved);
+        moved.resize(self.tissue.n_vertices(), false);
+        let first_merge = self.touched.len();
+        for (k, &measured) in lengths.iter().enumerate() {
             if self.tissue.junctions[k].is_collapsed() {
                 continue;
             }
-            let now = junction_length(&self.tissue, k);
+            let [v0, v1] = self.tissue.junctions[k].vertices.map(|v| v as usize);
+            let now = if moved[v0] || moved[v1] {
+                junction_length(&self.tissue, k)
+            } else {
+                measured
+            };
             if now >= t1.l0 {
                 self.dynamics.since_t1[k] = false;
             }
@@ -638,6 +661,7 @@ impl Simulation {
                 match merge_junction(&mut self.tissue, k, resolve_step) {
                     Ok(r) => {
                         self.touched.push(r.vertex);
+                        moved[r.vertex as usize] = true;
                         self.dynamics.t1_counts.merged += 1;
                         if self.dynamics.since_t1[k] {
                             self.dynamics.t1_counts.reversed += 1;
@@ -651,6 +675,11 @@ impl Simulation {
             }
             self.dynamics.previous_lengths[k] = now;
         }
+        for &v in &self.touched[first_merge..] {
+            moved[v as usize] = false;
+        }
+        self.lengths = lengths;
+        self.moved = moved;
         before
             != (
                 self.dynamics.t1_counts.merged,
