@@ -523,6 +523,8 @@ struct Batch {
     basal: [Soa; MAX_RING],
     /// Lane i counts the quad from ring position k to k + 1 (a mask).
     counted: [[f64; W]; MAX_RING],
+    /// Some lane counts the quad from position k.
+    any_counted: [bool; MAX_RING],
 }
 
 /// A cell's results in ring order, four lanes wide.
@@ -535,6 +537,7 @@ impl Batch {
             apical: [[[0.0; W]; 3]; MAX_RING],
             basal: [[[0.0; W]; 3]; MAX_RING],
             counted: [[0.0; W]; MAX_RING],
+            any_counted: [false; MAX_RING],
         }
     }
 
@@ -555,6 +558,9 @@ impl Batch {
                 }
                 self.counted[k][lane] = if v < ring[next(k, n)] { TRUE } else { 0.0 };
             }
+        }
+        for (any, lanes) in self.any_counted.iter_mut().zip(&self.counted).take(n) {
+            *any = lanes.iter().any(|m| m.to_bits() != 0);
         }
     }
 
@@ -584,6 +590,10 @@ impl Batch {
         let basal = L::splat(beta) * area_grad(&b, beta, &mut gb);
         let mut lateral = L::splat(0.0);
         for k in 0..n {
+            // A quad no lane counts adds −0 everywhere: skipped.
+            if !self.any_counted[k] {
+                continue;
+            }
             let k1 = next(k, n);
             let quad = [a[k], a[k1], b[k1], b[k]];
             let mut g = [P::zero(); 4];
@@ -838,6 +848,27 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
         let b = bucket(t.cells[c].len());
         order[fill[b]] = c as u32;
         fill[b] += 1;
+    }
+    if out.surface.is_some() {
+        // Cells that count the same lateral quads side by side, so that a
+        // batch's lanes skip the same ones.
+        let counted = |c: u32| {
+            let ring = &t.cells[c as usize];
+            let n = ring.len();
+            (0..n).fold(0u32, |bits, k| {
+                bits | (u32::from(ring[k] < ring[next(k, n)]) << k)
+            })
+        };
+        let mut keyed: Vec<(u32, u32)> = Vec::with_capacity(MAX_RING);
+        for n in 3..=MAX_RING {
+            let bucket = &mut order[first[n]..first[n + 1]];
+            keyed.clear();
+            keyed.extend(bucket.iter().map(|&c| (counted(c), c)));
+            keyed.sort_unstable();
+            for (slot, &(_, c)) in bucket.iter_mut().zip(&keyed) {
+                *slot = c;
+            }
+        }
     }
     let mut pts = crate::geometry::CellPoints::new();
     for &c in &order[first[MAX_RING + 1]..] {
