@@ -27,9 +27,9 @@ pub(super) fn conjugate_gradients(
     let mut z: Vec<f64> = r.iter().zip(diag).map(|(r, d)| r / d).collect();
     let mut p = z.clone();
     let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+    let mut rr: f64 = r.iter().map(|x| x * x).sum();
     for it in 0..max_iter {
-        let rnorm = r.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if rnorm <= rel_tol * bnorm {
+        if rr.sqrt() <= rel_tol * bnorm {
             return it;
         }
         a.apply(&p, &mut gp);
@@ -40,14 +40,18 @@ pub(super) fn conjugate_gradients(
             return it;
         }
         let a = rz / pap;
+        // One pass for the update, the preconditioned residual and both of
+        // its sums; each sum runs from −0 in index order, as `Iterator::sum`
+        // does, so the bits are those of separate passes.
+        let (mut rz_new, mut rr_new) = (-0.0, -0.0);
         for i in 0..n {
             mu[i] += a * p[i];
             r[i] -= a * gp[i];
-        }
-        for i in 0..n {
             z[i] = r[i] / diag[i];
+            rz_new += r[i] * z[i];
+            rr_new += r[i] * r[i];
         }
-        let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        rr = rr_new;
         let b = rz_new / rz;
         rz = rz_new;
         for i in 0..n {
