@@ -184,7 +184,8 @@ impl Projector {
                 g.clone_from(&self.mu);
             }
             let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
-            shift.reset(nv);
+            // Sized here; `transpose_into` overwrites every entry.
+            shift.resize(nv);
             self.jacobian.transpose_into(&self.mu, shift);
             if !mobility.is_empty() {
                 for (v, &m) in mobility.iter().enumerate() {
@@ -402,7 +403,7 @@ impl Projector {
         }
         let iterations = self.jacobian.solve(&self.rhs, lambda, rel_tol, 10_000);
         let shift = self.shift.get_or_insert_with(|| Gradient::zeros(nv));
-        shift.reset(nv);
+        shift.resize(nv);
         self.jacobian.transpose_into(lambda, shift);
         for (f, d) in force.iter_mut().zip(shift.iter()) {
             *f -= d;

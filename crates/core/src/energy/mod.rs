@@ -27,6 +27,12 @@ impl Gradient {
         }
     }
 
+    /// Resizes to `n_vertices`, leaving the entries kept as they were.
+    pub fn resize(&mut self, n_vertices: usize) {
+        self.apical.resize(n_vertices, V3::zeros());
+        self.basal.resize(n_vertices, V3::zeros());
+    }
+
     /// Resizes to `n_vertices` and sets every entry to zero.
     pub fn reset(&mut self, n_vertices: usize) {
         self.apical.clear();
