@@ -1073,17 +1073,13 @@ fn window_candidate<L: Lane>(length: L, rate: L, l0: f64) -> L {
 mod tests {
     use super::*;
 
+    use crate::constraint::tests::uniform;
+
     /// A tissue of irregular, non-planar cells of 3 to 9 sides (a honeycomb
     /// after T1s and noise), and a few degenerate faces.
     fn rough_tissue() -> Tissue {
         let mut t = crate::honeycomb(8, 8, 2.0).unwrap();
-        let mut s = 17u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = uniform(17);
         for v in 0..t.n_vertices() {
             let d = V3::new(0.3 * rnd(), 0.3 * rnd(), 0.4 * rnd());
             t.apical[v] += d;
@@ -1162,13 +1158,7 @@ mod tests {
     /// random (so each counts a random set of its lateral quads), some with
     /// a collapsed face; five of each size, so that groups fill lanes unevenly.
     fn ring_zoo() -> Tissue {
-        let mut s = 5u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = uniform(5);
         let bbox = crate::PeriodicBox::new(6.0, 5.0);
         let (mut apical, mut basal, mut cells) = (Vec::new(), Vec::new(), Vec::new());
         for n in 3..=MAX_RING + 2 {
@@ -1227,13 +1217,7 @@ mod tests {
     /// of the junction that sets it wherever it lies among the lanes.
     #[test]
     fn the_t1_window_has_the_scalar_bits() {
-        let mut s = 29u64;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = uniform(29);
         // A noisy honeycomb (every junction far above l0), and the same with
         // every seventh junction inside the window, opening fast.
         let mut long = crate::honeycomb(8, 8, 2.0).unwrap();

@@ -27,7 +27,7 @@ mod matrix;
 mod pattern;
 mod projection;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use jacobian::VolumeJacobian;
 pub use projection::Projector;

@@ -13,7 +13,7 @@ use crate::geometry::cell_volumes;
 use crate::{Tissue, V3};
 
 /// Uniform numbers in [−½, ½) from a fixed-seed LCG.
-fn uniform(seed: u64) -> impl FnMut() -> f64 {
+pub(crate) fn uniform(seed: u64) -> impl FnMut() -> f64 {
     let mut s = seed;
     move || {
         s = s
