@@ -541,10 +541,12 @@ impl Batch {
         }
     }
 
-    /// Loads `cells` (all of ring size `n`) into the lanes; lanes past them
-    /// repeat the first cell, and their results are not used.
+    /// Loads `cells` (all of ring size `n`) into the lanes, and which
+    /// lateral quads they count if `with_counted` (the surface terms need
+    /// it); lanes past them repeat the first cell, and their results are not
+    /// used.
     #[inline(always)]
-    fn load(&mut self, t: &Tissue, cells: &[u32], n: usize) {
+    fn load(&mut self, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
         self.n = n;
         for lane in 0..W {
             let ring = &t.cells[cells[lane.min(cells.len() - 1)] as usize];
@@ -556,7 +558,9 @@ impl Batch {
                     self.apical[k][axis][lane] = d[axis];
                     self.basal[k][axis][lane] = b[axis];
                 }
-                self.counted[k][lane] = if v < ring[next(k, n)] { TRUE } else { 0.0 };
+                if with_counted {
+                    self.counted[k][lane] = if v < ring[next(k, n)] { TRUE } else { 0.0 };
+                }
             }
         }
         for (any, lanes) in self.any_counted.iter_mut().zip(&self.counted).take(n) {
@@ -881,7 +885,7 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
         |r: &Ring, k: usize, lane: usize| V3::new(r[k][0][lane], r[k][1][lane], r[k][2][lane]);
     for n in 3..=MAX_RING {
         for group in order[first[n]..first[n + 1]].chunks(W) {
-            batch.load(t, group, n);
+            batch.load(t, group, n, out.surface.is_some());
             let lanes = group.iter().map(|&c| {
                 let i = c as usize - cells.start;
                 (i, starts[i])
