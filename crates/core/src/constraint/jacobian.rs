@@ -21,8 +21,10 @@ pub struct VolumeJacobian {
     pub(super) at: Option<ComputedAt>,
     /// The entries before the last update, kept to reuse their memory.
     pub(super) old: Entries,
-    /// Scratch of [`VolumeJacobian::update`]: which cells' entries are current.
+    /// Scratch of [`VolumeJacobian::update`]: which cells' entries are
+    /// current, and which vertices moved since the entries were computed.
     pub(super) current: Vec<bool>,
+    pub(super) moved: Vec<bool>,
     /// Sparsity of J Jᵀ for the current rings; rebuilt only when they change (T1s).
     pub(super) pattern: Pattern,
 }
@@ -88,9 +90,20 @@ impl VolumeJacobian {
             self.compute(t, pinned_basal);
             return t.n_cells();
         };
+        // Each vertex compared once, then each cell's ring against it.
+        let mut moved = std::mem::take(&mut self.moved);
+        moved.clear();
+        moved.extend(
+            t.apical
+                .iter()
+                .zip(&at.apical)
+                .zip(t.basal.iter().zip(&at.basal))
+                .map(|((a, a0), (b, b0))| !(same_bits(a, a0) && same_bits(b, b0))),
+        );
         let mut current = std::mem::take(&mut self.current);
         current.clear();
-        current.extend((0..t.n_cells()).map(|c| self.is_current(&at, t, c)));
+        current.extend((0..t.n_cells()).map(|c| self.is_current(&moved, t, c)));
+        self.moved = moved;
         let stale = current.iter().filter(|&&kept| !kept).count();
         self.at = Some(at);
         if stale > 0 {
@@ -104,15 +117,12 @@ impl VolumeJacobian {
         stale
     }
 
-    /// Whether cell `c`'s entries, computed at `at`, are those of its current
-    /// ring and vertex positions.
-    pub(super) fn is_current(&self, at: &ComputedAt, t: &Tissue, c: usize) -> bool {
+    /// Whether cell `c`'s entries are those of its current ring and vertex
+    /// positions, given which vertices `moved` since they were computed.
+    pub(super) fn is_current(&self, moved: &[bool], t: &Tissue, c: usize) -> bool {
         let ring = &t.cells[c];
         ring[..] == self.entries.vertices[self.entries.offsets[c]..self.entries.offsets[c + 1]]
-            && ring.iter().all(|&v| {
-                let v = v as usize;
-                same_bits(&t.apical[v], &at.apical[v]) && same_bits(&t.basal[v], &at.basal[v])
-            })
+            && ring.iter().all(|&v| !moved[v as usize])
     }
 
     pub(super) fn remember_positions(&mut self, t: &Tissue, pinned_basal: bool) {
