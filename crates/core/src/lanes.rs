@@ -15,6 +15,9 @@
 //! additive identity −0 — so each cell's results have the scalar path's bits
 //! whichever instructions ran. The wide instructions (AVX2) are picked at run
 //! time ([`Path`]); elsewhere the same code is compiled for the baseline target.
+//!
+//! Junctions go four at a time the same way: the step control's T1 window
+//! ([`crate::stepcontrol::t1_window_dt`]) and the lengths the T1 test reads.
 
 use std::ops::Range;
 use std::sync::OnceLock;
@@ -22,7 +25,7 @@ use std::sync::OnceLock;
 use crate::tissue::Layer;
 use crate::{Tissue, V3};
 
-/// Cells a batch: the lanes of one AVX2 register of f64.
+/// Cells (or junctions) a batch: the lanes of one AVX2 register of f64.
 const W: usize = 4;
 
 /// Longest ring worked in lanes, each ring size with code of its own;
