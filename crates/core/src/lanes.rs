@@ -995,7 +995,7 @@ fn window<L: Lane>(
 }
 
 /// The mean of every junction's apical and basal lengths (the length the T1
-/// rule tests, [`crate::geometry::junction_lengths`]'s norms averaged), into
+/// rule tests, `simulation::junction_length`), into
 /// `out` by junction index; a collapsed junction's entry is 0.
 pub(crate) fn mean_junction_lengths(path: Path, t: &Tissue, out: &mut Vec<f64>) {
     out.clear();
@@ -1004,8 +1004,7 @@ pub(crate) fn mean_junction_lengths(path: Path, t: &Tissue, out: &mut Vec<f64>) 
         Path::Scalar => {
             for (k, o) in out.iter_mut().enumerate() {
                 if !t.junctions[k].is_collapsed() {
-                    let (la, lb) = crate::geometry::junction_lengths(t, k);
-                    *o = 0.5 * (la + lb);
+                    *o = crate::simulation::junction_length(t, k);
                 }
             }
         }

@@ -30,17 +30,6 @@ fn blocks(n: usize) -> impl IndexedParallelIterator<Item = Range<usize>> {
         .map(move |b| b * BLOCK..((b + 1) * BLOCK).min(n))
 }
 
-/// `f` of every block of `0..n`, in block order.
-pub fn map_blocks<R: Send>(n: usize, f: impl Fn(Range<usize>) -> R + Sync + Send) -> Vec<R> {
-    if enabled() && n > BLOCK {
-        blocks(n).map(f).collect()
-    } else {
-        (0..n.div_ceil(BLOCK))
-            .map(|b| f(b * BLOCK..((b + 1) * BLOCK).min(n)))
-            .collect()
-    }
-}
-
 /// `work` of every block of `0..n`, handed to `then` in block order: block by
 /// block where serial (the outputs of one block at a time, while in cache),
 /// all at once where parallel.
@@ -117,8 +106,8 @@ mod tests {
             pool(threads).install(|| {
                 assert_eq!(enabled(), threads > 1);
                 for n in [0, 1, BLOCK, BLOCK + 1, 5 * BLOCK + 17] {
-                    let ranges = map_blocks(n, |r| r);
-                    let flat: Vec<usize> = ranges.into_iter().flatten().collect();
+                    let mut flat = Vec::new();
+                    blocks_in_order(n, |r| r, |r| flat.extend(r));
                     assert_eq!(flat, (0..n).collect::<Vec<_>>());
                     let mut out = vec![usize::MAX; n];
                     for_each_block(&mut out, |first, chunk| {

@@ -166,7 +166,7 @@ const STEP_FORCE_TOLERANCE: f64 = 1e-8;
 const NO_LENGTH: f64 = f64::MAX;
 
 /// Mean of a junction's apical and basal lengths: the length the T1 rule tests.
-fn junction_length(t: &Tissue, k: usize) -> f64 {
+pub(crate) fn junction_length(t: &Tissue, k: usize) -> f64 {
     let (la, lb) = junction_lengths(t, k);
     0.5 * (la + lb)
 }

@@ -221,20 +221,14 @@ impl Energy {
                         }
                     }
                 }
-                (cells, e, la, lb)
-            },
-            |(cells, e, la, lb)| {
-                let mut start = 0;
-                for (c, e) in cells.zip(e) {
-                    let ring = &t.cells[c];
-                    energy += e;
-                    for ((&v, a), b) in ring.iter().zip(&la[start..]).zip(&lb[start..]) {
-                        grad.apical[v as usize] += a;
-                        grad.basal[v as usize] += b;
-                    }
-                    start += ring.len();
+                BlockGradient {
+                    cells,
+                    energies: e,
+                    apical: la,
+                    basal: lb,
                 }
             },
+            |block| block.add_to(t, grad, &mut energy),
         );
         energy
     }
@@ -253,12 +247,6 @@ pub(crate) fn cell_pass(
     grad: &mut Gradient,
     f: impl Fn(&CellPoints, &[u32], &mut [V3], &mut [V3]) -> f64 + Sync,
 ) -> f64 {
-    let add = |grad: &mut Gradient, ring: &[u32], la: &[V3], lb: &[V3]| {
-        for ((&v, a), b) in ring.iter().zip(la).zip(lb) {
-            grad.apical[v as usize] += a;
-            grad.basal[v as usize] += b;
-        }
-    };
     if !crate::par::enabled() {
         // One cell at a time, without the blocks' buffers (the same sums).
         let mut pts = CellPoints::new();
@@ -271,36 +259,68 @@ pub(crate) fn cell_pass(
             lb.clear();
             lb.resize(ring.len(), V3::zeros());
             energy += f(&pts, ring, &mut la, &mut lb);
-            add(grad, ring, &la, &lb);
+            add_ring(grad, ring, &la, &lb);
         }
         return energy;
     }
-    let blocks = crate::par::map_blocks(t.n_cells(), |cells| {
-        let mut pts = CellPoints::new();
-        let entries: usize = cells.clone().map(|c| t.cells[c].len()).sum();
-        let (mut la, mut lb) = (vec![V3::zeros(); entries], vec![V3::zeros(); entries]);
-        let mut start = 0;
-        let energies: Vec<f64> = cells
-            .clone()
-            .map(|c| {
-                pts.load(t, c);
-                let range = start..start + t.cells[c].len();
-                start = range.end;
-                f(&pts, &t.cells[c], &mut la[range.clone()], &mut lb[range])
-            })
-            .collect();
-        (cells, energies, la, lb)
-    });
     let mut energy = 0.0;
-    for (cells, energies, la, lb) in &blocks {
+    crate::par::blocks_in_order(
+        t.n_cells(),
+        |cells| {
+            let mut pts = CellPoints::new();
+            let entries: usize = cells.clone().map(|c| t.cells[c].len()).sum();
+            let (mut la, mut lb) = (vec![V3::zeros(); entries], vec![V3::zeros(); entries]);
+            let mut start = 0;
+            let energies: Vec<f64> = cells
+                .clone()
+                .map(|c| {
+                    pts.load(t, c);
+                    let range = start..start + t.cells[c].len();
+                    start = range.end;
+                    f(&pts, &t.cells[c], &mut la[range.clone()], &mut lb[range])
+                })
+                .collect();
+            BlockGradient {
+                cells,
+                energies,
+                apical: la,
+                basal: lb,
+            }
+        },
+        |block| block.add_to(t, grad, &mut energy),
+    );
+    energy
+}
+
+/// A block's cells' energies and gradients, in ring order from its first
+/// cell's entries.
+struct BlockGradient {
+    cells: std::ops::Range<usize>,
+    energies: Vec<f64>,
+    apical: Vec<V3>,
+    basal: Vec<V3>,
+}
+
+impl BlockGradient {
+    /// Adds the cells' gradients to `grad` and their energies to `energy`,
+    /// cell by cell in order (one running sum over all blocks, as one pass
+    /// over the cells makes it).
+    fn add_to(&self, t: &Tissue, grad: &mut Gradient, energy: &mut f64) {
         let mut start = 0;
-        for (c, e) in cells.clone().zip(energies) {
+        for (c, e) in self.cells.clone().zip(&self.energies) {
             let ring = &t.cells[c];
             let range = start..start + ring.len();
             start = range.end;
-            energy += e;
-            add(grad, ring, &la[range.clone()], &lb[range]);
+            *energy += e;
+            add_ring(grad, ring, &self.apical[range.clone()], &self.basal[range]);
         }
     }
-    energy
+}
+
+/// Adds a cell's gradient, in ring order, to its vertices' entries.
+fn add_ring(grad: &mut Gradient, ring: &[u32], apical: &[V3], basal: &[V3]) {
+    for ((&v, a), b) in ring.iter().zip(apical).zip(basal) {
+        grad.apical[v as usize] += a;
+        grad.basal[v as usize] += b;
+    }
 }
