@@ -155,8 +155,8 @@ pub struct SceneSpec {
     /// Start tracking the mean-square displacement at this time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub msd_from: Option<f64>,
-    /// Largest |V − 1| the volume projection leaves (default 1e-10; at most
-    /// 1e-6). 1e-8 saves 10–15 % of a step (docs/performance-log.md).
+    /// Largest |V − 1| the volume projection leaves (at most 1e-6); absent,
+    /// the plan version's default ([`Plan::volume_tolerance`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub volume_tolerance: Option<f64>,
 }
@@ -164,6 +164,9 @@ pub struct SceneSpec {
 pub(crate) fn is_zero(n: &u32) -> bool {
     *n == 0
 }
+
+/// Version 2 plans' volume tolerance ([`Plan::volume_tolerance`]).
+pub const VERSION_2_VOLUME_TOLERANCE: f64 = 1e-8;
 
 /// The most halvings a plan may ask for: a tick 1024 times finer.
 pub const MAX_TICK_HALVINGS: u32 = 10;
@@ -478,6 +481,20 @@ impl Plan {
             })
     }
 
+    /// The largest |V − 1| the volume projection leaves: as the scene says,
+    /// else 1e-8 in version 2 plans — the tolerance study found the answers
+    /// unmoved against 1e-10 (buckling times, folds, D_eff and T1 counts,
+    /// chaotic active runs within 1e-7 of their twins after 2000 time units)
+    /// for 10–20 % less work a step (docs/performance-log.md) — and 1e-10 in
+    /// version 1 plans (the model's default), whose runs keep their ids.
+    pub fn volume_tolerance(&self, p: &Point) -> f64 {
+        self.scene.volume_tolerance.unwrap_or(if self.version >= 2 {
+            VERSION_2_VOLUME_TOLERANCE
+        } else {
+            SimParams::new(p.alpha_plus_beta, p.beta_minus_alpha).volume_tolerance
+        })
+    }
+
     /// The simulation parameters of a grid point.
     pub fn params(&self, p: &Point) -> Result<SimParams, String> {
         let s = &self.scene;
@@ -493,9 +510,7 @@ impl Plan {
         params.t_start = s.t_start;
         params.basal_penalty = s.basal_penalty;
         params.pinned_basal = s.pinned_basal;
-        if let Some(tolerance) = s.volume_tolerance {
-            params.volume_tolerance = tolerance;
-        }
+        params.volume_tolerance = self.volume_tolerance(p);
         Ok(params)
     }
 

@@ -140,25 +140,37 @@ fn expansion_ids_and_seeds_are_stable() {
         assert_ne!(n.id, c.id);
     }
     assert_eq!(timing("exact").unwrap(), controlled);
-    // Version 2 plans resolve rosettes at the nearest step end by default
-    // under step control (the same runs as naming it), exactly without it
-    // (version 1's runs) or where they name `exact`.
+    // Version 2 plans project the volumes to 1e-8 by default (the same runs
+    // as naming it) and resolve rosettes at the nearest step end by default
+    // under step control, exactly without it or where they name `exact`;
+    // where they name 1e-10 and `exact`, they are version 1's runs.
     let v2 = |text: &str| {
         let text = text.replace("version = 1", "version = 2");
         expand(&Plan::parse(&text, &path).unwrap()).unwrap()
     };
+    let with = |keys: &str| TINY.replace("dt = 0.01", &format!("dt = 0.01\n{keys}"));
+    assert_eq!(v2(TINY), loose);
     assert_eq!(
-        v2(&TINY.replace("dt = 0.01", "dt = 0.01\ndt_max = 0.04")),
+        v2(&with(
+            "dt_max = 0.04\nvolume_tolerance = 1e-8\nrosette_timing = \"nearest-step-end\""
+        )),
+        v2(&with("dt_max = 0.04"))
+    );
+    assert_eq!(v2(&with("volume_tolerance = 1e-10")), runs);
+    assert_eq!(
+        v2(&with("dt_max = 0.04\nvolume_tolerance = 1e-10")),
         nearest
     );
-    assert_eq!(v2(TINY), runs);
     assert_eq!(
-        v2(&TINY.replace(
-            "dt = 0.01",
-            "dt = 0.01\ndt_max = 0.04\nrosette_timing = \"exact\""
+        v2(&with(
+            "dt_max = 0.04\nvolume_tolerance = 1e-10\nrosette_timing = \"exact\""
         )),
         controlled
     );
+    for r in v2(&with("dt_max = 0.04")) {
+        assert_eq!(r.params.volume_tolerance, 1e-8);
+        assert_eq!(r.params.t1.timing, RosetteTiming::NearestStepEnd);
+    }
     let err = timing("late").unwrap_err().to_string();
     assert!(
         err.contains("rosette_timing") && err.contains("nearest-step-end"),
