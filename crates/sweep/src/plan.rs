@@ -166,7 +166,7 @@ pub(crate) fn is_zero(n: &u32) -> bool {
 }
 
 /// Version 2 plans' volume tolerance ([`Plan::volume_tolerance`]).
-pub const VERSION_2_VOLUME_TOLERANCE: f64 = 1e-8;
+const VERSION_2_VOLUME_TOLERANCE: f64 = 1e-8;
 
 /// The most halvings a plan may ask for: a tick 1024 times finer.
 pub const MAX_TICK_HALVINGS: u32 = 10;
@@ -481,18 +481,16 @@ impl Plan {
             })
     }
 
-    /// The largest |V − 1| the volume projection leaves: as the scene says,
-    /// else 1e-8 in version 2 plans — the tolerance study found the answers
-    /// unmoved against 1e-10 (buckling times, folds, D_eff and T1 counts,
-    /// chaotic active runs within 1e-7 of their twins after 2000 time units)
-    /// for 10–20 % less work a step (docs/performance-log.md) — and 1e-10 in
-    /// version 1 plans (the model's default), whose runs keep their ids.
-    pub fn volume_tolerance(&self, p: &Point) -> f64 {
-        self.scene.volume_tolerance.unwrap_or(if self.version >= 2 {
-            VERSION_2_VOLUME_TOLERANCE
-        } else {
-            SimParams::new(p.alpha_plus_beta, p.beta_minus_alpha).volume_tolerance
-        })
+    /// The largest |V − 1| the volume projection leaves, where it is not the
+    /// model's default (1e-10, version 1's): as the scene says, else 1e-8 in
+    /// version 2 plans — the tolerance study found the answers unmoved
+    /// (buckling times, folds, D_eff and T1 counts; chaotic active runs within
+    /// 1e-7 of their twins after 2000 time units) for 10–20 % less work a step
+    /// (docs/performance-log.md).
+    pub fn volume_tolerance(&self) -> Option<f64> {
+        self.scene
+            .volume_tolerance
+            .or((self.version >= 2).then_some(VERSION_2_VOLUME_TOLERANCE))
     }
 
     /// The simulation parameters of a grid point.
@@ -510,7 +508,9 @@ impl Plan {
         params.t_start = s.t_start;
         params.basal_penalty = s.basal_penalty;
         params.pinned_basal = s.pinned_basal;
-        params.volume_tolerance = self.volume_tolerance(p);
+        if let Some(tolerance) = self.volume_tolerance() {
+            params.volume_tolerance = tolerance;
+        }
         Ok(params)
     }
 
