@@ -162,6 +162,12 @@ trait Lane:
     fn and(self, o: Self) -> Self;
     /// The lane-wise minimum (of numbers that are not NaN).
     fn min(self, o: Self) -> Self;
+    /// Either mask.
+    fn or(self, o: Self) -> Self;
+    /// Whether some lane's mask is set.
+    fn any(self) -> bool;
+    /// Lane i's point `rows[i]`, as x, y and z each four lanes wide.
+    fn rows(rows: [&V3; W]) -> [Self; 3];
 }
 
 /// The lanes as an array, for any target.
@@ -251,6 +257,24 @@ impl Lane for Arr {
     fn min(self, o: Self) -> Self {
         Arr(std::array::from_fn(|i| self.0[i].min(o.0[i])))
     }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        Arr(std::array::from_fn(|i| {
+            f64::from_bits(self.0[i].to_bits() | o.0[i].to_bits())
+        }))
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self.0.iter().any(|m| m.to_bits() != 0)
+    }
+    #[inline(always)]
+    fn rows(r: [&V3; W]) -> [Self; 3] {
+        [
+            Arr([r[0].x, r[1].x, r[2].x, r[3].x]),
+            Arr([r[0].y, r[1].y, r[2].y, r[3].y]),
+            Arr([r[0].z, r[1].z, r[2].z, r[3].z]),
+        ]
+    }
 }
 
 #[inline(always)]
@@ -325,6 +349,32 @@ impl Lane for Avx {
     fn min(self, o: Self) -> Self {
         use std::arch::x86_64::*;
         Avx(unsafe { _mm256_min_pd(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        use std::arch::x86_64::*;
+        Avx(unsafe { _mm256_or_pd(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        use std::arch::x86_64::*;
+        unsafe { _mm256_movemask_pd(self.0) != 0 }
+    }
+    #[inline(always)]
+    fn rows(r: [&V3; W]) -> [Self; 3] {
+        use std::arch::x86_64::*;
+        // x and y of points 0 and 2, and of 1 and 3, in 128-bit halves:
+        // unpacking them gives x0 x1 x2 x3 and y0 y1 y2 y3.
+        unsafe {
+            let xy = |p: &V3| _mm_loadu_pd(p.as_ptr());
+            let a = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(xy(r[0])), xy(r[2]));
+            let b = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(xy(r[1])), xy(r[3]));
+            [
+                Avx(_mm256_unpacklo_pd(a, b)),
+                Avx(_mm256_unpackhi_pd(a, b)),
+                Avx(_mm256_set_pd(r[3].z, r[2].z, r[1].z, r[0].z)),
+            ]
+        }
     }
 }
 
@@ -405,6 +455,11 @@ impl<L: Lane> P<L> {
         }
     }
     #[inline(always)]
+    fn rows(rows: [&V3; W]) -> Self {
+        let [x, y, z] = L::rows(rows);
+        P { x, y, z }
+    }
+    #[inline(always)]
     fn load(s: &Soa) -> Self {
         P {
             x: L::load(&s[0]),
@@ -426,6 +481,31 @@ type Soa = [[f64; W]; 3];
 #[inline(always)]
 fn next(k: usize, n: usize) -> usize {
     if k + 1 == n { 0 } else { k + 1 }
+}
+
+/// Position `k` of each lane's ring on `layer`.
+#[inline(always)]
+fn ring_points<L: Lane>(layer: &[V3], rings: &[&[u32]; W], k: usize) -> P<L> {
+    P::rows([
+        &layer[rings[0][k] as usize],
+        &layer[rings[1][k] as usize],
+        &layer[rings[2][k] as usize],
+        &layer[rings[3][k] as usize],
+    ])
+}
+
+/// The periodic box's minimum image of separations `d` along a side of
+/// length `l`, lane by lane, and the mask of the lanes beyond one box length
+/// from their image (where the box shifts by a rounded multiple instead).
+#[inline(always)]
+fn image<L: Lane>(d: L, l: f64) -> (L, L) {
+    let h = 0.5 * l;
+    let (above, below) = (d.gt(L::splat(h)), d.lt(L::splat(-h)));
+    let (minus, plus) = (d - L::splat(l), d + L::splat(l));
+    let far = above
+        .and(minus.gt(L::splat(h)))
+        .or(below.and(plus.lt(L::splat(-h))));
+    (minus.blend(above, plus.blend(below, d)), far)
 }
 
 /// [`crate::geometry::centroid`]: the sum from zero, then divided by n.
@@ -546,28 +626,66 @@ impl Batch {
 
     /// Loads `cells` (all of ring size `n`) into the lanes, and which
     /// lateral quads they count if `with_counted` (the surface terms need
-    /// it); lanes past them repeat the first cell, and their results are not
-    /// used.
+    /// it); lanes past them repeat the last cell, and their results are not
+    /// used. Each point is unwrapped as [`Tissue::seen_from`] does, four
+    /// cells at a time; if some separation lies beyond one box length (never
+    /// for wrapped positions) the batch is loaded again by the scalar one.
     #[inline(always)]
-    fn load(&mut self, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
+    fn load<L: Lane>(&mut self, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
+        // Written out lane by lane, without closures or `array::map`: those
+        // are functions of their own, compiled without the caller's AVX2.
+        let last = cells.len() - 1;
+        let rings: [&[u32]; W] = [
+            &t.cells[cells[0] as usize][..n],
+            &t.cells[cells[1.min(last)] as usize][..n],
+            &t.cells[cells[2.min(last)] as usize][..n],
+            &t.cells[cells[3.min(last)] as usize][..n],
+        ];
+        let origin = ring_points::<L>(&t.apical, &rings, 0);
+        let mut far = L::splat(0.0);
+        for k in 0..n {
+            let a = ring_points::<L>(&t.apical, &rings, k);
+            let b = ring_points::<L>(&t.basal, &rings, k);
+            let d = a.sub(origin);
+            let (x, far_x) = image(d.x, t.bbox.lx);
+            let (y, far_y) = image(d.y, t.bbox.ly);
+            far = far.or(far_x).or(far_y);
+            let d = P { x, y, z: d.z };
+            d.store(&mut self.apical[k]);
+            d.add(b.sub(a)).store(&mut self.basal[k]);
+        }
+        if far.any() {
+            self.load_scalar(t, &rings);
+        }
         self.n = n;
-        for lane in 0..W {
-            let ring = &t.cells[cells[lane.min(cells.len() - 1)] as usize];
+        if with_counted {
+            for k in 0..n {
+                let k1 = next(k, n);
+                let c = [
+                    rings[0][k] < rings[0][k1],
+                    rings[1][k] < rings[1][k1],
+                    rings[2][k] < rings[2][k1],
+                    rings[3][k] < rings[3][k1],
+                ];
+                self.counted[k] = [mask(c[0]), mask(c[1]), mask(c[2]), mask(c[3])];
+                self.any_counted[k] = c[0] | c[1] | c[2] | c[3];
+            }
+        }
+    }
+
+    /// The points of `rings` through [`Tissue::seen_from`], one at a time.
+    #[cold]
+    fn load_scalar(&mut self, t: &Tissue, rings: &[&[u32]; W]) {
+        for (lane, ring) in rings.iter().enumerate() {
             let o = ring[0] as usize;
             for (k, &v) in ring.iter().enumerate() {
                 let d = t.seen_from(o, v as usize, Layer::Apical);
-                let b = d + t.lateral_edge(v as usize);
+                let b = t.seen_from(o, v as usize, Layer::Basal);
                 for axis in 0..3 {
                     self.apical[k][axis][lane] = d[axis];
                     self.basal[k][axis][lane] = b[axis];
                 }
-                if with_counted {
-                    self.counted[k][lane] = if v < ring[next(k, n)] { TRUE } else { 0.0 };
-                }
             }
-        }
-        for (any, lanes) in self.any_counted.iter_mut().zip(&self.counted).take(n) {
-            *any = lanes.iter().any(|m| m.to_bits() != 0);
         }
     }
 
@@ -693,6 +811,7 @@ pub(crate) fn block_pass(path: Path, t: &Tissue, cells: Range<usize>, out: Block
 /// A batch's three kernels, compiled for one instruction set; each returns
 /// its four cells' energies or volumes and writes their gradients.
 trait Kernels {
+    fn load(b: &mut Batch, t: &Tissue, cells: &[u32], n: usize, with_counted: bool);
     fn surface_grad(b: &Batch, alpha: f64, beta: f64, ga: &mut Ring, gb: &mut Ring) -> [f64; W];
     fn volume_grad(b: &Batch, ga: &mut Ring, gb: &mut Ring) -> [f64; W];
     fn volume(b: &Batch) -> [f64; W];
@@ -702,6 +821,10 @@ trait Kernels {
 struct Baseline;
 
 impl Kernels for Baseline {
+    #[inline(never)]
+    fn load(b: &mut Batch, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
+        b.load::<Arr>(t, cells, n, with_counted)
+    }
     #[inline(never)]
     fn surface_grad(b: &Batch, alpha: f64, beta: f64, ga: &mut Ring, gb: &mut Ring) -> [f64; W] {
         let mut e = [0.0; W];
@@ -729,6 +852,11 @@ struct Avx2;
 
 #[cfg(target_arch = "x86_64")]
 impl Kernels for Avx2 {
+    fn load(b: &mut Batch, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
+        debug_assert!(has_avx2());
+        // SAFETY: the CPU has AVX2 (see `Avx2`).
+        unsafe { load_avx2(b, t, cells, n, with_counted) }
+    }
     fn surface_grad(b: &Batch, alpha: f64, beta: f64, ga: &mut Ring, gb: &mut Ring) -> [f64; W] {
         debug_assert!(has_avx2());
         // SAFETY: the CPU has AVX2 (see `Avx2`).
@@ -744,6 +872,12 @@ impl Kernels for Avx2 {
         // SAFETY: as above.
         unsafe { volume_avx2(b) }
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn load_avx2(b: &mut Batch, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
+    b.load::<Avx>(t, cells, n, with_counted)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -888,7 +1022,7 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
         |r: &Ring, k: usize, lane: usize| V3::new(r[k][0][lane], r[k][1][lane], r[k][2][lane]);
     for n in 3..=MAX_RING {
         for group in order[first[n]..first[n + 1]].chunks(W) {
-            batch.load(t, group, n, out.surface.is_some());
+            K::load(&mut batch, t, group, n, out.surface.is_some());
             let lanes = group.iter().map(|&c| {
                 let i = c as usize - cells.start;
                 (i, starts[i])
@@ -1215,6 +1349,39 @@ mod tests {
     #[test]
     fn every_ring_size_gives_the_scalar_bits() {
         assert_paths_agree(&ring_zoo());
+    }
+
+    /// Positions outside the box (several box lengths from their images, as
+    /// no step leaves them but a caller may) take the box's rounded shift, in
+    /// lanes as in the scalar pass.
+    #[test]
+    fn far_images_give_the_scalar_bits() {
+        let mut t = ring_zoo();
+        let (lx, ly) = (t.bbox.lx, t.bbox.ly);
+        for v in (0..t.n_vertices()).step_by(7) {
+            let shift = V3::new(2.0 * lx * (1 + v % 3) as f64, -3.0 * ly, 0.0);
+            t.apical[v] += shift;
+            t.basal[v] += shift;
+        }
+        let seen = |t: &Tissue| -> Vec<V3> {
+            t.cells
+                .iter()
+                .flat_map(|r| {
+                    r.iter()
+                        .map(|&v| t.seen_from(r[0] as usize, v as usize, Layer::Apical))
+                })
+                .collect()
+        };
+        let wrapped = {
+            let mut w = t.clone();
+            w.wrap_positions();
+            w
+        };
+        // The same cells as the wrapped tissue's, to round-off.
+        for (a, b) in seen(&t).iter().zip(seen(&wrapped)) {
+            assert!((a - b).norm() < 1e-12, "{a} vs {b}");
+        }
+        assert_paths_agree(&t);
     }
 
     /// The step control's window on every path, against the scalar one:
