@@ -226,11 +226,16 @@ impl VolumeJacobian {
         for g in out.iter_mut() {
             *g = V3::zeros();
         }
-        for (c, &m) in mu.iter().enumerate() {
-            for k in self.entries.offsets[c]..self.entries.offsets[c + 1] {
-                let v = self.entries.vertices[k] as usize;
-                out.apical[v] += m * self.entries.apical[k];
-                out.basal[v] += m * self.entries.basal[k];
+        let e = &self.entries;
+        for (&m, w) in mu.iter().zip(e.offsets.windows(2)) {
+            let ring = w[0]..w[1];
+            let entries = e.vertices[ring.clone()]
+                .iter()
+                .zip(&e.apical[ring.clone()])
+                .zip(&e.basal[ring]);
+            for ((&v, a), b) in entries {
+                out.apical[v as usize] += m * a;
+                out.basal[v as usize] += m * b;
             }
         }
     }
@@ -259,13 +264,17 @@ impl VolumeJacobian {
 
     /// out = J x.
     pub(super) fn apply(&self, x: &Gradient, out: &mut [f64]) {
+        let e = &self.entries;
         crate::par::for_each_block(out, |first, out| {
-            for (c, o) in (first..).zip(out) {
+            for (o, w) in out.iter_mut().zip(e.offsets[first..].windows(2)) {
+                let ring = w[0]..w[1];
+                let entries = e.vertices[ring.clone()]
+                    .iter()
+                    .zip(&e.apical[ring.clone()])
+                    .zip(&e.basal[ring]);
                 let mut s = 0.0;
-                for k in self.entries.offsets[c]..self.entries.offsets[c + 1] {
-                    let v = self.entries.vertices[k] as usize;
-                    s += self.entries.apical[k].dot(&x.apical[v])
-                        + self.entries.basal[k].dot(&x.basal[v]);
+                for ((&v, a), b) in entries {
+                    s += a.dot(&x.apical[v as usize]) + b.dot(&x.basal[v as usize]);
                 }
                 *o = s;
             }

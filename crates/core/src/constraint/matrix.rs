@@ -14,7 +14,10 @@ const _: () = assert!(crate::par::BLOCK.is_multiple_of(SLICE));
 #[derive(Clone, Debug, Default)]
 pub(super) struct CellMatrix {
     pub(super) offset: Vec<usize>,
-    pub(super) cols: Vec<u32>,
+    /// Every column below the number of rows (checked in
+    /// [`CellMatrix::from_rows`], and private, since the product reads x
+    /// at them unchecked).
+    cols: Vec<u32>,
     pub(super) vals: Vec<f64>,
     pub(super) diagonal: Vec<f64>,
 }
@@ -29,6 +32,10 @@ impl CellMatrix {
         diagonal: Vec<f64>,
     ) -> Self {
         let n = start.len() - 1;
+        assert!(
+            diagonal.len() == n && cols.iter().all(|&c| (c as usize) < n),
+            "a square matrix of {n} rows, its columns below {n}"
+        );
         let slices = n.div_ceil(SLICE);
         let rows = |s: usize| s * SLICE..((s + 1) * SLICE).min(n);
         let mut offset = Vec::with_capacity(slices + 1);
@@ -55,8 +62,16 @@ impl CellMatrix {
         m
     }
 
+    /// The column of every stored entry, in the sliced layout.
+    #[cfg(test)]
+    pub(super) fn cols(&self) -> &[u32] {
+        &self.cols
+    }
+
     /// out = A x.
     pub(super) fn apply(&self, x: &[f64], out: &mut [f64]) {
+        let n = self.diagonal.len();
+        assert!(x.len() == n, "x of {} entries for {n} rows", x.len());
         crate::par::for_each_block(out, |first, out| {
             for (i, rows) in out.chunks_mut(SLICE).enumerate() {
                 let s = first / SLICE + i;
@@ -68,7 +83,10 @@ impl CellMatrix {
                     .zip(self.vals[range].chunks_exact(SLICE))
                 {
                     for r in 0..SLICE {
-                        sum[r] += vals[r] * x[cols[r] as usize];
+                        // SAFETY: every column is below n = x.len() (see
+                        // `cols`). Unchecked, the product takes a third
+                        // fewer instructions.
+                        sum[r] += vals[r] * unsafe { x.get_unchecked(cols[r] as usize) };
                     }
                 }
                 // Element by element: a copy of a length unknown to the compiler
