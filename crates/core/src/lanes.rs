@@ -483,15 +483,43 @@ fn next(k: usize, n: usize) -> usize {
     if k + 1 == n { 0 } else { k + 1 }
 }
 
+/// Lane i's point `layer[v[i]]`.
+#[inline(always)]
+fn points_at<L: Lane>(layer: &[V3], v: [usize; W]) -> P<L> {
+    P::rows([&layer[v[0]], &layer[v[1]], &layer[v[2]], &layer[v[3]]])
+}
+
 /// Position `k` of each lane's ring on `layer`.
 #[inline(always)]
 fn ring_points<L: Lane>(layer: &[V3], rings: &[&[u32]; W], k: usize) -> P<L> {
-    P::rows([
-        &layer[rings[0][k] as usize],
-        &layer[rings[1][k] as usize],
-        &layer[rings[2][k] as usize],
-        &layer[rings[3][k] as usize],
-    ])
+    let v = |lane: usize| rings[lane][k] as usize;
+    points_at(layer, [v(0), v(1), v(2), v(3)])
+}
+
+/// Each lane's junction from `v0[i]` to `v1[i]`: its apical and basal edges
+/// as [`Tissue::edge`] gives them, unwrapped four at a time (one at a time
+/// through it where a separation lies beyond one box length).
+#[inline(always)]
+fn junction_edges<L: Lane>(t: &Tissue, v0: [usize; W], v1: [usize; W]) -> (P<L>, P<L>) {
+    let (a0, a1) = (points_at::<L>(&t.apical, v0), points_at::<L>(&t.apical, v1));
+    let d = a1.sub(a0);
+    let (x, far_x) = image(d.x, t.bbox.lx);
+    let (y, far_y) = image(d.y, t.bbox.ly);
+    if far_x.or(far_y).any() {
+        let (mut ea, mut eb): (Soa, Soa) = Default::default();
+        for lane in 0..W {
+            let a = t.edge(v0[lane], v1[lane], Layer::Apical);
+            let b = t.edge(v0[lane], v1[lane], Layer::Basal);
+            for axis in 0..3 {
+                ea[axis][lane] = a[axis];
+                eb[axis][lane] = b[axis];
+            }
+        }
+        return (P::load(&ea), P::load(&eb));
+    }
+    let d = P { x, y, z: d.z };
+    let (b0, b1) = (points_at::<L>(&t.basal, v0), points_at::<L>(&t.basal, v1));
+    (d, d.add(b1.sub(a1)).sub(b0.sub(a0)))
 }
 
 /// The periodic box's minimum image of separations `d` along a side of
@@ -1100,26 +1128,25 @@ fn window<L: Lane>(
         .map(|(_, j)| j.vertices.map(|v| v as usize))
         .collect();
     let mut dt = L::splat(f64::INFINITY);
-    // Edges and the vertices' relative velocities, x y z four lanes wide.
-    let (mut ea, mut eb, mut da, mut db): (Soa, Soa, Soa, Soa) = Default::default();
     for group in live.chunks(W) {
-        for lane in 0..W {
-            let [v0, v1] = group[lane.min(group.len() - 1)];
-            let a = t.edge(v0, v1, Layer::Apical);
-            let b = t.edge(v0, v1, Layer::Basal);
-            let (dva, dvb) = (va[v1] - va[v0], vb[v1] - vb[v0]);
-            for axis in 0..3 {
-                ea[axis][lane] = a[axis];
-                eb[axis][lane] = b[axis];
-                da[axis][lane] = dva[axis];
-                db[axis][lane] = dvb[axis];
-            }
-        }
-        let (ea, eb) = (P::<L>::load(&ea), P::<L>::load(&eb));
+        let last = group.len() - 1;
+        let j = [
+            group[0],
+            group[1.min(last)],
+            group[2.min(last)],
+            group[3.min(last)],
+        ];
+        let (v0, v1) = (
+            [j[0][0], j[1][0], j[2][0], j[3][0]],
+            [j[0][1], j[1][1], j[2][1], j[3][1]],
+        );
+        let (ea, eb) = junction_edges::<L>(t, v0, v1);
+        let da = points_at::<L>(va, v1).sub(points_at(va, v0));
+        let db = points_at::<L>(vb, v1).sub(points_at(vb, v0));
         let (la, lb) = (ea.norm(), eb.norm());
         let length = L::splat(0.5) * (la + lb);
-        let rate_a = edge_rate(ea, la, P::load(&da), affine_rate);
-        let rate_b = edge_rate(eb, lb, P::load(&db), affine_rate);
+        let rate_a = edge_rate(ea, la, da, affine_rate);
+        let rate_b = edge_rate(eb, lb, db, affine_rate);
         let rate = L::splat(0.5) * (rate_a + rate_b);
         dt = dt.min(window_candidate(length, rate, l0));
     }
@@ -1157,22 +1184,24 @@ fn lengths_avx2(t: &Tissue, out: &mut [f64]) {
 
 #[inline(always)]
 fn lengths<L: Lane>(t: &Tissue, out: &mut [f64]) {
-    let (mut ea, mut eb): (Soa, Soa) = Default::default();
     for (group, out) in t.junctions.chunks(W).zip(out.chunks_mut(W)) {
-        for lane in 0..W {
-            let j = &group[lane.min(group.len() - 1)];
-            let [v0, v1] = if j.is_collapsed() {
+        let last = group.len() - 1;
+        // A collapsed junction's lanes measure vertex 0 to itself.
+        let ends = |lane: usize| {
+            let j = &group[lane.min(last)];
+            if j.is_collapsed() {
                 [0, 0]
             } else {
                 j.vertices.map(|v| v as usize)
-            };
-            let (a, b) = (t.edge(v0, v1, Layer::Apical), t.edge(v0, v1, Layer::Basal));
-            for axis in 0..3 {
-                ea[axis][lane] = a[axis];
-                eb[axis][lane] = b[axis];
             }
-        }
-        let (la, lb) = (P::<L>::load(&ea).norm(), P::<L>::load(&eb).norm());
+        };
+        let j = [ends(0), ends(1), ends(2), ends(3)];
+        let (v0, v1) = (
+            [j[0][0], j[1][0], j[2][0], j[3][0]],
+            [j[0][1], j[1][1], j[2][1], j[3][1]],
+        );
+        let (ea, eb) = junction_edges::<L>(t, v0, v1);
+        let (la, lb) = (ea.norm(), eb.norm());
         let mut mean = [0.0; W];
         (L::splat(0.5) * (la + lb)).store(&mut mean);
         out.copy_from_slice(&mean[..out.len()]);
@@ -1351,17 +1380,16 @@ mod tests {
         assert_paths_agree(&ring_zoo());
     }
 
-    /// Positions outside the box (several box lengths from their images, as
-    /// no step leaves them but a caller may) take the box's rounded shift, in
-    /// lanes as in the scalar pass.
-    #[test]
-    fn far_images_give_the_scalar_bits() {
-        let mut t = ring_zoo();
+    /// `t` with every seventh vertex moved by whole box lengths out of the
+    /// box (as no step leaves it, but a caller may): the same cells, whose
+    /// separations the box now shifts by rounded multiples.
+    fn unwrapped(t: &Tissue) -> Tissue {
+        let mut u = t.clone();
         let (lx, ly) = (t.bbox.lx, t.bbox.ly);
-        for v in (0..t.n_vertices()).step_by(7) {
+        for v in (0..u.n_vertices()).step_by(7) {
             let shift = V3::new(2.0 * lx * (1 + v % 3) as f64, -3.0 * ly, 0.0);
-            t.apical[v] += shift;
-            t.basal[v] += shift;
+            u.apical[v] += shift;
+            u.basal[v] += shift;
         }
         let seen = |t: &Tissue| -> Vec<V3> {
             t.cells
@@ -1372,16 +1400,17 @@ mod tests {
                 })
                 .collect()
         };
-        let wrapped = {
-            let mut w = t.clone();
-            w.wrap_positions();
-            w
-        };
-        // The same cells as the wrapped tissue's, to round-off.
-        for (a, b) in seen(&t).iter().zip(seen(&wrapped)) {
+        for (a, b) in seen(&u).iter().zip(seen(t)) {
             assert!((a - b).norm() < 1e-12, "{a} vs {b}");
         }
-        assert_paths_agree(&t);
+        u
+    }
+
+    /// Positions outside the box take the box's rounded shift, in lanes as
+    /// in the scalar pass.
+    #[test]
+    fn far_images_give_the_scalar_bits() {
+        assert_paths_agree(&unwrapped(&ring_zoo()));
     }
 
     /// The step control's window on every path, against the scalar one:
@@ -1436,7 +1465,9 @@ mod tests {
         rough.apical[v1] = rough.apical[v0];
         rough.basal[v1] = rough.basal[v0] + V3::new(0.004, 0.0, 0.0);
         vr.basal[v1] = V3::new(-10.0, 0.0, 0.0);
+        let far = unwrapped(&rough);
         let cases = [
+            (&far, vr.clone()),
             (&long, v.clone()),
             (&long, minus(&v)),
             (&short, opening.clone()),
@@ -1468,23 +1499,25 @@ mod tests {
     /// The junctions' mean lengths on every path, against the scalar ones.
     #[test]
     fn junction_lengths_have_the_scalar_bits() {
-        let t = rough_tissue();
-        assert!(t.junctions.iter().any(|j| j.is_collapsed()));
-        let mut want = Vec::new();
-        mean_junction_lengths(Path::Scalar, &t, &mut want);
-        for (k, w) in want.iter().enumerate() {
-            if !t.junctions[k].is_collapsed() {
-                let (la, lb) = crate::geometry::junction_lengths(&t, k);
-                assert_eq!(w.to_bits(), (0.5 * (la + lb)).to_bits());
-            }
-        }
-        for path in Path::available() {
-            let mut got = vec![1.0; 3];
-            mean_junction_lengths(path, &t, &mut got);
-            assert_eq!(got.len(), t.junctions.len());
-            for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+        let rough = rough_tissue();
+        assert!(rough.junctions.iter().any(|j| j.is_collapsed()));
+        for t in [&rough, &unwrapped(&rough)] {
+            let mut want = Vec::new();
+            mean_junction_lengths(Path::Scalar, t, &mut want);
+            for (k, w) in want.iter().enumerate() {
                 if !t.junctions[k].is_collapsed() {
-                    assert_eq!(g.to_bits(), w.to_bits(), "{path:?}: junction {k}");
+                    let (la, lb) = crate::geometry::junction_lengths(t, k);
+                    assert_eq!(w.to_bits(), (0.5 * (la + lb)).to_bits());
+                }
+            }
+            for path in Path::available() {
+                let mut got = vec![1.0; 3];
+                mean_junction_lengths(path, t, &mut got);
+                assert_eq!(got.len(), t.junctions.len());
+                for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+                    if !t.junctions[k].is_collapsed() {
+                        assert_eq!(g.to_bits(), w.to_bits(), "{path:?}: junction {k}");
+                    }
                 }
             }
         }
