@@ -285,18 +285,19 @@ impl VolumeJacobian {
     /// and d share (both layers), on the sparsity of [`Pattern`].
     pub(super) fn assemble(&self) -> CellMatrix {
         let p = &self.pattern;
-        let mut vals = vec![0.0; p.cols.len()];
-        // Row c's pairs land in row c's slots only: rows assemble independently.
-        let parts = crate::par::split_by_blocks(&mut vals, &p.start);
-        crate::par::for_each_part(parts, |(rows, vals)| {
-            let base = p.start[rows.start];
+        let layout = &p.layout;
+        let mut vals = vec![0.0; layout.len()];
+        // Row c's pairs land in row c's entries only: rows assemble independently.
+        let parts = layout.split_by_blocks(&mut vals);
+        crate::par::for_each_part(parts, |(rows, vals, base)| {
             for c in rows {
                 let (first, row) = (self.entries.offsets[c], p.start[c]);
                 for pair in &p.pairs[p.pair_start[c]..p.pair_start[c + 1]] {
                     let slot = row + pair.col as usize;
                     let k = first + pair.k as usize;
                     let k2 = p.col_first[slot] as usize + pair.k2 as usize;
-                    vals[slot - base] += self.entries.apical[k].dot(&self.entries.apical[k2])
+                    vals[layout.at[slot] as usize - base] += self.entries.apical[k]
+                        .dot(&self.entries.apical[k2])
                         + self.entries.basal[k].dot(&self.entries.basal[k2]);
                 }
             }
@@ -304,9 +305,19 @@ impl VolumeJacobian {
         let diagonal = p
             .diagonal
             .iter()
-            .map(|&i| if i == usize::MAX { 0.0 } else { vals[i] })
+            .map(|&i| {
+                if i == usize::MAX {
+                    0.0
+                } else {
+                    vals[layout.at[i] as usize]
+                }
+            })
             .collect();
-        CellMatrix::from_rows(&p.start, &p.cols, &vals, diagonal)
+        CellMatrix {
+            layout: layout.clone(),
+            vals,
+            diagonal,
+        }
     }
 
     /// Solves (J Jᵀ) μ = rhs by preconditioned conjugate gradients to a relative

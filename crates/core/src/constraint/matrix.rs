@@ -1,39 +1,38 @@
 //! J Jᵀ as a sparse cell-by-cell matrix in sliced-ELL layout, and its product.
 
+use std::ops::Range;
+use std::sync::Arc;
+
 /// Rows per slice of [`CellMatrix`]'s layout: a divisor of [`crate::par::BLOCK`],
 /// so that the blocks of a parallel product start at slices.
 pub(super) const SLICE: usize = 8;
 const _: () = assert!(crate::par::BLOCK.is_multiple_of(SLICE));
 
-/// A sparse cell-by-cell matrix, stored in slices of [`SLICE`] rows
+/// Where the entries of one sparsity sit in slices of [`SLICE`] rows
 /// ("sliced ELL"): slice s holds its rows' entries column by column, entry j
 /// of its row r at `offset[s] + j · SLICE + r`, rows shorter than the slice's
-/// longest padded with zeros. A product then runs the slice's rows side by
-/// side, with no branch at a row's end; each row is still summed in its own
-/// order, and the padding adds zeros, so the sums are those of compressed rows.
+/// longest padded (column 0, value 0). Built once for a sparsity (a
+/// [`super::pattern::Pattern`]), so that a matrix is assembled straight into
+/// it.
 #[derive(Clone, Debug, Default)]
-pub(super) struct CellMatrix {
+pub(super) struct Layout {
+    /// Where each slice's entries start (one more than slices).
     pub(super) offset: Vec<usize>,
-    /// Every column below the number of rows (checked in
-    /// [`CellMatrix::from_rows`], and private, since the product reads x
-    /// at them unchecked).
+    /// Every column below `rows` (checked in [`Layout::new`], and private,
+    /// since the product reads x at them unchecked).
     cols: Vec<u32>,
-    pub(super) vals: Vec<f64>,
-    pub(super) diagonal: Vec<f64>,
+    /// The place in the layout of each entry of the compressed rows.
+    pub(super) at: Vec<u32>,
+    rows: usize,
 }
 
-impl CellMatrix {
-    /// The matrix whose row c has the entries `vals[start[c]..start[c + 1]]` in
-    /// the columns `cols[…]`.
-    pub(super) fn from_rows(
-        start: &[usize],
-        cols: &[u32],
-        vals: &[f64],
-        diagonal: Vec<f64>,
-    ) -> Self {
+impl Layout {
+    /// The layout of the rows whose row c has its columns in
+    /// `cols[start[c]..start[c + 1]]`.
+    pub(super) fn new(start: &[usize], cols: &[u32]) -> Self {
         let n = start.len() - 1;
         assert!(
-            diagonal.len() == n && cols.iter().all(|&c| (c as usize) < n),
+            cols.iter().all(|&c| (c as usize) < n),
             "a square matrix of {n} rows, its columns below {n}"
         );
         let slices = n.div_ceil(SLICE);
@@ -44,48 +43,112 @@ impl CellMatrix {
             let width = rows(s).map(|r| start[r + 1] - start[r]).max().unwrap_or(0);
             offset.push(offset[s] + width * SLICE);
         }
-        let mut m = CellMatrix {
-            cols: vec![0; offset[slices]],
-            vals: vec![0.0; offset[slices]],
+        let entries = offset[slices];
+        u32::try_from(entries).expect("fewer than 2³² entries");
+        let mut layout = Layout {
+            cols: vec![0; entries],
+            at: vec![0; start[n]],
             offset,
-            diagonal,
+            rows: n,
         };
         for s in 0..slices {
             for r in rows(s) {
                 for (j, slot) in (start[r]..start[r + 1]).enumerate() {
-                    let at = m.offset[s] + j * SLICE + (r - s * SLICE);
-                    m.cols[at] = cols[slot];
-                    m.vals[at] = vals[slot];
+                    let at = layout.offset[s] + j * SLICE + (r - s * SLICE);
+                    layout.cols[at] = cols[slot];
+                    layout.at[slot] = at as u32;
                 }
             }
         }
-        m
+        layout
     }
 
-    /// The column of every stored entry, in the sliced layout.
+    /// The stored entries, padding included.
+    pub(super) fn len(&self) -> usize {
+        self.cols.len()
+    }
+
+    /// The column of every stored entry.
     #[cfg(test)]
     pub(super) fn cols(&self) -> &[u32] {
         &self.cols
     }
 
+    /// Cuts `vals` (one per stored entry) into the parts of consecutive
+    /// blocks of [`crate::par::BLOCK`] rows: (rows, their entries, where
+    /// those start).
+    pub(super) fn split_by_blocks<'a>(
+        &self,
+        mut vals: &'a mut [f64],
+    ) -> Vec<(Range<usize>, &'a mut [f64], usize)> {
+        let n = self.rows;
+        let mut parts = Vec::with_capacity(n.div_ceil(crate::par::BLOCK));
+        for b in 0..n.div_ceil(crate::par::BLOCK) {
+            let rows = b * crate::par::BLOCK..((b + 1) * crate::par::BLOCK).min(n);
+            let (first, end) = (
+                self.offset[rows.start / SLICE],
+                self.offset[rows.end.div_ceil(SLICE)],
+            );
+            let (part, rest) = vals.split_at_mut(end - first);
+            parts.push((rows, part, first));
+            vals = rest;
+        }
+        parts
+    }
+}
+
+/// A sparse cell-by-cell matrix in a [`Layout`]. A product runs a slice's
+/// rows side by side, with no branch at a row's end; each row is still summed
+/// in its own order, and the padding adds zeros, so the sums are those of
+/// compressed rows.
+#[derive(Clone, Debug, Default)]
+pub(super) struct CellMatrix {
+    pub(super) layout: Arc<Layout>,
+    pub(super) vals: Vec<f64>,
+    pub(super) diagonal: Vec<f64>,
+}
+
+impl CellMatrix {
+    /// The matrix whose row c has the entries `vals[start[c]..start[c + 1]]` in
+    /// the columns `cols[…]`.
+    #[cfg(test)]
+    pub(super) fn from_rows(
+        start: &[usize],
+        cols: &[u32],
+        vals: &[f64],
+        diagonal: Vec<f64>,
+    ) -> Self {
+        let layout = Arc::new(Layout::new(start, cols));
+        let mut stored = vec![0.0; layout.len()];
+        for (&at, &v) in layout.at.iter().zip(vals) {
+            stored[at as usize] = v;
+        }
+        CellMatrix {
+            layout,
+            vals: stored,
+            diagonal,
+        }
+    }
+
     /// out = A x.
     pub(super) fn apply(&self, x: &[f64], out: &mut [f64]) {
-        let n = self.diagonal.len();
+        let n = self.layout.rows;
         assert!(x.len() == n, "x of {} entries for {n} rows", x.len());
+        let (offset, cols) = (&self.layout.offset, &self.layout.cols);
         crate::par::for_each_block(out, |first, out| {
             for (i, rows) in out.chunks_mut(SLICE).enumerate() {
                 let s = first / SLICE + i;
-                let range = self.offset[s]..self.offset[s + 1];
+                let range = offset[s]..offset[s + 1];
                 // −0.0, the start of a sum of floats: the bits of `Iterator::sum`.
                 let mut sum = [-0.0f64; SLICE];
-                for (cols, vals) in self.cols[range.clone()]
+                for (cols, vals) in cols[range.clone()]
                     .chunks_exact(SLICE)
                     .zip(self.vals[range].chunks_exact(SLICE))
                 {
                     for r in 0..SLICE {
                         // SAFETY: every column is below n = x.len() (see
-                        // `cols`). Unchecked, the product takes a third
-                        // fewer instructions.
+                        // `Layout::cols`). Unchecked, the product takes a
+                        // third fewer instructions.
                         sum[r] += vals[r] * unsafe { x.get_unchecked(cols[r] as usize) };
                     }
                 }

@@ -2,6 +2,9 @@
 //! gradients at a shared vertex lands, rebuilt row by row only where T1s
 //! change the rings.
 
+use std::sync::Arc;
+
+use super::matrix::Layout;
 use crate::tissue::NONE;
 
 /// Where every product ∇_v V_c · ∇_v V_d lands in J Jᵀ, for one set of cell rings:
@@ -26,6 +29,8 @@ pub(super) struct Pattern {
     pub(super) pairs: Vec<Pair>,
     /// Where each row's pairs start in `pairs` (one more entry than rows).
     pub(super) pair_start: Vec<usize>,
+    /// Where J Jᵀ's entries sit in the sliced layout of its product.
+    pub(super) layout: Arc<Layout>,
 }
 
 /// One product of row c's J Jᵀ: ring place `k` of cell c times ring place `k2`
@@ -106,6 +111,7 @@ impl Pattern {
             col_first: Vec::new(),
             pairs: Vec::with_capacity(n_pairs),
             pair_start: Vec::with_capacity(n_cells + 1),
+            layout: Arc::default(),
         };
         p.start.push(0);
         p.pair_start.push(0);
@@ -157,6 +163,7 @@ impl Pattern {
             .iter()
             .map(|&d| u32::try_from(offsets[d as usize]).expect("fewer than 2³² ring entries"))
             .collect();
+        p.layout = Arc::new(Layout::new(&p.start, &p.cols));
         p
     }
 

@@ -303,7 +303,7 @@ fn an_update_after_t1s_recomputes_only_the_cells_they_moved() {
                 volume_bits(&fresh.entries.volumes)
             );
             let (a, b) = (kept.assemble(), fresh.assemble());
-            assert_eq!(a.cols(), b.cols());
+            assert_eq!(a.layout.cols(), b.layout.cols());
             assert_eq!(volume_bits(&a.vals), volume_bits(&b.vals));
         });
     }
@@ -358,13 +358,13 @@ fn the_normal_matrix_pattern_is_rebuilt_when_a_t1_changes_the_rings() {
     let mut fresh = VolumeJacobian::default();
     fresh.compute(&t, false);
     let (a, b) = (reused.assemble(), fresh.assemble());
-    assert_eq!(a.offset, b.offset);
-    assert_eq!(a.cols(), b.cols());
+    assert_eq!(a.layout.offset, b.layout.offset);
+    assert_eq!(a.layout.cols(), b.layout.cols());
     assert_eq!(a.vals, b.vals);
     assert_eq!(a.diagonal, b.diagonal);
     assert_ne!(
-        before.cols(),
-        a.cols(),
+        before.layout.cols(),
+        a.layout.cols(),
         "the rosette couples two more cells"
     );
 }
