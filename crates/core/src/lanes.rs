@@ -1028,14 +1028,20 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
                 bits | (u32::from(ring[k] < ring[next(k, n)]) << k)
             })
         };
-        let mut keyed: Vec<(u32, u32)> = Vec::with_capacity(MAX_RING);
+        // One integer a cell, the pattern above the cell (a sort of pairs
+        // takes twice the comparisons).
+        let mut keyed: Vec<u64> = Vec::with_capacity(cells.len());
         for n in 3..=MAX_RING {
             let bucket = &mut order[first[n]..first[n + 1]];
             keyed.clear();
-            keyed.extend(bucket.iter().map(|&c| (counted(c), c)));
+            keyed.extend(
+                bucket
+                    .iter()
+                    .map(|&c| (u64::from(counted(c)) << 32) | u64::from(c)),
+            );
             keyed.sort_unstable();
-            for (slot, &(_, c)) in bucket.iter_mut().zip(&keyed) {
-                *slot = c;
+            for (slot, &key) in bucket.iter_mut().zip(&keyed) {
+                *slot = key as u32;
             }
         }
     }
