@@ -168,6 +168,9 @@ trait Lane:
     fn any(self) -> bool;
     /// Lane i's point `rows[i]`, as x, y and z each four lanes wide.
     fn rows(rows: [&V3; W]) -> [Self; 3];
+    /// The inverse of [`Lane::rows`]: lane i's point (x, y, z) into
+    /// `dst[at[i]]`, for the first `lanes` lanes.
+    fn store_rows(p: [Self; 3], dst: &mut [V3], at: [usize; W], lanes: usize);
 }
 
 /// The lanes as an array, for any target.
@@ -275,6 +278,12 @@ impl Lane for Arr {
             Arr([r[0].z, r[1].z, r[2].z, r[3].z]),
         ]
     }
+    #[inline(always)]
+    fn store_rows([x, y, z]: [Self; 3], dst: &mut [V3], at: [usize; W], lanes: usize) {
+        for i in 0..lanes {
+            dst[at[i]] = V3::new(x.0[i], y.0[i], z.0[i]);
+        }
+    }
 }
 
 #[inline(always)]
@@ -374,6 +383,32 @@ impl Lane for Avx {
                 Avx(_mm256_unpackhi_pd(a, b)),
                 Avx(_mm256_set_pd(r[3].z, r[2].z, r[1].z, r[0].z)),
             ]
+        }
+    }
+    #[inline(always)]
+    fn store_rows([x, y, z]: [Self; 3], dst: &mut [V3], at: [usize; W], lanes: usize) {
+        use std::arch::x86_64::*;
+        // x0 y0 x2 y2 and x1 y1 x3 y3: lane i's x and y in one 128-bit half.
+        unsafe {
+            let (a, b) = (_mm256_unpacklo_pd(x.0, y.0), _mm256_unpackhi_pd(x.0, y.0));
+            let xy = [
+                _mm256_castpd256_pd128(a),
+                _mm256_castpd256_pd128(b),
+                _mm256_extractf128_pd::<1>(a),
+                _mm256_extractf128_pd::<1>(b),
+            ];
+            let (z01, z23) = (_mm256_castpd256_pd128(z.0), _mm256_extractf128_pd::<1>(z.0));
+            let z = [
+                _mm_cvtsd_f64(z01),
+                _mm_cvtsd_f64(_mm_unpackhi_pd(z01, z01)),
+                _mm_cvtsd_f64(z23),
+                _mm_cvtsd_f64(_mm_unpackhi_pd(z23, z23)),
+            ];
+            for i in 0..lanes {
+                let p = &mut dst[at[i]];
+                _mm_storeu_pd(p.as_mut_ptr(), xy[i]);
+                p.z = z[i];
+            }
         }
     }
 }
@@ -840,6 +875,9 @@ pub(crate) fn block_pass(path: Path, t: &Tissue, cells: Range<usize>, out: Block
 /// its four cells' energies or volumes and writes their gradients.
 trait Kernels {
     fn load(b: &mut Batch, t: &Tissue, cells: &[u32], n: usize, with_counted: bool);
+    /// Lane i's gradient `ring[..n]` into `dst[starts[i]..][..n]`, for the
+    /// first `lanes` lanes.
+    fn scatter(ring: &Ring, n: usize, dst: &mut [V3], starts: [usize; W], lanes: usize);
     fn surface_grad(b: &Batch, alpha: f64, beta: f64, ga: &mut Ring, gb: &mut Ring) -> [f64; W];
     fn volume_grad(b: &Batch, ga: &mut Ring, gb: &mut Ring) -> [f64; W];
     fn volume(b: &Batch) -> [f64; W];
@@ -849,6 +887,10 @@ trait Kernels {
 struct Baseline;
 
 impl Kernels for Baseline {
+    #[inline(never)]
+    fn scatter(ring: &Ring, n: usize, dst: &mut [V3], starts: [usize; W], lanes: usize) {
+        scatter::<Arr>(ring, n, dst, starts, lanes)
+    }
     #[inline(never)]
     fn load(b: &mut Batch, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
         b.load::<Arr>(t, cells, n, with_counted)
@@ -880,6 +922,11 @@ struct Avx2;
 
 #[cfg(target_arch = "x86_64")]
 impl Kernels for Avx2 {
+    fn scatter(ring: &Ring, n: usize, dst: &mut [V3], starts: [usize; W], lanes: usize) {
+        debug_assert!(has_avx2());
+        // SAFETY: the CPU has AVX2 (see `Avx2`).
+        unsafe { scatter_avx2(ring, n, dst, starts, lanes) }
+    }
     fn load(b: &mut Batch, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
         debug_assert!(has_avx2());
         // SAFETY: the CPU has AVX2 (see `Avx2`).
@@ -899,6 +946,25 @@ impl Kernels for Avx2 {
         debug_assert!(has_avx2());
         // SAFETY: as above.
         unsafe { volume_avx2(b) }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scatter_avx2(ring: &Ring, n: usize, dst: &mut [V3], starts: [usize; W], lanes: usize) {
+    scatter::<Avx>(ring, n, dst, starts, lanes)
+}
+
+#[inline(always)]
+fn scatter<L: Lane>(ring: &Ring, n: usize, dst: &mut [V3], s: [usize; W], lanes: usize) {
+    for (k, r) in ring.iter().enumerate().take(n) {
+        let p = P::<L>::load(r);
+        L::store_rows(
+            [p.x, p.y, p.z],
+            dst,
+            [s[0] + k, s[1] + k, s[2] + k, s[3] + k],
+            lanes,
+        );
     }
 }
 
@@ -1052,8 +1118,6 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
     }
     let mut batch = Batch::new();
     let [mut la, mut lb]: [Ring; 2] = [[[[0.0; W]; 3]; MAX_RING]; 2];
-    let get =
-        |r: &Ring, k: usize, lane: usize| V3::new(r[k][0][lane], r[k][1][lane], r[k][2][lane]);
     for n in 3..=MAX_RING {
         for group in order[first[n]..first[n + 1]].chunks(W) {
             K::load(&mut batch, t, group, n, out.surface.is_some());
@@ -1061,25 +1125,26 @@ fn lanes_block<K: Kernels>(t: &Tissue, cells: Range<usize>, mut out: BlockOut) {
                 let i = c as usize - cells.start;
                 (i, starts[i])
             });
+            // The lanes' first entries (past the group's cells, unused).
+            let mut at = [0; W];
+            for (a, (_, s)) in at.iter_mut().zip(lanes.clone()) {
+                *a = s;
+            }
             if let Some((alpha, beta, (e, ga, gb))) = &mut out.surface {
                 let energy = K::surface_grad(&batch, *alpha, *beta, &mut la, &mut lb);
-                for (lane, (i, s)) in lanes.clone().enumerate() {
+                for (lane, (i, _)) in lanes.clone().enumerate() {
                     e[i] = energy[lane];
-                    for k in 0..n {
-                        ga[s + k] = get(&la, k, lane);
-                        gb[s + k] = get(&lb, k, lane);
-                    }
                 }
+                K::scatter(&la, n, ga, at, group.len());
+                K::scatter(&lb, n, gb, at, group.len());
             }
             if let Some((v, ga, gb)) = &mut out.volume_grad {
                 let volume = K::volume_grad(&batch, &mut la, &mut lb);
-                for (lane, (i, s)) in lanes.clone().enumerate() {
+                for (lane, (i, _)) in lanes.clone().enumerate() {
                     v[i] = volume[lane];
-                    for k in 0..n {
-                        ga[s + k] = get(&la, k, lane);
-                        gb[s + k] = get(&lb, k, lane);
-                    }
                 }
+                K::scatter(&la, n, ga, at, group.len());
+                K::scatter(&lb, n, gb, at, group.len());
             }
             if let Some(v) = &mut out.volume {
                 let volume = K::volume(&batch);
