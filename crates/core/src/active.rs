@@ -46,8 +46,15 @@ pub fn line_energy(t: &Tissue, gamma: &[f64]) -> f64 {
         .sum()
 }
 
-/// Adds ∇ Σ_k γ_k (L_a^(k) + L_b^(k)) to `grad` (so −grad gains the active force).
+/// Adds ∇ Σ_k γ_k (L_a^(k) + L_b^(k)) to `grad` (so −grad gains the active force),
+/// on the path this process picked ([`crate::lanes::Path`]; the same bits on
+/// every path).
 pub fn add_line_gradient(t: &Tissue, gamma: &[f64], grad: &mut Gradient) {
+    crate::lanes::add_line_gradient(crate::lanes::Path::current(), t, gamma, grad)
+}
+
+/// [`add_line_gradient`] one junction at a time: the reference.
+pub(crate) fn add_line_gradient_scalar(t: &Tissue, gamma: &[f64], grad: &mut Gradient) {
     for (k, j) in t.live_junctions() {
         let g = gamma[k];
         if g == 0.0 {

@@ -1226,6 +1226,69 @@ fn window<L: Lane>(
     lanes.into_iter().fold(f64::INFINITY, f64::min)
 }
 
+/// [`crate::active::add_line_gradient`] on `path`: each junction's unit edges
+/// times its tension four junctions at a time, added to its vertices in
+/// junction order as the scalar function adds them.
+pub(crate) fn add_line_gradient(
+    path: Path,
+    t: &Tissue,
+    gamma: &[f64],
+    grad: &mut crate::energy::Gradient,
+) {
+    match path {
+        Path::Scalar => crate::active::add_line_gradient_scalar(t, gamma, grad),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the CPU has AVX2 (checked in the guard).
+        Path::LanesAvx2 if has_avx2() => unsafe { line_gradient_avx2(t, gamma, grad) },
+        Path::Lanes | Path::LanesAvx2 => line_gradient::<Arr>(t, gamma, grad),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn line_gradient_avx2(t: &Tissue, gamma: &[f64], grad: &mut crate::energy::Gradient) {
+    line_gradient::<Avx>(t, gamma, grad)
+}
+
+#[inline(always)]
+fn line_gradient<L: Lane>(t: &Tissue, gamma: &[f64], grad: &mut crate::energy::Gradient) {
+    // The junctions that pull: live, of non-zero tension.
+    let pulling: Vec<(f64, [usize; 2])> = t
+        .live_junctions()
+        .filter(|&(k, _)| gamma[k] != 0.0)
+        .map(|(k, j)| (gamma[k], j.vertices.map(|v| v as usize)))
+        .collect();
+    for group in pulling.chunks(W) {
+        let last = group.len() - 1;
+        let j = [
+            group[0],
+            group[1.min(last)],
+            group[2.min(last)],
+            group[3.min(last)],
+        ];
+        let (v0, v1) = (
+            [j[0].1[0], j[1].1[0], j[2].1[0], j[3].1[0]],
+            [j[0].1[1], j[1].1[1], j[2].1[1], j[3].1[1]],
+        );
+        let g = L::load(&[j[0].0, j[1].0, j[2].0, j[3].0]);
+        let (ea, eb) = junction_edges::<L>(t, v0, v1);
+        for (e, out) in [(ea, &mut grad.apical), (eb, &mut grad.basal)] {
+            let len = e.norm();
+            let u = e.scale(g / len);
+            let (mut lens, mut us): ([f64; W], Soa) = Default::default();
+            len.store(&mut lens);
+            u.store(&mut us);
+            for (lane, &len) in lens.iter().enumerate().take(group.len()) {
+                if len > 0.0 {
+                    let u = V3::new(us[0][lane], us[1][lane], us[2][lane]);
+                    out[v1[lane]] += u;
+                    out[v0[lane]] -= u;
+                }
+            }
+        }
+    }
+}
+
 /// The mean of every junction's apical and basal lengths (the length the T1
 /// rule tests, `simulation::junction_length`), into
 /// `out` by junction index; a collapsed junction's entry is 0.
@@ -1589,6 +1652,38 @@ mod tests {
                     if !t.junctions[k].is_collapsed() {
                         assert_eq!(g.to_bits(), w.to_bits(), "{path:?}: junction {k}");
                     }
+                }
+            }
+        }
+    }
+
+    /// The active tensions' gradient on every path, against the scalar one:
+    /// tensions of both signs and zeros, collapsed junctions, an edge of no
+    /// length, positions outside the box.
+    #[test]
+    fn the_line_gradient_has_the_scalar_bits() {
+        let mut rough = rough_tissue();
+        let (_, j) = rough.live_junctions().next().unwrap();
+        let [v0, v1] = j.vertices.map(|v| v as usize);
+        rough.apical[v1] = rough.apical[v0];
+        let mut rnd = uniform(41);
+        let gamma: Vec<f64> = (0..rough.junctions.len())
+            .map(|k| if k % 5 == 2 { 0.0 } else { rnd() })
+            .collect();
+        for t in [&rough, &unwrapped(&rough)] {
+            let mut start = crate::energy::Gradient::zeros(t.n_vertices());
+            start
+                .iter_mut()
+                .for_each(|g| *g = V3::new(rnd(), rnd(), rnd()));
+            let mut want = start.clone();
+            crate::active::add_line_gradient_scalar(t, &gamma, &mut want);
+            assert!(want != start);
+            for path in Path::available() {
+                let mut got = start.clone();
+                add_line_gradient(path, t, &gamma, &mut got);
+                for (g, w) in got.iter().zip(want.iter()) {
+                    let bits = |v: &V3| v.map(f64::to_bits);
+                    assert_eq!(bits(g), bits(w), "{path:?}");
                 }
             }
         }
