@@ -289,15 +289,16 @@ impl VolumeJacobian {
         let mut vals = vec![0.0; layout.len()];
         // Row c's pairs land in row c's entries only: rows assemble independently.
         let parts = layout.split_by_blocks(&mut vals);
-        let (apical, basal) = (&self.entries.apical, &self.entries.basal);
         crate::par::for_each_part(parts, |(rows, vals, base)| {
-            let offsets = &self.entries.offsets;
-            for k in offsets[rows.start]..offsets[rows.end] {
-                let range = p.entry_start[k] as usize..p.entry_start[k + 1] as usize;
-                let (a, b) = (apical[k], basal[k]);
-                for product in &p.products[range] {
-                    let k2 = product.k2 as usize;
-                    vals[product.at as usize - base] += a.dot(&apical[k2]) + b.dot(&basal[k2]);
+            for c in rows {
+                let (first, row) = (self.entries.offsets[c], p.start[c]);
+                for pair in &p.pairs[p.pair_start[c]..p.pair_start[c + 1]] {
+                    let slot = row + pair.col as usize;
+                    let k = first + pair.k as usize;
+                    let k2 = p.col_first[slot] as usize + pair.k2 as usize;
+                    vals[layout.at[slot] as usize - base] += self.entries.apical[k]
+                        .dot(&self.entries.apical[k2])
+                        + self.entries.basal[k].dot(&self.entries.basal[k2]);
                 }
             }
         });

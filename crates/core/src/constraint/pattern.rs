@@ -8,8 +8,8 @@ use super::matrix::Layout;
 use crate::tissue::NONE;
 
 /// Where every product ∇_v V_c · ∇_v V_d lands in J Jᵀ, for one set of cell rings:
-/// assembling is then one pass over its `products`, in the order the rows were
-/// built, so values are bit-identical to a row-by-row assembly.
+/// assembling is then one pass over `pairs`, in the order the rows were built,
+/// so values are bit-identical to a row-by-row assembly.
 ///
 /// A pair names its entries by their places in their rings and its slot by its
 /// place in its row, so a row whose cell and neighbours keep their rings keeps
@@ -23,25 +23,14 @@ pub(super) struct Pattern {
     pub(super) cols: Vec<u32>,
     /// Index into `cols` of each row's diagonal entry.
     pub(super) diagonal: Vec<usize>,
+    /// The first ring entry of the cell in each column (`offsets[cols[i]]`).
+    pub(super) col_first: Vec<u32>,
     /// The pairs, row by row.
     pub(super) pairs: Vec<Pair>,
     /// Where each row's pairs start in `pairs` (one more entry than rows).
     pub(super) pair_start: Vec<usize>,
     /// Where J Jᵀ's entries sit in the sliced layout of its product.
     pub(super) layout: Arc<Layout>,
-    /// The pairs as the assembly reads them, grouped by the row's ring entry
-    /// (as they are built): entry k's are
-    /// `products[entry_start[k]..entry_start[k + 1]]`.
-    pub(super) products: Vec<Product>,
-    pub(super) entry_start: Vec<u32>,
-}
-
-/// A [`Pair`] of a row's ring entry, in the absolute terms of one set of
-/// rings: the other cell's entry, and the layout's place of the product.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) struct Product {
-    pub(super) at: u32,
-    pub(super) k2: u32,
 }
 
 /// One product of row c's J Jᵀ: ring place `k` of cell c times ring place `k2`
@@ -119,11 +108,10 @@ impl Pattern {
             start: Vec::with_capacity(n_cells + 1),
             cols: Vec::with_capacity(8 * n_cells),
             diagonal: Vec::with_capacity(n_cells),
+            col_first: Vec::new(),
             pairs: Vec::with_capacity(n_pairs),
             pair_start: Vec::with_capacity(n_cells + 1),
             layout: Arc::default(),
-            products: Vec::with_capacity(n_pairs),
-            entry_start: vec![0; vertices.len() + 1],
         };
         p.start.push(0);
         p.pair_start.push(0);
@@ -170,32 +158,12 @@ impl Pattern {
             p.start.push(p.cols.len());
             p.pair_start.push(p.pairs.len());
         }
-        let col_first: Vec<u32> = p
+        p.col_first = p
             .cols
             .iter()
             .map(|&d| u32::try_from(offsets[d as usize]).expect("fewer than 2³² ring entries"))
             .collect();
         p.layout = Arc::new(Layout::new(&p.start, &p.cols));
-        // A row's pairs come ring entry by ring entry (built so, or copied
-        // from a row built so), rows in order: counted by entry, each entry's
-        // are then one run.
-        let mut last = 0;
-        for (c, &first) in offsets[..n_cells].iter().enumerate() {
-            for pair in &p.pairs[p.pair_start[c]..p.pair_start[c + 1]] {
-                let slot = p.start[c] + pair.col as usize;
-                let k = first + pair.k as usize;
-                assert!(k >= last, "pairs in ring order");
-                last = k;
-                p.products.push(Product {
-                    at: p.layout.at[slot],
-                    k2: col_first[slot] + u32::from(pair.k2),
-                });
-                p.entry_start[k + 1] += 1;
-            }
-        }
-        for k in 0..vertices.len() {
-            p.entry_start[k + 1] += p.entry_start[k];
-        }
         p
     }
 

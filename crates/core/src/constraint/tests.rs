@@ -340,8 +340,6 @@ fn a_pattern_built_from_the_last_is_the_fresh_one() {
         assert_eq!(built.diagonal, fresh.diagonal);
         assert_eq!(built.pairs, fresh.pairs);
         assert_eq!(built.pair_start, fresh.pair_start);
-        assert_eq!(built.products, fresh.products);
-        assert_eq!(built.entry_start, fresh.entry_start);
         assert_ne!(last.cols, fresh.cols, "the T1s change the sparsity");
         last = built;
     }
