@@ -16,8 +16,13 @@
 //! whichever instructions ran. The wide instructions (AVX2) are picked at run
 //! time ([`Path`]); elsewhere the same code is compiled for the baseline target.
 //!
+//! The points are gathered into the lanes and unwrapped there, as
+//! [`Tissue::seen_from`] unwraps them; a batch with a separation beyond one
+//! box length (never for wrapped positions) is loaded through it instead.
+//!
 //! Junctions go four at a time the same way: the step control's T1 window
-//! ([`crate::stepcontrol::t1_window_dt`]) and the lengths the T1 test reads.
+//! ([`crate::stepcontrol::t1_window_dt`]), the lengths the T1 test reads and
+//! the active tensions' gradient ([`crate::active::add_line_gradient`]).
 
 use std::ops::Range;
 use std::sync::OnceLock;
