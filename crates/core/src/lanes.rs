@@ -529,6 +529,28 @@ fn points_at<L: Lane>(layer: &[V3], v: [usize; W]) -> P<L> {
     P::rows([&layer[v[0]], &layer[v[1]], &layer[v[2]], &layer[v[3]]])
 }
 
+/// A group of up to [`W`] items as the lanes, the last repeated past its end
+/// (those lanes' results are not used).
+#[inline(always)]
+fn padded<T: Copy>(group: &[T]) -> [T; W] {
+    let last = group.len() - 1;
+    [
+        group[0],
+        group[1.min(last)],
+        group[2.min(last)],
+        group[3.min(last)],
+    ]
+}
+
+/// The lanes' junctions as their first and their second vertices.
+#[inline(always)]
+fn ends(j: [[usize; 2]; W]) -> ([usize; W], [usize; W]) {
+    (
+        [j[0][0], j[1][0], j[2][0], j[3][0]],
+        [j[0][1], j[1][1], j[2][1], j[3][1]],
+    )
+}
+
 /// Position `k` of each lane's ring on `layer`.
 #[inline(always)]
 fn ring_points<L: Lane>(layer: &[V3], rings: &[&[u32]; W], k: usize) -> P<L> {
@@ -702,12 +724,12 @@ impl Batch {
     fn load<L: Lane>(&mut self, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
         // Written out lane by lane, without closures or `array::map`: those
         // are functions of their own, compiled without the caller's AVX2.
-        let last = cells.len() - 1;
+        let c = padded(cells);
         let rings: [&[u32]; W] = [
-            &t.cells[cells[0] as usize][..n],
-            &t.cells[cells[1.min(last)] as usize][..n],
-            &t.cells[cells[2.min(last)] as usize][..n],
-            &t.cells[cells[3.min(last)] as usize][..n],
+            &t.cells[c[0] as usize][..n],
+            &t.cells[c[1] as usize][..n],
+            &t.cells[c[2] as usize][..n],
+            &t.cells[c[3] as usize][..n],
         ];
         let origin = ring_points::<L>(&t.apical, &rings, 0);
         let mut far = L::splat(0.0);
@@ -1205,17 +1227,7 @@ fn window<L: Lane>(
         .collect();
     let mut dt = L::splat(f64::INFINITY);
     for group in live.chunks(W) {
-        let last = group.len() - 1;
-        let j = [
-            group[0],
-            group[1.min(last)],
-            group[2.min(last)],
-            group[3.min(last)],
-        ];
-        let (v0, v1) = (
-            [j[0][0], j[1][0], j[2][0], j[3][0]],
-            [j[0][1], j[1][1], j[2][1], j[3][1]],
-        );
+        let (v0, v1) = ends(padded(group));
         let (ea, eb) = junction_edges::<L>(t, v0, v1);
         let da = points_at::<L>(va, v1).sub(points_at(va, v0));
         let db = points_at::<L>(vb, v1).sub(points_at(vb, v0));
@@ -1264,17 +1276,8 @@ fn line_gradient<L: Lane>(t: &Tissue, gamma: &[f64], grad: &mut crate::energy::G
         .map(|(k, j)| (gamma[k], j.vertices.map(|v| v as usize)))
         .collect();
     for group in pulling.chunks(W) {
-        let last = group.len() - 1;
-        let j = [
-            group[0],
-            group[1.min(last)],
-            group[2.min(last)],
-            group[3.min(last)],
-        ];
-        let (v0, v1) = (
-            [j[0].1[0], j[1].1[0], j[2].1[0], j[3].1[0]],
-            [j[0].1[1], j[1].1[1], j[2].1[1], j[3].1[1]],
-        );
+        let j = padded(group);
+        let (v0, v1) = ends([j[0].1, j[1].1, j[2].1, j[3].1]);
         let g = L::load(&[j[0].0, j[1].0, j[2].0, j[3].0]);
         let (ea, eb) = junction_edges::<L>(t, v0, v1);
         for (e, out) in [(ea, &mut grad.apical), (eb, &mut grad.basal)] {
@@ -1324,21 +1327,15 @@ fn lengths_avx2(t: &Tissue, out: &mut [f64]) {
 #[inline(always)]
 fn lengths<L: Lane>(t: &Tissue, out: &mut [f64]) {
     for (group, out) in t.junctions.chunks(W).zip(out.chunks_mut(W)) {
-        let last = group.len() - 1;
         // A collapsed junction's lanes measure vertex 0 to itself.
-        let ends = |lane: usize| {
-            let j = &group[lane.min(last)];
+        let vertices = padded(group).map(|j| {
             if j.is_collapsed() {
                 [0, 0]
             } else {
                 j.vertices.map(|v| v as usize)
             }
-        };
-        let j = [ends(0), ends(1), ends(2), ends(3)];
-        let (v0, v1) = (
-            [j[0][0], j[1][0], j[2][0], j[3][0]],
-            [j[0][1], j[1][1], j[2][1], j[3][1]],
-        );
+        });
+        let (v0, v1) = ends(vertices);
         let (ea, eb) = junction_edges::<L>(t, v0, v1);
         let (la, lb) = (ea.norm(), eb.norm());
         let mut mean = [0.0; W];
