@@ -722,8 +722,9 @@ impl Batch {
     /// for wrapped positions) the batch is loaded again by the scalar one.
     #[inline(always)]
     fn load<L: Lane>(&mut self, t: &Tissue, cells: &[u32], n: usize, with_counted: bool) {
-        // Written out lane by lane, without closures or `array::map`: those
-        // are functions of their own, compiled without the caller's AVX2.
+        // The lane operations written out, never inside a closure or an
+        // `array::map`: those are functions of their own, compiled without
+        // the caller's AVX2, and the operations in them become calls.
         let c = padded(cells);
         let rings: [&[u32]; W] = [
             &t.cells[c[0] as usize][..n],
