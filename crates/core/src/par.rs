@@ -64,14 +64,24 @@ pub fn for_each_block<T: Send>(out: &mut [T], f: impl Fn(usize, &mut [T]) + Sync
 /// Cuts `data`, whose item i owns `data[offsets[i]..offsets[i + 1]]`, into the
 /// parts of consecutive blocks of items: (items, their part of `data`).
 pub fn split_by_blocks<'a, T>(
-    mut data: &'a mut [T],
+    data: &'a mut [T],
     offsets: &[usize],
 ) -> Vec<(Range<usize>, &'a mut [T])> {
-    let n = offsets.len() - 1;
+    split_at_block_starts(data, offsets.len() - 1, |i| offsets[i])
+}
+
+/// [`split_by_blocks`] of `n` items whose data starts where `start` says, at
+/// each block's first item and at `n` (the end): for layouts whose items own
+/// their data only in groups that blocks do not cut.
+pub fn split_at_block_starts<T>(
+    mut data: &mut [T],
+    n: usize,
+    start: impl Fn(usize) -> usize,
+) -> Vec<(Range<usize>, &mut [T])> {
     let mut parts = Vec::with_capacity(n.div_ceil(BLOCK));
     for b in 0..n.div_ceil(BLOCK) {
         let items = b * BLOCK..((b + 1) * BLOCK).min(n);
-        let (part, rest) = data.split_at_mut(offsets[items.end] - offsets[items.start]);
+        let (part, rest) = data.split_at_mut(start(items.end) - start(items.start));
         parts.push((items, part));
         data = rest;
     }

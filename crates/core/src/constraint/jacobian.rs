@@ -289,7 +289,8 @@ impl VolumeJacobian {
         let mut vals = vec![0.0; layout.len()];
         // Row c's pairs land in row c's entries only: rows assemble independently.
         let parts = layout.split_by_blocks(&mut vals);
-        crate::par::for_each_part(parts, |(rows, vals, base)| {
+        crate::par::for_each_part(parts, |(rows, vals)| {
+            let base = layout.slice_start(rows.start);
             for c in rows {
                 let (first, row) = (self.entries.offsets[c], p.start[c]);
                 for pair in &p.pairs[p.pair_start[c]..p.pair_start[c + 1]] {

@@ -75,25 +75,18 @@ impl Layout {
     }
 
     /// Cuts `vals` (one per stored entry) into the parts of consecutive
-    /// blocks of [`crate::par::BLOCK`] rows: (rows, their entries, where
-    /// those start).
+    /// blocks of [`crate::par::BLOCK`] rows (which start at slices): (rows,
+    /// their entries).
     pub(super) fn split_by_blocks<'a>(
         &self,
-        mut vals: &'a mut [f64],
-    ) -> Vec<(Range<usize>, &'a mut [f64], usize)> {
-        let n = self.rows;
-        let mut parts = Vec::with_capacity(n.div_ceil(crate::par::BLOCK));
-        for b in 0..n.div_ceil(crate::par::BLOCK) {
-            let rows = b * crate::par::BLOCK..((b + 1) * crate::par::BLOCK).min(n);
-            let (first, end) = (
-                self.offset[rows.start / SLICE],
-                self.offset[rows.end.div_ceil(SLICE)],
-            );
-            let (part, rest) = vals.split_at_mut(end - first);
-            parts.push((rows, part, first));
-            vals = rest;
-        }
-        parts
+        vals: &'a mut [f64],
+    ) -> Vec<(Range<usize>, &'a mut [f64])> {
+        crate::par::split_at_block_starts(vals, self.rows, |r| self.offset[r.div_ceil(SLICE)])
+    }
+
+    /// Where row r's slice starts among the stored entries.
+    pub(super) fn slice_start(&self, r: usize) -> usize {
+        self.offset[r / SLICE]
     }
 }
 
