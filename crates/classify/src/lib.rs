@@ -8,6 +8,7 @@ pub mod accuracy;
 pub mod boundary;
 pub mod diagram;
 pub mod excursion;
+pub mod exit;
 pub mod features;
 pub mod field;
 pub mod figures;

@@ -15,6 +15,7 @@ use epimorph_classify::report::{
     write_montages, write_profiles, write_series, write_sigma_star,
 };
 use epimorph_classify::vtk::{Encoding, vtp};
+use epimorph_classify::{errln, exit, out, outln};
 use epimorph_core::state::{SimState, write_atomic};
 
 #[derive(Parser)]
@@ -156,12 +157,12 @@ fn run(cli: Cli) -> Result<()> {
                 (None, None) => SigmaStarLine::paper(),
             };
             let drawn = write_diagram(&results_dir, Some(&line))?;
-            if let Some(why) = &drawn.rebuilt {
-                eprintln!("classify: warning: summary.csv {why}; rebuilt it from the run folders");
+            for warning in &drawn.warnings {
+                errln!("classify: {warning}");
             }
-            print!("{}", drawn.text);
+            out!("{}", drawn.text);
             let folder = epimorph_classify::store::Folder::new(&results_dir);
-            println!(
+            outln!(
                 "{} grid points → {}, {}",
                 drawn.points.len(),
                 folder.diagram_csv().display(),
@@ -175,21 +176,21 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let with: Vec<&std::path::Path> = with.iter().map(PathBuf::as_path).collect();
             let out = out.unwrap_or_else(|| results_dir.clone());
-            print!("{}", write_dt_table(&results_dir, &with, &out)?);
+            out!("{}", write_dt_table(&results_dir, &with, &out)?);
         }
         Command::Buckling { results_dir } => {
             let b = write_buckling(&results_dir)?;
-            print!("{}", b.times_csv);
+            out!("{}", b.times_csv);
         }
         Command::Folds { results_dir } => {
-            print!("{}", write_folds(&results_dir)?);
+            out!("{}", write_folds(&results_dir)?);
         }
         Command::Profiles { results_dir } => {
-            print!("{}", write_profiles(&results_dir)?);
+            out!("{}", write_profiles(&results_dir)?);
         }
         Command::Series { results_dir } => {
             let n = write_series(&results_dir)?;
-            println!(
+            outln!(
                 "{n} morphology series: {}",
                 results_dir.join("morphology_series.csv").display()
             );
@@ -209,13 +210,13 @@ fn run(cli: Cli) -> Result<()> {
             };
             let m = write_montages(&results_dir, &select)?;
             if !m.without_state.is_empty() {
-                eprintln!(
+                errln!(
                     "classify: warning: {} done runs have no final.state.json here (states are not kept in git); their panels are blank",
                     m.without_state.len()
                 );
             }
             for path in m.written {
-                println!("wrote {}", path.display());
+                outln!("wrote {}", path.display());
             }
         }
         Command::SigmaStar {
@@ -226,11 +227,11 @@ fn run(cli: Cli) -> Result<()> {
             let out = out.unwrap_or_else(|| results_dir.clone());
             let sweeps: Vec<PathBuf> = std::iter::once(results_dir).chain(with).collect();
             let a = write_sigma_star(&sweeps, &out)?;
-            print!("{}", a.text());
+            out!("{}", a.text());
         }
         Command::Relabel { results_dir } => {
             let r = epimorph_classify::relabel::relabel(&results_dir)?;
-            println!(
+            outln!(
                 "{}: {} summary rows and {} run statuses relabelled (rules version {})",
                 results_dir.display(),
                 r.summary_rows,
@@ -238,32 +239,37 @@ fn run(cli: Cli) -> Result<()> {
                 epimorph_classify::labels::RULES_VERSION
             );
             for c in &r.changes {
-                println!("run {}: {} → {}", c.run_id, c.from, c.to);
+                outln!("run {}: {} → {}", c.run_id, c.from, c.to);
             }
             if r.series_rows > 0 {
-                println!(
+                outln!(
                     "morphology series: {} rows relabelled, {} changed",
-                    r.series_rows, r.series_changes
+                    r.series_rows,
+                    r.series_changes
                 );
             }
         }
         Command::Collect { results_dir } => {
             let folder = epimorph_classify::store::Folder::new(&results_dir);
             let c = epimorph_classify::store::long::collect(&folder)?;
-            println!(
+            if let Some(w) = epimorph_classify::store::reconcile::incomplete_warning(&c.incomplete)
+            {
+                errln!("classify: {w}");
+            }
+            outln!(
                 "{}: {} runs, {} rows",
                 c.timeseries.display(),
                 c.timeseries_runs,
                 c.timeseries_rows
             );
             match &c.morphology {
-                Some(m) => println!(
+                Some(m) => outln!(
                     "{}: {} runs, {} rows",
                     m.display(),
                     c.morphology_runs,
                     c.morphology_rows
                 ),
-                None => println!("no run has a morphology series (`morphology_every`)"),
+                None => outln!("no run has a morphology series (`morphology_every`)"),
             }
         }
         Command::Label { state } => {
@@ -272,14 +278,14 @@ fn run(cli: Cli) -> Result<()> {
                 .with_context(|| format!("{}", state.display()))?;
             let f = Features::of(&Scene::of_simulation(&sim));
             let out = serde_json::json!({ "label": label(&f), "features": f });
-            println!("{}", serde_json::to_string_pretty(&out)?);
+            outln!("{}", serde_json::to_string_pretty(&out)?);
         }
         Command::Picture { state, output } => {
             let sim = load(&state)?
                 .into_simulation()
                 .with_context(|| format!("{}", state.display()))?;
             let (_, l) = classify_state(&sim, &output)?;
-            println!(
+            outln!(
                 "{}: {} ({:.2})",
                 output.display(),
                 l.morphology,
@@ -298,7 +304,7 @@ fn run(cli: Cli) -> Result<()> {
             };
             if path.is_dir() {
                 let w = write_paraview(&path, encoding)?;
-                println!(
+                outln!(
                     "{}: {} states ({})",
                     w.path.display(),
                     w.frames,
@@ -327,7 +333,7 @@ fn run(cli: Cli) -> Result<()> {
                 delay_cs: (frame_s * 100.0).round() as u16,
             };
             let w = write_movie(&run_dir, &opts)?;
-            println!(
+            outln!(
                 "{}: {} frames ({})",
                 w.path.display(),
                 w.frames,
@@ -342,8 +348,8 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("classify: {}", epimorph_classify::error_text(e.as_ref()));
-            ExitCode::from(2)
+            errln!("classify: {}", epimorph_classify::error_text(e.as_ref()));
+            ExitCode::from(exit::code_of(e.as_ref()))
         }
     }
 }

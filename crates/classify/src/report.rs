@@ -7,9 +7,7 @@ use epimorph_core::Simulation;
 use epimorph_core::state::write_atomic;
 
 use crate::boundary::{boundaries_csv, boundaries_text, diagram_crossings};
-use crate::diagram::{
-    DiagramError, DiagramPoint, aggregate, diagram_csv, diagram_text, read_summary,
-};
+use crate::diagram::{DiagramError, DiagramPoint, aggregate, diagram_csv, diagram_text};
 use crate::features::Features;
 use crate::field::Scene;
 use crate::figures::ProfileClass;
@@ -64,11 +62,16 @@ fn png(path: &Path, draw: impl FnOnce(&Path) -> Result<(), PlotError>) -> Result
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.{}.tmp.png", std::process::id()));
-    draw(&tmp)?;
-    std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
-        path: path.into(),
-        source,
-    })
+    let drawn = draw(&tmp).map_err(ReportError::from).and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|source| ReportError::Io {
+            path: path.into(),
+            source,
+        })
+    });
+    if drawn.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    drawn
 }
 
 /// A drawn state diagram.
@@ -77,34 +80,40 @@ pub struct Drawn {
     pub points: Vec<DiagramPoint>,
     /// The text diagram.
     pub text: String,
-    /// Why `summary.csv` was rebuilt from the runs first, if it was.
-    pub rebuilt: Option<String>,
+    /// What making `summary.csv` true of the run folders found, a line each.
+    pub warnings: Vec<String>,
 }
 
 /// The state diagram of the sweep in `dir`: `diagram.csv` and `diagram.png`
-/// (with `sigma_star` drawn, if given) from its `summary.csv`, checked
-/// against the plan and the runs first ([`Folder::checked_summary`]). A table
-/// that disagrees with them is rebuilt from the run folders where they hold
-/// every run (and `rebuilt` says why), else refused; a table with no
-/// finished run is refused too, so that a good diagram is never replaced by
-/// a partial or an empty one.
+/// (with `sigma_star` drawn, if given), from the runs' records: its
+/// `summary.csv` is first made true of the run folders
+/// ([`Folder::reconcile_summary`]), and `warnings` says what that changed.
+/// Where the table and the run folders do not tell every run of the plan,
+/// it is refused and nothing is written (`sweep merge` rebuilds the table
+/// from the plan); so is a folder with no finished run, so that a good
+/// diagram is never replaced by a partial or an empty one.
 pub fn write_diagram(dir: &Path, sigma_star: Option<&SigmaStarLine>) -> Result<Drawn, ReportError> {
     let folder = Folder::new(dir);
     let summary = folder.summary();
-    let rebuilt = match folder.checked_summary() {
-        Ok(_) => None,
-        Err(StoreError::Inconsistent { problem, .. }) => {
-            let rows = folder.rebuilt_summary()?;
-            store::summary::write(&summary, &rows)?;
-            Some(problem)
-        }
-        Err(e) => return Err(e.into()),
-    };
-    let rows = read_summary(&summary)?;
+    let (rows, replaced) = folder.reconcile_summary()?;
+    let mut drawn = draw_diagram(dir, &rows, sigma_star)?;
+    drawn.warnings = replaced.warnings(&summary);
+    Ok(drawn)
+}
+
+/// The state diagram of the table `rows` (of the sweep in `dir`, where it
+/// is written): [`write_diagram`] once the table is made true of the runs.
+pub fn draw_diagram(
+    dir: &Path,
+    rows: &[SummaryRow],
+    sigma_star: Option<&SigmaStarLine>,
+) -> Result<Drawn, ReportError> {
+    let folder = Folder::new(dir);
+    let summary = folder.summary();
     if !rows.iter().any(SummaryRow::is_finished) {
         return Err(ReportError::NothingToDraw(summary));
     }
-    let points = aggregate(&summary, &rows)?;
+    let points = aggregate(&summary, rows)?;
     let crossings = diagram_crossings(&points);
     write(&folder.diagram_csv(), &diagram_csv(&points))?;
     write(
@@ -118,7 +127,7 @@ pub fn write_diagram(dir: &Path, sigma_star: Option<&SigmaStarLine>) -> Result<D
     Ok(Drawn {
         points,
         text,
-        rebuilt,
+        warnings: Vec::new(),
     })
 }
 

@@ -1,7 +1,8 @@
 //! `classify` on results that lie: a state whose arrays disagree, a summary
-//! cut short or emptied, a summary that lags its runs. It refuses (exit 2,
-//! the file named) or rebuilds the table from the runs with a warning; it
-//! never panics and never replaces a good diagram with a partial or empty one.
+//! cut short or emptied, a summary that lags its runs, a run whose record is
+//! gone. It refuses (exit 2, the file named) or rewrites the table from the
+//! runs with a warning; it never panics and never replaces a good diagram
+//! with a partial or empty one.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -58,8 +59,9 @@ fn a_state_whose_arrays_disagree_is_refused_by_label_picture_and_vtk() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A results folder of three done runs at two grid points, as a sweep
-/// leaves it: the manifest, the runs' parameters and statuses, the table.
+/// A results folder of three done runs at two grid points, as a clone of
+/// committed results holds it: the manifest, the runs' parameters, statuses
+/// and series, the table, and the runs listed as kept without their states.
 fn three_runs(name: &str) -> (Folder, Vec<SummaryRow>) {
     let folder = Folder::new(scratch(name));
     let fig5b = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results/fig5b/summary.csv");
@@ -98,6 +100,7 @@ fn three_runs(name: &str) -> (Folder, Vec<SummaryRow>) {
             rewinds: Vec::new(),
         };
         run.write_status(&status).unwrap();
+        std::fs::write(run.timeseries(), "t,energy\n10.0,100.0\n").unwrap();
         rows.push(SummaryRow::of(
             run.read_columns().unwrap().unwrap(),
             Some(&status),
@@ -122,6 +125,7 @@ fn three_runs(name: &str) -> (Folder, Vec<SummaryRow>) {
     )
     .unwrap();
     summary::write(&folder.summary(), &rows).unwrap();
+    std::fs::write(folder.states_not_kept(), "run0\nrun1\nrun2\n").unwrap();
     (folder, rows)
 }
 
@@ -141,7 +145,7 @@ fn a_summary_cut_short_is_rebuilt_from_the_runs_or_refused_never_drawn_partial()
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(
-        err.contains("2 rows for the plan's 3 runs") && err.contains("rebuilt"),
+        err.contains("did not say of 1 finished runs") && err.contains("run2"),
         "{err}"
     );
     assert_eq!(summary::read(&folder.summary()).unwrap().len(), 3);
@@ -174,7 +178,7 @@ fn a_summary_that_lags_its_runs_or_has_no_finished_run_leaves_the_diagram() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(
-        err.contains("run run1 is done but its row says Pending") && err.contains("rebuilt"),
+        err.contains("did not say of 1 finished runs") && err.contains("run1"),
         "{err}"
     );
     assert_eq!(summary::read(&folder.summary()).unwrap(), rows);
@@ -192,5 +196,67 @@ fn a_summary_that_lags_its_runs_or_has_no_finished_run_leaves_the_diagram() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("no finished run to draw"), "{err}");
     assert_eq!(std::fs::read(folder.diagram_csv()).unwrap(), good);
+    std::fs::remove_dir_all(folder.root()).unwrap();
+}
+
+/// A run whose status is gone, or whose record the folder no longer lists
+/// as kept without its state, is pending: the table says so, and names it.
+#[test]
+fn a_run_whose_record_is_gone_turns_pending_and_is_named() {
+    let (folder, _) = three_runs("gone");
+    assert!(diagram(&folder).status.success());
+    std::fs::remove_file(folder.run("run0").status()).unwrap();
+    std::fs::write(folder.states_not_kept(), "run0\nrun2\n").unwrap();
+    let o = diagram(&folder);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("called 2 runs finished"), "{err}");
+    assert!(err.contains("run0 (lacks status.json)"), "{err}");
+    assert!(err.contains("run1 (lacks final.state.json)"), "{err}");
+    let rows = summary::read(&folder.summary()).unwrap();
+    let status = |id: &str| {
+        rows.iter()
+            .find(|r| r.run.run_id == id)
+            .map(|r| r.outcome.status)
+            .unwrap()
+    };
+    use epimorph_classify::store::summary::RowStatus;
+    assert_eq!(status("run0"), RowStatus::Pending);
+    assert_eq!(status("run1"), RowStatus::Pending);
+    assert_eq!(status("run2"), RowStatus::Done);
+    let diagram = std::fs::read_to_string(folder.diagram_csv()).unwrap();
+    let header: Vec<&str> = diagram.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let done: Vec<(String, String)> = diagram
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            (cells[column("sigma")].into(), cells[column("done")].into())
+        })
+        .collect();
+    let expected = [("0", "0"), ("0.3", "1")].map(|(a, b)| (a.to_string(), b.to_string()));
+    assert_eq!(done, expected, "{diagram}");
+    std::fs::remove_dir_all(folder.root()).unwrap();
+}
+
+/// A table cut mid-line is rebuilt from the run folders, which hold every
+/// run of the plan, and the damaged copy is kept beside it.
+#[test]
+fn a_table_cut_mid_line_is_rebuilt_and_the_damaged_copy_kept() {
+    let (folder, rows) = three_runs("mid-line");
+    let text = std::fs::read_to_string(folder.summary()).unwrap();
+    let cut = &text[..text.len() - 20];
+    std::fs::write(folder.summary(), cut).unwrap();
+    let o = diagram(&folder);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("did not read") && err.contains("summary.csv.damaged"),
+        "{err}"
+    );
+    assert_eq!(summary::read(&folder.summary()).unwrap(), rows);
+    let kept = std::fs::read_to_string(folder.root().join("summary.csv.damaged")).unwrap();
+    assert_eq!(kept, cut);
     std::fs::remove_dir_all(folder.root()).unwrap();
 }

@@ -7,7 +7,7 @@ use epimorph_classify::diagram::read_table;
 use epimorph_classify::features::Features;
 use epimorph_classify::labels::{Label, Morphology, RULES_VERSION};
 use epimorph_classify::plot::SigmaStarLine;
-use epimorph_classify::report::{write_diagram, write_series, write_sigma_star};
+use epimorph_classify::report::{Drawn, ReportError, draw_diagram, write_series, write_sigma_star};
 use epimorph_classify::store::series::ShapeRow;
 use epimorph_classify::store::{Folder, summary};
 
@@ -27,6 +27,13 @@ fn copy_of(name: &str, test: &str) -> PathBuf {
     dst
 }
 
+/// The diagram of the folder's `summary.csv` as it stands (test data keep
+/// the table only, no run folders).
+fn drawn_from_table(dir: &Path, line: Option<&SigmaStarLine>) -> Result<Drawn, ReportError> {
+    let rows = epimorph_classify::store::summary::read(&dir.join("summary.csv")).unwrap();
+    draw_diagram(dir, &rows, line)
+}
+
 fn is_png(path: &Path) -> bool {
     std::fs::read(path).is_ok_and(|b| b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n"))
 }
@@ -34,7 +41,7 @@ fn is_png(path: &Path) -> bool {
 #[test]
 fn the_quickstart_diagram_has_one_labelled_point_per_grid_point() {
     let dir = copy_of("quickstart", "labels");
-    let drawn = write_diagram(&dir, Some(&SigmaStarLine::paper())).unwrap();
+    let drawn = drawn_from_table(&dir, Some(&SigmaStarLine::paper())).unwrap();
     let (points, text) = (drawn.points, drawn.text);
     assert_eq!(points.len(), 4);
     let label_at = |sigma: f64, db: f64| {
@@ -285,7 +292,7 @@ fn grey_pixels(path: &Path) -> usize {
 #[test]
 fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
     let dir = copy_of("quickstart", "failed");
-    write_diagram(&dir, None).unwrap();
+    drawn_from_table(&dir, None).unwrap();
     let before = grey_pixels(&dir.join("diagram.png"));
     let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
     let failed = summary.replacen(
@@ -295,7 +302,7 @@ fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
     );
     assert_ne!(failed, summary);
     std::fs::write(dir.join("summary.csv"), failed).unwrap();
-    let points = write_diagram(&dir, None).unwrap().points;
+    let points = drawn_from_table(&dir, None).unwrap().points;
     assert_eq!(
         points
             .iter()
@@ -312,7 +319,7 @@ fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
 #[test]
 fn a_grid_point_whose_replicas_disagree_is_ringed() {
     let dir = copy_of("quickstart", "split");
-    write_diagram(&dir, None).unwrap();
+    drawn_from_table(&dir, None).unwrap();
     let black = [0, 0, 0];
     let before = pixels_of(&dir.join("diagram.png"), black);
     // A second replica of the first run's grid point, with another label.
@@ -334,7 +341,7 @@ fn a_grid_point_whose_replicas_disagree_is_ringed() {
         format!("{summary}{}\n", second.join(",")),
     )
     .unwrap();
-    let drawn = write_diagram(&dir, None).unwrap();
+    let drawn = drawn_from_table(&dir, None).unwrap();
     let (points, text) = (drawn.points, drawn.text);
     assert_eq!(points.iter().filter(|p| p.split()).count(), 1);
     assert!(text.contains("disagree"), "{text}");

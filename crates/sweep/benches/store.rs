@@ -68,16 +68,25 @@ fn main() {
     let folder = Folder::new(&dir);
     let t = Instant::now();
     let status = status();
+    // Each run's whole record: a 4 × 4 state at the status's time, a series.
+    let mut params = epimorph_core::SimParams::new(2.0, 0.0);
+    params.t_start = status.t;
+    let sim =
+        epimorph_core::Simulation::new(epimorph_core::honeycomb(4, 4, 2.0).unwrap(), params, 1)
+            .unwrap();
+    let state = serde_json::to_vec(&epimorph_core::state::SimState::of(&sim)).unwrap();
     for run in runs(&small) {
         let run = run.unwrap();
         let f = folder.run(&run.id);
         std::fs::create_dir_all(f.dir()).unwrap();
         std::fs::write(f.params(), serde_json::to_vec(&run).unwrap()).unwrap();
+        std::fs::write(f.timeseries(), "t,energy\n240.0,1.0\n").unwrap();
+        std::fs::write(f.final_state(), &state).unwrap();
         f.write_status(&status).unwrap();
     }
     let built = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let tally = write_summary(&small, &folder).unwrap();
+    let (tally, _) = write_summary(&small, &folder).unwrap();
     let merged = t.elapsed().as_secs_f64();
     assert_eq!(tally.done, small.run_count());
     let t = Instant::now();

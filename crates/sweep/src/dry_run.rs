@@ -5,7 +5,7 @@ use std::io::Write;
 
 use epimorph_classify::store::Folder;
 
-use crate::executor::{Standing, SweepError, expected_s, standing_of, summary_records};
+use crate::executor::{Standing, SweepError, expected_s, standing_of};
 use crate::expand::{Run, runs};
 use crate::plan::Plan;
 use crate::schedule::{Pace, lower_bound_s};
@@ -25,7 +25,9 @@ pub fn write_dry_run(
     out: impl Write,
 ) -> Result<usize, SweepError> {
     let existing = folder.run_ids();
-    let records = summary_records(folder)?;
+    let records = folder.records()?;
+    // A record that does not read ends the listing with its own error.
+    let mut unread = None;
     let present: Vec<Run> = runs(plan)
         .filter_map(Result::ok)
         .filter(|r| existing.contains(&r.id))
@@ -51,8 +53,11 @@ pub fn write_dry_run(
             if !chosen(&r) {
                 continue;
             }
-            let standing =
-                standing_of(folder, &r, &records, &existing).map_err(std::io::Error::other)?;
+            let standing = standing_of(&records, &r, &existing).map_err(|e| {
+                let text = e.to_string();
+                unread = Some(e);
+                std::io::Error::other(text)
+            })?;
             let expected = expected_s(std::slice::from_ref(&r), &[standing], &pace)[0];
             let cost = lower_bound_s(&r, r.params.t_start);
             let (status, left) = match standing {
@@ -101,6 +106,9 @@ pub fn write_dry_run(
         out.flush()?;
         Ok(n)
     })();
+    if let Some(e) = unread {
+        return Err(e.into());
+    }
     match listed {
         Ok(n) => Ok(n),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(0),

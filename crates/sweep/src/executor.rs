@@ -17,11 +17,12 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use epimorph_classify::errln;
 use epimorph_classify::store::lock::{Claim, ClaimError, this_host};
 use epimorph_classify::store::manifest::{Manifest, git_commit, unix_now};
 use epimorph_classify::store::status::Status;
 use epimorph_classify::store::summary::{self, RowStatus, SummaryRow};
-use epimorph_classify::store::{Folder, Shard, StoreError, write_text};
+use epimorph_classify::store::{Folder, Record, Records, Shard, StoreError, write_text};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 use crate::expand::{RUN_FORMAT, Run, expand, runs as runs_of};
@@ -217,7 +218,7 @@ impl Reporter {
     fn say(&self, msg: String) {
         match &self.overall {
             Some(b) => b.println(msg),
-            None => eprintln!("[{:7.1} s] {msg}", self.now()),
+            None => errln!("[{:7.1} s] {msg}", self.now()),
         }
     }
 
@@ -378,12 +379,12 @@ impl Table {
     fn of(
         folder: &Folder,
         covered: &[Run],
-        records: &HashMap<String, SummaryRow>,
+        records: &Records,
         opts: &Options,
     ) -> Result<Self, StoreError> {
         let rows = covered
             .iter()
-            .map(|run| row_of(folder, run, records))
+            .map(|run| folder.row_of(records, run.columns()))
             .collect::<Result<_, _>>()?;
         Ok(Self {
             path: match opts.shard {
@@ -423,6 +424,8 @@ struct Listeners {
     reporter: Reporter,
     tally: Mutex<Tally>,
     table: Mutex<Table>,
+    /// The folder's run records.
+    records: Records,
 }
 
 impl Listeners {
@@ -449,14 +452,13 @@ impl Listeners {
 fn run_one(
     run: &Run,
     standing: Standing,
-    folder: &Folder,
     listeners: &Listeners,
     stop: &AtomicBool,
 ) -> Result<(), SweepError> {
     if standing.is_finished() {
         return Ok(listeners.tell(run, Event::Known(standing))?);
     }
-    let run_folder = folder.run(&run.id);
+    let run_folder = listeners.records.folder().run(&run.id);
     std::fs::create_dir_all(run_folder.dir()).map_err(|source| SweepError::Io {
         path: run_folder.dir().into(),
         source,
@@ -469,7 +471,7 @@ fn run_one(
         Err(e) => return Err(StoreError::from(e).into()),
     };
     // Another sweep may have finished it since the standings were read.
-    if let Some(status) = run_folder.read_status()? {
+    if let Record::Finished(status) = listeners.records.of(&run.id)? {
         let event = Event::Finished {
             status: &status,
             here: false,
@@ -497,12 +499,28 @@ pub fn keep_plan(plan: &Plan, folder: &Folder, force: bool) -> Result<(), SweepE
         source,
     })?;
     let text = plan.to_toml();
-    match std::fs::read_to_string(folder.plan()) {
-        Ok(old) if old != text && !force && !extends(plan, &old, &folder.plan()) => {
-            Err(SweepError::PlanMismatch(folder.root().into()))
+    let path = folder.plan();
+    let old = match std::fs::read(&path) {
+        Ok(bytes) => bytes,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok(write_text(&path, &text)?);
         }
-        Ok(old) if old == text => Ok(()),
-        _ => Ok(write_text(&folder.plan(), &text)?),
+        Err(source) => return Err(SweepError::Io { path, source }),
+    };
+    let old = String::from_utf8(old).ok();
+    let readable = old.as_deref().filter(|o| Plan::parse(o, &path).is_ok());
+    match readable {
+        Some(old) if old == text => Ok(()),
+        _ if force => Ok(write_text(&path, &text)?),
+        None => Err(StoreError::Corrupt {
+            path,
+            message:
+                "the folder's plan copy does not read as a plan; --force replaces it with this plan"
+                    .into(),
+        }
+        .into()),
+        Some(old) if extends(plan, old, &path) => Ok(write_text(&path, &text)?),
+        Some(_) => Err(SweepError::PlanMismatch(folder.root().into())),
     }
 }
 
@@ -586,19 +604,13 @@ pub fn sweep(
 ) -> Result<Tally, SweepError> {
     let mut manifest = begin(plan, runs, folder, opts)?;
     // An unsharded sweep's table covers the whole plan; a shard's, its runs.
-    // A shard reads the shared table and its own, never the other shards'.
-    let (all, records) = match opts.shard {
-        None => (
-            crate::expand::expand(plan).expect("a checked plan expands"),
-            summary_records(folder)?,
-        ),
-        Some(shard) => (
-            Vec::new(),
-            records_of(folder, &[folder.summary(), folder.shard_summary(shard)])?,
-        ),
+    let all = match opts.shard {
+        None => crate::expand::expand(plan).expect("a checked plan expands"),
+        Some(_) => Vec::new(),
     };
     let covered: &[Run] = if opts.shard.is_some() { runs } else { &all };
-    let standing = standings_with(folder, runs, &records)?;
+    let records = folder.records()?;
+    let standing = standings_with(&records, runs)?;
     // Workers take the runs longest expected first (`schedule`); each steps
     // its runs on a pool of `threads_per_run` threads (none for one).
     let pending = standing.iter().filter(|s| !s.is_finished()).count();
@@ -618,13 +630,25 @@ pub fn sweep(
             expected_s,
         })
         .collect();
+    let table = Table::of(folder, covered, &records, opts)?;
+    // An unsharded sweep's table is rewritten at once: what the old one said
+    // that the folder does not hold is said now.
+    if opts.shard.is_none() {
+        for warning in folder
+            .replace_summary(&table.rows)?
+            .warnings(&folder.summary())
+        {
+            errln!("{warning}");
+        }
+    }
     let listeners = Listeners {
         reporter: Reporter::new(runs, Progress::new(&expected, &order, workers), opts),
         tally: Mutex::default(),
-        table: Mutex::new(Table::of(folder, covered, &records, opts)?),
+        table: Mutex::new(table),
+        records,
     };
     let results = on_workers(&order, workers, manifest.threads_per_run, stop, |i| {
-        run_one(&runs[i], standing[i], folder, &listeners, stop)
+        run_one(&runs[i], standing[i], &listeners, stop)
     });
     listeners.reporter.finish();
     let mut tally = listeners.tally.into_inner().unwrap();
@@ -638,7 +662,11 @@ pub fn sweep(
     match opts.shard {
         Some(_) => listeners.table.into_inner().unwrap().write()?,
         // Runs other sweeps finished meanwhile are in the runs' statuses.
-        None => _ = write_summary(plan, folder)?,
+        None => {
+            for warning in write_summary(plan, folder)?.1 {
+                errln!("{warning}");
+            }
+        }
     }
     manifest.finished_unix_s = Some(unix_now());
     write_manifest(folder, opts.shard, &manifest)?;
@@ -712,40 +740,32 @@ impl Standing {
     }
 }
 
-/// The standing of each of `runs` in `folder` ([`standing_of`]).
-fn standings_with(
-    folder: &Folder,
-    runs: &[Run],
-    records: &HashMap<String, SummaryRow>,
-) -> Result<Vec<Standing>, StoreError> {
-    let existing = folder.run_ids();
+/// The standing of each of `runs` ([`standing_of`]).
+fn standings_with(records: &Records, runs: &[Run]) -> Result<Vec<Standing>, StoreError> {
+    let existing = records.folder().run_ids();
     runs.iter()
-        .map(|run| standing_of(folder, run, records, &existing))
+        .map(|run| standing_of(records, run, &existing))
         .collect()
 }
 
-/// Where `run` stands in `folder` (whose run folders are `existing`): its
-/// status, else its record in a table (`records`, [`summary_records`]), else
-/// its checkpoint's time, else pending.
+/// Where `run` stands in its folder (whose run folders are `existing`):
+/// finished as its whole record says, else at its checkpoint's time, else
+/// pending. A table's row is never a run's record.
 pub fn standing_of(
-    folder: &Folder,
+    records: &Records,
     run: &Run,
-    records: &HashMap<String, SummaryRow>,
     existing: &HashSet<String>,
 ) -> Result<Standing, StoreError> {
-    let f = folder.run(&run.id);
-    let status = match existing.contains(&run.id) {
-        true => f.read_status()?,
-        false => None,
-    };
-    Ok(match (status, records.get(&run.id)) {
-        (Some(status), _) => Standing::of(&status),
-        (None, Some(r)) if r.outcome.status == RowStatus::Done => Standing::Done,
-        (None, Some(_)) => Standing::Failed,
-        (None, None) if existing.contains(&run.id) => {
-            f.checkpoint_time().map_or(Standing::Pending, Standing::At)
-        }
-        (None, None) => Standing::Pending,
+    if !existing.contains(&run.id) {
+        return Ok(Standing::Pending);
+    }
+    Ok(match records.of(&run.id)? {
+        Record::Finished(status) => Standing::of(&status),
+        Record::Incomplete { .. } | Record::Unfinished => records
+            .folder()
+            .run(&run.id)
+            .checkpoint_time()
+            .map_or(Standing::Pending, Standing::At),
     })
 }
 
@@ -767,62 +787,22 @@ pub fn expected_s(runs: &[Run], standings: &[Standing], pace: &Pace) -> Vec<f64>
         .collect()
 }
 
-/// The finished rows of the folder's tables (`summary.csv`, then the
-/// shards'), by run id, for runs whose folders keep no status: such as
-/// results committed before the runs' records were kept. Such a run is
-/// finished, not pending. A run being retried has no record. A table that
-/// does not read is an error that names it: it may hold the only record of
-/// some runs.
-pub fn summary_records(folder: &Folder) -> Result<HashMap<String, SummaryRow>, StoreError> {
-    let mut tables = folder.shard_summaries()?;
-    tables.insert(0, folder.summary());
-    records_of(folder, &tables)
-}
-
-/// The records of [`summary_records`] from the tables named (those present).
-fn records_of(
-    folder: &Folder,
-    tables: &[PathBuf],
-) -> Result<HashMap<String, SummaryRow>, StoreError> {
-    let tables: Vec<&PathBuf> = tables.iter().filter(|t| t.is_file()).collect();
-    let mut records = HashMap::new();
-    for table in tables {
-        for row in summary::read(table)? {
-            if !row.is_finished() || records.contains_key(&row.run.run_id) {
-                continue;
-            }
-            let run = folder.run(&row.run.run_id);
-            if run.is_being_retried() || run.status().exists() {
-                continue;
-            }
-            records.insert(row.run.run_id.clone(), row);
-        }
-    }
-    Ok(records)
-}
-
-/// A run's row of the table: from its status, else from a table's record of
-/// it, else pending.
-fn row_of(
-    folder: &Folder,
-    run: &Run,
-    records: &HashMap<String, SummaryRow>,
-) -> Result<SummaryRow, StoreError> {
-    Ok(match folder.run(&run.id).read_status()? {
-        Some(status) => SummaryRow::of(run.columns(), Some(&status)),
-        None => records
-            .get(&run.id)
-            .cloned()
-            .unwrap_or_else(|| SummaryRow::of(run.columns(), None)),
-    })
-}
-
 /// Rewrites `summary.csv` from the runs' folders: one row per run of the
-/// plan, from its status, else from a table's record of it, else `pending`.
-/// `sweep merge` joins the shards' work this way.
-pub fn write_summary(plan: &Plan, folder: &Folder) -> Result<Tally, StoreError> {
+/// plan, finished as its whole record says, else `pending`. `sweep merge`
+/// joins the shards' work this way. The tally, and warnings of what the
+/// old table said that the folder does not hold.
+pub fn write_summary(plan: &Plan, folder: &Folder) -> Result<(Tally, Vec<String>), StoreError> {
+    let (rows, tally) = summary_rows(plan, folder)?;
+    let replaced = folder.replace_summary(&rows)?;
+    Ok((tally, replaced.warnings(&folder.summary())))
+}
+
+/// The rows of `summary.csv` for `plan`'s runs in `folder` ([`write_summary`]),
+/// and their tally.
+pub fn summary_rows(plan: &Plan, folder: &Folder) -> Result<(Vec<SummaryRow>, Tally), StoreError> {
     let runs = crate::expand::expand(plan).expect("a checked plan expands");
-    let records = summary_records(folder)?;
+    let records = folder.records()?;
+    let existing = folder.run_ids();
     let mut tally = Tally::default();
     let mut rows = Vec::with_capacity(runs.len());
     let mut seen = HashSet::new();
@@ -830,7 +810,10 @@ pub fn write_summary(plan: &Plan, folder: &Folder) -> Result<Tally, StoreError> 
         if !seen.insert(&run.id) {
             continue;
         }
-        let row = row_of(folder, run, &records)?;
+        let row = match existing.contains(&run.id) {
+            true => folder.row_of(&records, run.columns())?,
+            false => SummaryRow::of(run.columns(), None),
+        };
         match row.outcome.status {
             RowStatus::Done => tally.done += 1,
             RowStatus::Failed => tally.failed += 1,
@@ -838,6 +821,5 @@ pub fn write_summary(plan: &Plan, folder: &Folder) -> Result<Tally, StoreError> 
         }
         rows.push(row);
     }
-    summary::write(&folder.summary(), &rows)?;
-    Ok(tally)
+    Ok((rows, tally))
 }

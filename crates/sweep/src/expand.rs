@@ -106,19 +106,29 @@ pub fn expand(plan: &Plan) -> Result<Vec<Run>, String> {
 /// The runs of [`expand`], one at a time: memory for the grid points only,
 /// however many replicas (a plan of 10⁶ runs is listed without holding them).
 pub fn runs(plan: &Plan) -> impl Iterator<Item = Result<Run, String>> + '_ {
-    plan.points().into_iter().flat_map(move |point| {
-        let resolved = plan
-            .params(&point)
-            .and_then(|params| Ok((plan.t_end(&point)?, params)))
-            .map(|(t_end, params)| PointKey::of(plan, &point, params, t_end));
-        let replicas = match &resolved {
-            Ok(_) => point.replicas.clone(),
-            Err(_) => 0..1,
-        };
-        replicas.map(move |replica| match &resolved {
-            Ok(key) => Ok(key.run(plan, &point, replica)),
-            Err(e) => Err(e.clone()),
-        })
+    plan.points()
+        .into_iter()
+        .flat_map(move |point| runs_of_point(plan, point))
+}
+
+/// The runs of one point of `plan` (on its grid or off it), as the plan
+/// makes them; `Err` is a point the plan cannot make.
+pub fn point_runs(plan: &Plan, point: &Point) -> Result<Vec<Run>, String> {
+    runs_of_point(plan, point.clone()).collect()
+}
+
+fn runs_of_point(plan: &Plan, point: Point) -> impl Iterator<Item = Result<Run, String>> + '_ {
+    let resolved = plan
+        .params(&point)
+        .and_then(|params| Ok((plan.t_end(&point)?, params)))
+        .map(|(t_end, params)| PointKey::of(plan, &point, params, t_end));
+    let replicas = match &resolved {
+        Ok(_) => point.replicas.clone(),
+        Err(_) => 0..1,
+    };
+    replicas.map(move |replica| match &resolved {
+        Ok(key) => Ok(key.run(plan, &point, replica)),
+        Err(e) => Err(e.clone()),
     })
 }
 

@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use epimorph_classify::store::Folder;
+use epimorph_classify::{errln, exit, out, outln};
 use epimorph_core::state::SimState;
 use epimorph_sweep::dry_run::write_dry_run;
 use epimorph_sweep::executor::{Options, SweepError, sweep, write_summary};
@@ -168,31 +169,22 @@ fn main() -> ExitCode {
     match run() {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {}", epimorph_classify::error_text(e.as_ref()));
-            ExitCode::from(if is_bad_input(&e) { 2 } else { 1 })
+            errln!("error: {}", epimorph_classify::error_text(e.as_ref()));
+            ExitCode::from(exit_code(&e))
         }
     }
 }
 
-/// Whether an error is the input's: the plan, the arguments, or a file of
-/// the results folder that does not read (exit 2; else 1).
-fn is_bad_input(e: &anyhow::Error) -> bool {
-    use epimorph_classify::store::StoreError;
+/// The exit code of an error ([`exit`]): a run the checkpoint of which does
+/// not read is bad input whatever the reason; else as [`exit::code_of`].
+fn exit_code(e: &anyhow::Error) -> u8 {
     use epimorph_sweep::runner::RunError;
-    let store = |s: &StoreError| {
-        matches!(
-            s,
-            StoreError::Corrupt { .. } | StoreError::Csv { .. } | StoreError::Inconsistent { .. }
-        )
-    };
-    e.downcast_ref::<PlanError>().is_some()
-        || e.downcast_ref::<BadInput>().is_some()
-        || e.downcast_ref::<StoreError>().is_some_and(store)
-        || match e.downcast_ref::<SweepError>() {
-            Some(SweepError::PlanMismatch(_)) => true,
-            Some(SweepError::Store(s) | SweepError::Run(RunError::Store(s))) => store(s),
-            _ => false,
+    match e.downcast_ref::<SweepError>() {
+        Some(SweepError::Run(RunError::Checkpoint(_)) | SweepError::PlanMismatch(_)) => {
+            exit::BAD_INPUT
         }
+        _ => exit::code_of(e.as_ref()),
+    }
 }
 
 /// Writes the labelled state diagram of the results in `folder` and prints it.
@@ -200,19 +192,19 @@ fn report_diagram(folder: &Folder) -> anyhow::Result<()> {
     let paper = epimorph_classify::plot::SigmaStarLine::paper();
     let drawn = match epimorph_classify::report::write_diagram(folder.root(), Some(&paper)) {
         Err(e @ epimorph_classify::report::ReportError::NothingToDraw(_)) => {
-            eprintln!("{e}");
+            errln!("{e}");
             return Ok(());
         }
         drawn => drawn?,
     };
-    if let Some(why) = &drawn.rebuilt {
-        eprintln!("warning: summary.csv {why}; rebuilt it from the run folders");
+    for warning in &drawn.warnings {
+        errln!("{warning}");
     }
-    println!(
+    outln!(
         "\nState diagram (majority label per grid point):\n\n{}",
         drawn.text
     );
-    println!(
+    outln!(
         "wrote {} and {}",
         folder.diagram_csv().display(),
         folder.diagram_png().display()
@@ -224,14 +216,17 @@ fn report_diagram(folder: &Folder) -> anyhow::Result<()> {
 /// parameters) and says where they are.
 fn report_tables(folder: &Folder) -> anyhow::Result<()> {
     let c = epimorph_classify::store::long::collect(folder)?;
-    println!(
+    if let Some(w) = epimorph_classify::store::reconcile::incomplete_warning(&c.incomplete) {
+        errln!("{w}");
+    }
+    outln!(
         "wrote {} ({} runs, {} rows)",
         c.timeseries.display(),
         c.timeseries_runs,
         c.timeseries_rows
     );
     if let Some(m) = &c.morphology {
-        println!(
+        outln!(
             "wrote {} ({} runs, {} rows)",
             m.display(),
             c.morphology_runs,
@@ -325,7 +320,7 @@ fn compare(state: &Path, reference: &Path) -> anyhow::Result<ExitCode> {
                 reference.display()
             )
         })?;
-    println!("{d:e}");
+    outln!("{d:e}");
     Ok(ExitCode::SUCCESS)
 }
 
@@ -333,7 +328,7 @@ fn compare(state: &Path, reference: &Path) -> anyhow::Result<ExitCode> {
 fn inspect(state: &Path) -> anyhow::Result<ExitCode> {
     let inspection =
         Inspection::of(load(state)?).with_context(|| format!("{}", state.display()))?;
-    println!("{}", serde_json::to_string_pretty(&inspection)?);
+    outln!("{}", serde_json::to_string_pretty(&inspection)?);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -341,16 +336,29 @@ fn inspect(state: &Path) -> anyhow::Result<ExitCode> {
 fn merge(folder: Folder, relabel: bool) -> anyhow::Result<ExitCode> {
     let plan = Plan::load(&folder.plan())?;
     if relabel {
-        let mut n = 0;
+        let (mut n, mut stateless) = (0, 0);
         for run in expand(&plan).map_err(|m| anyhow::anyhow!(m))? {
-            n += epimorph_sweep::runner::relabel(&folder.run(&run.id))? as usize;
+            let f = folder.run(&run.id);
+            match epimorph_sweep::runner::relabel(&f)? {
+                true => n += 1,
+                false if f.read_status()?.is_some_and(|s| s.is_done()) => stateless += 1,
+                false => {}
+            }
         }
-        eprintln!("relabelled {n} runs");
+        errln!("relabelled {n} runs");
+        if stateless > 0 {
+            errln!(
+                "warning: {stateless} done runs keep no final state here and were not relabelled (states-not-kept.txt)"
+            );
+        }
     }
-    let t = write_summary(&plan, &folder)?;
+    let (t, warnings) = write_summary(&plan, &folder)?;
+    for warning in warnings {
+        errln!("{warning}");
+    }
     report_diagram(&folder)?;
     report_tables(&folder)?;
-    eprintln!(
+    errln!(
         "{}: {} done, {} failed, {} pending; wrote {}",
         plan.name,
         t.done,
@@ -388,9 +396,9 @@ fn refine_levels(
             RefineError::Store(e) => anyhow::Error::from(e),
             e => anyhow::Error::from(e),
         })?;
-        print!("{}", r.report(&dir));
+        out!("{}", r.report(&dir));
         if r.new_runs.is_empty() {
-            println!("nothing to refine: no neighbours differ and every point is decided");
+            outln!("nothing to refine: no neighbours differ and every point is decided");
             break;
         }
         let path = out
@@ -405,9 +413,9 @@ fn refine_levels(
             path.display()
         );
         epimorph_classify::store::write_text(&path, &(header + &r.plan.to_toml()))?;
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
         if levels.is_none() {
-            println!(
+            outln!(
                 "next: sweep {} --out {dir}\n      then `sweep refine {dir}` for the level after",
                 path.display()
             );
@@ -433,7 +441,7 @@ fn slurm_scripts(
     let folder = Folder::new(out.unwrap_or_else(|| Path::new("results").join(&plan.name)));
     spec.head().map_err(BadInput)?;
     epimorph_sweep::executor::keep_plan(&plan, &folder, force)?;
-    println!("{}", slurm::write_scripts(&folder, spec)?.submit);
+    outln!("{}", slurm::write_scripts(&folder, spec)?.submit);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -459,12 +467,22 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
             "--only: no run of this plan meets every condition".into(),
         )
     };
+    if out.root().exists() && !out.root().is_dir() {
+        return Err(bad(format!(
+            "--out {}: not a folder (a results folder is a directory)",
+            out.root().display()
+        ))
+        .into());
+    }
     if cli.dry_run {
-        let chosen = |r: &Run| select::meets(r, &cli.only) && select::in_shard(r, shard);
-        let n = write_dry_run(&plan, chosen, &out, std::io::stdout().lock())?;
-        if n == 0 && !cli.only.is_empty() && shard.is_none() {
+        let meets_only = |r: &Run| select::meets(r, &cli.only);
+        if !cli.only.is_empty()
+            && !epimorph_sweep::expand::runs(&plan).any(|r| r.is_ok_and(|r| meets_only(&r)))
+        {
             return Err(no_run().into());
         }
+        let chosen = |r: &Run| meets_only(r) && select::in_shard(r, shard);
+        write_dry_run(&plan, chosen, &out, std::io::stdout().lock())?;
         return Ok(ExitCode::SUCCESS);
     }
     let selection = select::select(&plan, &cli.only, shard).map_err(|m| plan_error("", m))?;
@@ -474,9 +492,10 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
     if let Some((i, n)) = shard
         && selection.runs.is_empty()
     {
-        eprintln!(
+        errln!(
             "{}: shard {i}/{n} has none of the plan's {} runs; nothing to do",
-            plan.name, selection.chosen
+            plan.name,
+            selection.chosen
         );
         return Ok(ExitCode::SUCCESS);
     }
@@ -491,10 +510,10 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
     if !HANDLED.swap(true, Ordering::SeqCst) {
         ctrlc::set_handler(|| {
             if STOP.swap(true, Ordering::SeqCst) {
-                eprintln!("second interrupt: exiting without waiting for checkpoints");
+                errln!("second interrupt: exiting without waiting for checkpoints");
                 std::process::exit(130);
             }
-            eprintln!("interrupt: writing checkpoints of the active runs, then exiting");
+            errln!("interrupt: writing checkpoints of the active runs, then exiting");
         })
         .context("installing the interrupt handler")?;
     }
@@ -517,10 +536,10 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
         report_diagram(&out)?;
         report_tables(&out)?;
     }
-    eprintln!("{}", tally.report(&plan.name, out.root()));
+    errln!("{}", tally.report(&plan.name, out.root()));
     let (code, why) = tally.verdict(selection.runs.len());
     if let Some(why) = why {
-        eprintln!("error: {why}");
+        errln!("error: {why}");
     }
     Ok(ExitCode::from(code))
 }

@@ -234,14 +234,11 @@ fn diagram_of(
     })
 }
 
-/// The next level of refinement of the plan in `folder`, from its summary.
+/// The next level of refinement of the plan in `folder`, from its runs'
+/// records (never from its tables alone).
 pub fn refine(folder: &Folder, opts: &Options) -> Result<Refinement, RefineError> {
     let plan = Plan::load(&folder.plan()).map_err(|e| RefineError::Plan(e.to_string()))?;
-    let rows = match folder.checked_summary() {
-        Ok(rows) => rows,
-        Err(StoreError::Inconsistent { .. }) => folder.rebuilt_summary()?,
-        Err(e) => return Err(e.into()),
-    };
+    let (rows, _) = crate::executor::summary_rows(&plan, folder)?;
     refine_plan(folder, &plan, &rows, opts)
 }
 
@@ -293,6 +290,11 @@ pub fn refine_plan(
         .max()
         .unwrap_or(0)
         + 1;
+    if !opts.only.is_empty() && !runs.iter().any(|r| meets(r, &opts.only)) {
+        return Err(RefineError::Arguments(
+            "--only: no run of the folder's plan meets every condition".into(),
+        ));
+    }
     let chosen = |p: &Point| {
         let mut probe = p.clone();
         probe.replicas = 0..1;
@@ -389,10 +391,7 @@ pub fn refine_plan(
 
 /// The runs of one point (its replicas), resolved as the plan would.
 fn point_runs(plan: &Plan, point: &Point) -> Option<Vec<Run>> {
-    let mut one = plan.clone();
-    one.grid = Default::default();
-    one.points = vec![spec_of(plan, point, None)];
-    expand(&one).ok()
+    crate::expand::point_runs(plan, point).ok()
 }
 
 /// Whether `p` lies on a line of the plan's grid along `axis`: its value of

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use epimorph_classify::store::series::{CellRow, HeightPoint, Observation, ShapeRow, TimeSeries};
-use epimorph_classify::store::{RunFolder, StoreError};
+use epimorph_classify::store::{Record, RunFolder, StoreError};
 use epimorph_core::geometry::{cell_geometry, non_simple_faces};
 use epimorph_core::observe::{Snapshot, apical_height_field};
 use epimorph_core::state::{SimState, StateError, write_atomic};
@@ -100,15 +100,16 @@ fn run_phase(
 
 /// Recomputes the features, label, phase and height map of a done run from
 /// its final state and records (after a change of the classification rules);
-/// returns whether the run had one to relabel.
+/// returns whether the run had one to relabel (a run whose folder keeps no
+/// final state has none).
 pub fn relabel(run: &RunFolder) -> Result<bool, RunError> {
     let Some(mut status) = run.read_status()? else {
         return Ok(false);
     };
-    if !status.is_done() {
+    let path = run.final_state();
+    if !status.is_done() || !path.is_file() {
         return Ok(false);
     }
-    let path = run.final_state();
     let sim = SimState::load(&path)?
         .into_simulation()
         .map_err(|e| corrupt(&path, e))?;
@@ -177,7 +178,7 @@ pub fn execute_run(
     stop: &AtomicBool,
     on_observe: impl FnMut(f64),
 ) -> Result<Ended, RunError> {
-    if let Some(status) = folder.read_status()? {
+    if let Record::Finished(status) = folder.record(false)? {
         return Ok(Ended::Finished(Box::new(status)));
     }
     let mut going = match Going::start(run, folder)? {

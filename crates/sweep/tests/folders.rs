@@ -196,8 +196,9 @@ fn slurm_scripts_run_their_shards_alone_and_empty_shards_exit_0() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A status or table of the results folder that does not read is bad input:
-/// exit 2, the file named, and for a status how to run its run again.
+/// A status of the results folder that does not read is bad input: exit 2,
+/// the file named, and how to run its run again. A table that does not read
+/// blocks nothing: it is rebuilt from the runs and kept beside as damaged.
 #[test]
 fn a_corrupt_status_or_table_is_bad_input_and_says_what_to_do() {
     let dir = scratch("corrupt");
@@ -221,13 +222,22 @@ fn a_corrupt_status_or_table_is_bad_input_and_says_what_to_do() {
         assert_eq!(err.matches("error:").count(), 1, "printed once: {err}");
     }
     std::fs::write(&status, &good).unwrap();
-    std::fs::write(folder.summary(), "run_id,status\nx,maybe\n").unwrap();
-    let o = sweep(&["merge".as_ref(), out.as_os_str()]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("summary.csv") && err.contains("row 2"),
-        "{err}"
-    );
+    let before = summary(&out);
+    for args in [
+        vec!["merge".as_ref(), out.as_os_str()],
+        vec![plan.as_os_str(), "--out".as_ref(), out.as_os_str()],
+    ] {
+        std::fs::write(folder.summary(), "run_id,status\nx,maybe\n").unwrap();
+        let o = sweep(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        assert!(
+            err.contains("summary.csv did not read") && err.contains("row 2"),
+            "{err}"
+        );
+        assert_eq!(summary(&out), before, "rebuilt from the runs");
+        let kept = std::fs::read_to_string(out.join("summary.csv.damaged")).unwrap();
+        assert_eq!(kept, "run_id,status\nx,maybe\n");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

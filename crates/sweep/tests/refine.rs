@@ -9,9 +9,10 @@ use std::collections::BTreeSet;
 use common::scratch;
 use epimorph_classify::boundary::crossings;
 use epimorph_classify::diagram::aggregate;
-use epimorph_classify::labels::Morphology;
-use epimorph_classify::phase::Phase;
+use epimorph_classify::labels::{Label, Morphology};
+use epimorph_classify::phase::{Measure, Phase, PhaseReading, Rates};
 use epimorph_classify::store::Folder;
+use epimorph_classify::store::status::{Outcome, Status};
 use epimorph_classify::store::summary::{self, RowStatus, SummaryRow};
 use epimorph_sweep::executor::keep_plan;
 use epimorph_sweep::expand::{Run, expand};
@@ -70,18 +71,59 @@ fn row(run: &Run, label: Morphology, phase: Phase, confidence: f64) -> SummaryRo
     r
 }
 
-/// A folder holding `plan` with every run finished as `label_of` says.
+/// A folder holding `plan` with every run finished as `label_of` says: each
+/// run's record (parameters, status, series; listed as kept without its
+/// state) and the table.
 fn finish(folder: &Folder, plan: &Plan, label_of: &dyn Fn(&Run) -> (Morphology, Phase, f64)) {
     keep_plan(plan, folder, false).unwrap();
-    let rows: Vec<SummaryRow> = expand(plan)
-        .unwrap()
-        .iter()
-        .map(|run| {
-            let (m, p, c) = label_of(run);
-            row(run, m, p, c)
-        })
-        .collect();
+    let runs = expand(plan).unwrap();
+    let mut rows = Vec::new();
+    for run in &runs {
+        let (m, p, c) = label_of(run);
+        let f = folder.run(&run.id);
+        std::fs::create_dir_all(f.dir()).unwrap();
+        std::fs::write(f.params(), serde_json::to_string(run).unwrap()).unwrap();
+        std::fs::write(f.timeseries(), "t,energy\n0.0,1.0\n").unwrap();
+        f.write_status(&status(run, m, p, c)).unwrap();
+        rows.push(row(run, m, p, c));
+    }
+    let ids: Vec<&str> = runs.iter().map(|r| r.id.as_str()).collect();
+    std::fs::write(folder.states_not_kept(), ids.join("\n") + "\n").unwrap();
     summary::write(&folder.summary(), &rows).unwrap();
+}
+
+/// A done run's status labelled `label` and `phase`.
+fn status(run: &Run, label: Morphology, phase: Phase, confidence: f64) -> Status {
+    Status {
+        outcome: Outcome::Done,
+        reason: None,
+        failed_at: None,
+        wall_s: 1.0,
+        steps: 1,
+        t: run.t_end,
+        delta_z_apical: Some(0.1),
+        energy: Some(1.0),
+        max_volume_error: Some(0.0),
+        mean_height: Some(1.0),
+        t1_merged: 0,
+        t1_refused: 0,
+        t1_reversed: Some(0),
+        msd: None,
+        d_eff: None,
+        features: None,
+        label: Some(Label {
+            morphology: label,
+            confidence,
+            rules_version: 5,
+        }),
+        phase: Some(PhaseReading {
+            phase,
+            measure: Measure::DEff,
+            confidence: 0.9,
+            rates: Rates::default(),
+        }),
+        rewinds: Vec::new(),
+    }
 }
 
 fn by_truth(run: &Run) -> (Morphology, Phase, f64) {
@@ -258,9 +300,8 @@ fn unfinished_runs_and_bad_axes_are_refused() {
     let folder = Folder::new(&dir);
     let coarse = Plan::parse(COARSE, &dir.join("coarse.toml")).unwrap();
     finish(&folder, &coarse, &by_truth);
-    let mut rows = summary::read(&folder.summary()).unwrap();
-    rows[3].outcome.status = RowStatus::Pending;
-    summary::write(&folder.summary(), &rows).unwrap();
+    let rows = summary::read(&folder.summary()).unwrap();
+    std::fs::remove_file(folder.run(&rows[3].run.run_id).status()).unwrap();
     let e = refine(&folder, &options()).unwrap_err();
     assert!(
         matches!(
@@ -290,18 +331,75 @@ fn unfinished_runs_and_bad_axes_are_refused() {
             .unwrap_err()
             .contains("unknown axis `tau`")
     );
-    // Only the uniaxial points refine under `--only strain=…`; this plan has
-    // no isotropic runs, so nothing is chosen.
-    let none = refine(
+    // A filter no run of the plan meets (it has no isotropic runs) is refused.
+    let e = refine(
         &folder,
         &Options {
             only: vec!["strain=isotropic".parse().unwrap()],
             ..options()
         },
     )
-    .unwrap();
-    assert!(none.new_runs.is_empty() && none.refined.runs == 0);
+    .unwrap_err();
+    assert!(matches!(e, RefineError::Arguments(_)), "{e}");
+    assert!(
+        e.to_string().contains("no run of the folder's plan meets"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--only` on any key a plan's `--only` takes refines exactly that subset
+/// of the committed Fig. 5a: the unfiltered level's points that meet it.
+#[test]
+fn only_refines_the_subset_it_names_on_every_key() {
+    let committed =
+        Folder::new(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results/fig5a"));
+    let all = refine(&committed, &options()).unwrap();
+    let key = |r: &Run| {
+        (
+            r.id.clone(),
+            r.strain_mode.clone(),
+            r.params.sigma.to_string(),
+            r.beta_minus_alpha.to_string(),
+            r.replica,
+        )
+    };
+    for (filter, keep) in [
+        (
+            "strain=uniaxial-x",
+            &(|r: &Run| r.strain_mode == "uniaxial-x") as &dyn Fn(&Run) -> bool,
+        ),
+        ("strain=isotropic", &|r: &Run| r.strain_mode == "isotropic"),
+        // A midpoint between two points the filter chooses is refined too.
+        ("beta_minus_alpha=0.4,0.6", &|r: &Run| {
+            (0.4..=0.6).contains(&r.beta_minus_alpha)
+        }),
+        ("alpha_plus_beta=2", &|_: &Run| true),
+    ] {
+        let only = refine(
+            &committed,
+            &Options {
+                only: vec![filter.parse().unwrap()],
+                ..options()
+            },
+        )
+        .unwrap();
+        let got: BTreeSet<_> = only.new_runs.iter().map(key).collect();
+        assert!(!got.is_empty(), "{filter}: nothing to refine");
+        let want: BTreeSet<_> = all.new_runs.iter().filter(|r| keep(r)).map(key).collect();
+        assert_eq!(got, want, "{filter}");
+    }
+    for bad in ["strain=sheared", "sigma=0.33", "replica=7"] {
+        let e = refine(
+            &committed,
+            &Options {
+                only: vec![bad.parse().unwrap()],
+                ..options()
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(e, RefineError::Arguments(_)), "{bad}: {e}");
+    }
 }
 
 /// The binary end to end on real runs: a tiny σ grid (its σ = 0.3 point

@@ -1,6 +1,6 @@
 //! Resumption: killed and interrupted sweeps resume to the bits of an
-//! uninterrupted one; folders holding only kept records or a summary are
-//! skipped.
+//! uninterrupted one; runs kept without their states are skipped where the
+//! folder lists them, and a summary alone is no run's record.
 
 mod common;
 
@@ -10,17 +10,9 @@ use std::time::Duration;
 
 use common::*;
 
-/// A fresh clone holds only the small records git keeps of each run
-/// (`status.json`, `params.json`, `timeseries.csv`): the sweep skips the runs
-/// they mark finished and rewrites the same summary.
-#[test]
-fn a_folder_with_only_the_kept_records_is_skipped() {
-    let dir = scratch("kept");
-    let plan = write_plan(&dir, TINY);
-    let out = dir.join("out");
-    let go = || sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
-    assert!(go().status.success());
-    let before = summary(&out);
+/// Leaves in each run folder of `out` only the small records git keeps
+/// (`status.json`, `params.json`, `timeseries.csv`), and removes the summary.
+fn keep_only_the_records(out: &std::path::Path) {
     for run in std::fs::read_dir(out.join("runs")).unwrap() {
         for f in std::fs::read_dir(run.unwrap().path()).unwrap() {
             let f = f.unwrap().path();
@@ -31,72 +23,65 @@ fn a_folder_with_only_the_kept_records_is_skipped() {
         }
     }
     std::fs::remove_file(out.join("summary.csv")).unwrap();
-    assert!(go().status.success());
-    assert_eq!(summary(&out), before);
-    let states = std::fs::read_dir(out.join("runs"))
+}
+
+fn final_states(out: &std::path::Path) -> usize {
+    std::fs::read_dir(out.join("runs"))
         .unwrap()
         .filter(|r| r.as_ref().unwrap().path().join("final.state.json").exists())
-        .count();
-    assert_eq!(states, 0, "no run was redone");
+        .count()
+}
+
+/// A fresh clone holds only the small records git keeps of each run; the
+/// folder's `states-not-kept.txt` lists the runs kept so. The sweep counts
+/// those finished and rewrites the same summary; a run it does not list,
+/// whose final state is gone, runs again (to the same bits).
+#[test]
+fn runs_kept_without_their_states_are_skipped_only_where_the_folder_lists_them() {
+    let dir = scratch("kept");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    let go = || sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert!(go().status.success());
+    let before = summary(&out);
+    let state_of = |id: &str| std::fs::read(out.join("runs").join(id).join("final.state.json"));
+    let ids: Vec<String> = before.keys().cloned().collect();
+    let first_state = state_of(&ids[0]).unwrap();
+    keep_only_the_records(&out);
+    std::fs::write(
+        out.join("states-not-kept.txt"),
+        format!("# kept without states\n{}\n", ids[1..].join("\n")),
+    )
+    .unwrap();
+    let o = go();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&out), before);
+    assert_eq!(final_states(&out), 1, "only the unlisted run was redone");
+    assert_eq!(state_of(&ids[0]).unwrap(), first_state, "to the same bits");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Results committed before the runs' records were kept have only their
-/// `summary.csv`, some with an older header: its finished rows are their
-/// record, so nothing is redone and no row turns `pending`.
+/// A summary's rows are never a run's record on their own: with the run
+/// folders gone, every run runs again, and the sweep names the runs the old
+/// table called finished that the folder did not hold.
 #[test]
-fn a_folder_with_only_its_summary_is_skipped_and_keeps_its_rows() {
+fn a_summary_alone_is_no_record_and_its_runs_run_again() {
     let dir = scratch("summary-only");
     let plan = write_plan(&dir, TINY);
     let out = dir.join("out");
     let go = || sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
     assert!(go().status.success());
-    let text = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let before = summary(&out);
     std::fs::remove_dir_all(out.join("runs")).unwrap();
-    // An older table without the `t1_reversed` column, and one run not in it.
-    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let gone = header.iter().position(|h| *h == "t1_reversed").unwrap();
-    let drop_column = |l: &str| {
-        let mut cells: Vec<&str> = l.split(',').collect();
-        cells.remove(gone);
-        cells.join(",")
-    };
-    let lines: Vec<&str> = text.lines().collect();
-    let older: Vec<String> = lines[..lines.len() - 1]
-        .iter()
-        .map(|l| drop_column(l))
-        .collect();
-    std::fs::write(out.join("summary.csv"), older.join("\n") + "\n").unwrap();
-    let missing = lines.last().unwrap().split(',').next().unwrap().to_string();
-
-    assert!(go().status.success());
-    let before = |l: &str| -> Vec<String> {
-        let mut cells: Vec<String> = l.split(',').map(str::to_string).collect();
-        cells[gone].clear();
-        cells
-    };
-    let after = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    let after: Vec<&str> = after.lines().collect();
-    assert_eq!(after[0], lines[0], "the current header");
-    for (old, new) in lines[1..lines.len() - 1].iter().zip(&after[1..]) {
-        let new: Vec<String> = new.split(',').map(str::to_string).collect();
-        assert_eq!(
-            new,
-            before(old),
-            "the kept row, with the column it lacked empty"
-        );
-    }
-    let redone: Vec<String> = std::fs::read_dir(out.join("runs"))
-        .unwrap()
-        .map(|r| r.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    assert_eq!(
-        redone,
-        std::slice::from_ref(&missing),
-        "only the run the table lacked ran"
+    let o = go();
+    assert!(o.status.success());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains(&format!("called {} runs finished", before.len())),
+        "{stderr}"
     );
-    assert!(after.last().unwrap().starts_with(&format!("{missing},")));
-    assert!(after.last().unwrap().contains(",done,"));
+    assert_eq!(summary(&out), before, "the same runs, run again");
+    assert_eq!(final_states(&out), before.len());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -13,9 +13,10 @@
 use std::cmp::Ordering;
 use std::path::{Path, PathBuf};
 
+use super::reconcile::Missing;
 use super::series::{ShapeRow, TimeSeries};
 use super::summary::{RowStatus, RunColumns};
-use super::{Folder, RunFolder, StoreError, table, write_atomic};
+use super::{Folder, Record, RunFolder, StoreError, table, write_atomic};
 
 /// Columns every long table leads with, after the run's parameters.
 const SEED_HEX: &str = "seed_hex";
@@ -32,6 +33,8 @@ pub struct Collected {
     pub timeseries: PathBuf,
     /// `None` where no run has a morphology series (the file is not written).
     pub morphology: Option<PathBuf>,
+    /// Run folders whose records are not whole (they stand pending).
+    pub incomplete: Vec<Missing>,
 }
 
 /// A run's leading cells: its parameters, `seed_hex` and its status.
@@ -108,15 +111,33 @@ struct Entry {
     status: RowStatus,
 }
 
-fn entries(folder: &Folder) -> Result<Vec<Entry>, StoreError> {
+/// The run folders with their parameters, each standing as its record says
+/// (a status whose record is not whole stands pending, and is named in
+/// `incomplete`).
+fn entries(folder: &Folder, incomplete: &mut Vec<Missing>) -> Result<Vec<Entry>, StoreError> {
+    let records = folder.records()?;
     let mut entries = Vec::new();
     for f in folder.run_folders()? {
         let Some(run) = f.read_columns()? else {
+            if f.status().exists() || f.timeseries().exists() {
+                incomplete.push(Missing {
+                    run_id: f.id(),
+                    lacks: vec!["params.json"],
+                });
+            }
             continue;
         };
-        let status = f
-            .read_status()?
-            .map_or(RowStatus::Pending, |s| s.outcome.into());
+        let status = match records.of(&run.run_id)? {
+            Record::Finished(s) => s.outcome.into(),
+            Record::Incomplete { lacks, .. } => {
+                incomplete.push(Missing {
+                    run_id: run.run_id.clone(),
+                    lacks,
+                });
+                RowStatus::Pending
+            }
+            Record::Unfinished => RowStatus::Pending,
+        };
         entries.push(Entry {
             folder: f,
             run,
@@ -238,7 +259,8 @@ pub fn collect(folder: &Folder) -> Result<Collected, StoreError> {
             message: "not a results folder: it has no runs/".into(),
         });
     }
-    let entries = entries(folder)?;
+    let mut incomplete = Vec::new();
+    let entries = entries(folder, &mut incomplete)?;
     let (timeseries, timeseries_runs, timeseries_rows) = timeseries_table(&entries)?;
     let write = |path: &Path, bytes: &[u8]| {
         write_atomic(path, bytes).map_err(|source| StoreError::Io {
@@ -252,7 +274,20 @@ pub fn collect(folder: &Folder) -> Result<Collected, StoreError> {
             write(&folder.morphology_all(), &bytes)?;
             (Some(folder.morphology_all()), runs, rows)
         }
-        None => (None, 0, 0),
+        None => {
+            // An older table of series no run holds now would disagree.
+            let old = folder.morphology_all();
+            match std::fs::remove_file(&old) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(StoreError::Io {
+                        path: old,
+                        source: e,
+                    });
+                }
+                _ => {}
+            }
+            (None, 0, 0)
+        }
     };
     Ok(Collected {
         timeseries_runs,
@@ -261,6 +296,7 @@ pub fn collect(folder: &Folder) -> Result<Collected, StoreError> {
         morphology_rows,
         timeseries: folder.timeseries_all(),
         morphology,
+        incomplete,
     })
 }
 

@@ -20,12 +20,21 @@
 //! DIR/timeseries_all.csv             every run's time series, under its parameters
 //! DIR/morphology_all.csv             every run's morphology series, likewise
 //! DIR/slurm/                         `sweep slurm`'s scripts and the tasks' logs
+//! DIR/states-not-kept.txt            runs whose records are kept without their states
 //! DIR/runs/ID/                       one run (see [`RunFolder`])
 //! ```
+//!
+//! The run folders are the truth; every table is a view of them. A run is
+//! finished only where its folder holds its whole record ([`Record`]): its
+//! `status.json`, its `params.json` and, for a done run, its time series and
+//! its final state (the final state may be absent only for the runs the
+//! folder lists in `states-not-kept.txt`: results committed without their
+//! states). A table row is never a run's record on its own.
 
 pub mod lock;
 pub mod long;
 pub mod manifest;
+pub mod reconcile;
 pub mod series;
 pub mod status;
 pub mod summary;
@@ -155,6 +164,32 @@ impl Folder {
         self.root.join("morphology_all.csv")
     }
 
+    /// The list of runs whose records this folder keeps without their final
+    /// states (committed results: git keeps a run's small records only).
+    pub fn states_not_kept(&self) -> PathBuf {
+        self.root.join("states-not-kept.txt")
+    }
+
+    /// The folder's run records, read through its `states-not-kept.txt`.
+    pub fn records(&self) -> Result<Records, StoreError> {
+        let path = self.states_not_kept();
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+            Err(e) => return Err(io(&path)(e)),
+        };
+        let without_state = text
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with('#'))
+            .map(str::to_string)
+            .collect();
+        Ok(Records {
+            folder: self.clone(),
+            without_state,
+        })
+    }
+
     pub fn slurm(&self) -> PathBuf {
         self.root.join("slurm")
     }
@@ -191,93 +226,6 @@ impl Folder {
         })
     }
 
-    /// The rows of `summary.csv`, checked against the plan and the runs: a
-    /// row for each of the plan's runs (where the manifest says how many,
-    /// else one for every run folder with a status), one per run id, each
-    /// saying what its run's status says. A table that is cut short, holds no runs or lags its
-    /// runs is [`StoreError::Inconsistent`].
-    pub fn checked_summary(&self) -> Result<Vec<summary::SummaryRow>, StoreError> {
-        let path = self.summary();
-        let rows = summary::read(&path)?;
-        let problem = |problem: String| StoreError::Inconsistent {
-            path: path.clone(),
-            problem,
-        };
-        if rows.is_empty() {
-            return Err(problem("holds no runs (a header alone)".into()));
-        }
-        let plan_runs = self.plan_runs();
-        if let Some(n) = plan_runs
-            && n != rows.len()
-        {
-            return Err(problem(format!(
-                "{} rows for the plan's {n} runs",
-                rows.len()
-            )));
-        }
-        let mut at = std::collections::HashMap::new();
-        for (i, row) in rows.iter().enumerate() {
-            if at.insert(row.run.run_id.as_str(), i).is_some() {
-                return Err(problem(format!("run {} has two rows", row.run.run_id)));
-            }
-        }
-        for run in self.run_folders()? {
-            let Some(status) = run.read_status()? else {
-                continue;
-            };
-            let id = run.id();
-            match at.get(id.as_str()) {
-                // Without the plan's count, a table cut short shows as
-                // finished runs without rows (with it, a folder continued
-                // under another plan by `--force` may hold others' runs).
-                None if plan_runs.is_none() => {
-                    return Err(problem(format!("run {id} has finished but has no row")));
-                }
-                None => {}
-                Some(&i) if rows[i].outcome.status != status.outcome.into() => {
-                    return Err(problem(format!(
-                        "run {id} is {} but its row says {:?}",
-                        status.outcome, rows[i].outcome.status
-                    )));
-                }
-                Some(_) => {}
-            }
-        }
-        Ok(rows)
-    }
-
-    /// The table rebuilt from the run folders alone (their `params.json`
-    /// and statuses), possible where every run of the plan has a folder;
-    /// else [`StoreError::Inconsistent`], with the command that rebuilds it
-    /// from the plan.
-    pub fn rebuilt_summary(&self) -> Result<Vec<summary::SummaryRow>, StoreError> {
-        let runs = self.run_folders()?;
-        let unknown = StoreError::Inconsistent {
-            path: self.summary(),
-            problem: format!(
-                "cannot be rebuilt from the run folders ({} of the plan's {}); `sweep merge {}` rebuilds it from the plan",
-                runs.len(),
-                self.plan_runs()
-                    .map_or_else(|| "unknown number".into(), |n| n.to_string()),
-                self.root.display()
-            ),
-        };
-        if self.plan_runs() != Some(runs.len()) {
-            return Err(unknown);
-        }
-        let mut rows = Vec::with_capacity(runs.len());
-        for run in &runs {
-            let Some(columns) = run.read_columns()? else {
-                return Err(unknown);
-            };
-            rows.push(summary::SummaryRow::of(
-                columns,
-                run.read_status()?.as_ref(),
-            ));
-        }
-        Ok(rows)
-    }
-
     /// The ids of the run folders present (none where the folder cannot be
     /// read): a sweep of 10⁶ runs looks only into those.
     pub fn run_ids(&self) -> std::collections::HashSet<String> {
@@ -306,6 +254,56 @@ impl Folder {
     }
 }
 
+/// What a run folder holds of its run's record.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Record {
+    /// The run finished (done or failed) and its record is whole.
+    Finished(Status),
+    /// A status whose record lacks the files named: the run is not finished
+    /// and runs again.
+    Incomplete {
+        status: Status,
+        lacks: Vec<&'static str>,
+    },
+    /// No status: the run has not finished (or has not begun).
+    Unfinished,
+}
+
+impl Record {
+    /// The status of a finished run.
+    pub fn finished(&self) -> Option<&Status> {
+        match self {
+            Record::Finished(status) => Some(status),
+            _ => None,
+        }
+    }
+
+    pub fn into_finished(self) -> Option<Status> {
+        match self {
+            Record::Finished(status) => Some(status),
+            _ => None,
+        }
+    }
+}
+
+/// A folder's run records ([`Folder::records`]).
+#[derive(Clone, Debug)]
+pub struct Records {
+    folder: Folder,
+    without_state: std::collections::HashSet<String>,
+}
+
+impl Records {
+    /// The record of run `id`.
+    pub fn of(&self, id: &str) -> Result<Record, StoreError> {
+        self.folder.run(id).record(self.without_state.contains(id))
+    }
+
+    pub fn folder(&self) -> &Folder {
+        &self.folder
+    }
+}
+
 /// The simulated time a state file holds, read without the rest of it.
 fn state_time(path: &Path) -> Result<f64, StoreError> {
     #[derive(serde::Deserialize)]
@@ -319,6 +317,14 @@ fn state_time(path: &Path) -> Result<f64, StoreError> {
             path: path.into(),
             message: format!("not a state file: {e}"),
         })
+}
+
+/// What the record needs of a run's `params.json`.
+#[derive(serde::Deserialize)]
+struct Spec {
+    id: String,
+    #[serde(default)]
+    morphology_every: Option<f64>,
 }
 
 /// One run's folder: `params.json` (the resolved run), `timeseries.csv`,
@@ -497,9 +503,78 @@ impl RunFolder {
         Some((r.rows * r.cols, r.params.t_start))
     }
 
-    /// The run's finished status, if it has one.
+    /// The run's status, if it has one (whether or not its record is whole:
+    /// see [`RunFolder::record`]).
     pub fn read_status(&self) -> Result<Option<Status>, StoreError> {
         Status::read(&self.status())
+    }
+
+    /// What the folder holds of the run's record: finished only with its
+    /// status, its parameters (naming this run) and, for a done run, its
+    /// time series, its morphology series where its plan asks for one, and
+    /// its final state at the status's time (absent only where
+    /// `state_not_kept`). A file present that does not read is an error
+    /// naming it.
+    pub fn record(&self, state_not_kept: bool) -> Result<Record, StoreError> {
+        let Some(status) = self.read_status()? else {
+            return Ok(Record::Unfinished);
+        };
+        let mut lacks = Vec::new();
+        let morphology = match self.read_spec()? {
+            Some(spec) => spec.morphology_every.is_some(),
+            None => {
+                lacks.push("params.json");
+                false
+            }
+        };
+        if status.is_done() {
+            if !self.timeseries().is_file() {
+                lacks.push("timeseries.csv");
+            }
+            if morphology && !self.morphology().is_file() {
+                lacks.push("morphology.csv");
+            }
+            let state = self.final_state();
+            if state.is_file() {
+                let t = state_time(&state)?;
+                if (t - status.t).abs() > 1e-9 * status.t.abs().max(1.0) {
+                    return Err(StoreError::Inconsistent {
+                        path: state,
+                        problem: format!(
+                            "holds the state at t = {t}, where the run's status.json says it ended at t = {}",
+                            status.t
+                        ),
+                    });
+                }
+            } else if !state_not_kept {
+                lacks.push("final.state.json");
+            }
+        }
+        Ok(match lacks.is_empty() {
+            true => Record::Finished(status),
+            false => Record::Incomplete { status, lacks },
+        })
+    }
+
+    /// The few facts of `params.json` the record needs; `None` without one.
+    fn read_spec(&self) -> Result<Option<Spec>, StoreError> {
+        let path = self.params();
+        let bytes = match std::fs::read(&path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(io(&path)(e)),
+        };
+        let spec: Spec = serde_json::from_slice(&bytes).map_err(|e| StoreError::Corrupt {
+            path: path.clone(),
+            message: format!("not a run's parameters: {e}"),
+        })?;
+        if spec.id != self.id() {
+            return Err(StoreError::Corrupt {
+                path,
+                message: format!("holds the parameters of run {}, not of this run", spec.id),
+            });
+        }
+        Ok(Some(spec))
     }
 
     pub fn write_status(&self, status: &Status) -> Result<(), StoreError> {
