@@ -1,0 +1,369 @@
+//! The plan's checks: every value it writes and every run it makes.
+
+use super::{MAX_TICK_HALVINGS, PLAN_VERSION, Plan, Point};
+
+impl Plan {
+    /// Semantic checks, as (key, message).
+    pub(super) fn check(&self) -> Result<(), (String, String)> {
+        let err = |k: &str, m: String| Err((k.to_string(), m));
+        if !(1..=PLAN_VERSION).contains(&self.version) {
+            return err(
+                "version",
+                format!(
+                    "this build reads plan versions 1 to {PLAN_VERSION}, got {}",
+                    self.version
+                ),
+            );
+        }
+        // The name is a folder under the results root: never `.`, `..` or
+        // hidden, so it stays strictly inside the root.
+        if self.name.starts_with('.')
+            || !self.name.chars().any(|c| c.is_ascii_alphanumeric())
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        {
+            return err(
+                "name",
+                format!(
+                    "must be a non-empty folder name of letters, digits, `-`, `_`, `.`, not starting with `.`; got {:?}",
+                    self.name
+                ),
+            );
+        }
+        if self.replicas == 0 {
+            return err("replicas", "must be at least 1".into());
+        }
+        let s = &self.scene;
+        if s.rows < 4 || !s.rows.is_multiple_of(2) {
+            return err(
+                "scene.rows",
+                format!("must be even and at least 4, got {}", s.rows),
+            );
+        }
+        if s.cols < 4 {
+            return err("scene.cols", format!("must be at least 4, got {}", s.cols));
+        }
+        let positive = [
+            ("scene.dt", s.dt),
+            ("scene.cadence", s.cadence),
+            ("scene.checkpoint_every", s.checkpoint_every),
+        ];
+        for (k, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return err(k, format!("must be positive, got {v}"));
+            }
+        }
+        if let Some(v) = s.morphology_every {
+            let k = v / s.cadence;
+            if !(v.is_finite() && k >= 1.0 - 1e-9 && (k - k.round()).abs() < 1e-9) {
+                return err(
+                    "scene.morphology_every",
+                    format!(
+                        "must be a positive multiple of the cadence {}, got {v}",
+                        s.cadence
+                    ),
+                );
+            }
+        }
+        if s.tick_halvings > MAX_TICK_HALVINGS {
+            return err(
+                "scene.tick_halvings",
+                format!(
+                    "must be at most {MAX_TICK_HALVINGS}, got {}",
+                    s.tick_halvings
+                ),
+            );
+        }
+        let g = &self.grid;
+        let axes: [(&str, Option<usize>); 8] = [
+            ("grid.sigma", g.sigma.as_ref().map(Vec::len)),
+            (
+                "grid.beta_minus_alpha",
+                g.beta_minus_alpha.as_ref().map(Vec::len),
+            ),
+            (
+                "grid.alpha_plus_beta",
+                g.alpha_plus_beta.as_ref().map(Vec::len),
+            ),
+            ("grid.strain", g.strain.as_ref().map(Vec::len)),
+            ("grid.duration", g.duration.as_ref().map(Vec::len)),
+            ("grid.eps", g.eps.as_ref().map(Vec::len)),
+            ("grid.dt", g.dt.as_ref().map(Vec::len)),
+            ("grid.dt_max", g.dt_max.as_ref().map(Vec::len)),
+        ];
+        for (k, n) in axes {
+            if n == Some(0) {
+                return err(
+                    k,
+                    "empty axis: give at least one value or leave the axis out".into(),
+                );
+            }
+        }
+        self.check_distinct()?;
+        let s_end = s.t_end;
+        if !s.t_start.is_finite() {
+            return err(
+                "scene.t_start",
+                format!("must be finite, got {}", s.t_start),
+            );
+        }
+        if let Some(t) = s_end
+            && !(t.is_finite() && t > s.t_start)
+        {
+            return err(
+                "scene.t_end",
+                format!("must be finite and after t_start = {}, got {t}", s.t_start),
+            );
+        }
+        self.check_points()?;
+        let grid_points = self.grid_points().len();
+        let n_runs: u64 = self.points().iter().map(|p| p.replicas.len() as u64).sum();
+        if n_runs > MAX_RUNS {
+            return err(
+                "replicas",
+                format!("the plan has {n_runs} runs; at most {MAX_RUNS} in one plan"),
+            );
+        }
+        for (i, p) in self.points().into_iter().enumerate() {
+            // The key a point's value comes from: a listed point's own, the
+            // grid's axis, or the scene's.
+            let listed = i.checked_sub(grid_points).map(|j| (j, &self.points[j]));
+            let key_of = |what: &str| {
+                if let Some((j, spec)) = listed {
+                    let own = match what {
+                        "sigma" => spec.sigma.is_some(),
+                        "beta_minus_alpha" => spec.beta_minus_alpha.is_some(),
+                        "alpha_plus_beta" => spec.alpha_plus_beta.is_some(),
+                        "strain" => spec.strain.is_some(),
+                        "duration" => spec.duration.is_some(),
+                        "dt" => spec.dt.is_some(),
+                        "dt_max" => spec.dt_max.is_some(),
+                        _ => false,
+                    };
+                    if own {
+                        return format!("points[{j}].{what}");
+                    }
+                    return format!("scene.{what}");
+                }
+                let on_grid = match what {
+                    "sigma" => g.sigma.is_some(),
+                    "beta_minus_alpha" => g.beta_minus_alpha.is_some(),
+                    "alpha_plus_beta" => g.alpha_plus_beta.is_some(),
+                    "strain" => g.strain.is_some() || g.eps.is_some(),
+                    "duration" => g.duration.is_some(),
+                    "dt" => g.dt.is_some(),
+                    "dt_max" => g.dt_max.is_some(),
+                    _ => false,
+                };
+                format!("{}.{what}", if on_grid { "grid" } else { "scene" })
+            };
+            if let Some(d) = p.duration
+                && !(d > 0.0 && d.is_finite())
+            {
+                return err(&key_of("duration"), format!("must be positive, got {d}"));
+            }
+            let params = self.params(&p).map_err(|m| (key_of("strain"), m))?;
+            // The model's own check, its field named as the plan's key.
+            params.validate().map_err(|e| {
+                let key = match e.field {
+                    "alpha" | "beta" => key_of("alpha_plus_beta"),
+                    "t1" | "tau_m" => "scene".into(),
+                    field => key_of(field),
+                };
+                (key, e.message)
+            })?;
+            let t_end = self.t_end(&p).map_err(|m| ("scene.t_end".to_string(), m))?;
+            self.check_times(&p, t_end, &key_of)?;
+            let alpha = 0.5 * (p.alpha_plus_beta - p.beta_minus_alpha);
+            let beta = 0.5 * (p.alpha_plus_beta + p.beta_minus_alpha);
+            if !(alpha >= 0.0 && beta >= 0.0) {
+                return err(
+                    &key_of("beta_minus_alpha"),
+                    format!(
+                        "β−α = {} at α+β = {} makes α = {alpha} and β = {beta}: both tensions must be ≥ 0 (|β−α| ≤ α+β)",
+                        p.beta_minus_alpha, p.alpha_plus_beta
+                    ),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// The times of a point's runs must mean what they say: a run from
+    /// t_start to a later `t_end`, of at most [`MAX_TICKS`] ticks, observed
+    /// every `cadence` (whole ticks, so that observations fall on the time
+    /// grid), stepping up to `dt_max` (whole ticks), tracking the MSD from a
+    /// tick inside the run.
+    fn check_times(
+        &self,
+        p: &Point,
+        t_end: f64,
+        key_of: &dyn Fn(&str) -> String,
+    ) -> Result<(), (String, String)> {
+        let s = &self.scene;
+        let err = |k: String, m: String| Err((k, m));
+        let span = t_end - s.t_start;
+        if !(t_end.is_finite() && span > 0.0) {
+            return err(
+                "scene.t_end".into(),
+                format!(
+                    "the runs end at t = {t_end}, not after t_start = {}: a run of no steps",
+                    s.t_start
+                ),
+            );
+        }
+        let ticks = span / p.dt;
+        if ticks > MAX_TICKS {
+            return err(
+                key_of("dt"),
+                format!(
+                    "dt = {} over t = {} … {t_end} is {ticks:.3e} ticks; at most {MAX_TICKS:e}",
+                    p.dt, s.t_start
+                ),
+            );
+        }
+        if !multiple_of(s.cadence, p.dt) {
+            return err(
+                "scene.cadence".into(),
+                format!(
+                    "must be a whole number of ticks dt = {}, got {}",
+                    p.dt, s.cadence
+                ),
+            );
+        }
+        if let Some(m) = p.dt_max
+            && !multiple_of(m, p.dt)
+        {
+            return err(
+                key_of("dt_max"),
+                format!("must be a whole number of ticks dt = {}, got {m}", p.dt),
+            );
+        }
+        if let Some(m) = s.msd_from
+            && !(m >= s.t_start && m < t_end && multiple_of(m - s.t_start, p.dt))
+        {
+            return err(
+                "scene.msd_from".into(),
+                format!(
+                    "must be a tick of the run, from t_start = {} and before t_end = {t_end}, got {m}",
+                    s.t_start
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// Each listed point runs replicas of its own: at least one, none of them
+    /// a run the grid or an earlier point already has (one run twice).
+    fn check_points(&self) -> Result<(), (String, String)> {
+        let grid = self.grid_points();
+        for (j, spec) in self.points.iter().enumerate() {
+            if spec.replicas == Some(0) {
+                return Err((format!("points[{j}].replicas"), "must be at least 1".into()));
+            }
+            if spec
+                .first_replica
+                .checked_add(spec.replicas.unwrap_or(self.replicas))
+                .is_none()
+            {
+                return Err((
+                    format!("points[{j}].first_replica"),
+                    format!(
+                        "{} and the replicas after it pass the largest index",
+                        spec.first_replica
+                    ),
+                ));
+            }
+            if spec.level == Some(0) {
+                return Err((
+                    format!("points[{j}].level"),
+                    "refinement levels count from 1 (the grid is level 0)".into(),
+                ));
+            }
+            let p = self.listed_point(spec);
+            let earlier = self.points[..j].iter().map(|q| self.listed_point(q));
+            let overlaps = |q: &Point| {
+                q.same_parameters(&p)
+                    && q.replicas.start < p.replicas.end
+                    && p.replicas.start < q.replicas.end
+            };
+            if let Some(q) = grid.iter().find(|q| overlaps(q)) {
+                return Err((
+                    format!("points[{j}]"),
+                    format!(
+                        "repeats replicas {:?} of a grid point, which runs replicas {:?}: give `first_replica` = {} or more",
+                        p.replicas, q.replicas, q.replicas.end
+                    ),
+                ));
+            }
+            if let Some(k) = earlier
+                .enumerate()
+                .find(|(_, q)| overlaps(q))
+                .map(|(k, _)| k)
+            {
+                return Err((
+                    format!("points[{j}]"),
+                    format!("repeats replicas of points[{k}], the same parameters"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Grid values equal after parsing (`0.1` and `0.10`) would be one run
+    /// twice: refused, naming the axis.
+    fn check_distinct(&self) -> Result<(), (String, String)> {
+        fn first_repeat<T: PartialEq + std::fmt::Debug>(values: &[T]) -> Option<&T> {
+            values
+                .iter()
+                .enumerate()
+                .find(|(i, v)| values[..*i].contains(v))
+                .map(|(_, v)| v)
+        }
+        let g = &self.grid;
+        let numbers = [
+            ("grid.sigma", &g.sigma),
+            ("grid.beta_minus_alpha", &g.beta_minus_alpha),
+            ("grid.alpha_plus_beta", &g.alpha_plus_beta),
+            ("grid.duration", &g.duration),
+            ("grid.eps", &g.eps),
+            ("grid.dt", &g.dt),
+            ("grid.dt_max", &g.dt_max),
+        ];
+        for (k, axis) in numbers {
+            if let Some(v) = axis.as_deref().and_then(first_repeat) {
+                return Err((
+                    k.into(),
+                    format!("{v} appears twice: each value of an axis is one set of runs"),
+                ));
+            }
+        }
+        if let Some(v) = g.strain.as_deref().and_then(first_repeat) {
+            return Err((
+                "grid.strain".into(),
+                format!(
+                    "{} appears twice: each value of an axis is one set of runs",
+                    v.mode.name()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The most runs one plan may expand to (a fine diagram with replicas is
+/// 10⁵–10⁶).
+pub const MAX_RUNS: u64 = 10_000_000;
+
+/// The most ticks of dt a run may span: beyond it the clock would stall
+/// (t + dt = t in floating point long before) or the run would outlast any
+/// allocation.
+pub const MAX_TICKS: f64 = 1e10;
+
+/// Whether `x` is a whole positive multiple of `unit`, to a relative 1e-9.
+fn multiple_of(x: f64, unit: f64) -> bool {
+    let k = x / unit;
+    k.is_finite() && k >= 1.0 - 1e-9 && (k - k.round()).abs() <= 1e-9 * k.max(1.0)
+}

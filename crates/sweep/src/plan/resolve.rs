@@ -1,0 +1,188 @@
+//! From the plan as written to its points and each point's parameters.
+
+use epimorph_core::topology::RosetteTiming;
+use epimorph_core::{SimParams, Strain};
+
+use super::schema::VERSION_2_VOLUME_TOLERANCE;
+use super::{Plan, Point, PointSpec, StrainMode};
+
+impl Point {
+    /// The strain protocol of this point.
+    pub fn strain(&self) -> Result<Strain, String> {
+        let eps = || {
+            self.strain
+                .eps
+                .ok_or_else(|| format!("strain mode `{}` needs `eps`", self.strain.mode.name()))
+        };
+        let duration = || {
+            self.duration.ok_or_else(|| {
+                format!(
+                    "strain mode `{}` needs `duration` (T)",
+                    self.strain.mode.name()
+                )
+            })
+        };
+        Ok(match self.strain.mode {
+            StrainMode::None => Strain::None,
+            StrainMode::UniaxialX => Strain::UniaxialX {
+                eps: eps()?,
+                duration: duration()?,
+            },
+            StrainMode::UniaxialY => Strain::UniaxialY {
+                eps: eps()?,
+                duration: duration()?,
+            },
+            StrainMode::Isotropic => Strain::Isotropic {
+                eps: eps()?,
+                duration: duration()?,
+            },
+            StrainMode::Sequential => {
+                if self.strain.stages.is_empty() {
+                    return Err("strain mode `sequential` needs `stages`".into());
+                }
+                Strain::Sequential {
+                    stages: self.strain.stages.clone(),
+                }
+            }
+        })
+    }
+}
+
+impl Plan {
+    /// Every point: the grid's, axes varying in a fixed order (later axes
+    /// faster), then the listed `points` in their order.
+    pub fn points(&self) -> Vec<Point> {
+        let mut points = self.grid_points();
+        points.extend(self.points.iter().map(|p| self.listed_point(p)));
+        points
+    }
+
+    /// A listed point resolved against the scene.
+    pub(super) fn listed_point(&self, p: &PointSpec) -> Point {
+        let s = &self.scene;
+        let first = p.first_replica;
+        Point {
+            sigma: p.sigma.unwrap_or(s.sigma),
+            beta_minus_alpha: p.beta_minus_alpha.unwrap_or(s.beta_minus_alpha),
+            alpha_plus_beta: p.alpha_plus_beta.unwrap_or(s.alpha_plus_beta),
+            strain: p.strain.clone().unwrap_or_else(|| s.strain.clone()),
+            duration: p.duration.or(s.duration),
+            dt: p.dt.unwrap_or(s.dt),
+            dt_max: p.dt_max.or(s.dt_max),
+            replicas: first..first.saturating_add(p.replicas.unwrap_or(self.replicas)),
+        }
+    }
+
+    /// The points of the grid alone, with the plan's replicas.
+    pub fn grid_points(&self) -> Vec<Point> {
+        let s = &self.scene;
+        let g = &self.grid;
+        let mut points = vec![Point {
+            sigma: s.sigma,
+            beta_minus_alpha: s.beta_minus_alpha,
+            alpha_plus_beta: s.alpha_plus_beta,
+            strain: s.strain.clone(),
+            duration: s.duration,
+            dt: s.dt,
+            dt_max: s.dt_max,
+            replicas: 0..self.replicas,
+        }];
+        fn expand<T>(
+            points: Vec<Point>,
+            axis: &Option<Vec<T>>,
+            set: impl Fn(&mut Point, &T),
+        ) -> Vec<Point> {
+            let Some(values) = axis else {
+                return points;
+            };
+            let mut out = Vec::with_capacity(points.len() * values.len());
+            for p in points {
+                for v in values {
+                    let mut q = p.clone();
+                    set(&mut q, v);
+                    out.push(q);
+                }
+            }
+            out
+        }
+        points = expand(points, &g.alpha_plus_beta, |p, v| p.alpha_plus_beta = *v);
+        points = expand(points, &g.strain, |p, v| p.strain = v.clone());
+        points = expand(points, &g.eps, |p, v| p.strain.eps = Some(*v));
+        points = expand(points, &g.duration, |p, v| p.duration = Some(*v));
+        points = expand(points, &g.beta_minus_alpha, |p, v| p.beta_minus_alpha = *v);
+        points = expand(points, &g.sigma, |p, v| p.sigma = *v);
+        points = expand(points, &g.dt, |p, v| p.dt = *v);
+        points = expand(points, &g.dt_max, |p, v| p.dt_max = Some(*v));
+        points
+    }
+
+    /// How many runs the plan expands to.
+    pub fn run_count(&self) -> usize {
+        self.points().iter().map(|p| p.replicas.len()).sum()
+    }
+
+    /// When a point's rosettes resolve: as the scene says, else by default at
+    /// the end of the step in which their hold ends — as the paper's own
+    /// integration does (it has no step control), with answers unmoved beyond
+    /// the replicas' scatter and up to a third fewer steps in developed tissues
+    /// (docs/performance-log.md, issue 26) — in version 2 plans under step
+    /// control, and exactly otherwise (version 1's default; without step
+    /// control the two are one).
+    pub fn rosette_timing(&self, p: &Point) -> RosetteTiming {
+        self.scene
+            .rosette_timing
+            .unwrap_or(if self.version >= 2 && p.dt_max.is_some() {
+                RosetteTiming::NearestStepEnd
+            } else {
+                RosetteTiming::Exact
+            })
+    }
+
+    /// The largest |V − 1| the volume projection leaves, where it is not the
+    /// model's default (1e-10, version 1's): as the scene says, else 1e-8 in
+    /// version 2 plans — the tolerance study found the answers unmoved
+    /// (buckling times, folds, D_eff and T1 counts; chaotic active runs within
+    /// 1e-7 of their twins after 2000 time units) for 10–20 % less work a step
+    /// (docs/performance-log.md).
+    pub fn volume_tolerance(&self) -> Option<f64> {
+        self.scene
+            .volume_tolerance
+            .or((self.version >= 2).then_some(VERSION_2_VOLUME_TOLERANCE))
+    }
+
+    /// The simulation parameters of a grid point.
+    pub fn params(&self, p: &Point) -> Result<SimParams, String> {
+        let s = &self.scene;
+        let mut params = SimParams::new(p.alpha_plus_beta, p.beta_minus_alpha);
+        params.sigma = p.sigma;
+        params.dt = p.dt;
+        params.dt_max = p.dt_max;
+        params.integrator = s.integrator;
+        params.t1.timing = self.rosette_timing(p);
+        params.initial_noise = s.initial_noise;
+        params.initial_noise_mode = s.initial_noise_mode;
+        params.strain = p.strain()?;
+        params.t_start = s.t_start;
+        params.basal_penalty = s.basal_penalty;
+        params.pinned_basal = s.pinned_basal;
+        if let Some(tolerance) = self.volume_tolerance() {
+            params.volume_tolerance = tolerance;
+        }
+        Ok(params)
+    }
+
+    /// End time of a point's runs.
+    pub fn t_end(&self, p: &Point) -> Result<f64, String> {
+        match self.scene.t_end {
+            Some(t) => Ok(t),
+            None => {
+                let strain = p.strain()?;
+                if strain.is_static() {
+                    Err("`scene.t_end` is required when there is no strain".into())
+                } else {
+                    Ok(strain.end_time())
+                }
+            }
+        }
+    }
+}
