@@ -1,10 +1,11 @@
 //! The plan's checks: every value it writes and every run it makes.
 
+use super::locate::Source;
 use super::{MAX_TICK_HALVINGS, PLAN_VERSION, Plan, Point};
 
 impl Plan {
     /// Semantic checks, as (key, message).
-    pub(super) fn check(&self) -> Result<(), (String, String)> {
+    pub(super) fn check(&self, _source: &Source) -> Result<(), (String, String)> {
         let err = |k: &str, m: String| Err((k.to_string(), m));
         if !(1..=PLAN_VERSION).contains(&self.version) {
             return err(

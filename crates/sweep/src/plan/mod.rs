@@ -77,15 +77,14 @@ impl Plan {
 
     /// Parses and checks plan text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Plan, PlanError> {
+        let source = locate::Source::new(text);
         let plan: Plan = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
-            let key = line
-                .and_then(|l| locate::key_at(text, l))
-                .unwrap_or_default();
+            let at = e.span().map(|s| s.start);
+            let key = at.and_then(|at| source.key_at(at)).unwrap_or_default();
             let message = e.message().trim();
             PlanError {
                 path: path.into(),
-                line,
+                line: at.map(|at| source.line_at(at)),
                 message: if key.is_empty() {
                     message.to_string()
                 } else {
@@ -94,9 +93,9 @@ impl Plan {
                 key,
             }
         })?;
-        plan.check().map_err(|(key, message)| PlanError {
+        plan.check(&source).map_err(|(key, message)| PlanError {
             path: path.into(),
-            line: locate::find_key(text, &key),
+            line: source.line(&key),
             key: key.clone(),
             message: format!("`{key}`: {message}"),
         })?;
