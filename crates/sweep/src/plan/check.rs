@@ -47,7 +47,6 @@ impl Plan {
             return err("scene.cols", format!("must be at least 4, got {}", s.cols));
         }
         let positive = [
-            ("scene.dt", s.dt),
             ("scene.cadence", s.cadence),
             ("scene.checkpoint_every", s.checkpoint_every),
         ];
@@ -102,6 +101,7 @@ impl Plan {
                 );
             }
         }
+        self.check_written()?;
         self.check_distinct()?;
         let s_end = s.t_end;
         if !s.t_start.is_finite() {
@@ -119,53 +119,18 @@ impl Plan {
             );
         }
         self.check_points()?;
-        let grid_points = self.grid_points().len();
-        let n_runs: u64 = self.points().iter().map(|p| p.replicas.len() as u64).sum();
+        let points = self.points();
+        let grid_points = points.len() - self.points.len();
+        let n_runs: u64 = points.iter().map(|p| p.replicas.len() as u64).sum();
         if n_runs > MAX_RUNS {
             return err(
                 "replicas",
                 format!("the plan has {n_runs} runs; at most {MAX_RUNS} in one plan"),
             );
         }
-        for (i, p) in self.points().into_iter().enumerate() {
-            // The key a point's value comes from: a listed point's own, the
-            // grid's axis, or the scene's.
-            let listed = i.checked_sub(grid_points).map(|j| (j, &self.points[j]));
-            let key_of = |what: &str| {
-                if let Some((j, spec)) = listed {
-                    let own = match what {
-                        "sigma" => spec.sigma.is_some(),
-                        "beta_minus_alpha" => spec.beta_minus_alpha.is_some(),
-                        "alpha_plus_beta" => spec.alpha_plus_beta.is_some(),
-                        "strain" => spec.strain.is_some(),
-                        "duration" => spec.duration.is_some(),
-                        "dt" => spec.dt.is_some(),
-                        "dt_max" => spec.dt_max.is_some(),
-                        _ => false,
-                    };
-                    if own {
-                        return format!("points[{j}].{what}");
-                    }
-                    return format!("scene.{what}");
-                }
-                let on_grid = match what {
-                    "sigma" => g.sigma.is_some(),
-                    "beta_minus_alpha" => g.beta_minus_alpha.is_some(),
-                    "alpha_plus_beta" => g.alpha_plus_beta.is_some(),
-                    "strain" => g.strain.is_some() || g.eps.is_some(),
-                    "duration" => g.duration.is_some(),
-                    "dt" => g.dt.is_some(),
-                    "dt_max" => g.dt_max.is_some(),
-                    _ => false,
-                };
-                format!("{}.{what}", if on_grid { "grid" } else { "scene" })
-            };
-            if let Some(d) = p.duration
-                && !(d > 0.0 && d.is_finite())
-            {
-                return err(&key_of("duration"), format!("must be positive, got {d}"));
-            }
-            let params = self.params(&p).map_err(|m| (key_of("strain"), m))?;
+        for (i, p) in points.iter().enumerate() {
+            let key_of = |what: &str| self.key_of(i, grid_points, what);
+            let params = self.params(p).map_err(|m| (key_of("strain"), m))?;
             // The model's own check, its field named as the plan's key.
             params.validate().map_err(|e| {
                 let key = match e.field {
@@ -175,8 +140,8 @@ impl Plan {
                 };
                 (key, e.message)
             })?;
-            let t_end = self.t_end(&p).map_err(|m| ("scene.t_end".to_string(), m))?;
-            self.check_times(&p, t_end, &key_of)?;
+            let t_end = self.t_end(p).map_err(|m| ("scene.t_end".to_string(), m))?;
+            self.check_times(p, t_end, &key_of)?;
             let alpha = 0.5 * (p.alpha_plus_beta - p.beta_minus_alpha);
             let beta = 0.5 * (p.alpha_plus_beta + p.beta_minus_alpha);
             if !(alpha >= 0.0 && beta >= 0.0) {
@@ -190,6 +155,38 @@ impl Plan {
             }
         }
         Ok(())
+    }
+
+    /// The key the value `what` (`sigma`, `strain`, …) of point `i` of
+    /// [`Plan::points`] comes from: a listed point's own, the grid axis's
+    /// value (`grid.sigma[2]`), or the scene's.
+    fn key_of(&self, i: usize, grid_points: usize, what: &str) -> String {
+        if let Some(j) = i.checked_sub(grid_points) {
+            let spec = &self.points[j];
+            let own = match what {
+                "sigma" => spec.sigma.is_some(),
+                "beta_minus_alpha" => spec.beta_minus_alpha.is_some(),
+                "alpha_plus_beta" => spec.alpha_plus_beta.is_some(),
+                "strain" => spec.strain.is_some(),
+                "duration" => spec.duration.is_some(),
+                "dt" => spec.dt.is_some(),
+                "dt_max" => spec.dt_max.is_some(),
+                _ => false,
+            };
+            return if own {
+                format!("points[{j}].{what}")
+            } else {
+                format!("scene.{what}")
+            };
+        }
+        match self
+            .axis_values(i)
+            .into_iter()
+            .find(|(name, _)| *name == what)
+        {
+            Some((name, k)) => format!("grid.{name}[{k}]"),
+            None => format!("scene.{what}"),
+        }
     }
 
     /// The times of a point's runs must mean what they say: a run from

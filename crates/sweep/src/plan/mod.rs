@@ -39,6 +39,7 @@ mod check;
 mod locate;
 mod resolve;
 mod schema;
+mod written;
 
 pub use check::{MAX_RUNS, MAX_TICKS};
 pub(crate) use schema::is_zero;

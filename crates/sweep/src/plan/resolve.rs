@@ -105,6 +105,7 @@ impl Plan {
             }
             out
         }
+        // The order of [`Plan::axes`].
         points = expand(points, &g.alpha_plus_beta, |p, v| p.alpha_plus_beta = *v);
         points = expand(points, &g.strain, |p, v| p.strain = v.clone());
         points = expand(points, &g.eps, |p, v| p.strain.eps = Some(*v));
@@ -114,6 +115,49 @@ impl Plan {
         points = expand(points, &g.dt, |p, v| p.dt = *v);
         points = expand(points, &g.dt_max, |p, v| p.dt_max = Some(*v));
         points
+    }
+
+    /// The grid's axes that the plan gives, in the order [`Plan::grid_points`]
+    /// expands them (later axes vary faster): each one's name and length.
+    pub(super) fn axes(&self) -> Vec<(&'static str, usize)> {
+        let g = &self.grid;
+        let len = |axis: Option<usize>| axis.filter(|&n| n > 0);
+        [
+            (
+                "alpha_plus_beta",
+                len(g.alpha_plus_beta.as_ref().map(Vec::len)),
+            ),
+            ("strain", len(g.strain.as_ref().map(Vec::len))),
+            ("eps", len(g.eps.as_ref().map(Vec::len))),
+            ("duration", len(g.duration.as_ref().map(Vec::len))),
+            (
+                "beta_minus_alpha",
+                len(g.beta_minus_alpha.as_ref().map(Vec::len)),
+            ),
+            ("sigma", len(g.sigma.as_ref().map(Vec::len))),
+            ("dt", len(g.dt.as_ref().map(Vec::len))),
+            ("dt_max", len(g.dt_max.as_ref().map(Vec::len))),
+        ]
+        .into_iter()
+        .filter_map(|(name, n)| Some((name, n?)))
+        .collect()
+    }
+
+    /// Which value of each axis (name, index) the grid point `i` of
+    /// [`Plan::grid_points`] takes: the key an error of that point names.
+    pub(super) fn axis_values(&self, mut i: usize) -> Vec<(&'static str, usize)> {
+        let mut values: Vec<_> = self
+            .axes()
+            .into_iter()
+            .rev()
+            .map(|(name, n)| {
+                let k = i % n;
+                i /= n;
+                (name, k)
+            })
+            .collect();
+        values.reverse();
+        values
     }
 
     /// How many runs the plan expands to.
@@ -184,5 +228,54 @@ impl Plan {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeSet;
+    use std::path::Path;
+
+    use super::*;
+
+    /// The indices that name a grid point's axis values in errors are the
+    /// values the point takes, one point for each combination.
+    #[test]
+    fn each_grid_point_takes_the_values_its_indices_name() {
+        let text = r#"version = 2
+name = "axes"
+[scene]
+rows = 4
+cols = 4
+alpha_plus_beta = 2.0
+strain = { mode = "uniaxial-x", eps = 0.1 }
+[grid]
+sigma = [0.0, 0.1, 0.2]
+beta_minus_alpha = [0.0, 0.5]
+eps = [0.1, 0.2]
+duration = [5.0, 10.0, 20.0]
+"#;
+        let plan = Plan::parse(text, Path::new("axes.toml")).unwrap();
+        let g = &plan.grid;
+        let points = plan.grid_points();
+        assert_eq!(points.len(), 36);
+        let mut seen = BTreeSet::new();
+        for (i, p) in points.iter().enumerate() {
+            let values = plan.axis_values(i);
+            for &(name, k) in &values {
+                match name {
+                    "sigma" => assert_eq!(p.sigma, g.sigma.as_ref().unwrap()[k]),
+                    "beta_minus_alpha" => {
+                        assert_eq!(p.beta_minus_alpha, g.beta_minus_alpha.as_ref().unwrap()[k])
+                    }
+                    "eps" => assert_eq!(p.strain.eps, Some(g.eps.as_ref().unwrap()[k])),
+                    "duration" => assert_eq!(p.duration, Some(g.duration.as_ref().unwrap()[k])),
+                    other => panic!("axis {other} is not in the plan"),
+                }
+            }
+            assert_eq!(values.len(), 4);
+            seen.insert(values);
+        }
+        assert_eq!(seen.len(), 36);
     }
 }
