@@ -122,6 +122,14 @@ pub fn runs(plan: &Plan) -> impl Iterator<Item = Result<Run, String>> + '_ {
     })
 }
 
+/// The hashes a point's run ids and seeds start from: two points with one
+/// pair make one id (and seed) for each replica they share, whatever their
+/// values as written (the plan's check refuses such points).
+pub(crate) fn id_hashes(plan: &Plan, point: &Point) -> Result<(u64, u64), String> {
+    let key = PointKey::of(plan, point, plan.params(point)?, plan.t_end(point)?);
+    Ok((key.key_hash, key.seed_hash))
+}
+
 /// What a grid point's runs share: their parameters and the hashes of their
 /// keys, computed once for all replicas.
 struct PointKey {

@@ -209,3 +209,169 @@ fn listed_points_are_the_runs_of_a_grid_with_their_values() {
         assert!(id(sigma, replica, &listed).is_some());
     }
 }
+
+/// A small seeded generator of plan text (SplitMix64 steps), so that the
+/// plans below are the same on every run.
+struct Draw(u64);
+
+impl Draw {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 = epimorph_core::rng::mix64(self.0);
+        (self.0 % n as u64) as usize
+    }
+    fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
+        &items[self.below(items.len())]
+    }
+    /// A value of `pool`, or one a few ulps from it, as the plan writes it.
+    fn number(&mut self, pool: &[f64]) -> String {
+        let v = *self.pick(pool);
+        match self.below(6) {
+            0 => format!(
+                "{:?}",
+                f64::from_bits(v.to_bits() + 1 + self.below(3) as u64)
+            ),
+            1 if v != 0.0 => format!("{v:e}"),
+            _ => format!("{v:?}"),
+        }
+    }
+}
+
+/// The lines of a generated plan, each key's element marked by a comment
+/// (`# grid.sigma[2]`) so that a test can find the line an error must name.
+fn generated_plan(draw: &mut Draw) -> String {
+    let mut text = String::from("version = 2\nname = \"generated\"\nseed = 7\n");
+    text += &format!("replicas = {}\n", 1 + draw.below(3));
+    text += "[scene]\nrows = 4\ncols = 4\nalpha_plus_beta = 2.0\nduration = 5.0\nt_end = 10.0\n";
+    let pools: [(&str, &[f64]); 5] = [
+        ("sigma", &[0.0, 0.1, 0.25]),
+        ("beta_minus_alpha", &[0.0, 0.1, 0.5, -0.3]),
+        ("alpha_plus_beta", &[1.0, 2.0, 3.0]),
+        ("duration", &[5.0, 10.0]),
+        ("eps", &[0.1, 0.2]),
+    ];
+    let strains = [
+        "{ mode = \"none\" }",
+        "{ mode = \"none\", eps = 0.1 }",
+        "{ mode = \"uniaxial-x\", eps = 0.1 }",
+        "{ mode = \"isotropic\", eps = 0.2 }",
+        "{ mode = \"sequential\", stages = [{ eps_x = 0.1, eps_y = 0.0, duration = 2.0 }] }",
+    ];
+    text += &format!("strain = {}\n[grid]\n", draw.pick(&strains));
+    for (name, pool) in pools {
+        if draw.below(3) > 0 {
+            continue;
+        }
+        // Distinct values of the pool, and now and then one more: a
+        // repeat, or a value a few ulps from one.
+        let start = draw.below(pool.len());
+        let mut values: Vec<String> = (0..1 + draw.below(pool.len()))
+            .map(|i| format!("{:?}", pool[(start + i) % pool.len()]))
+            .collect();
+        if draw.below(2) == 0 {
+            values.push(draw.number(pool));
+        }
+        text += &format!("{name} = [\n");
+        for (i, v) in values.iter().enumerate() {
+            text += &format!("  {v},  # grid.{name}[{i}]\n");
+        }
+        text += "]\n";
+    }
+    let n_strains = draw.below(4);
+    let tables = draw.below(2) == 0;
+    if n_strains > 0 && !tables {
+        text += "strain = [\n";
+    }
+    for k in 0..n_strains {
+        let entry = draw.pick(&strains);
+        if tables {
+            let body = entry.trim_matches(|c| c == '{' || c == '}').trim();
+            // Sub-tables aside, the entry's keys one a line.
+            let body = body
+                .replacen(", stages", "\nstages", 1)
+                .replacen(", eps =", "\neps =", 1);
+            text += &format!("[[grid.strain]]  # grid.strain[{k}]\n{body}\n");
+        } else {
+            text += &format!("  {entry},  # grid.strain[{k}]\n");
+        }
+    }
+    if n_strains > 0 && !tables {
+        text += "]\n";
+    }
+    for j in 0..draw.below(4) {
+        text += &format!("[[points]]  # points[{j}]\n");
+        for (name, pool) in &pools[..4] {
+            if draw.below(2) == 0 {
+                text += &format!("{name} = {}\n", draw.number(pool));
+            }
+        }
+        text += &format!("first_replica = {}\n", draw.below(3));
+        text += &format!("replicas = {}\n", 1 + draw.below(2));
+    }
+    text
+}
+
+/// Over many generated plans (axes of values a few ulps apart or repeated,
+/// strain entries that resolve to one protocol, listed points near the
+/// grid's, replicas that overlap): every plan the check accepts expands to
+/// distinct ids, and every plan it refuses would have listed an id twice
+/// (its expansion unchecked shows it) and names the axis value or point at
+/// fault, on that value's line, with both values as written.
+#[test]
+fn generated_plans_list_no_id_twice_or_are_refused_naming_the_axis() {
+    use std::collections::HashSet;
+    let mut draw = Draw(20_260_101);
+    let (mut accepted, mut refused) = (0, 0);
+    for n in 0..600 {
+        let text = generated_plan(&mut draw);
+        let unchecked: Plan = toml::from_str(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let ids: Vec<String> = expand(&unchecked)
+            .unwrap_or_else(|e| panic!("plan {n}: {e}\n{text}"))
+            .into_iter()
+            .map(|r| r.id)
+            .collect();
+        let distinct = ids.iter().collect::<HashSet<_>>().len() == ids.len();
+        match Plan::parse(&text, Path::new("generated.toml")) {
+            Ok(plan) => {
+                accepted += 1;
+                assert!(distinct, "plan {n} accepted with an id twice:\n{text}");
+                assert_eq!(expand(&plan).unwrap().len(), ids.len());
+            }
+            Err(e) => {
+                refused += 1;
+                assert!(!distinct, "plan {n} refused with distinct ids: {e}\n{text}");
+                let key = &e.key;
+                let marked = text
+                    .lines()
+                    .position(|l| l.ends_with(&format!("# {key}")))
+                    .unwrap_or_else(|| panic!("plan {n}: `{key}` names no value: {e}\n{text}"));
+                assert_eq!(e.line, Some(marked + 1), "plan {n}: {e}\n{text}");
+                if key.starts_with("grid.") && !key.starts_with("grid.strain") {
+                    // Both numbers as the plan writes them.
+                    let written = |line: &str| line.trim().split(',').next().unwrap().to_string();
+                    assert!(
+                        e.message
+                            .contains(&written(text.lines().nth(marked).unwrap())),
+                        "plan {n}: {e}\n{text}"
+                    );
+                    let axis = key.split('[').next().unwrap();
+                    let other = text
+                        .lines()
+                        .filter(|l| {
+                            l.contains(&format!("# {axis}[")) && !l.ends_with(&format!("# {key}"))
+                        })
+                        .find(|l| {
+                            e.message
+                                .contains(&format!("`{}`", l.rsplit("# ").next().unwrap()))
+                        })
+                        .unwrap_or_else(|| panic!("plan {n}: the other value unnamed: {e}"));
+                    assert!(e.message.contains(&written(other)), "plan {n}: {e}");
+                }
+            }
+        }
+    }
+    // The generator makes both kinds in numbers.
+    assert!(
+        accepted > 100 && refused > 100,
+        "{accepted} accepted, {refused} refused"
+    );
+}

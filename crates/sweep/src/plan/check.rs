@@ -5,7 +5,7 @@ use super::{MAX_TICK_HALVINGS, PLAN_VERSION, Plan, Point};
 
 impl Plan {
     /// Semantic checks, as (key, message).
-    pub(super) fn check(&self, _source: &Source) -> Result<(), (String, String)> {
+    pub(super) fn check(&self, source: &Source) -> Result<(), (String, String)> {
         let err = |k: &str, m: String| Err((k.to_string(), m));
         if !(1..=PLAN_VERSION).contains(&self.version) {
             return err(
@@ -102,7 +102,7 @@ impl Plan {
             }
         }
         self.check_written()?;
-        self.check_distinct()?;
+        self.check_distinct(source)?;
         let s_end = s.t_end;
         if !s.t_start.is_finite() {
             return err(
@@ -154,7 +154,7 @@ impl Plan {
                 );
             }
         }
-        Ok(())
+        self.check_ids(&points, source)
     }
 
     /// The key the value `what` (`sigma`, `strain`, …) of point `i` of
@@ -253,10 +253,10 @@ impl Plan {
         Ok(())
     }
 
-    /// Each listed point runs replicas of its own: at least one, none of them
-    /// a run the grid or an earlier point already has (one run twice).
+    /// Each listed point runs replicas of its own: at least one, at indices
+    /// that fit, at a level after the grid's (that none of them is a run the
+    /// grid or an earlier point already has is [`Plan::check_ids`]'s).
     fn check_points(&self) -> Result<(), (String, String)> {
-        let grid = self.grid_points();
         for (j, spec) in self.points.iter().enumerate() {
             if spec.replicas == Some(0) {
                 return Err((format!("points[{j}].replicas"), "must be at least 1".into()));
@@ -280,72 +280,6 @@ impl Plan {
                     "refinement levels count from 1 (the grid is level 0)".into(),
                 ));
             }
-            let p = self.listed_point(spec);
-            let earlier = self.points[..j].iter().map(|q| self.listed_point(q));
-            let overlaps = |q: &Point| {
-                q.same_parameters(&p)
-                    && q.replicas.start < p.replicas.end
-                    && p.replicas.start < q.replicas.end
-            };
-            if let Some(q) = grid.iter().find(|q| overlaps(q)) {
-                return Err((
-                    format!("points[{j}]"),
-                    format!(
-                        "repeats replicas {:?} of a grid point, which runs replicas {:?}: give `first_replica` = {} or more",
-                        p.replicas, q.replicas, q.replicas.end
-                    ),
-                ));
-            }
-            if let Some(k) = earlier
-                .enumerate()
-                .find(|(_, q)| overlaps(q))
-                .map(|(k, _)| k)
-            {
-                return Err((
-                    format!("points[{j}]"),
-                    format!("repeats replicas of points[{k}], the same parameters"),
-                ));
-            }
-        }
-        Ok(())
-    }
-
-    /// Grid values equal after parsing (`0.1` and `0.10`) would be one run
-    /// twice: refused, naming the axis.
-    fn check_distinct(&self) -> Result<(), (String, String)> {
-        fn first_repeat<T: PartialEq + std::fmt::Debug>(values: &[T]) -> Option<&T> {
-            values
-                .iter()
-                .enumerate()
-                .find(|(i, v)| values[..*i].contains(v))
-                .map(|(_, v)| v)
-        }
-        let g = &self.grid;
-        let numbers = [
-            ("grid.sigma", &g.sigma),
-            ("grid.beta_minus_alpha", &g.beta_minus_alpha),
-            ("grid.alpha_plus_beta", &g.alpha_plus_beta),
-            ("grid.duration", &g.duration),
-            ("grid.eps", &g.eps),
-            ("grid.dt", &g.dt),
-            ("grid.dt_max", &g.dt_max),
-        ];
-        for (k, axis) in numbers {
-            if let Some(v) = axis.as_deref().and_then(first_repeat) {
-                return Err((
-                    k.into(),
-                    format!("{v} appears twice: each value of an axis is one set of runs"),
-                ));
-            }
-        }
-        if let Some(v) = g.strain.as_deref().and_then(first_repeat) {
-            return Err((
-                "grid.strain".into(),
-                format!(
-                    "{} appears twice: each value of an axis is one set of runs",
-                    v.mode.name()
-                ),
-            ));
         }
         Ok(())
     }

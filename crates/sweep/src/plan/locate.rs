@@ -46,6 +46,15 @@ impl<'t> Source<'t> {
         Some(self.line_at(if indexed { found.value } else { found.key }.start))
     }
 
+    /// The value of `key` as the plan writes it (`0.10`, `{ mode = "none" }`),
+    /// where it is written inline.
+    pub(super) fn written(&self, key: &str) -> Option<&'t str> {
+        let found = self.find(key)?;
+        let text = self.text.get(found.value)?.trim();
+        // An `[[array]]` table's span is its header, not its value.
+        (!text.starts_with("[[")).then_some(text)
+    }
+
     fn find(&self, key: &str) -> Option<Found> {
         let mut table = self.doc.as_ref()?;
         let mut segments = key.split('.').peekable();
@@ -164,6 +173,18 @@ mode = "none"
         assert_eq!(line("scene.t_end"), None);
         assert_eq!(line("grid.sigma[3]"), None);
         assert_eq!(line("points[2]"), None);
+    }
+
+    #[test]
+    fn values_read_as_written() {
+        let s = Source::new(TEXT);
+        assert_eq!(s.written("grid.sigma[1]"), Some("0.10"));
+        assert_eq!(s.written("grid.sigma[2]"), Some("-1e-1"));
+        assert_eq!(
+            s.written("scene.strain"),
+            Some(r#"{ mode = "uniaxial-x", eps = 0.2 }"#)
+        );
+        assert_eq!(s.written("grid.strain[0]"), None);
     }
 
     #[test]

@@ -36,6 +36,7 @@
 use std::path::{Path, PathBuf};
 
 mod check;
+mod ids;
 mod locate;
 mod resolve;
 mod schema;
