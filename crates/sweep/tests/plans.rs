@@ -101,3 +101,26 @@ fn bad_plans_fail_with_their_declared_error() {
     }
     std::fs::remove_dir_all(&scratch).unwrap();
 }
+
+/// A plan name is the results folder `results/NAME`: a name of 255 bytes is
+/// one the filesystem holds, one byte more, a `/`, a NUL, `.` or `..` is
+/// refused naming the key, on the name's line.
+#[test]
+fn names_the_filesystem_cannot_hold_are_refused() {
+    use epimorph_sweep::plan::{MAX_NAME_BYTES, Plan};
+    let plan = |name: &str| {
+        let text = format!(
+            "version = 2\nname = {}\n[scene]\nrows = 4\ncols = 4\nalpha_plus_beta = 2.0\nt_end = 1.0\n",
+            toml::Value::String(name.into())
+        );
+        Plan::parse(&text, Path::new("names.toml"))
+    };
+    let longest = "n".repeat(MAX_NAME_BYTES);
+    assert_eq!(plan(&longest).unwrap().name, longest);
+    for bad in [&format!("{longest}n"), "a/b", "a\0b", ".", "..", ""] {
+        let e = plan(bad).unwrap_err();
+        assert_eq!((e.key.as_str(), e.line), ("name", Some(2)), "{bad:?}: {e}");
+    }
+    let e = plan(&format!("{longest}n")).unwrap_err();
+    assert!(e.message.contains("256 bytes"), "{e}");
+}

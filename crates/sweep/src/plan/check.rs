@@ -17,7 +17,17 @@ impl Plan {
             );
         }
         // The name is a folder under the results root: never `.`, `..` or
-        // hidden, so it stays strictly inside the root.
+        // hidden, so it stays strictly inside the root; no `/` or NUL (the
+        // letters allowed hold neither), and short enough for a file name.
+        if self.name.len() > MAX_NAME_BYTES {
+            return err(
+                "name",
+                format!(
+                    "is {} bytes long; a folder name holds at most {MAX_NAME_BYTES} (the limit of common filesystems)",
+                    self.name.len()
+                ),
+            );
+        }
         if self.name.starts_with('.')
             || !self.name.chars().any(|c| c.is_ascii_alphanumeric())
             || !self
@@ -284,6 +294,11 @@ impl Plan {
         Ok(())
     }
 }
+
+/// The longest plan name: the results folder `results/NAME` is one path
+/// component, and ext4, XFS, btrfs, APFS and NTFS hold at most 255 bytes
+/// in one.
+pub const MAX_NAME_BYTES: usize = 255;
 
 /// The most runs one plan may expand to (a fine diagram with replicas is
 /// 10⁵–10⁶).

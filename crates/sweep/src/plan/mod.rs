@@ -42,7 +42,7 @@ mod resolve;
 mod schema;
 mod written;
 
-pub use check::{MAX_RUNS, MAX_TICKS};
+pub use check::{MAX_NAME_BYTES, MAX_RUNS, MAX_TICKS};
 pub(crate) use schema::is_zero;
 pub use schema::{
     Grid, MAX_TICK_HALVINGS, Plan, Point, PointSpec, SceneSpec, StrainMode, StrainSpec,
