@@ -124,3 +124,59 @@ fn names_the_filesystem_cannot_hold_are_refused() {
     let e = plan(&format!("{longest}n")).unwrap_err();
     assert!(e.message.contains("256 bytes"), "{e}");
 }
+
+/// A plan whose runs would not fit in this machine's memory is refused at
+/// its check, dry run included, with the estimate and the machine's memory
+/// (exit 2, nothing written); one of a size that fits lists. Where the
+/// machine's memory cannot be read, only the hard bound on cells holds.
+#[test]
+fn runs_beyond_the_machines_memory_are_refused_at_the_check() {
+    use epimorph_sweep::plan::memory::{MAX_CELLS, RUN_BYTES_PER_CELL, human, machine_bytes};
+    let scratch = std::env::temp_dir().join(format!("epimorph-memory-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).unwrap();
+    let dry_run = |side: u64| {
+        let path = scratch.join("plan.toml");
+        let text = format!(
+            "version = 2\nname = \"memory\"\n[scene]\nrows = {side}\ncols = {side}\nalpha_plus_beta = 2.0\nt_end = 1.0\n"
+        );
+        std::fs::write(&path, text).unwrap();
+        let out = scratch.join("out");
+        let o = Command::new(env!("CARGO_BIN_EXE_sweep"))
+            .arg(&path)
+            .arg("--dry-run")
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(!out.exists(), "{side}: something was written");
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).to_string(),
+        )
+    };
+    let (code, err) = dry_run(1_000_000);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("plan.toml:4: `scene.rows`") && err.contains("2.5 PiB"),
+        "{err}"
+    );
+    assert_eq!(dry_run(16).0, Some(0));
+    let Some(machine) = machine_bytes() else {
+        eprintln!("this machine's memory is unknown: its bound is not tested");
+        return;
+    };
+    // The smallest even square whose estimate passes the machine's memory.
+    let side = ((machine / RUN_BYTES_PER_CELL + 1) as f64).sqrt().ceil() as u64;
+    let side = side + side % 2;
+    let (code, err) = dry_run(side);
+    assert_eq!(code, Some(2), "{err}");
+    if side * side <= MAX_CELLS {
+        assert!(
+            err.contains("more than this machine's memory") && err.contains(&human(machine as f64)),
+            "{err}"
+        );
+    } else {
+        assert!(err.contains("more than a run can hold"), "{err}");
+    }
+    std::fs::remove_dir_all(&scratch).unwrap();
+}

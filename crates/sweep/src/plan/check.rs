@@ -1,6 +1,7 @@
 //! The plan's checks: every value it writes and every run it makes.
 
 use super::locate::Source;
+use super::memory;
 use super::{MAX_TICK_HALVINGS, PLAN_VERSION, Plan, Point};
 
 impl Plan {
@@ -56,6 +57,7 @@ impl Plan {
         if s.cols < 4 {
             return err("scene.cols", format!("must be at least 4, got {}", s.cols));
         }
+        self.check_size(memory::machine_bytes())?;
         let positive = [
             ("scene.cadence", s.cadence),
             ("scene.checkpoint_every", s.checkpoint_every),

@@ -38,6 +38,7 @@ use std::path::{Path, PathBuf};
 mod check;
 mod ids;
 mod locate;
+pub mod memory;
 mod resolve;
 mod schema;
 mod written;
