@@ -1,6 +1,8 @@
 //! `sweep PLAN --dry-run`: the runs an invocation would run, their cost, and
 //! where each stands in the results folder, written one at a time.
 
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 use std::io::Write;
 
 use epimorph_classify::store::Folder;
@@ -8,20 +10,24 @@ use epimorph_classify::store::Folder;
 use crate::executor::{Standing, SweepError, expected_s, standing_of, summary_records};
 use crate::expand::{Run, runs};
 use crate::plan::Plan;
+use crate::plan::memory::{human, machine_bytes};
 use crate::schedule::{Pace, lower_bound_s};
 
 /// Writes the dry-run table to `out`: the runs `chosen` of the plan with
-/// their a-priori cost and, where `folder` holds results of the plan, where
-/// each stands (done, failed, at its checkpoint's time, pending), the cost
+/// their a-priori cost and memory and, where `folder` holds results of the
+/// plan, where each stands (done, failed, at its checkpoint's time, pending), the cost
 /// still to come, and what that comes to at the pace of the plan's done runs
 /// there. The runs are made, looked up and written one at a time, so that a
 /// plan of 10⁶ runs lists in seconds in the memory of its grid points. A
 /// reader that closes the pipe early (`sweep PLAN --dry-run | head`) ends it
-/// quietly. Returns the number of runs listed.
+/// quietly. The memory at the peak is that of the `threads` largest runs
+/// side by side (each estimate counts the process once: an upper bound).
+/// Returns the number of runs listed.
 pub fn write_dry_run(
     plan: &Plan,
     chosen: impl Fn(&Run) -> bool,
     folder: &Folder,
+    threads: usize,
     out: impl Write,
 ) -> Result<usize, SweepError> {
     let existing = folder.run_ids();
@@ -43,9 +49,11 @@ pub fn write_dry_run(
         }
         writeln!(
             out,
-            "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\texpected_left_s\tstatus"
+            "run_id\treplica\tseed\talpha_plus_beta\tbeta_minus_alpha\tsigma\tstrain\tT\tt_end\tsteps\test_cpu_s\test_mem_mib\texpected_left_s\tstatus"
         )?;
         let (mut n, mut total, mut remaining, mut paced_s) = (0, 0.0, 0.0, 0.0);
+        // The `threads` largest memory estimates so far, smallest on top.
+        let mut largest = BinaryHeap::new();
         for run in runs(plan) {
             let r = run.map_err(std::io::Error::other)?;
             if !chosen(&r) {
@@ -61,13 +69,18 @@ pub fn write_dry_run(
                 Standing::At(t) => (format!("at t = {t}"), lower_bound_s(&r, t)),
                 Standing::Pending => ("pending".to_string(), cost),
             };
+            let memory = r.memory_bytes();
+            largest.push(Reverse(memory));
+            if largest.len() > threads.max(1) {
+                largest.pop();
+            }
             n += 1;
             total += cost;
             remaining += left;
             paced_s += expected;
             writeln!(
                 out,
-                "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}\t{expected:.0}\t{status}",
+                "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.0}\t{:.1}\t{expected:.0}\t{status}",
                 r.id,
                 r.replica,
                 r.seed,
@@ -78,7 +91,8 @@ pub fn write_dry_run(
                 r.duration.map(|d| d.to_string()).unwrap_or_default(),
                 r.t_end,
                 r.steps(),
-                cost
+                cost,
+                memory as f64 / 1048576.0
             )?;
         }
         writeln!(
@@ -90,6 +104,10 @@ pub fn write_dry_run(
             remaining,
             remaining / 3600.0
         )?;
+        if n > 0 {
+            let largest = largest.into_sorted_vec();
+            writeln!(out, "{}", peak_line(&largest, threads, machine_bytes()))?;
+        }
         if pace.runs() > 0 {
             writeln!(
                 out,
@@ -108,5 +126,55 @@ pub fn write_dry_run(
             path: "standard output".into(),
             source,
         }),
+    }
+}
+
+/// The summary of the runs' memory: the peak of `threads` runs side by side,
+/// `largest` the largest estimates (as [`Reverse`], largest first), against
+/// the machine's memory where it is known, with the thread count that fits.
+fn peak_line(largest: &[Reverse<u64>], threads: usize, machine: Option<u64>) -> String {
+    let side_by_side = largest.len();
+    let peak: u64 = largest.iter().map(|r| r.0).sum();
+    let mut line = format!(
+        "memory: about {} the largest run; with --threads {threads}, about {} at the peak ({side_by_side} of the largest side by side)",
+        human(largest.first().map_or(0, |r| r.0) as f64),
+        human(peak as f64)
+    );
+    if let Some(machine) = machine {
+        line += &format!("; this machine has {}", human(machine as f64));
+        if peak > machine {
+            let mut sum = 0;
+            let fit = largest
+                .iter()
+                .take_while(|r| {
+                    sum += r.0;
+                    sum <= machine
+                })
+                .count();
+            line += &format!(", less than that peak: --threads {} fits", fit.max(1));
+        }
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_peak_is_the_largest_runs_together_and_says_what_fits() {
+        let gib = 1u64 << 30;
+        let largest = [Reverse(3 * gib), Reverse(2 * gib), Reverse(gib)];
+        let line = peak_line(&largest, 3, Some(16 * gib));
+        assert_eq!(
+            line,
+            "memory: about 3.0 GiB the largest run; with --threads 3, about 6.0 GiB at the peak (3 of the largest side by side); this machine has 16.0 GiB"
+        );
+        let line = peak_line(&largest, 3, Some(5 * gib));
+        assert!(
+            line.ends_with("this machine has 5.0 GiB, less than that peak: --threads 2 fits"),
+            "{line}"
+        );
+        assert!(!peak_line(&largest, 3, None).contains("machine"));
     }
 }

@@ -227,6 +227,13 @@ impl Run {
         ((self.t_end - self.params.t_start) / step).round().max(0.0) as u64
     }
 
+    /// The run's estimated peak memory in bytes, from its size
+    /// ([`crate::plan::memory`]).
+    pub fn memory_bytes(&self) -> u64 {
+        use crate::plan::memory::{cells, run_bytes};
+        run_bytes(cells(self.rows, self.cols).unwrap_or(u64::MAX))
+    }
+
     /// Network vertices of the run's tissue (two per cell).
     pub fn vertices(&self) -> usize {
         2 * self.rows * self.cols

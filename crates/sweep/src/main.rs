@@ -459,9 +459,15 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
             "--only: no run of this plan meets every condition".into(),
         )
     };
+    let threads = cli
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 || cli.threads_per_run == 0 {
+        return Err(bad("--threads and --threads-per-run: expected at least 1".into()).into());
+    }
     if cli.dry_run {
         let chosen = |r: &Run| select::meets(r, &cli.only) && select::in_shard(r, shard);
-        let n = write_dry_run(&plan, chosen, &out, std::io::stdout().lock())?;
+        let n = write_dry_run(&plan, chosen, &out, threads, std::io::stdout().lock())?;
         if n == 0 && !cli.only.is_empty() && shard.is_none() {
             return Err(no_run().into());
         }
@@ -479,12 +485,6 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
             plan.name, selection.chosen
         );
         return Ok(ExitCode::SUCCESS);
-    }
-    let threads = cli
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 || cli.threads_per_run == 0 {
-        return Err(bad("--threads and --threads-per-run: expected at least 1".into()).into());
     }
     // Once a process: `sweep refine --levels` runs several plans.
     static HANDLED: AtomicBool = AtomicBool::new(false);

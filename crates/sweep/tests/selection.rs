@@ -163,3 +163,43 @@ fn a_dry_run_into_a_closed_pipe_ends_quietly() {
     assert!(!err.contains("panicked"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The dry run lists each run's memory estimate (its own column, from the
+/// run's size) and the peak of `--threads` runs side by side: the largest
+/// estimates together, never more runs than the plan lists.
+#[test]
+fn the_dry_run_lists_each_runs_memory_and_the_peak_of_its_threads() {
+    use epimorph_sweep::plan::memory::human;
+    let dir = scratch("dry-memory");
+    let plan = write_plan(&dir, TINY);
+    let runs = expand(&Plan::load(&plan).unwrap()).unwrap();
+    let bytes = runs[0].memory_bytes();
+    assert!(runs.iter().all(|r| r.memory_bytes() == bytes));
+    for (threads, side_by_side) in [(3, 3), (16, 4)] {
+        let o = sweep(&[
+            plan.as_os_str(),
+            "--dry-run".as_ref(),
+            "--threads".as_ref(),
+            threads.to_string().as_ref(),
+            "--out".as_ref(),
+            dir.join("out").as_os_str(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let listing = String::from_utf8_lossy(&o.stdout);
+        let mut lines = listing.lines().skip_while(|l| !l.starts_with("run_id"));
+        let header: Vec<&str> = lines.next().unwrap().split('\t').collect();
+        let column = header.iter().position(|c| *c == "est_mem_mib").unwrap();
+        assert_eq!(header[column - 1], "est_cpu_s");
+        let mib = format!("{:.1}", bytes as f64 / 1048576.0);
+        let rows: Vec<&str> = lines.take(runs.len()).collect();
+        for row in &rows {
+            assert_eq!(row.split('\t').nth(column), Some(mib.as_str()), "{listing}");
+        }
+        let peak = format!(
+            "with --threads {threads}, about {} at the peak ({side_by_side} of the largest side by side)",
+            human((side_by_side as u64 * bytes) as f64)
+        );
+        assert!(listing.contains(&peak), "{peak}: {listing}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
