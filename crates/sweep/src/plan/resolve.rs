@@ -169,7 +169,7 @@ impl Plan {
     /// the end of the step in which their hold ends — as the paper's own
     /// integration does (it has no step control), with answers unmoved beyond
     /// the replicas' scatter and up to a third fewer steps in developed tissues
-    /// (docs/performance-log.md, issue 26) — in version 2 plans under step
+    /// (docs/performance-log.md) — in version 2 plans under step
     /// control, and exactly otherwise (version 1's default; without step
     /// control the two are one).
     pub fn rosette_timing(&self, p: &Point) -> RosetteTiming {
