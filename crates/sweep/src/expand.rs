@@ -132,6 +132,14 @@ fn runs_of_point(plan: &Plan, point: Point) -> impl Iterator<Item = Result<Run, 
     })
 }
 
+/// The hashes a point's run ids and seeds start from: two points with one
+/// pair make one id (and seed) for each replica they share, whatever their
+/// values as written (the plan's check refuses such points).
+pub(crate) fn id_hashes(plan: &Plan, point: &Point) -> Result<(u64, u64), String> {
+    let key = PointKey::of(plan, point, plan.params(point)?, plan.t_end(point)?);
+    Ok((key.key_hash, key.seed_hash))
+}
+
 /// What a grid point's runs share: their parameters and the hashes of their
 /// keys, computed once for all replicas.
 struct PointKey {
@@ -227,6 +235,13 @@ impl Run {
     pub fn steps(&self) -> u64 {
         let step = self.params.dt_max.unwrap_or(self.params.dt);
         ((self.t_end - self.params.t_start) / step).round().max(0.0) as u64
+    }
+
+    /// The run's estimated peak memory in bytes, from its size
+    /// ([`crate::plan::memory`]).
+    pub fn memory_bytes(&self) -> u64 {
+        use crate::plan::memory::{cells, run_bytes};
+        run_bytes(cells(self.rows, self.cols).unwrap_or(u64::MAX))
     }
 
     /// Network vertices of the run's tissue (two per cell).

@@ -474,6 +474,12 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
         ))
         .into());
     }
+    let threads = cli
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 || cli.threads_per_run == 0 {
+        return Err(bad("--threads and --threads-per-run: expected at least 1".into()).into());
+    }
     if cli.dry_run {
         let meets_only = |r: &Run| select::meets(r, &cli.only);
         if !cli.only.is_empty()
@@ -482,7 +488,7 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
             return Err(no_run().into());
         }
         let chosen = |r: &Run| meets_only(r) && select::in_shard(r, shard);
-        write_dry_run(&plan, chosen, &out, std::io::stdout().lock())?;
+        write_dry_run(&plan, chosen, &out, threads, std::io::stdout().lock())?;
         return Ok(ExitCode::SUCCESS);
     }
     let selection = select::select(&plan, &cli.only, shard).map_err(|m| plan_error("", m))?;
@@ -498,12 +504,6 @@ fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
             selection.chosen
         );
         return Ok(ExitCode::SUCCESS);
-    }
-    let threads = cli
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 || cli.threads_per_run == 0 {
-        return Err(bad("--threads and --threads-per-run: expected at least 1".into()).into());
     }
     // Once a process: `sweep refine --levels` runs several plans.
     static HANDLED: AtomicBool = AtomicBool::new(false);
