@@ -231,6 +231,9 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Relabel { results_dir } => {
             let r = epimorph_classify::relabel::relabel(&results_dir)?;
+            for warning in &r.warnings {
+                errln!("classify: {warning}");
+            }
             outln!(
                 "{}: {} summary rows and {} run statuses relabelled (rules version {})",
                 results_dir.display(),

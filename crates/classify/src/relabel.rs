@@ -49,6 +49,8 @@ pub struct Relabelled {
     pub changes: Vec<Change>,
     pub series_rows: usize,
     pub series_changes: usize,
+    /// What making `summary.csv` true of the run folders found, a line each.
+    pub warnings: Vec<String>,
 }
 
 /// Relabels the finished runs of the results folder `dir` under the current
@@ -115,6 +117,13 @@ pub fn relabel(dir: &Path) -> Result<Relabelled, RelabelError> {
             summary::write(&summary_path, &rows)?;
         }
         None => done.changes = run_changes,
+    }
+    // A folder with run folders: the table then says what they hold (a
+    // folder of a table alone, results kept before the runs' records, is
+    // relabelled as a table).
+    if folder.runs().is_dir() && summary_path.is_file() {
+        let (_, replaced) = folder.reconcile_summary()?;
+        done.warnings = replaced.warnings(&summary_path);
     }
     Ok(done)
 }

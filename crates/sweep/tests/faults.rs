@@ -53,8 +53,22 @@ fn files(dir: &Path, into: &mut Vec<PathBuf>) {
     }
 }
 
-/// One damage of `dir`, chosen by `s`; what it did, in words.
-fn damage(dir: &Path, s: &mut Stream) -> String {
+/// The files of a run's record, and the folder's own.
+const VITAL: [&str; 8] = [
+    "status.json",
+    "params.json",
+    "final.state.json",
+    "timeseries.csv",
+    "morphology.csv",
+    "summary.csv",
+    "plan.toml",
+    "manifest.json",
+];
+
+/// One damage of `dir`: `forced` (a file name of [`VITAL`] and an
+/// operation: 0 delete, 1 truncate, 2 garbage, 4 cut mid-line), else
+/// chosen by `s`; what it did, in words.
+fn damage(dir: &Path, s: &mut Stream, forced: Option<(&str, usize)>) -> String {
     let mut all = Vec::new();
     files(dir, &mut all);
     all.sort();
@@ -65,13 +79,26 @@ fn damage(dir: &Path, s: &mut Stream) -> String {
         r.sort();
         r
     };
+    let named = |wanted: &dyn Fn(&str) -> bool| -> Vec<PathBuf> {
+        all.iter()
+            .filter(|p| wanted(&p.file_name().unwrap().to_string_lossy()))
+            .cloned()
+            .collect()
+    };
+    let (all, op) = match forced {
+        Some((file, op)) => (named(&|n| n == file), op),
+        // Half the damage goes to the files a run's record and the tables
+        // are made of.
+        None if s.below(2) == 0 => (named(&|n| VITAL.contains(&n)), s.below(6)),
+        None => (all.clone(), s.below(6)),
+    };
     let tables: Vec<PathBuf> = all
         .iter()
         .filter(|p| p.extension().is_some_and(|e| e == "csv"))
         .cloned()
         .collect();
     let name = |p: &Path| p.strip_prefix(dir).unwrap().display().to_string();
-    match s.below(6) {
+    match op {
         0 if !all.is_empty() => {
             let f = &all[s.below(all.len())];
             std::fs::remove_file(f).unwrap();
@@ -282,17 +309,40 @@ fn every_command_on_a_damaged_folder_ends_true_or_refuses_naming_the_file() {
             vec!["collect".into()],
             long_table_agrees,
         ),
-        ("classify relabel", vec!["relabel".into()], |_| Ok(())),
+        ("classify relabel", vec!["relabel".into()], |d| {
+            match d.join("summary.csv").exists() {
+                true => summary_agrees(d),
+                false => Ok(()),
+            }
+        }),
     ];
 
     let mut s = Stream(0x9e37_79b9_7f4a_7c15);
-    let (folders, mut ran, mut refused) = (40, 0, 0);
-    for k in 0..folders {
+    // First every vital file under every operation (a table also cut
+    // mid-line, and a run folder removed), then random damage of 1–3 kinds.
+    let mut forced: Vec<Option<(&str, usize)>> = Vec::new();
+    for file in VITAL {
+        for op in [0, 1, 2] {
+            forced.push(Some((file, op)));
+        }
+        if file.ends_with(".csv") {
+            forced.push(Some((file, 4)));
+        }
+    }
+    forced.push(Some(("", 3)));
+    let random = 32;
+    forced.extend(std::iter::repeat_n(None, random));
+    let folders = forced.len();
+    let (mut ran, mut refused) = (0, 0);
+    for (k, force) in forced.into_iter().enumerate() {
         let damaged = dir.join(format!("damaged-{k}"));
         copy_dir(&pristine, &damaged);
-        let what: Vec<String> = (0..1 + s.below(3))
-            .map(|_| damage(&damaged, &mut s))
-            .collect();
+        let what: Vec<String> = match force {
+            Some(f) => vec![damage(&damaged, &mut s, Some(f))],
+            None => (0..1 + s.below(3))
+                .map(|_| damage(&damaged, &mut s, None))
+                .collect(),
+        };
         for (name, args, check) in &commands {
             let work = dir.join("work");
             let _ = std::fs::remove_dir_all(&work);

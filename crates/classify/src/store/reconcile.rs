@@ -29,6 +29,9 @@ pub struct Replaced {
     pub missing: Vec<Missing>,
     /// The finished runs the old table did not call finished.
     pub lagged: Vec<String>,
+    /// Where the old table is kept, where it called runs finished that are
+    /// not.
+    pub superseded: Option<PathBuf>,
 }
 
 impl Replaced {
@@ -45,10 +48,14 @@ impl Replaced {
         }
         if !self.missing.is_empty() {
             lines.push(format!(
-                "warning: {} called {} runs finished whose folders do not hold their records; they are pending now: {}",
+                "warning: {} called {} runs finished whose folders do not hold their records; they are pending now: {}{}",
                 summary.display(),
                 self.missing.len(),
-                name_runs(&self.missing)
+                name_runs(&self.missing),
+                self.superseded
+                    .as_ref()
+                    .map(|k| format!(" (the old table kept as {})", k.display()))
+                    .unwrap_or_default()
             ));
         }
         if !self.lagged.is_empty() {
@@ -151,6 +158,12 @@ impl Folder {
                             run_id: id.to_string(),
                             lacks,
                         });
+                    }
+                    // The rows it drops are kept beside, never lost.
+                    if !replaced.missing.is_empty() {
+                        let kept = self.root().join("summary.csv.superseded");
+                        std::fs::copy(&path, &kept).map_err(io(&path))?;
+                        replaced.superseded = Some(kept);
                     }
                 }
                 Err(e @ (StoreError::Csv { .. } | StoreError::Corrupt { .. })) => {
