@@ -9,6 +9,9 @@ use serde::{Deserialize, Serialize};
 use crate::simulation::Dynamics;
 use crate::{PeriodicBox, SimError, SimParams, Simulation, Tissue};
 
+mod sense;
+pub use sense::{BOX_MARGIN, Implausible};
+
 /// The format tag and version written into every state file.
 pub const FORMAT: &str = "epimorph-state";
 pub const VERSION: u32 = 3;
@@ -64,6 +67,10 @@ pub enum StateError {
     },
     #[error("{path}: not a consistent state: {message}")]
     Structure { path: PathBuf, message: String },
+    /// Numbers no run writes ([`SimState::check_positions`],
+    /// [`SimState::check_cells`]).
+    #[error("{path}: not a plausible state: {problem}")]
+    Implausible { path: PathBuf, problem: Implausible },
 }
 
 impl SimState {
@@ -102,6 +109,10 @@ impl SimState {
         })
     }
 
+    /// Reads a state and checks it: its format and version, its parameters,
+    /// its structure ([`SimState::check`]) and its sense
+    /// ([`SimState::check_positions`], [`SimState::check_cells`]), so that no
+    /// reader computes from a state that no run could have written.
     pub fn load(path: &Path) -> Result<Self, StateError> {
         let bytes = fs::read(path).map_err(|source| StateError::Io {
             path: path.into(),
@@ -119,6 +130,13 @@ impl SimState {
                 version: state.version,
             });
         }
+        let implausible = |problem| StateError::Implausible {
+            path: path.into(),
+            problem,
+        };
+        // Before the conversion below, which wraps positions and would hide
+        // a number that is no position.
+        state.check_positions().map_err(implausible)?;
         if state.version < VERSION {
             state.tissue.join_lateral_edges();
             state.version = VERSION;
@@ -131,23 +149,17 @@ impl SimState {
             path: path.into(),
             message,
         })?;
+        state.check_cells().map_err(implausible)?;
         Ok(state)
     }
 
     /// What a state must be for anything to read it without going out of
     /// bounds: a valid torus mesh (rings, junctions, rosettes, finite
-    /// positions), positive finite boxes and time, and per-junction and
-    /// per-cell records of the mesh's lengths.
+    /// positions), a finite time, and per-junction and per-cell records of the
+    /// mesh's lengths. (The boxes and the positions' range are checked by
+    /// [`SimState::check_positions`], before it.)
     pub fn check(&self) -> Result<(), String> {
         let t = &self.tissue;
-        for (name, b) in [("box", t.bbox), ("box0", self.box0)] {
-            if !(b.lx.is_finite() && b.ly.is_finite() && b.lx > 0.0 && b.ly > 0.0) {
-                return Err(format!(
-                    "{name} {} × {}: expected positive and finite",
-                    b.lx, b.ly
-                ));
-            }
-        }
         if !self.time.is_finite() {
             return Err(format!("time {}: expected finite", self.time));
         }
