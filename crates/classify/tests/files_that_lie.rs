@@ -58,6 +58,43 @@ fn a_state_whose_arrays_disagree_is_refused_by_label_picture_and_vtk() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A state with a vertex 10³⁰⁰ outside its box, which a label once called
+/// flat: refused by `label`, `picture` and `vtk` with the vertex named, exit
+/// 2, nothing written.
+#[test]
+fn a_state_with_a_vertex_far_outside_its_box_is_refused_by_label_picture_and_vtk() {
+    let dir = scratch("far");
+    let sim = epimorph_core::Simulation::new(
+        epimorph_core::honeycomb(4, 4, 2.0).unwrap(),
+        epimorph_core::SimParams::new(2.0, 0.0),
+        1,
+    )
+    .unwrap();
+    let mut state = SimState::of(&sim);
+    state.tissue.basal[9].y = -1e300;
+    let path = dir.join("far.state.json");
+    state.save(&path).unwrap();
+    for command in ["label", "picture", "vtk"] {
+        let out_file = dir.join("out");
+        let mut args = vec![command.as_ref(), path.as_os_str()];
+        if command != "label" {
+            args.extend(["--output".as_ref(), out_file.as_os_str()]);
+        }
+        let o = classify(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert!(
+            err.contains("far.state.json: not a plausible state: vertex 9 basal position (")
+                && err.contains("lies 1e300 outside the box [0, ")
+                && err.contains("along y"),
+            "{command}: {err}"
+        );
+        assert!(o.stdout.is_empty(), "{command} printed a result");
+        assert!(!out_file.exists(), "{command} wrote its output");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A results folder of three done runs at two grid points, as a sweep
 /// leaves it: the manifest, the runs' parameters and statuses, the table.
 fn three_runs(name: &str) -> (Folder, Vec<SummaryRow>) {

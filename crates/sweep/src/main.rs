@@ -174,10 +174,12 @@ fn main() -> ExitCode {
     }
 }
 
-/// Whether an error is the input's: the plan, the arguments, or a file of
-/// the results folder that does not read (exit 2; else 1).
+/// Whether an error is the input's: the plan, the arguments, a file of the
+/// results folder or a state that does not read (a checkpoint resumed, a
+/// final state relabelled) (exit 2; else 1).
 fn is_bad_input(e: &anyhow::Error) -> bool {
     use epimorph_classify::store::StoreError;
+    use epimorph_core::state::StateError;
     use epimorph_sweep::runner::RunError;
     let store = |s: &StoreError| {
         matches!(
@@ -185,12 +187,21 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
             StoreError::Corrupt { .. } | StoreError::Csv { .. } | StoreError::Inconsistent { .. }
         )
     };
+    // A state that was read and refused; not one that could not be read or
+    // written (a disk's fault, not the input's).
+    let run = |r: &RunError| match r {
+        RunError::Store(s) => store(s),
+        RunError::Checkpoint(s) | RunError::State(s) => !matches!(s, StateError::Io { .. }),
+        _ => false,
+    };
     e.downcast_ref::<PlanError>().is_some()
         || e.downcast_ref::<BadInput>().is_some()
         || e.downcast_ref::<StoreError>().is_some_and(store)
+        || e.downcast_ref::<RunError>().is_some_and(run)
         || match e.downcast_ref::<SweepError>() {
             Some(SweepError::PlanMismatch(_)) => true,
-            Some(SweepError::Store(s) | SweepError::Run(RunError::Store(s))) => store(s),
+            Some(SweepError::Store(s)) => store(s),
+            Some(SweepError::Run(r)) => run(r),
             _ => false,
         }
 }

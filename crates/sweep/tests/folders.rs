@@ -231,3 +231,45 @@ fn a_corrupt_status_or_table_is_bad_input_and_says_what_to_do() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A final state or checkpoint whose numbers no run writes (a vertex 10³⁰⁰
+/// outside its box) is bad input: `merge --relabel` and a sweep resuming
+/// the run exit 2, once, naming the file and the vertex.
+#[test]
+fn an_implausible_final_state_or_checkpoint_is_bad_input() {
+    use epimorph_core::state::SimState;
+    let dir = scratch("implausible");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    sweep_with(&plan, &out, "--threads", "2");
+    let folder = epimorph_classify::store::Folder::new(&out);
+    let run = folder.run(&expand(&Plan::load(&plan).unwrap()).unwrap()[0].id);
+    let mut state = SimState::load(&run.final_state()).unwrap();
+    state.tissue.apical[17].x = 1e300;
+    state.save(&run.final_state()).unwrap();
+    let said = |o: std::process::Output, file: &str| {
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("{}/{file}: not a plausible state", run.id()))
+                && err.contains("vertex 17 apical position (1e300, "),
+            "{err}"
+        );
+        assert_eq!(err.matches("error:").count(), 1, "printed once: {err}");
+        err
+    };
+    said(
+        sweep(&["merge".as_ref(), "--relabel".as_ref(), out.as_os_str()]),
+        "final.state.json",
+    );
+    // The run unfinished, to resume from that state as its checkpoint.
+    std::fs::rename(run.final_state(), run.checkpoint()).unwrap();
+    std::fs::remove_file(run.status()).unwrap();
+    std::fs::remove_file(folder.summary()).unwrap();
+    let err = said(
+        sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]),
+        "checkpoint.state.json",
+    );
+    assert!(err.contains("remove it and progress.json"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

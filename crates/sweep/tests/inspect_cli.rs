@@ -104,3 +104,38 @@ fn inspect_and_compare_refuse_an_inconsistent_state() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// A state whose numbers no run writes (a vertex 10³⁰⁰ outside its box) is
+/// refused by `sweep inspect` and `sweep compare` with the vertex, layer and
+/// axis named, exit 2.
+#[test]
+fn inspect_and_compare_refuse_a_vertex_far_outside_the_box() {
+    let dir = tmp("implausible");
+    let mut state = SimState::of(
+        &Simulation::new(honeycomb(4, 4, 2.0).unwrap(), SimParams::new(2.0, 0.0), 1).unwrap(),
+    );
+    let good = dir.join("good.state.json");
+    state.save(&good).unwrap();
+    state.tissue.apical[17].x = 1e300;
+    let path = dir.join("far.state.json");
+    state.save(&path).unwrap();
+    for args in [vec!["inspect"], vec!["compare"]] {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
+        c.args(&args).arg(&path);
+        if args[0] == "compare" {
+            c.arg(&good);
+        }
+        let out = c.output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(
+                "far.state.json: not a plausible state: vertex 17 apical position (1e300, "
+            ) && err.contains("lies 1e300 outside the box [0, ")
+                && err.contains("along x"),
+            "{args:?}: {err}"
+        );
+        assert!(out.stdout.is_empty(), "{args:?} printed a result");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
