@@ -159,9 +159,11 @@ enum Command {
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
-/// Bad arguments: exit 2, like a bad plan.
+/// Bad arguments: exit 2, like a bad plan. Transparent, so that `main`
+/// prints each cause once (an error whose text holds its cause's would
+/// print it twice in anyhow's chain).
 #[derive(Debug, thiserror::Error)]
-#[error("{0:#}")]
+#[error(transparent)]
 struct BadInput(anyhow::Error);
 
 fn main() -> ExitCode {

@@ -65,6 +65,11 @@ fn inspect_names_a_bad_file() {
         err.contains("broken.state.json") && err.contains("not a valid state file"),
         "{err}"
     );
+    assert_eq!(
+        err.matches("line 1 column").count(),
+        1,
+        "the cause once: {err}"
+    );
     std::fs::remove_dir_all(dir).unwrap();
 }
 
