@@ -71,6 +71,9 @@ pub enum StateError {
     /// [`SimState::check_cells`]).
     #[error("{path}: not a plausible state: {problem}")]
     Implausible { path: PathBuf, problem: Implausible },
+    /// A save that failed; [`write_atomic`]'s error names the file.
+    #[error(transparent)]
+    Write(std::io::Error),
 }
 
 impl SimState {
@@ -103,10 +106,7 @@ impl SimState {
     /// Writes the state as JSON, atomically: a crash leaves the old file or the new.
     pub fn save(&self, path: &Path) -> Result<(), StateError> {
         let json = serde_json::to_vec(self).expect("a state always serialises");
-        write_atomic(path, &json).map_err(|source| StateError::Io {
-            path: path.into(),
-            source,
-        })
+        write_atomic(path, &json).map_err(StateError::Write)
     }
 
     /// Reads a state and checks it: its format and version, its parameters,
@@ -206,8 +206,12 @@ impl SimState {
     }
 }
 
-/// Writes `bytes` to a temporary file beside `path`, syncs it, and renames it over
-/// `path`, so readers see either the old or the new contents.
+/// Writes `bytes` to a temporary file beside `path`, `.NAME.PID.tmp`, syncs it,
+/// and renames it over `path`, so readers see either the old or the new
+/// contents. A failed write removes its temporary file, and its error (of the
+/// failure's kind) names `path`, not the temporary file: "writing PATH: No
+/// space left on device (os error 28)". A writer killed before the rename
+/// leaves the file; its PID tells whether the writer is gone.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path
         .parent()
@@ -218,14 +222,100 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    {
+    let written = (|| {
         let mut f = fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)
+    })();
+    if let Err(e) = written {
+        let _ = fs::remove_file(&tmp);
+        return Err(std::io::Error::new(
+            e.kind(),
+            format!("writing {}: {e}", path.display()),
+        ));
     }
-    fs::rename(&tmp, path)?;
     if let Ok(d) = fs::File::open(dir) {
         let _ = d.sync_all();
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("epimorph-atomic-{}-{name}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn a_write_replaces_the_file_and_leaves_nothing_beside_it() {
+        let dir = scratch("ok");
+        let path = dir.join("table.csv");
+        write_atomic(&path, b"old").unwrap();
+        write_atomic(&path, b"new").unwrap();
+        assert_eq!(fs::read(&path).unwrap(), b"new");
+        assert_eq!(names(&dir), ["table.csv"]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A rename onto a folder fails after the temporary file is written:
+    /// the file is removed, and the error names the destination.
+    #[test]
+    fn a_failed_rename_removes_its_temporary_file_and_names_the_destination() {
+        let dir = scratch("rename");
+        let path = dir.join("summary.csv");
+        fs::create_dir(&path).unwrap();
+        let e = write_atomic(&path, b"rows").unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::IsADirectory);
+        let said = e.to_string();
+        assert!(
+            said.starts_with(&format!("writing {}: ", path.display())) && !said.contains(".tmp"),
+            "{said}"
+        );
+        assert_eq!(names(&dir), ["summary.csv"], "the temporary file is left");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// No temporary file can be made where the parent is a file: the error
+    /// names the destination, and the state's save says it once.
+    #[test]
+    fn a_write_under_a_file_names_the_destination() {
+        let dir = scratch("parent");
+        let file = dir.join("plain");
+        fs::write(&file, b"").unwrap();
+        let path = file.join("final.state.json");
+        let e = write_atomic(&path, b"{}").unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::NotADirectory);
+        assert!(
+            e.to_string()
+                .starts_with(&format!("writing {}: ", path.display())),
+            "{e}"
+        );
+        let params = SimParams::new(2.0, 0.0);
+        let sim = Simulation::new(crate::honeycomb(4, 4, 2.0).unwrap(), params, 1).unwrap();
+        let said = SimState::of(&sim).save(&path).unwrap_err().to_string();
+        assert_eq!(
+            said.matches(&*path.display().to_string()).count(),
+            1,
+            "{said}"
+        );
+        assert_eq!(names(&dir), ["plain"]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
 }
