@@ -15,7 +15,7 @@ use crate::field::Scene;
 use crate::labels::label;
 use crate::plot::{frame_width, height_frame, height_range};
 use crate::report::ReportError;
-use crate::store::RunFolder;
+use crate::store::{RunFolder, StoreError};
 use crate::vtk::{Encoding, pvd, vtp};
 
 /// What was written: the collection or the GIF, its frames and where.
@@ -68,11 +68,11 @@ pub fn write_paraview(run_dir: &Path, encoding: Encoding) -> Result<Written, Rep
             &file,
             vtp(&s.tissue, s.params.alpha_plus_beta(), encoding).as_bytes(),
         )
-        .map_err(io(&file))?;
+        .map_err(StoreError::Write)?;
         frames.push((*t, name));
     }
     let path = folder.join("run.pvd");
-    write_atomic(&path, pvd(&frames).as_bytes()).map_err(io(&path))?;
+    write_atomic(&path, pvd(&frames).as_bytes()).map_err(StoreError::Write)?;
     Ok(Written {
         path,
         frames: frames.len(),

@@ -307,8 +307,7 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 let s = load(&path)?;
                 let doc = vtp(&s.tissue, s.params.alpha_plus_beta(), encoding);
-                write_atomic(&output, doc.as_bytes())
-                    .with_context(|| format!("{}", output.display()))?;
+                write_atomic(&output, doc.as_bytes())?;
             }
         }
         Command::Movie {

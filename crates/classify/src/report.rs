@@ -51,10 +51,7 @@ pub enum ReportError {
 }
 
 fn write(path: &Path, text: &str) -> Result<(), ReportError> {
-    write_atomic(path, text.as_bytes()).map_err(|source| ReportError::Io {
-        path: path.into(),
-        source,
-    })
+    Ok(write_atomic(path, text.as_bytes()).map_err(StoreError::Write)?)
 }
 
 /// Draws a PNG with `draw` into a temporary file beside `path`, then renames it.

@@ -71,7 +71,7 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
 }
 
 fn write(path: &Path, text: &str) -> Result<(), RunError> {
-    write_atomic(path, text.as_bytes()).map_err(io(path))
+    write_atomic(path, text.as_bytes()).map_err(|e| StoreError::Write(e).into())
 }
 
 fn corrupt(path: &Path, e: impl std::fmt::Display) -> RunError {

@@ -240,12 +240,7 @@ pub fn collect(folder: &Folder) -> Result<Collected, StoreError> {
     }
     let entries = entries(folder)?;
     let (timeseries, timeseries_runs, timeseries_rows) = timeseries_table(&entries)?;
-    let write = |path: &Path, bytes: &[u8]| {
-        write_atomic(path, bytes).map_err(|source| StoreError::Io {
-            path: path.into(),
-            source,
-        })
-    };
+    let write = |path: &Path, bytes: &[u8]| write_atomic(path, bytes).map_err(StoreError::Write);
     write(&folder.timeseries_all(), &timeseries)?;
     let (morphology, morphology_runs, morphology_rows) = match morphology_table(&entries)? {
         Some((bytes, runs, rows)) => {

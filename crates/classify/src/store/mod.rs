@@ -59,6 +59,9 @@ pub enum StoreError {
     /// A table that disagrees with the plan or the runs.
     #[error("{path}: {problem}")]
     Inconsistent { path: PathBuf, problem: String },
+    /// A file that could not be written; [`write_atomic`]'s error names it.
+    #[error(transparent)]
+    Write(std::io::Error),
 }
 
 pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
@@ -70,7 +73,7 @@ pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ 
 
 /// Writes `text` to `path` atomically.
 pub fn write_text(path: &Path, text: &str) -> Result<(), StoreError> {
-    write_atomic(path, text.as_bytes()).map_err(io(path))
+    write_atomic(path, text.as_bytes()).map_err(StoreError::Write)
 }
 
 /// A shard of a plan's runs: number `index` of `count`.
@@ -513,7 +516,7 @@ impl RunFolder {
 
     pub fn write_timeseries(&self, series: &TimeSeries) -> Result<(), StoreError> {
         let path = self.timeseries();
-        write_atomic(&path, &series.to_csv()).map_err(io(&path))
+        write_atomic(&path, &series.to_csv()).map_err(StoreError::Write)
     }
 
     /// The run's morphology series; `None` where the plan asks for none.
@@ -523,7 +526,7 @@ impl RunFolder {
 
     pub fn write_shapes(&self, rows: &[ShapeRow]) -> Result<(), StoreError> {
         let path = self.morphology();
-        write_atomic(&path, &ShapeRow::to_csv(rows)).map_err(io(&path))
+        write_atomic(&path, &ShapeRow::to_csv(rows)).map_err(StoreError::Write)
     }
 
     /// The final state's cells; `None` for a run that has not finished.
@@ -563,6 +566,24 @@ impl RunFolder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A table that cannot be written says so once, naming the table, not
+    /// its temporary file, in words.
+    #[test]
+    fn a_failed_write_names_its_file_once() {
+        let dir = std::env::temp_dir().join(format!("epimorph-unwritable-{}", std::process::id()));
+        let folder = Folder::new(&dir);
+        std::fs::create_dir_all(folder.summary()).unwrap();
+        let e = write_text(&folder.summary(), "run_id\n").unwrap_err();
+        assert!(matches!(e, StoreError::Write(_)), "{e:?}");
+        let said = crate::error_text(&e);
+        let path = folder.summary().display().to_string();
+        assert!(said.starts_with(&format!("writing {path}: ")), "{said}");
+        assert_eq!(said.matches(&path).count(), 1, "{said}");
+        assert!(!said.contains(".tmp") && !said.contains("Os {"), "{said}");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "a file left");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     /// A run reset after a failure keeps its time series to the failure; it
     /// resumes, and so stands, at its checkpoint.

@@ -9,7 +9,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::table::{self, Read};
-use super::{StoreError, io, write_atomic};
+use super::{StoreError, write_atomic};
 use crate::features::{COLUMNS as FEATURE_COLUMNS, Features};
 use crate::labels::{Label, Morphology};
 
@@ -272,7 +272,7 @@ pub(super) fn write_rows<T: Serialize + Default>(
     path: &Path,
     rows: &[T],
 ) -> Result<(), StoreError> {
-    write_atomic(path, &table::rows_to_csv(rows)).map_err(io(path))
+    write_atomic(path, &table::rows_to_csv(rows)).map_err(StoreError::Write)
 }
 
 pub(super) use table::read_rows;

@@ -9,7 +9,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::status::{Outcome, Status};
-use super::{StoreError, io, table, write_atomic};
+use super::{StoreError, table, write_atomic};
 use crate::features::{COLUMNS as FEATURE_COLUMNS, Features};
 use crate::labels::Morphology;
 use crate::phase::{Measure, Phase};
@@ -270,7 +270,7 @@ pub fn write<'a>(
     path: &Path,
     rows: impl IntoIterator<Item = &'a SummaryRow>,
 ) -> Result<(), StoreError> {
-    write_atomic(path, &to_csv(rows)).map_err(io(path))
+    write_atomic(path, &to_csv(rows)).map_err(StoreError::Write)
 }
 
 #[cfg(test)]
