@@ -27,6 +27,7 @@ pub mod lock;
 pub mod long;
 pub mod manifest;
 pub mod series;
+pub mod stale;
 pub mod status;
 pub mod summary;
 mod table;
@@ -291,6 +292,30 @@ impl Folder {
                     .collect()
             })
             .unwrap_or_default()
+    }
+
+    /// Removes the temporary files that writers killed mid-write left in the
+    /// folder, in runs/ and in each run folder present ([`stale`]); returns
+    /// how many. One listing a folder, no file opened: a folder of 10⁶ runs
+    /// is read as the sweep's standings read it.
+    pub fn remove_stale_temp_files(&self) -> usize {
+        let now = std::time::SystemTime::now();
+        let proc = Path::new("/proc");
+        let runs = self.runs();
+        let mut removed = stale::remove_in(&self.root, proc, now);
+        removed += stale::remove_in(&runs, proc, now);
+        if let Ok(entries) = std::fs::read_dir(&runs) {
+            for entry in entries.flatten() {
+                // A run folder linked from elsewhere is one too.
+                if entry
+                    .file_type()
+                    .is_ok_and(|t| t.is_dir() || t.is_symlink())
+                {
+                    removed += stale::remove_in(&entry.path(), proc, now);
+                }
+            }
+        }
+        removed
     }
 
     /// The run folders present, in name order.
