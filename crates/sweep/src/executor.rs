@@ -547,8 +547,9 @@ fn manifest_of(plan: &Plan, runs: usize, opts: &Options) -> Manifest {
     }
 }
 
-/// Makes the folder ready for a sweep of `runs`: its runs folder, the plan
-/// copy, failed runs set aside where asked, and the manifest, written.
+/// Makes the folder ready for a sweep of `runs`: its runs folder, rid of
+/// the temporary files of writers that died, the plan copy, failed runs set
+/// aside where asked, and the manifest, written.
 fn begin(
     plan: &Plan,
     runs: &[Run],
@@ -560,6 +561,11 @@ fn begin(
         path: runs_dir.clone(),
         source,
     })?;
+    let removed = folder.remove_stale_temp_files();
+    if removed > 0 {
+        let root = folder.root().display();
+        eprintln!("{root}: removed {removed} temporary file(s) left by writers that died");
+    }
     keep_plan(plan, folder, opts.force)?;
     if opts.retry_failed {
         set_failed_aside(folder, runs)?;

@@ -273,3 +273,35 @@ fn an_implausible_final_state_or_checkpoint_is_bad_input() {
     assert!(err.contains("remove it and progress.json"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A sweep begins by removing the temporary files that writers killed
+/// mid-write left (a dead PID, an hour old), and says so; a live writer's
+/// (this test's) stays.
+#[test]
+fn a_sweep_removes_the_temporary_files_of_dead_writers() {
+    use std::time::{Duration, SystemTime};
+    let dir = scratch("stale");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    let run = out
+        .join("runs")
+        .join(&expand(&Plan::load(&plan).unwrap()).unwrap()[0].id);
+    std::fs::create_dir_all(&run).unwrap();
+    let dead = run.join(".final.state.json.4194305.tmp");
+    let live = out.join(format!(".summary.csv.{}.tmp", std::process::id()));
+    for path in [&dead, &live] {
+        let f = std::fs::File::create(path).unwrap();
+        f.set_modified(SystemTime::now() - Duration::from_secs(3600))
+            .unwrap();
+    }
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let line = format!(
+        "{}: removed 1 temporary file(s) left by writers that died",
+        out.display()
+    );
+    assert!(err.contains(&line), "{err}");
+    assert!(!dead.exists() && live.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
