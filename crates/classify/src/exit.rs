@@ -93,6 +93,14 @@ mod tests {
             source: io(ErrorKind::StorageFull),
         };
         assert_eq!(code_of(&store), UNFINISHED, "found through the source");
+        let write = crate::store::StoreError::Write(io(ErrorKind::StorageFull));
+        assert_eq!(code_of(&write), UNFINISHED, "a refused write");
+        let report = crate::report::ReportError::from(write);
+        assert_eq!(
+            code_of(&report),
+            UNFINISHED,
+            "through a transparent wrapper"
+        );
         let corrupt = crate::store::StoreError::Corrupt {
             path: "a".into(),
             message: "m".into(),

@@ -241,3 +241,77 @@ fn a_corrupt_status_or_table_is_bad_input_and_says_what_to_do() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A final state or checkpoint whose numbers no run writes (a vertex 10³⁰⁰
+/// outside its box) is bad input: `merge --relabel` and a sweep resuming
+/// the run exit 2, once, naming the file and the vertex.
+#[test]
+fn an_implausible_final_state_or_checkpoint_is_bad_input() {
+    use epimorph_core::state::SimState;
+    let dir = scratch("implausible");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    sweep_with(&plan, &out, "--threads", "2");
+    let folder = epimorph_classify::store::Folder::new(&out);
+    let run = folder.run(&expand(&Plan::load(&plan).unwrap()).unwrap()[0].id);
+    let mut state = SimState::load(&run.final_state()).unwrap();
+    state.tissue.apical[17].x = 1e300;
+    state.save(&run.final_state()).unwrap();
+    let said = |o: std::process::Output, file: &str| {
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("{}/{file}: not a plausible state", run.id()))
+                && err.contains("vertex 17 apical position (1e300, "),
+            "{err}"
+        );
+        assert_eq!(err.matches("error:").count(), 1, "printed once: {err}");
+        err
+    };
+    said(
+        sweep(&["merge".as_ref(), "--relabel".as_ref(), out.as_os_str()]),
+        "final.state.json",
+    );
+    // The run unfinished, to resume from that state as its checkpoint.
+    std::fs::rename(run.final_state(), run.checkpoint()).unwrap();
+    std::fs::remove_file(run.status()).unwrap();
+    std::fs::remove_file(folder.summary()).unwrap();
+    let err = said(
+        sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]),
+        "checkpoint.state.json",
+    );
+    assert!(err.contains("remove it and progress.json"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A sweep begins by removing the temporary files that writers killed
+/// mid-write left (a dead PID, an hour old), and says so; a live writer's
+/// (this test's) stays.
+#[test]
+fn a_sweep_removes_the_temporary_files_of_dead_writers() {
+    use std::time::{Duration, SystemTime};
+    let dir = scratch("stale");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("out");
+    let run = out
+        .join("runs")
+        .join(&expand(&Plan::load(&plan).unwrap()).unwrap()[0].id);
+    std::fs::create_dir_all(&run).unwrap();
+    let dead = run.join(".final.state.json.4194305.tmp");
+    let live = out.join(format!(".summary.csv.{}.tmp", std::process::id()));
+    for path in [&dead, &live] {
+        let f = std::fs::File::create(path).unwrap();
+        f.set_modified(SystemTime::now() - Duration::from_secs(3600))
+            .unwrap();
+    }
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let line = format!(
+        "{}: removed 1 temporary file(s) left by writers that died",
+        out.display()
+    );
+    assert!(err.contains(&line), "{err}");
+    assert!(!dead.exists() && live.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
