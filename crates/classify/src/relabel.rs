@@ -59,6 +59,13 @@ pub struct Relabelled {
 /// is read and checked before any is written.
 pub fn relabel(dir: &Path) -> Result<Relabelled, RelabelError> {
     let folder = Folder::new(dir);
+    if !folder.summary().is_file() && !folder.runs().is_dir() {
+        return Err(StoreError::Corrupt {
+            path: dir.into(),
+            message: "not a results folder: it has neither summary.csv nor runs/".into(),
+        }
+        .into());
+    }
     let summary_path = folder.summary();
     let rows = if summary_path.is_file() {
         Some(summary::read(&summary_path)?)

@@ -249,3 +249,63 @@ fn bad_input_is_exit_2_for_every_subcommand() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every subcommand of both binaries given a folder or file that is not
+/// there ends, within a minute, with exit 2 naming it.
+#[test]
+fn every_subcommand_refuses_a_missing_input_with_exit_2() {
+    let dir = scratch("truth-missing");
+    let gone = dir.join("not-there");
+    let g = gone.to_str().unwrap();
+    let sweep_bin = Path::new(env!("CARGO_BIN_EXE_sweep")).to_path_buf();
+    let classify = classify_bin();
+    let cases: Vec<(&PathBuf, Vec<&str>)> = vec![
+        (&sweep_bin, vec![g]),
+        (&sweep_bin, vec![g, "--dry-run"]),
+        (&sweep_bin, vec!["inspect", g]),
+        (&sweep_bin, vec!["compare", g, g]),
+        (&sweep_bin, vec!["merge", g]),
+        (&sweep_bin, vec!["refine", g]),
+        (&sweep_bin, vec!["slurm", g]),
+        (&classify, vec!["diagram", g]),
+        (&classify, vec!["dt-table", g]),
+        (&classify, vec!["buckling", g]),
+        (&classify, vec!["folds", g]),
+        (&classify, vec!["profiles", g]),
+        (&classify, vec!["series", g]),
+        (&classify, vec!["montage", g]),
+        (&classify, vec!["sigma-star", g]),
+        (&classify, vec!["relabel", g]),
+        (&classify, vec!["collect", g]),
+        (&classify, vec!["label", g]),
+        (&classify, vec!["picture", g]),
+        (&classify, vec!["vtk", g]),
+        (&classify, vec!["movie", g]),
+    ];
+    for (bin, args) in cases {
+        let mut child = Command::new(bin)
+            .args(&args)
+            .current_dir(&dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let begun = std::time::Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if begun.elapsed() > std::time::Duration::from_secs(60) {
+                child.kill().unwrap();
+                panic!("{args:?}: still running after a minute");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("not-there"), "{args:?} names its input: {err}");
+    }
+    assert!(!gone.exists(), "nothing written");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
