@@ -21,7 +21,7 @@ use epimorph_classify::errln;
 use epimorph_classify::store::lock::{Claim, ClaimError, this_host};
 use epimorph_classify::store::manifest::{Manifest, git_commit, unix_now};
 use epimorph_classify::store::status::Status;
-use epimorph_classify::store::summary::{self, RowStatus, SummaryRow};
+use epimorph_classify::store::summary::{self, SummaryRow};
 use epimorph_classify::store::{Folder, Record, Records, Shard, StoreError, write_text};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
@@ -30,6 +30,7 @@ use crate::plan::Plan;
 use crate::progress::{Expected, Progress, duration_text};
 use crate::runner::{Ended, RunError, execute_run};
 use crate::schedule::{Pace, longest_first, lower_bound_s};
+pub use crate::table::{summary_rows, write_summary};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
@@ -791,41 +792,4 @@ pub fn expected_s(runs: &[Run], standings: &[Standing], pace: &Pace) -> Vec<f64>
                 .unwrap_or_else(|| lower_bound_s(run, from))
         })
         .collect()
-}
-
-/// Rewrites `summary.csv` from the runs' folders: one row per run of the
-/// plan, finished as its whole record says, else `pending`. `sweep merge`
-/// joins the shards' work this way. The tally, and warnings of what the
-/// old table said that the folder does not hold.
-pub fn write_summary(plan: &Plan, folder: &Folder) -> Result<(Tally, Vec<String>), StoreError> {
-    let (rows, tally) = summary_rows(plan, folder)?;
-    let replaced = folder.replace_summary(&rows)?;
-    Ok((tally, replaced.warnings(&folder.summary())))
-}
-
-/// The rows of `summary.csv` for `plan`'s runs in `folder` ([`write_summary`]),
-/// and their tally.
-pub fn summary_rows(plan: &Plan, folder: &Folder) -> Result<(Vec<SummaryRow>, Tally), StoreError> {
-    let runs = crate::expand::expand(plan).expect("a checked plan expands");
-    let records = folder.records()?;
-    let existing = folder.run_ids();
-    let mut tally = Tally::default();
-    let mut rows = Vec::with_capacity(runs.len());
-    let mut seen = HashSet::new();
-    for run in &runs {
-        if !seen.insert(&run.id) {
-            continue;
-        }
-        let row = match existing.contains(&run.id) {
-            true => folder.row_of(&records, run.columns())?,
-            false => SummaryRow::of(run.columns(), None),
-        };
-        match row.outcome.status {
-            RowStatus::Done => tally.done += 1,
-            RowStatus::Failed => tally.failed += 1,
-            RowStatus::Pending => tally.interrupted += 1,
-        }
-        rows.push(row);
-    }
-    Ok((rows, tally))
 }

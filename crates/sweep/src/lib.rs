@@ -15,3 +15,4 @@ pub mod runner;
 pub mod schedule;
 pub mod select;
 pub mod slurm;
+pub mod table;
