@@ -28,9 +28,15 @@ fn classify(args: &[&std::ffi::OsStr]) -> Output {
         .unwrap()
 }
 
-#[test]
-fn a_state_whose_arrays_disagree_is_refused_by_label_picture_and_vtk() {
-    let dir = scratch("state");
+/// A 4 × 4 state spoiled by `spoil`, saved as `name`, given to `label`,
+/// `picture` and `vtk`: each exits 2 with a message that `says` holds,
+/// prints no result and writes nothing.
+fn refused_by_label_picture_and_vtk(
+    name: &str,
+    spoil: impl Fn(&mut SimState),
+    says: impl Fn(&str) -> bool,
+) {
+    let dir = scratch(name);
     let sim = epimorph_core::Simulation::new(
         epimorph_core::honeycomb(4, 4, 2.0).unwrap(),
         epimorph_core::SimParams::new(2.0, 0.0),
@@ -38,8 +44,8 @@ fn a_state_whose_arrays_disagree_is_refused_by_label_picture_and_vtk() {
     )
     .unwrap();
     let mut state = SimState::of(&sim);
-    state.tissue.cells[3][1] = 999;
-    let path = dir.join("lying.state.json");
+    spoil(&mut state);
+    let path = dir.join(name);
     state.save(&path).unwrap();
     for command in ["label", "picture", "vtk"] {
         let out_file = dir.join("out");
@@ -50,50 +56,35 @@ fn a_state_whose_arrays_disagree_is_refused_by_label_picture_and_vtk() {
         let o = classify(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{command}: {err}");
-        assert!(
-            err.contains("lying.state.json") && err.contains("not a consistent state"),
-            "{command}: {err}"
-        );
+        assert!(err.contains(name) && says(&err), "{command}: {err}");
+        assert!(o.stdout.is_empty(), "{command} printed a result");
         assert!(!out_file.exists(), "{command} wrote its output");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+#[test]
+fn a_state_whose_arrays_disagree_is_refused_by_label_picture_and_vtk() {
+    refused_by_label_picture_and_vtk(
+        "lying.state.json",
+        |s| s.tissue.cells[3][1] = 999,
+        |err| err.contains("not a consistent state"),
+    );
+}
+
 /// A state with a vertex 10³⁰⁰ outside its box, which a label once called
-/// flat: refused by `label`, `picture` and `vtk` with the vertex named, exit
-/// 2, nothing written.
+/// flat: refused with the vertex named.
 #[test]
 fn a_state_with_a_vertex_far_outside_its_box_is_refused_by_label_picture_and_vtk() {
-    let dir = scratch("far");
-    let sim = epimorph_core::Simulation::new(
-        epimorph_core::honeycomb(4, 4, 2.0).unwrap(),
-        epimorph_core::SimParams::new(2.0, 0.0),
-        1,
-    )
-    .unwrap();
-    let mut state = SimState::of(&sim);
-    state.tissue.basal[9].y = -1e300;
-    let path = dir.join("far.state.json");
-    state.save(&path).unwrap();
-    for command in ["label", "picture", "vtk"] {
-        let out_file = dir.join("out");
-        let mut args = vec![command.as_ref(), path.as_os_str()];
-        if command != "label" {
-            args.extend(["--output".as_ref(), out_file.as_os_str()]);
-        }
-        let o = classify(&args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
-        assert!(
+    refused_by_label_picture_and_vtk(
+        "far.state.json",
+        |s| s.tissue.basal[9].y = -1e300,
+        |err| {
             err.contains("far.state.json: not a plausible state: vertex 9 basal position (")
                 && err.contains("lies 1e300 outside the box [0, ")
-                && err.contains("along y"),
-            "{command}: {err}"
-        );
-        assert!(o.stdout.is_empty(), "{command} printed a result");
-        assert!(!out_file.exists(), "{command} wrote its output");
-    }
-    std::fs::remove_dir_all(&dir).unwrap();
+                && err.contains("along y")
+        },
+    );
 }
 
 /// A results folder of three done runs at two grid points, as a clone of

@@ -73,56 +73,22 @@ fn inspect_names_a_bad_file() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-/// A state whose arrays disagree (a cell ring naming a vertex that is not
-/// there) is refused by `sweep inspect` and `sweep compare`, exit 2, never a
-/// panic (exit 101).
-#[test]
-fn inspect_and_compare_refuse_an_inconsistent_state() {
-    let dir = tmp("inconsistent");
-    let mut state = SimState::of(
-        &epimorph_core::Simulation::new(
-            epimorph_core::honeycomb(4, 4, 2.0).unwrap(),
-            epimorph_core::SimParams::new(2.0, 0.0),
-            1,
-        )
-        .unwrap(),
-    );
-    let good = dir.join("good.state.json");
-    state.save(&good).unwrap();
-    state.tissue.apical.pop();
-    state.tissue.basal.pop();
-    let path = dir.join("lying.state.json");
-    state.save(&path).unwrap();
-    for args in [vec!["inspect"], vec!["compare"]] {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
-        c.args(&args).arg(&path);
-        if args[0] == "compare" {
-            c.arg(&good);
-        }
-        let out = c.output().unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains("lying.state.json") && err.contains("not a consistent state"),
-            "{err}"
-        );
-    }
-    std::fs::remove_dir_all(dir).unwrap();
-}
-
-/// A state whose numbers no run writes (a vertex 10³⁰⁰ outside its box) is
-/// refused by `sweep inspect` and `sweep compare` with the vertex, layer and
-/// axis named, exit 2.
-#[test]
-fn inspect_and_compare_refuse_a_vertex_far_outside_the_box() {
-    let dir = tmp("implausible");
+/// A 4 × 4 state spoiled by `spoil`, saved as `name`, given to `sweep
+/// inspect` and `sweep compare` (against the good state): each exits 2 with
+/// a message that `says` holds, and prints no result.
+fn refused_by_inspect_and_compare(
+    name: &str,
+    spoil: impl Fn(&mut SimState),
+    says: impl Fn(&str) -> bool,
+) {
+    let dir = tmp(name);
     let mut state = SimState::of(
         &Simulation::new(honeycomb(4, 4, 2.0).unwrap(), SimParams::new(2.0, 0.0), 1).unwrap(),
     );
     let good = dir.join("good.state.json");
     state.save(&good).unwrap();
-    state.tissue.apical[17].x = 1e300;
-    let path = dir.join("far.state.json");
+    spoil(&mut state);
+    let path = dir.join(name);
     state.save(&path).unwrap();
     for args in [vec!["inspect"], vec!["compare"]] {
         let mut c = Command::new(env!("CARGO_BIN_EXE_sweep"));
@@ -133,14 +99,38 @@ fn inspect_and_compare_refuse_a_vertex_far_outside_the_box() {
         let out = c.output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(
-                "far.state.json: not a plausible state: vertex 17 apical position (1e300, "
-            ) && err.contains("lies 1e300 outside the box [0, ")
-                && err.contains("along x"),
-            "{args:?}: {err}"
-        );
+        assert!(err.contains(name) && says(&err), "{args:?}: {err}");
         assert!(out.stdout.is_empty(), "{args:?} printed a result");
     }
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A state whose arrays disagree (a cell ring naming a vertex that is not
+/// there) is refused, exit 2, never a panic (exit 101).
+#[test]
+fn inspect_and_compare_refuse_an_inconsistent_state() {
+    refused_by_inspect_and_compare(
+        "lying.state.json",
+        |s| {
+            s.tissue.apical.pop();
+            s.tissue.basal.pop();
+        },
+        |err| err.contains("not a consistent state"),
+    );
+}
+
+/// A state whose numbers no run writes (a vertex 10³⁰⁰ outside its box) is
+/// refused with the vertex, layer and axis named.
+#[test]
+fn inspect_and_compare_refuse_a_vertex_far_outside_the_box() {
+    refused_by_inspect_and_compare(
+        "far.state.json",
+        |s| s.tissue.apical[17].x = 1e300,
+        |err| {
+            err.contains(
+                "far.state.json: not a plausible state: vertex 17 apical position (1e300, ",
+            ) && err.contains("lies 1e300 outside the box [0, ")
+                && err.contains("along x")
+        },
+    );
 }

@@ -484,16 +484,9 @@ impl RunFolder {
             dt: f64,
             dt_max: Option<f64>,
         }
-        let path = self.params();
-        let bytes = match std::fs::read(&path) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(io(&path)(e)),
+        let Some(r) = self.read_params::<RunFile>()? else {
+            return Ok(None);
         };
-        let r: RunFile = serde_json::from_slice(&bytes).map_err(|e| StoreError::Corrupt {
-            path: path.clone(),
-            message: format!("not a run's parameters: {e}"),
-        })?;
         Ok(Some(summary::RunColumns {
             run_id: r.id,
             replica: r.replica,
@@ -584,21 +577,31 @@ impl RunFolder {
         })
     }
 
-    /// The few facts of `params.json` the record needs; `None` without one.
-    fn read_spec(&self) -> Result<Option<Spec>, StoreError> {
+    /// `params.json` read as `T`; `None` without one, corrupt where it does
+    /// not read as `T`.
+    fn read_params<T: serde::de::DeserializeOwned>(&self) -> Result<Option<T>, StoreError> {
         let path = self.params();
         let bytes = match std::fs::read(&path) {
             Ok(b) => b,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(io(&path)(e)),
         };
-        let spec: Spec = serde_json::from_slice(&bytes).map_err(|e| StoreError::Corrupt {
-            path: path.clone(),
-            message: format!("not a run's parameters: {e}"),
-        })?;
+        serde_json::from_slice(&bytes)
+            .map(Some)
+            .map_err(|e| StoreError::Corrupt {
+                path,
+                message: format!("not a run's parameters: {e}"),
+            })
+    }
+
+    /// The few facts of `params.json` the record needs; `None` without one.
+    fn read_spec(&self) -> Result<Option<Spec>, StoreError> {
+        let Some(spec) = self.read_params::<Spec>()? else {
+            return Ok(None);
+        };
         if spec.id != self.id() {
             return Err(StoreError::Corrupt {
-                path,
+                path: self.params(),
                 message: format!("holds the parameters of run {}, not of this run", spec.id),
             });
         }
