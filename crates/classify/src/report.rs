@@ -44,6 +44,8 @@ pub enum ReportError {
     Store(#[from] StoreError),
     #[error("{0}: no finished run to draw; the diagram is left as it was")]
     NothingToDraw(PathBuf),
+    #[error("{0}: no done run with D_eff to fit σ* from; nothing written")]
+    NothingToFit(PathBuf),
     #[error("{0}: {1}")]
     NoStates(PathBuf, String),
 }
@@ -140,6 +142,10 @@ pub fn write_sigma_star(sweeps: &[PathBuf], out: &Path) -> Result<Analysis, Repo
         sets.push(read_series(&summary, &rows)?);
     }
     let series = pool(sets);
+    if series.iter().all(|s| s.runs.is_empty()) {
+        let first = sweeps.first().map(|d| Folder::new(d).summary());
+        return Err(ReportError::NothingToFit(first.unwrap_or_default()));
+    }
     let analysis = analyse(&series);
     std::fs::create_dir_all(out).map_err(|source| ReportError::Io {
         path: out.into(),

@@ -283,29 +283,109 @@ fn every_subcommand_refuses_a_missing_input_with_exit_2() {
         (&classify, vec!["movie", g]),
     ];
     for (bin, args) in cases {
-        let mut child = Command::new(bin)
-            .args(&args)
-            .current_dir(&dir)
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let begun = std::time::Instant::now();
-        let status = loop {
-            if let Some(status) = child.try_wait().unwrap() {
-                break status;
-            }
-            if begun.elapsed() > std::time::Duration::from_secs(60) {
-                child.kill().unwrap();
-                panic!("{args:?}: still running after a minute");
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        };
-        let mut err = String::new();
-        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
-        assert_eq!(status.code(), Some(2), "{args:?}: {err}");
+        let (code, err) = within_a_minute(bin, &args, &dir);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
         assert!(err.contains("not-there"), "{args:?} names its input: {err}");
     }
     assert!(!gone.exists(), "nothing written");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Runs `bin` with `args` in `dir`; its exit code and standard error, or a
+/// failure if it is still running after a minute.
+fn within_a_minute(bin: &Path, args: &[&str], dir: &Path) -> (Option<i32>, String) {
+    let mut child = Command::new(bin)
+        .args(args)
+        .current_dir(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut stderr, &mut err).unwrap();
+        err
+    });
+    let begun = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if begun.elapsed() > std::time::Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("{args:?}: still running after a minute");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    (status.code(), reader.join().unwrap())
+}
+
+/// Every subcommand of both binaries given a results folder with no run
+/// (its plan only) and one with a single done run ends within a minute: a
+/// clear message and an exit code of the table, never a hang or a panic.
+#[test]
+fn every_subcommand_ends_on_an_empty_and_a_one_run_folder() {
+    let dir = scratch("truth-empty");
+    let one = TINY
+        .replace("replicas = 2", "replicas = 1")
+        .replace("sigma = [0.0, 0.3]", "sigma = [0.3]");
+    let plan = write_plan(&dir, &one);
+    let empty = dir.join("empty");
+    let o = sweep(&[
+        "slurm".as_ref(),
+        plan.as_os_str(),
+        "--out".as_ref(),
+        empty.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let single = dir.join("single");
+    let o = sweep(&[plan.as_os_str(), "--out".as_ref(), single.as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = std::fs::read_dir(single.join("runs"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let sweep_bin = Path::new(env!("CARGO_BIN_EXE_sweep")).to_path_buf();
+    let classify = classify_bin();
+    let p = plan.to_str().unwrap();
+    for folder in [&empty, &single] {
+        let d = folder.to_str().unwrap();
+        let r = run.to_str().unwrap();
+        let state = run.join("final.state.json");
+        let s = state.to_str().unwrap();
+        let cases: Vec<(&PathBuf, Vec<&str>)> = vec![
+            (&sweep_bin, vec![p, "--out", d, "--dry-run"]),
+            (&sweep_bin, vec!["merge", d]),
+            (&sweep_bin, vec!["refine", d]),
+            (&classify, vec!["diagram", d]),
+            (&classify, vec!["dt-table", d]),
+            (&classify, vec!["buckling", d]),
+            (&classify, vec!["folds", d]),
+            (&classify, vec!["profiles", d]),
+            (&classify, vec!["series", d]),
+            (&classify, vec!["montage", d]),
+            (&classify, vec!["sigma-star", d, "--out", "sigma-star"]),
+            (&classify, vec!["relabel", d]),
+            (&classify, vec!["collect", d]),
+            (&classify, vec!["movie", r]),
+            (&classify, vec!["vtk", r]),
+            (&sweep_bin, vec!["inspect", s]),
+            (&classify, vec!["label", s]),
+        ];
+        for (bin, args) in cases {
+            let (code, err) = within_a_minute(bin, &args, &dir);
+            assert!(!err.contains("panicked"), "{args:?}: {err}");
+            assert!(
+                matches!(code, Some(0..=2)),
+                "{args:?}: exit {code:?}: {err}"
+            );
+            if code == Some(2) {
+                assert!(err.lines().count() >= 1, "{args:?}: a refusal says why");
+            }
+        }
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -226,6 +226,10 @@ pub fn deff_map_png(
         .flat_map(|c| c.points.iter().map(|p| p.0))
         .collect();
     let apbs: Vec<f64> = curves.iter().map(|c| c.alpha_plus_beta).collect();
+    // An empty map has no range to draw over (plotters would not end).
+    if sigmas.is_empty() {
+        return Err(err("no D_eff to draw".into()));
+    }
     let step = |v: &[f64]| {
         let mut u = v.to_vec();
         u.sort_by(f64::total_cmp);
