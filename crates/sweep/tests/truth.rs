@@ -373,7 +373,12 @@ fn every_subcommand_ends_on_an_empty_and_a_one_run_folder() {
             (&classify, vec!["movie", r]),
             (&classify, vec!["vtk", r]),
             (&sweep_bin, vec!["inspect", s]),
+            (&sweep_bin, vec!["compare", s, s]),
             (&classify, vec!["label", s]),
+            (&classify, vec!["picture", s, "--output", "picture.png"]),
+            (&sweep_bin, vec!["slurm", p, "--out", d]),
+            // Last: it runs the folder's missing run.
+            (&sweep_bin, vec![p, "--out", d]),
         ];
         for (bin, args) in cases {
             let (code, err) = within_a_minute(bin, &args, &dir);
