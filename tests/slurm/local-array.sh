@@ -90,7 +90,9 @@ done
 
 plan="$root/tests/slurm/array-plan.toml"
 local_out="$work/local"
-array_out="$work/array"
+# The array's folder under a path with a space, a `#` and a `%`: the
+# scripts quote every path, logs included, and Slurm writes the `%` as it is.
+array_out="$work/with space #1 100%/array"
 "$sweep" "$plan" --out "$local_out" --threads 2 >/dev/null 2>&1
 
 # Waits for the given jobs to leave the queue; fails if they do not.

@@ -442,6 +442,7 @@ fn slurm_scripts(
     let plan = Plan::load(plan)?;
     let folder = Folder::new(out.unwrap_or_else(|| Path::new("results").join(&plan.name)));
     spec.head().map_err(BadInput)?;
+    slurm::check_folder(&folder).map_err(BadInput)?;
     epimorph_sweep::executor::keep_plan(&plan, &folder, force)?;
     outln!("{}", slurm::write_scripts(&folder, spec)?.submit);
     Ok(ExitCode::SUCCESS)

@@ -40,6 +40,31 @@ fn quote(p: &Path) -> String {
     format!("'{}'", p.display().to_string().replace('\'', "'\\''"))
 }
 
+/// A log path as an `#SBATCH --output=` value: in double quotes (sbatch
+/// reads a quoted value whole, spaces and `#` included), with each `%`
+/// doubled so that Slurm writes it as it is, not as a pattern. A path
+/// holding a double quote, a backslash (which turns Slurm's patterns off) or
+/// a line break cannot be said so, and is refused.
+fn sbatch_path(p: &Path, pattern: &str) -> anyhow::Result<String> {
+    let text = p.display().to_string();
+    anyhow::ensure!(
+        !text.contains(['"', '\\', '\n', '\r']),
+        "{text}: a results folder whose path holds a double quote, a backslash or a line break cannot be named in an #SBATCH line; use another --out"
+    );
+    Ok(format!("\"{}/{pattern}\"", text.replace('%', "%%")))
+}
+
+/// Whether the scripts can name the results folder `folder`'s logs (before
+/// anything is written for them): bad input where they cannot.
+pub fn check_folder(folder: &Folder) -> anyhow::Result<()> {
+    let root = std::path::absolute(folder.root())
+        .with_context(|| format!("{}", folder.root().display()))?;
+    sbatch_path(&Folder::new(root).slurm(), "x.log").map(drop)
+}
+
+/// Slurm's default `MaxArraySize`: array indices up to one less.
+const DEFAULT_MAX_ARRAY_SIZE: u64 = 1001;
+
 /// Checks an `#SBATCH` option: one line, an option (`-x…` or `--name…`).
 fn sbatch_line(option: &str) -> anyhow::Result<String> {
     let option = option.trim();
@@ -89,18 +114,18 @@ pub fn write_scripts(folder: &Folder, spec: &ArraySpec) -> anyhow::Result<Script
     let dir = folder.slurm();
     std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
     let array = format!(
-        "{head}#SBATCH --job-name=epimorph-sweep\n#SBATCH --array=0-{last}\n#SBATCH --cpus-per-task={cpus}\n#SBATCH --output={log}/task-%A_%a.log\nset -euo pipefail\nexec {exe} {plan} --out {out} --threads {cpus} --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\"\n",
+        "{head}#SBATCH --job-name=epimorph-sweep\n#SBATCH --array=0-{last}\n#SBATCH --cpus-per-task={cpus}\n#SBATCH --output={log}\nset -euo pipefail\nexec {exe} {plan} --out {out} --threads {cpus} --shard \"$SLURM_ARRAY_TASK_ID/{tasks}\"\n",
         last = spec.tasks - 1,
         tasks = spec.tasks,
         cpus = spec.cpus_per_task,
-        log = dir.display(),
+        log = sbatch_path(&dir, "task-%A_%a.log")?,
         exe = quote(&exe),
         plan = quote(&folder.plan()),
         out = quote(folder.root()),
     );
     let merge = format!(
-        "{head}#SBATCH --job-name=epimorph-merge\n#SBATCH --output={log}/merge-%j.log\nset -euo pipefail\nexec {exe} merge {out}\n",
-        log = dir.display(),
+        "{head}#SBATCH --job-name=epimorph-merge\n#SBATCH --output={log}\nset -euo pipefail\nexec {exe} merge {out}\n",
+        log = sbatch_path(&dir, "merge-%j.log")?,
         exe = quote(&exe),
         out = quote(folder.root()),
     );
@@ -112,9 +137,40 @@ pub fn write_scripts(folder: &Folder, spec: &ArraySpec) -> anyhow::Result<Script
         quote(&array_path),
         quote(&merge_path)
     );
+    if spec.tasks > DEFAULT_MAX_ARRAY_SIZE {
+        epimorph_classify::errln!(
+            "warning: --tasks {}: array indices up to {}, past Slurm's default MaxArraySize ({DEFAULT_MAX_ARRAY_SIZE}, indices up to {}); a cluster that keeps the default refuses the array (`scontrol show config | grep MaxArraySize` says the cluster's): ask for fewer tasks, each runs several runs",
+            spec.tasks,
+            spec.tasks - 1,
+            DEFAULT_MAX_ARRAY_SIZE - 1
+        );
+    }
     Ok(Scripts {
         array: array_path,
         merge: merge_path,
         submit,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_log_path_is_quoted_with_its_percent_signs_doubled_or_refused() {
+        let line = sbatch_path(Path::new("/r/with space #1 100%/slurm"), "task-%A_%a.log");
+        assert_eq!(
+            line.unwrap(),
+            "\"/r/with space #1 100%%/slurm/task-%A_%a.log\""
+        );
+        for bad in ["/r/a\"b", "/r/a\\b", "/r/a\nb"] {
+            let e = sbatch_path(Path::new(bad), "x.log")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("cannot be named in an #SBATCH line"),
+                "{bad}: {e}"
+            );
+        }
+    }
 }

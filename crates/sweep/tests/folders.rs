@@ -315,3 +315,55 @@ fn a_sweep_removes_the_temporary_files_of_dead_writers() {
     assert!(!dead.exists() && live.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The Slurm scripts name a results folder whose path holds a space, a `#`
+/// and a `%` in quotes (the `%` doubled, so that Slurm writes it as it is),
+/// and an array past Slurm's default MaxArraySize is written with a warning.
+#[test]
+fn slurm_scripts_quote_their_paths_and_warn_past_the_default_array_size() {
+    let dir = scratch("slurm-paths");
+    let plan = write_plan(&dir, TINY);
+    let out = dir.join("with space #1 100%");
+    let o = sweep(&[
+        "slurm".as_ref(),
+        plan.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let array = std::fs::read_to_string(out.join("slurm/array.sbatch")).unwrap();
+    let logs = out.join("slurm").display().to_string().replace('%', "%%");
+    assert!(
+        array.contains(&format!("#SBATCH --output=\"{logs}/task-%A_%a.log\"\n")),
+        "{array}"
+    );
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("MaxArraySize"));
+    let wide = dir.join("wide");
+    let o = sweep(&[
+        "slurm".as_ref(),
+        plan.as_os_str(),
+        "--out".as_ref(),
+        wide.as_os_str(),
+        "--tasks".as_ref(),
+        "1002".as_ref(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("past Slurm's default MaxArraySize (1001"),
+        "{err}"
+    );
+    let quote = dir.join("a\"b");
+    let o = sweep(&[
+        "slurm".as_ref(),
+        plan.as_os_str(),
+        "--out".as_ref(),
+        quote.as_os_str(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        !quote.exists(),
+        "nothing written for a path the scripts cannot name"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
