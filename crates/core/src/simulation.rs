@@ -272,6 +272,14 @@ impl Simulation {
         self.params.t_start + self.tick as f64 * self.params.dt
     }
 
+    /// The strain protocol's clock: it begins at t = 0, or at `t_start` where
+    /// the run starts later (the tissue starts in its uncompressed box, so
+    /// the box is continuous in time); a negative `t_start` is a warm-up in
+    /// the uncompressed box before the protocol begins at t = 0.
+    pub fn protocol_time(&self) -> f64 {
+        self.time() - self.params.t_start.max(0.0)
+    }
+
     /// The step index (in ticks of dt) nearest to time `t`.
     pub fn tick_at(&self, t: f64) -> u64 {
         ((t - self.params.t_start) / self.params.dt)
@@ -376,7 +384,7 @@ impl Simulation {
                 let affine = if self.params.strain.is_static() {
                     (0.0, 0.0)
                 } else {
-                    self.params.strain.affine_rate_at(self.time())
+                    self.params.strain.affine_rate_at(self.protocol_time())
                 };
                 let ticks = self.controlled_ticks(limit, affine);
                 lap(&mut self.timings, &mut mark, |t| &mut t.step_control);
@@ -492,7 +500,8 @@ impl Simulation {
     ) -> Result<u64, SimError> {
         let nv = self.tissue.n_vertices();
         let rate = |sim: &Self| {
-            (!sim.params.strain.is_static()).then(|| sim.params.strain.affine_rate_at(sim.time()))
+            (!sim.params.strain.is_static())
+                .then(|| sim.params.strain.affine_rate_at(sim.protocol_time()))
         };
         let mut h = self.heun.take().unwrap_or_else(|| HeunScratch {
             force: Gradient::zeros(nv),
@@ -510,7 +519,7 @@ impl Simulation {
         self.move_by(dt);
         self.advance_clock(ticks);
         if !self.params.strain.is_static() {
-            self.tissue.bbox = self.params.strain.box_at(self.box0, self.time());
+            self.tissue.bbox = self.params.strain.box_at(self.box0, self.protocol_time());
         }
         self.check_finite()?;
         std::mem::swap(&mut h.force, &mut self.velocity);
@@ -603,7 +612,7 @@ impl Simulation {
         if self.params.strain.is_static() {
             self.tissue.wrap_positions();
         } else {
-            let new_box = self.params.strain.box_at(self.box0, self.time());
+            let new_box = self.params.strain.box_at(self.box0, self.protocol_time());
             self.tissue.rescale_box(new_box);
         }
     }

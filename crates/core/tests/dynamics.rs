@@ -392,3 +392,77 @@ fn halving_the_tick_keeps_the_rosettes_resolving_on_time() {
         .fold(f64::INFINITY, f64::min);
     assert_eq!(sim.time(), earliest);
 }
+
+/// The box is continuous in time for every strain mode, whatever the start
+/// time: from a warm-up before t = 0 (the protocol begins at 0), from 0, and
+/// from a later `t_start` (the protocol begins there, in the uncompressed
+/// box). Between two steps no box length moves more than the protocol's
+/// fastest rate allows, and the protocol ends at its own end.
+#[test]
+fn the_box_is_continuous_in_time_for_every_strain_and_start() {
+    use epimorph_core::StrainStage;
+    let stage = |eps_x, eps_y| StrainStage {
+        eps_x,
+        eps_y,
+        duration: 2.0,
+    };
+    let strains = [
+        Strain::UniaxialX {
+            eps: 0.2,
+            duration: 2.0,
+        },
+        Strain::UniaxialY {
+            eps: 0.2,
+            duration: 2.0,
+        },
+        Strain::Isotropic {
+            eps: 0.1,
+            duration: 2.0,
+        },
+        Strain::Sequential {
+            stages: vec![stage(0.1, 0.0), stage(0.0, 0.1)],
+        },
+    ];
+    for strain in strains {
+        for t_start in [-1.0, 0.0, 10.0] {
+            let mut params = SimParams::new(2.0, 0.0);
+            params.dt = 0.01;
+            params.t_start = t_start;
+            params.strain = strain.clone();
+            let mut sim = Simulation::new(honeycomb(4, 4, 2.0).unwrap(), params, 1).unwrap();
+            let box0 = sim.tissue.bbox;
+            let fastest = strain
+                .stages()
+                .iter()
+                .map(|s| s.eps_x.max(s.eps_y) / s.duration)
+                .fold(0.0, f64::max);
+            let begins = t_start.max(0.0);
+            let (mut lx, mut ly) = (box0.lx, box0.ly);
+            while sim.time() < begins + strain.end_time() + 1.0 {
+                sim.step().unwrap();
+                let b = sim.tissue.bbox;
+                let most = 1.0001 * fastest * sim.params.dt * box0.lx.max(box0.ly);
+                assert!(
+                    (b.lx - lx).abs() <= most && (b.ly - ly).abs() <= most,
+                    "{strain:?} from t = {t_start}: the box jumps from {lx} × {ly} to {} × {} at t = {}",
+                    b.lx,
+                    b.ly,
+                    sim.time()
+                );
+                if sim.time() <= begins {
+                    assert_eq!((b.lx, b.ly), (box0.lx, box0.ly), "before the protocol");
+                }
+                (lx, ly) = (b.lx, b.ly);
+            }
+            let (ex, ey) = strain.strain_at(f64::INFINITY);
+            assert!(
+                (lx - box0.lx * (1.0 - ex)).abs() < 1e-12,
+                "{strain:?}: {lx}"
+            );
+            assert!(
+                (ly - box0.ly * (1.0 - ey)).abs() < 1e-12,
+                "{strain:?}: {ly}"
+            );
+        }
+    }
+}

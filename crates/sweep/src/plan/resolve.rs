@@ -224,7 +224,8 @@ impl Plan {
                 if strain.is_static() {
                     Err("`scene.t_end` is required when there is no strain".into())
                 } else {
-                    Ok(strain.end_time())
+                    // The protocol begins at t_start where the run starts later.
+                    Ok(self.scene.t_start.max(0.0) + strain.end_time())
                 }
             }
         }
@@ -237,6 +238,21 @@ mod tests {
     use std::path::Path;
 
     use super::*;
+
+    /// A run that starts later begins its protocol there: the default end
+    /// is the start plus the protocol's length; a warm-up before t = 0 ends
+    /// it at the protocol's own end.
+    #[test]
+    fn the_default_end_follows_a_later_start() {
+        for (t_start, t_end) in [(10.0, 30.0), (0.0, 20.0), (-5.0, 20.0)] {
+            let text = format!(
+                "version = 2\nname = \"late\"\n[scene]\nrows = 4\ncols = 4\nalpha_plus_beta = 2.0\nt_start = {t_start:?}\nduration = 20.0\nstrain = {{ mode = \"uniaxial-x\", eps = 0.2 }}\n"
+            );
+            let plan = Plan::parse(&text, Path::new("late.toml")).unwrap();
+            let point = &plan.grid_points()[0];
+            assert_eq!(plan.t_end(point).unwrap(), t_end, "t_start = {t_start}");
+        }
+    }
 
     /// The indices that name a grid point's axis values in errors are the
     /// values the point takes, one point for each combination.
