@@ -265,9 +265,11 @@ mod tests {
         std::fs::write(run.status(), &status).unwrap();
         std::fs::write(
             run.params(),
-            r#"{"rows":64,"cols":64,"params":{"t_start":0.0}}"#,
+            r#"{"id":"r1","seed":1,"replica":0,"rows":64,"cols":64,"params":{"sigma":0.0,"dt":0.01,"dt_max":null,"t_start":0.0},"t_end":1000.0,"alpha_plus_beta":2.0,"beta_minus_alpha":0.0,"strain_mode":"uniaxial-x","duration":1000.0,"eps":[0.2775,0.0]}"#,
         )
         .unwrap();
+        // Its record kept without its state, as committed results are.
+        std::fs::write(folder.states_not_kept(), "r1\n").unwrap();
         // Every T1 while buckling (t ≤ 500), none in the last quarter: solid.
         let series = TimeSeries {
             terms: Vec::new(),
