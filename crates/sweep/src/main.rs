@@ -102,9 +102,10 @@ enum Command {
         /// those of them the grid varies.
         #[arg(long, value_delimiter = ',')]
         axes: Vec<refine::Axis>,
-        /// Run K levels here, each level's runs before the next is planned
-        /// (threads as for a plan); without it, write the next level's plan
-        /// and print the command that runs it.
+        /// Bring the folder to refinement level K here, each level's runs
+        /// before the next is planned (threads as for a plan; run again
+        /// after an interruption, it resumes); without it, write the next
+        /// level's plan and print the command that runs it.
         #[arg(long)]
         levels: Option<u32>,
         /// Replicas of each midpoint, and more replicas of each undecided
@@ -380,7 +381,6 @@ fn refine_levels(
     out: Option<PathBuf>,
     mut runner: Cli,
 ) -> anyhow::Result<ExitCode> {
-    use refine::RefineError;
     let bad = |m: String| BadInput(anyhow::anyhow!(m));
     if levels.is_some() && out.is_some() {
         return Err(
@@ -391,45 +391,91 @@ fn refine_levels(
         return Err(bad("--levels: expected at least 1".into()).into());
     }
     let dir = folder.root().display().to_string();
-    let mut code = ExitCode::SUCCESS;
-    for _ in 0..levels.unwrap_or(1) {
-        let r = refine::refine(folder, opts).map_err(|e| match e {
-            RefineError::Arguments(_) | RefineError::Plan(_) => bad(e.to_string()).into(),
-            RefineError::Store(e) => anyhow::Error::from(e),
-            e => anyhow::Error::from(e),
-        })?;
-        out!("{}", r.report(&dir));
-        if r.new_runs.is_empty() {
-            outln!("nothing to refine: no neighbours differ and every point is decided");
-            break;
-        }
-        let path = out
-            .clone()
-            .unwrap_or_else(|| folder.root().join(format!("refine-{}.toml", r.level)));
-        let header = format!(
-            "# `sweep refine {dir}`, level {}: the folder's plan with the level's points\n# (midpoints: {}; undecided points' further replicas: {}; new runs: {}).\n# Run it into the same folder, where the runs done are kept:\n#     sweep {} --out {dir}\n",
-            r.level,
-            r.midpoints.len(),
-            r.extras.len(),
-            r.new_runs.len(),
-            path.display()
-        );
-        epimorph_classify::store::write_text(&path, &(header + &r.plan.to_toml()))?;
-        outln!("wrote {}", path.display());
-        if levels.is_none() {
+    let Some(levels) = levels else {
+        if let Some(path) = plan_level(folder, opts, out, &dir)? {
             outln!(
                 "next: sweep {} --out {dir}\n      then `sweep refine {dir}` for the level after",
                 path.display()
             );
+        }
+        return Ok(ExitCode::SUCCESS);
+    };
+    // `--levels K` brings the folder to level K: run again after any
+    // interruption, it first finishes the level it cut short, and a folder
+    // at level K has nothing left to do, like a sweep.
+    let mut code = ExitCode::SUCCESS;
+    let mut finished_here = false;
+    loop {
+        let plan = Plan::load(&folder.plan())?;
+        let level = refine::level_of(&plan);
+        let (_, tally) = epimorph_sweep::executor::summary_rows(&plan, folder)?;
+        if level > 0 && tally.interrupted > 0 {
+            // Runs the sweep left pending (held by other sweeps): its exit
+            // code says so.
+            if std::mem::replace(&mut finished_here, true) {
+                return Ok(code);
+            }
+            outln!(
+                "{dir}: level {level} has {} runs to go; running them first",
+                tally.interrupted
+            );
+            runner.plan = Some(folder.plan());
+            code = run_plan(&folder.plan(), &runner)?;
+            if STOP.load(Ordering::SeqCst) {
+                return Ok(ExitCode::from(130));
+            }
+            continue;
+        }
+        if level >= levels {
+            outln!(
+                "{dir}: refined to level {level}; `--levels {}` refines one level further",
+                level + 1
+            );
             break;
         }
+        let Some(path) = plan_level(folder, opts, None, &dir)? else {
+            break;
+        };
         runner.plan = Some(path.clone());
         code = run_plan(&path, &runner)?;
         if STOP.load(Ordering::SeqCst) {
             return Ok(ExitCode::from(130));
         }
+        finished_here = true;
     }
     Ok(code)
+}
+
+/// Plans the next level of `folder`'s refinement and writes its plan (to
+/// `out`, else DIR/refine-LEVEL.toml); `None` where nothing is to refine.
+fn plan_level(
+    folder: &Folder,
+    opts: &refine::Options,
+    out: Option<PathBuf>,
+    dir: &str,
+) -> anyhow::Result<Option<PathBuf>> {
+    use refine::RefineError;
+    let r = refine::refine(folder, opts).map_err(|e| match e {
+        RefineError::Arguments(_) | RefineError::Plan(_) => BadInput(anyhow::anyhow!(e)).into(),
+        e => anyhow::Error::from(e),
+    })?;
+    out!("{}", r.report(dir));
+    if r.new_runs.is_empty() {
+        outln!("nothing to refine: no neighbours differ and every point is decided");
+        return Ok(None);
+    }
+    let path = out.unwrap_or_else(|| folder.root().join(format!("refine-{}.toml", r.level)));
+    let header = format!(
+        "# `sweep refine {dir}`, level {}: the folder's plan with the level's points\n# (midpoints: {}; undecided points' further replicas: {}; new runs: {}).\n# Run it into the same folder, where the runs done are kept:\n#     sweep {} --out {dir}\n",
+        r.level,
+        r.midpoints.len(),
+        r.extras.len(),
+        r.new_runs.len(),
+        path.display()
+    );
+    epimorph_classify::store::write_text(&path, &(header + &r.plan.to_toml()))?;
+    outln!("wrote {}", path.display());
+    Ok(Some(path))
 }
 
 /// `sweep slurm`: the plan copy and the array and merge scripts.

@@ -234,6 +234,16 @@ fn diagram_of(
     })
 }
 
+/// The refinement level of a plan: its listed points' highest (0 for a
+/// plan no refinement has grown).
+pub fn level_of(plan: &Plan) -> u32 {
+    plan.points
+        .iter()
+        .filter_map(|p| p.level)
+        .max()
+        .unwrap_or(0)
+}
+
 /// The next level of refinement of the plan in `folder`, from its runs'
 /// records (never from its tables alone).
 pub fn refine(folder: &Folder, opts: &Options) -> Result<Refinement, RefineError> {

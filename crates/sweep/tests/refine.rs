@@ -477,3 +477,90 @@ fn the_command_plans_and_runs_levels_into_the_same_folder() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("`beta_minus_alpha` is not an axis"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `sweep refine --levels 2` killed at any moment and run again ends at
+/// exactly level 2, with the folder (its summary, its levels' plans) an
+/// uninterrupted command leaves; run again once more, it has nothing to do.
+#[test]
+fn an_interrupted_refinement_resumes_to_exactly_its_levels() {
+    let dir = scratch("refine-resume");
+    // Runs long enough (a few tenths of a second) to be killed inside a level.
+    let plan = common::write_plan(&dir, &common::TINY.replace("dt = 0.01", "dt = 0.002"));
+    let sweep = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_sweep"))
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .unwrap()
+    };
+    let p = plan.to_str().unwrap();
+    assert!(
+        sweep(&[p, "--out", "whole", "--threads", "1"])
+            .status
+            .success()
+    );
+    let whole = sweep(&["refine", "whole", "--levels", "2", "--threads", "1"]);
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    let levels = |out: &str| {
+        let mut names: Vec<String> = std::fs::read_dir(dir.join(out))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with("refine-"))
+            .collect();
+        names.sort();
+        names
+    };
+    assert_eq!(levels("whole"), ["refine-1.toml", "refine-2.toml"]);
+    let mut cut_inside_a_level = 0;
+    for delay_ms in [0, 150, 400, 900] {
+        let out = format!("cut-{delay_ms}");
+        assert!(
+            sweep(&[p, "--out", &out, "--threads", "1"])
+                .status
+                .success()
+        );
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_sweep"))
+            .args(["refine", &out, "--levels", "2", "--threads", "1"])
+            .current_dir(&dir)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let first = dir.join(&out).join("refine-1.toml");
+        while !first.exists() && child.try_wait().unwrap().is_none() {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill();
+        child.wait().unwrap();
+        let folder = Folder::new(dir.join(&out));
+        let cut = Plan::load(&folder.plan()).unwrap();
+        let (_, tally) = epimorph_sweep::executor::summary_rows(&cut, &folder).unwrap();
+        cut_inside_a_level += usize::from(tally.interrupted > 0);
+        let again = sweep(&["refine", &out, "--levels", "2", "--threads", "1"]);
+        assert!(
+            again.status.success(),
+            "killed after {delay_ms} ms: {}",
+            String::from_utf8_lossy(&again.stderr)
+        );
+        assert_eq!(levels(&out), levels("whole"), "killed after {delay_ms} ms");
+        assert_eq!(
+            common::summary(&dir.join(&out)),
+            common::summary(&dir.join("whole")),
+            "killed after {delay_ms} ms"
+        );
+        let once_more = sweep(&["refine", &out, "--levels", "2", "--threads", "1"]);
+        assert!(once_more.status.success());
+        assert!(
+            String::from_utf8_lossy(&once_more.stdout).contains("refined to level 2"),
+            "nothing left to do"
+        );
+        assert_eq!(levels(&out), levels("whole"));
+    }
+    assert!(cut_inside_a_level > 0, "no kill fell inside a level's runs");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
