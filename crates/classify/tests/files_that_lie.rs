@@ -288,3 +288,21 @@ fn a_table_cut_mid_line_is_rebuilt_and_the_damaged_copy_kept() {
     assert_eq!(kept, cut);
     std::fs::remove_dir_all(folder.root()).unwrap();
 }
+
+/// Two damages in a row keep both old tables: a kept copy never replaces
+/// another.
+#[test]
+fn kept_copies_never_replace_each_other() {
+    let (folder, _) = three_runs("kept-twice");
+    for k in 1..=2 {
+        std::fs::write(folder.summary(), format!("run_id,status\nx{k},maybe\n")).unwrap();
+        assert!(diagram(&folder).status.success());
+    }
+    let first = std::fs::read_to_string(folder.root().join("summary.csv.damaged")).unwrap();
+    let second = std::fs::read_to_string(folder.root().join("summary.csv.damaged.2")).unwrap();
+    assert!(
+        first.contains("x1") && second.contains("x2"),
+        "{first} / {second}"
+    );
+    std::fs::remove_dir_all(folder.root()).unwrap();
+}

@@ -472,12 +472,22 @@ fn run_one(
         Err(e) => return Err(StoreError::from(e).into()),
     };
     // Another sweep may have finished it since the standings were read.
-    if let Record::Finished(status) = listeners.records.of(&run.id)? {
-        let event = Event::Finished {
-            status: &status,
-            here: false,
-        };
-        return Ok(listeners.tell(run, event)?);
+    match listeners.records.of(&run.id)? {
+        Record::Finished(status) => {
+            let event = Event::Finished {
+                status: &status,
+                here: false,
+            };
+            return Ok(listeners.tell(run, event)?);
+        }
+        // A status whose record is not whole is set aside before the run
+        // runs again: with it, the run's first checkpoint (a series, an old
+        // final state) would read as a whole record of a finished run.
+        Record::Incomplete { .. } => {
+            let (from, to) = (run_folder.status(), run_folder.incomplete_status());
+            std::fs::rename(&from, &to).map_err(|source| SweepError::Io { path: from, source })?;
+        }
+        Record::Unfinished => {}
     }
     listeners.tell(run, Event::Started)?;
     let ended = execute_run(run, &run_folder, stop, |t| {
@@ -580,10 +590,15 @@ fn begin(
         path: runs_dir.clone(),
         source,
     })?;
-    let removed = folder.remove_stale_temp_files();
+    // A shard leaves the scan of the whole folder to an unsharded sweep and
+    // to `sweep merge`: an array's tasks would each read every run folder.
+    let removed = match opts.shard {
+        None => folder.remove_stale_temp_files(),
+        Some(_) => 0,
+    };
     if removed > 0 {
         let root = folder.root().display();
-        eprintln!("{root}: removed {removed} temporary file(s) left by writers that died");
+        errln!("{root}: removed {removed} temporary file(s) left by writers that died");
     }
     keep_plan(plan, folder, opts.force)?;
     if opts.retry_failed {
@@ -659,10 +674,16 @@ pub fn sweep(
     });
     listeners.reporter.finish();
     let mut tally = listeners.tally.into_inner().unwrap();
-    // The runs a stop left untaken stand where they stood.
+    // The runs a stop left untaken stand where they stood. A run that ended
+    // in an error (a checkpoint that does not read) is said once the table
+    // and the manifest say what the others did.
+    let mut first_error = None;
     for (k, result) in results.into_iter().enumerate() {
         match result {
-            Some(result) => result?,
+            Some(Err(e)) => {
+                first_error.get_or_insert(e);
+            }
+            Some(Ok(())) => {}
             None => tally.count(standing[k]),
         }
     }
@@ -677,7 +698,10 @@ pub fn sweep(
     }
     manifest.finished_unix_s = Some(unix_now());
     write_manifest(folder, opts.shard, &manifest)?;
-    Ok(tally)
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(tally),
+    }
 }
 
 /// Runs `job` on each index of `order`, in that order, on `workers` threads,

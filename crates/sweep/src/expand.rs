@@ -83,6 +83,12 @@ struct Key<'a> {
     t_end: f64,
     cadence: f64,
     msd_from: Option<f64>,
+    /// Where a strained run starts after t = 0, the time its protocol
+    /// begins (`Simulation::protocol_time`): part of what its results depend
+    /// on beyond `t_start` itself, as a protocol on the clock from t = 0 is
+    /// another run; absent otherwise, so that no other run's id moves.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    protocol_start: Option<f64>,
 }
 
 /// 64-bit FNV-1a: stable across platforms and Rust versions, unlike `std`'s hasher.
@@ -162,6 +168,8 @@ impl PointKey {
             t_end,
             cadence: s.cadence,
             msd_from: s.msd_from,
+            protocol_start: (params.t_start > 0.0 && !params.strain.is_static())
+                .then_some(params.t_start),
         };
         let key_json = serde_json::to_vec(&key).expect("a run key serialises");
         // The seed is that of the scene's time step whatever the grid's `dt`, of

@@ -182,6 +182,10 @@ fn main() -> ExitCode {
 /// not read is bad input whatever the reason; else as [`exit::code_of`].
 fn exit_code(e: &anyhow::Error) -> u8 {
     use epimorph_sweep::runner::RunError;
+    // A refinement of a folder whose runs are not all finished: work to do.
+    if let Some(refine::RefineError::Unfinished { .. }) = e.downcast_ref() {
+        return exit::UNFINISHED;
+    }
     match e.downcast_ref::<SweepError>() {
         Some(SweepError::Run(RunError::Checkpoint(_)) | SweepError::PlanMismatch(_)) => {
             exit::BAD_INPUT
@@ -338,6 +342,11 @@ fn inspect(state: &Path) -> anyhow::Result<ExitCode> {
 /// `sweep merge`: the plan's table from its runs, and the diagram.
 fn merge(folder: Folder, relabel: bool) -> anyhow::Result<ExitCode> {
     let plan = Plan::load(&folder.plan())?;
+    let removed = folder.remove_stale_temp_files();
+    if removed > 0 {
+        let root = folder.root().display();
+        errln!("{root}: removed {removed} temporary file(s) left by writers that died");
+    }
     if relabel {
         let (mut n, mut stateless) = (0, 0);
         for run in expand(&plan).map_err(|m| anyhow::anyhow!(m))? {
@@ -496,7 +505,7 @@ fn slurm_scripts(
 
 /// `sweep PLAN`: the selected runs (or their list), then the diagram.
 fn run_plan(plan_path: &Path, cli: &Cli) -> anyhow::Result<ExitCode> {
-    let plan = Plan::load(plan_path)?;
+    let plan = Plan::load_to_run(plan_path)?;
     let bad = |m: String| BadInput(anyhow::anyhow!(m));
     let shard = select::shard_of(cli.shard.as_deref()).map_err(bad)?;
     let out = Folder::new(

@@ -145,6 +145,28 @@ fn damage(dir: &Path, s: &mut Stream, forced: Option<(&str, usize)>) -> String {
     }
 }
 
+/// The places the damage described in `what` touched, relative to the
+/// folder: each file, and for a run's file or folder its run folder too.
+fn damaged_places(what: &[String]) -> Vec<String> {
+    let mut places = Vec::new();
+    for w in what {
+        let Some(place) = w.split_whitespace().nth(1) else {
+            continue;
+        };
+        let place = if w.starts_with("wrote a summary.csv") {
+            "summary.csv"
+        } else {
+            place
+        };
+        places.push(place.to_string());
+        if let Some(rest) = place.strip_prefix("runs/") {
+            let id = rest.split('/').next().unwrap_or(rest);
+            places.push(format!("runs/{id}"));
+        }
+    }
+    places
+}
+
 /// A run folder's record as the docs define it: finished only with its
 /// status, parameters and, done, its series and final state.
 fn record_of(run: &Path) -> &'static str {
@@ -370,9 +392,12 @@ fn every_command_on_a_damaged_folder_ends_true_or_refuses_naming_the_file() {
                 }
                 Some(2) => {
                     refused += 1;
+                    let names_a_damaged_file = damaged_places(&what)
+                        .iter()
+                        .any(|p| stderr.contains(&format!("{}/{p}", work.display())));
                     assert!(
-                        stderr.contains(&work.display().to_string()),
-                        "a refusal that names no file: {context}"
+                        names_a_damaged_file,
+                        "a refusal that names no damaged file: {context}"
                     );
                 }
                 code => panic!("exit {code:?}: {context}"),

@@ -394,3 +394,58 @@ fn every_subcommand_ends_on_an_empty_and_a_one_run_folder() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A run whose record lost its series runs again; interrupted after its
+/// first checkpoint, it is not finished (its old status set aside, so the
+/// checkpoint's partial series and the old final state are no record), and
+/// the sweep run once more resumes it to the bits it had.
+#[test]
+fn a_rerun_of_an_incomplete_record_interrupted_is_no_record() {
+    let dir = scratch("truth-incomplete");
+    let plan = write_plan(&dir, &long_enough_to_interrupt());
+    let out = dir.join("out");
+    let go = || sweep(&[plan.as_os_str(), "--out".as_ref(), out.as_os_str()]);
+    assert!(go().status.success());
+    let before = summary(&out);
+    let id = run_ids(&out)[0].clone();
+    let run = out.join("runs").join(&id);
+    std::fs::remove_file(run.join("timeseries.csv")).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .args([plan.as_os_str(), "--out".as_ref(), out.as_os_str()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    while !run.join("checkpoint.state.json").exists() && child.try_wait().unwrap().is_none() {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    // The interrupt writes a checkpoint (a partial series) and exits 130.
+    interrupt(child.id());
+    assert_eq!(
+        child.wait().unwrap().code(),
+        Some(130),
+        "interrupted mid-run"
+    );
+    assert!(
+        run.join("timeseries.csv").exists(),
+        "the checkpoint's series"
+    );
+    assert!(run.join("status.incomplete.json").exists());
+    let merged = sweep(&["merge".as_ref(), out.as_os_str()]);
+    let err = String::from_utf8_lossy(&merged.stderr);
+    assert_eq!(merged.status.code(), Some(1), "{err}");
+    assert_eq!(status_of(&out, &id), "pending");
+    let o = go();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&out), before, "resumed to its bits");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SIGINT to `pid`, as Ctrl-C sends it.
+fn interrupt(pid: u32) {
+    let o = Command::new("kill")
+        .args(["-INT", &pid.to_string()])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+}

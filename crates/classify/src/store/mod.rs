@@ -332,6 +332,45 @@ impl Records {
     }
 }
 
+/// The simulated time a final state holds, read from its head: a state file
+/// as the runs write it (compact JSON, `format` first, `time` within its
+/// first few kB) whose last byte closes it, so that a record check of 10⁶
+/// runs does not read 10⁶ states whole. A state written otherwise is read
+/// whole ([`state_time`]).
+fn final_state_time(path: &Path) -> Result<f64, StoreError> {
+    use std::io::{Read, Seek, SeekFrom};
+    const HEAD: u64 = 8192;
+    let corrupt = |message: &str| StoreError::Corrupt {
+        path: path.into(),
+        message: format!("not a state file ({message}); remove it to run the run again"),
+    };
+    let mut f = std::fs::File::open(path).map_err(io(path))?;
+    let len = f.metadata().map_err(io(path))?.len();
+    let mut head = vec![0; HEAD.min(len) as usize];
+    f.read_exact(&mut head).map_err(io(path))?;
+    if !head.starts_with(b"{\"format\":\"epimorph-state\"") {
+        return state_time(path);
+    }
+    let mut last = [0u8];
+    f.seek(SeekFrom::End(-1)).map_err(io(path))?;
+    f.read_exact(&mut last).map_err(io(path))?;
+    if last != *b"}" {
+        return Err(corrupt("cut short"));
+    }
+    let key = b"\"time\":";
+    let Some(at) = head.windows(key.len()).position(|w| w == key) else {
+        return state_time(path);
+    };
+    let number: String = head[at + key.len()..]
+        .iter()
+        .take_while(|b| b.is_ascii_digit() || b"+-.eE".contains(b))
+        .map(|&b| b as char)
+        .collect();
+    number
+        .parse::<f64>()
+        .map_err(|_| corrupt("its time does not read"))
+}
+
 /// The simulated time a state file holds, read without the rest of it.
 fn state_time(path: &Path) -> Result<f64, StoreError> {
     #[derive(serde::Deserialize)]
@@ -343,7 +382,7 @@ fn state_time(path: &Path) -> Result<f64, StoreError> {
         .map(|t| t.time)
         .map_err(|e| StoreError::Corrupt {
             path: path.into(),
-            message: format!("not a state file: {e}"),
+            message: format!("not a state file: {e}; remove it to run the run again"),
         })
 }
 
@@ -394,6 +433,11 @@ impl RunFolder {
     /// The record of an earlier failure of a run being retried.
     pub fn retried_status(&self) -> PathBuf {
         self.dir.join("status.failed.json")
+    }
+    /// A status whose record was not whole, set aside while its run runs
+    /// again.
+    pub fn incomplete_status(&self) -> PathBuf {
+        self.dir.join("status.incomplete.json")
     }
     pub fn checkpoint(&self) -> PathBuf {
         self.dir.join("checkpoint.state.json")
@@ -557,7 +601,7 @@ impl RunFolder {
             }
             let state = self.final_state();
             if state.is_file() {
-                let t = state_time(&state)?;
+                let t = final_state_time(&state)?;
                 if (t - status.t).abs() > 1e-9 * status.t.abs().max(1.0) {
                     return Err(StoreError::Inconsistent {
                         path: state,

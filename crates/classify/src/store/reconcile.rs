@@ -72,6 +72,22 @@ impl Replaced {
     }
 }
 
+/// A free name beside `path` for a copy of it: `NAME.WHY`, else
+/// `NAME.WHY.2`, `NAME.WHY.3`, …, so that no kept copy replaces another.
+fn beside(path: &std::path::Path, why: &str) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    (1..)
+        .map(|k| match k {
+            1 => path.with_file_name(format!("{name}.{why}")),
+            k => path.with_file_name(format!("{name}.{why}.{k}")),
+        })
+        .find(|p| !p.exists())
+        .expect("a free name")
+}
+
 /// The runs named, the first eight with what their folders lack.
 pub fn name_runs(missing: &[Missing]) -> String {
     let named: Vec<String> = missing
@@ -151,8 +167,11 @@ impl Folder {
                         }
                         let lacks = match records.of(id)? {
                             Record::Incomplete { lacks, .. } => lacks,
+                            // A run of the folder the new table leaves out
+                            // (a plan replaced by `--force`) is not missing.
+                            Record::Finished(_) => continue,
                             _ if !self.run(id).dir().is_dir() => vec!["its folder"],
-                            _ => vec!["status.json"],
+                            Record::Unfinished => vec!["status.json"],
                         };
                         replaced.missing.push(Missing {
                             run_id: id.to_string(),
@@ -161,13 +180,13 @@ impl Folder {
                     }
                     // The rows it drops are kept beside, never lost.
                     if !replaced.missing.is_empty() {
-                        let kept = self.root().join("summary.csv.superseded");
+                        let kept = beside(&path, "superseded");
                         std::fs::copy(&path, &kept).map_err(io(&path))?;
                         replaced.superseded = Some(kept);
                     }
                 }
                 Err(e @ (StoreError::Csv { .. } | StoreError::Corrupt { .. })) => {
-                    let kept = self.root().join("summary.csv.damaged");
+                    let kept = beside(&path, "damaged");
                     std::fs::rename(&path, &kept).map_err(io(&path))?;
                     replaced.damage = Some(crate::error_text(&e));
                     replaced.damaged = Some(kept);
@@ -232,7 +251,9 @@ impl Folder {
                 let mut rows = Vec::with_capacity(old.len());
                 for row in old {
                     if listed.insert(row.run.run_id.clone()) {
-                        rows.push(self.row_of(&records, row.run)?);
+                        // The run's parameters as its folder has them.
+                        let columns = self.run(&row.run.run_id).read_columns()?;
+                        rows.push(self.row_of(&records, columns.unwrap_or(row.run))?);
                     }
                 }
                 // A folder continued under another plan (`--force`) holds

@@ -1,7 +1,6 @@
 //! The plan's checks: every value it writes and every run it makes.
 
 use super::locate::Source;
-use super::memory;
 use super::{MAX_TICK_HALVINGS, PLAN_VERSION, Plan, Point};
 
 impl Plan {
@@ -57,7 +56,9 @@ impl Plan {
         if s.cols < 4 {
             return err("scene.cols", format!("must be at least 4, got {}", s.cols));
         }
-        self.check_size(memory::machine_bytes())?;
+        // The patch's own bound; its memory against this machine's is the
+        // run's check (`Plan::load_to_run`).
+        self.check_size(None)?;
         let positive = [
             ("scene.cadence", s.cadence),
             ("scene.checkpoint_every", s.checkpoint_every),

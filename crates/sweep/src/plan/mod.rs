@@ -78,6 +78,23 @@ impl Plan {
         Plan::parse(&text, path)
     }
 
+    /// Reads a plan to run on this machine: checked, and each run's memory
+    /// estimate against this machine's memory (a plan merely read, merged or
+    /// scripted for a cluster elsewhere is not held to it).
+    pub fn load_to_run(path: &Path) -> Result<Plan, PlanError> {
+        let plan = Plan::load(path)?;
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        let source = locate::Source::new(&text);
+        plan.check_size(memory::machine_bytes())
+            .map_err(|(key, message)| PlanError {
+                path: path.into(),
+                line: source.line(&key),
+                key: key.clone(),
+                message: format!("`{key}`: {message}"),
+            })?;
+        Ok(plan)
+    }
+
     /// Parses and checks plan text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Plan, PlanError> {
         let source = locate::Source::new(text);
