@@ -66,6 +66,18 @@ pub struct PlanError {
     pub message: String,
 }
 
+impl PlanError {
+    /// A check's refusal of the value at `key` (the line its key is on).
+    fn at(path: &Path, source: &locate::Source, (key, message): (String, String)) -> Self {
+        PlanError {
+            path: path.into(),
+            line: source.line(&key),
+            message: format!("`{key}`: {message}"),
+            key,
+        }
+    }
+}
+
 impl Plan {
     /// Reads and checks a plan file.
     pub fn load(path: &Path) -> Result<Plan, PlanError> {
@@ -86,12 +98,7 @@ impl Plan {
         let text = std::fs::read_to_string(path).unwrap_or_default();
         let source = locate::Source::new(&text);
         plan.check_size(memory::machine_bytes())
-            .map_err(|(key, message)| PlanError {
-                path: path.into(),
-                line: source.line(&key),
-                key: key.clone(),
-                message: format!("`{key}`: {message}"),
-            })?;
+            .map_err(|refusal| PlanError::at(path, &source, refusal))?;
         Ok(plan)
     }
 
@@ -113,12 +120,8 @@ impl Plan {
                 key,
             }
         })?;
-        plan.check(&source).map_err(|(key, message)| PlanError {
-            path: path.into(),
-            line: source.line(&key),
-            key: key.clone(),
-            message: format!("`{key}`: {message}"),
-        })?;
+        plan.check(&source)
+            .map_err(|refusal| PlanError::at(path, &source, refusal))?;
         Ok(plan)
     }
 
