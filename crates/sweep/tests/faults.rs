@@ -339,7 +339,12 @@ fn every_command_on_a_damaged_folder_ends_true_or_refuses_naming_the_file() {
         }),
     ];
 
-    let mut s = Stream(0x9e37_79b9_7f4a_7c15);
+    // `EPIMORPH_FAULT_SEED=S` for other damage by hand.
+    let seed = std::env::var("EPIMORPH_FAULT_SEED")
+        .ok()
+        .and_then(|n| n.parse::<u64>().ok())
+        .unwrap_or(0x9e37_79b9_7f4a_7c15);
+    let mut s = Stream(seed | 1);
     // First every vital file under every operation (a table also cut
     // mid-line, and a run folder removed), then random damage of 1–3 kinds.
     let mut forced: Vec<Option<(&str, usize)>> = Vec::new();
@@ -352,7 +357,11 @@ fn every_command_on_a_damaged_folder_ends_true_or_refuses_naming_the_file() {
         }
     }
     forced.push(Some(("", 3)));
-    let random = 32;
+    // `EPIMORPH_FAULT_FOLDERS=N` for a longer loop by hand.
+    let random = std::env::var("EPIMORPH_FAULT_FOLDERS")
+        .ok()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(32);
     forced.extend(std::iter::repeat_n(None, random));
     let folders = forced.len();
     let (mut ran, mut refused) = (0, 0);
