@@ -516,7 +516,7 @@ fn an_interrupted_refinement_resumes_to_exactly_its_levels() {
     };
     assert_eq!(levels("whole"), ["refine-1.toml", "refine-2.toml"]);
     let mut cut_inside_a_level = 0;
-    for delay_ms in [0, 150, 400, 900] {
+    for delay_ms in [0, 100, 250, 600] {
         let out = format!("cut-{delay_ms}");
         assert!(
             sweep(&[p, "--out", &out, "--threads", "1"])
@@ -530,9 +530,12 @@ fn an_interrupted_refinement_resumes_to_exactly_its_levels() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        let first = dir.join(&out).join("refine-1.toml");
-        while !first.exists() && child.try_wait().unwrap().is_none() {
-            std::thread::sleep(std::time::Duration::from_millis(2));
+        // From the first run of level 1 on (its folder made as it starts).
+        let runs = dir.join(&out).join("runs");
+        let count = || std::fs::read_dir(&runs).unwrap().count();
+        let base = count();
+        while count() == base && child.try_wait().unwrap().is_none() {
+            std::thread::sleep(std::time::Duration::from_millis(1));
         }
         std::thread::sleep(std::time::Duration::from_millis(delay_ms));
         let _ = child.kill();
