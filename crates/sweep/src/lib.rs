@@ -11,6 +11,7 @@ pub mod inspect;
 pub mod plan;
 pub mod progress;
 pub mod refine;
+mod reporter;
 pub mod runner;
 pub mod schedule;
 pub mod select;
