@@ -35,7 +35,7 @@ doc:
 # The Python clients of the outputs (tests/clients/run.sh): polars and pandas
 # read a fresh quickstart's tables, VTK its ParaView files; skipped, and said,
 # where Python is missing.
-# Issue 26, part 3: σ* under step control with rosettes resolved exactly
+# σ* under step control with rosettes resolved exactly
 # (the default) and at the nearest step end, at every α+β of the σ* law
 # (sweeps/rosette_timing/; α+β = 2 exact is sweeps/sigma_star_8_controlled_ab2),
 # each fitted, and the paired runs compared (tests/rosette_timing_table.py).
@@ -217,7 +217,7 @@ MONTAGE_fig5a = --sigma 0,0.15,0.2 --beta-minus-alpha 0,0.2,0.8 --name fig2a-mon
 # the points where they differ).
 MONTAGE2_fig5a = --replica 1
 
-# Issue 27's measurements beside the paper's claims (REPRODUCTION.md): σ* at
+# The fidelity measurements beside the paper's claims (REPRODUCTION.md): σ* at
 # β−α = 0.4 and 1, the unstrained σ = 0 tissue up to β−α = 1.8, Fig. 5a's
 # corners at a second compression, the previlli's order against patch size,
 # and Fig. 3b's thickness measures (from fig2b's final states).
@@ -233,7 +233,7 @@ fidelity: build
 	./target/release/sweep sweeps/paper/fig2b.toml --out results/fig2b_states
 	python3 tests/thickness_metrics.py results/fig2b_states results/fig2b/thickness_metrics.csv
 
-# Issue 28: the uniaxial half of Fig. 5a (12 x 12) on a coarse grid, then two
+# the uniaxial half of Fig. 5a (12 x 12) on a coarse grid, then two
 # levels of `sweep refine` (the runs done are kept; each level runs only its
 # new points), and the refined diagram with its boundaries.
 .PHONY: refine-fig5a

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Does the previlli's in-plane order depend on the strain axis or on the
-patch (issue 27)? The paper (§3c): previlli show "no preferred average
+patch? The paper (§3c): previlli show "no preferred average
 in-plane orientation".
 
     python3 tests/previlli_orientation.py OUT.csv

@@ -1,4 +1,4 @@
-"""Does the rosette timing move the answers? (issue 26, part 3)
+"""Does the rosette timing move the answers?
 
 Pairs the runs of two results folders of one plan that differ only in
 `rosette_timing` (twin runs share their seed: the same initial noise and

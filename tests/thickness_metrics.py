@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Candidate measures of Fig. 3b's thickness modulation on a results folder's
-final states (issue 27): which one gives the paper's "≈ 10 % at β−α = 0 to
+final states: which one gives the paper's "≈ 10 % at β−α = 0 to
 ≈ 25 % at β−α = 0.8"?
 
     python3 tests/thickness_metrics.py RESULTS_DIR OUT.csv

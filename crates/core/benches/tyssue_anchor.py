@@ -1,4 +1,4 @@
-"""Issue 6's speed anchor, measured here: one explicit Euler step of tyssue on
+"""The speed anchor, measured here: one explicit Euler step of tyssue on
 a 3D monolayer of hexagonal-prism cells, at about the mesh sizes of `make bench`
 (arguments 18 34 66 give 272, 1056 and 4160 cells against its 256, 1024, 4096).
 

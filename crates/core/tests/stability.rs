@@ -26,7 +26,7 @@ fn fail(last_good: &SimState, what: String) -> ! {
 /// over T = 1000 and held to t = 3000: the mesh is topologically valid and no cell
 /// inverted at every check (every 0.5 time units), and every cell volume within
 /// 1e-6 of 1 after every step. Faces that fold over themselves (spikes) are
-/// counted and reported. Result (third session): passes, 6000 checks, max
+/// counted and reported. Result (third round): passes, 6000 checks, max
 /// |V − 1| = 1e-10, 232 117 T1s; the two earlier failures were needle cells whose
 /// lateral edges outgrew half the box (`results/stability-diagnosis.txt`).
 #[test]

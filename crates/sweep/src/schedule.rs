@@ -42,7 +42,7 @@ pub struct Pace {
 
 impl Pace {
     /// The paces of those of `runs` that are done in `out` (their `status.json`
-    /// holds the wall time over all their sessions). Unreadable statuses and
+    /// holds the wall time over all the sweeps that ran them). Unreadable statuses and
     /// failed runs (which stopped early) teach nothing and are left out.
     pub fn of_folder<'a>(folder: &Folder, runs: impl IntoIterator<Item = &'a Run>) -> Pace {
         let existing = folder.run_ids();
