@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use crate::labels::Morphology;
 use crate::phase::Phase;
-use crate::store::summary::{self, RowStatus, SummaryRow};
+use crate::store::summary::{RowStatus, SummaryRow};
 
 /// Columns that identify a grid point.
 pub const KEY_COLUMNS: [&str; 11] = [
@@ -79,11 +79,6 @@ pub enum DiagramError {
 
 /// One run's row of `summary.csv`, by column.
 pub type Row = BTreeMap<String, String>;
-
-/// Reads `summary.csv` as typed rows (through the store).
-pub fn read_summary(path: &Path) -> Result<Vec<SummaryRow>, DiagramError> {
-    Ok(summary::read(path)?)
-}
 
 /// A run's values of [`KEY_COLUMNS`], as the summary writes them.
 pub fn key_of(r: &SummaryRow) -> Vec<String> {
@@ -405,6 +400,7 @@ pub fn diagram_text(points: &[DiagramPoint]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::store::summary;
 
     fn row(
         sigma: f64,
@@ -485,7 +481,7 @@ mod tests {
         let good = row(0.0, 0.0, RowStatus::Done, Some(Morphology::Flat), "0");
         let text = String::from_utf8(summary::to_csv([&good])).unwrap();
         std::fs::write(&path, text.replace(",flat,", ",villus,")).unwrap();
-        let e = read_summary(&path).unwrap_err().to_string();
+        let e = summary::read(&path).unwrap_err().to_string();
         assert!(e.contains("row 2") && e.contains("villus"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
         let unlabelled = row(0.0, 0.0, RowStatus::Done, None, "0");

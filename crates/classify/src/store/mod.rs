@@ -125,25 +125,6 @@ impl Folder {
         self.root.join(format!("summary.shard-{i}-of-{n}.csv"))
     }
 
-    /// The shards' tables present in the folder, in name order.
-    pub fn shard_summaries(&self) -> Result<Vec<PathBuf>, StoreError> {
-        let mut paths = Vec::new();
-        let entries = match std::fs::read_dir(&self.root) {
-            Ok(e) => e,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(paths),
-            Err(e) => return Err(io(&self.root)(e)),
-        };
-        for entry in entries {
-            let path = entry.map_err(io(&self.root))?.path();
-            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-            if name.is_some_and(|n| n.starts_with("summary.shard-") && n.ends_with(".csv")) {
-                paths.push(path);
-            }
-        }
-        paths.sort();
-        Ok(paths)
-    }
-
     pub fn diagram_csv(&self) -> PathBuf {
         self.root.join("diagram.csv")
     }
@@ -300,13 +281,6 @@ pub enum Record {
 impl Record {
     /// The status of a finished run.
     pub fn finished(&self) -> Option<&Status> {
-        match self {
-            Record::Finished(status) => Some(status),
-            _ => None,
-        }
-    }
-
-    pub fn into_finished(self) -> Option<Status> {
         match self {
             Record::Finished(status) => Some(status),
             _ => None,
