@@ -306,12 +306,12 @@ impl Records {
     }
 }
 
-/// The simulated time a final state holds, read from its head: a state file
+/// The simulated time a saved state holds, read from its head: a state file
 /// as the runs write it (compact JSON, `format` first, `time` within its
 /// first few kB) whose last byte closes it, so that a record check of 10⁶
 /// runs does not read 10⁶ states whole. A state written otherwise is read
 /// whole ([`state_time`]).
-fn final_state_time(path: &Path) -> Result<f64, StoreError> {
+fn saved_state_time(path: &Path) -> Result<f64, StoreError> {
     use std::io::{Read, Seek, SeekFrom};
     const HEAD: u64 = 8192;
     let corrupt = |message: &str| StoreError::Corrupt {
@@ -575,7 +575,7 @@ impl RunFolder {
             }
             let state = self.final_state();
             if state.is_file() {
-                let t = final_state_time(&state)?;
+                let t = saved_state_time(&state)?;
                 if (t - status.t).abs() > 1e-9 * status.t.abs().max(1.0) {
                     return Err(StoreError::Inconsistent {
                         path: state,
@@ -672,14 +672,8 @@ impl RunFolder {
     /// The time of the run's checkpoint, where it resumes (its time series may
     /// run further, as a failed run's does when it is reset to be run again).
     pub fn checkpoint_time(&self) -> Option<f64> {
-        #[derive(serde::Deserialize)]
-        struct Time {
-            time: f64,
-        }
-        let text = std::fs::read(self.checkpoint()).ok()?;
-        serde_json::from_slice::<Time>(&text)
+        saved_state_time(&self.checkpoint())
             .ok()
-            .map(|t| t.time)
             .filter(|t| t.is_finite())
     }
 }
