@@ -254,9 +254,14 @@ pub fn cell_geometry(t: &Tissue) -> Vec<CellGeometry> {
         .collect()
 }
 
-/// The cosine between a cell's apical normal and its axis (basal to apical
-/// centroid) at or below which the cell counts as inverted: its apical face
+/// The cosine between a cell's larger face's normal and its axis (basal to
+/// apical centroid) at or below which the cell counts as inverted: that face
 /// then faces into the cell, at 120° or more from the axis.
+///
+/// The larger face: a spike's face (the basal one at β−α > 0, the apical one
+/// in the mirror image, crypts at β−α < 0) is a crumpled sliver whose normal
+/// means nothing, while the other face's stays well defined; and the check is
+/// then the same on a state and on its mirror image.
 ///
 /// Not 0: a cell with a basal spike (paper §3, Fig. S4: a basal vertex drawn
 /// far out, the basal face nearly gone) has its basal centroid pulled out
@@ -268,27 +273,34 @@ pub fn cell_geometry(t: &Tissue) -> Vec<CellGeometry> {
 /// those steps failed the run.
 pub const INVERTED_COSINE: f64 = -0.5;
 
-/// Cells whose apical face normal points into the cell (cosine with the cell's
-/// axis at most [`INVERTED_COSINE`]), i.e. whose apical and basal faces have
-/// passed through each other.
+/// Cells whose larger face's normal points into the cell (cosine with the
+/// cell's axis at most [`INVERTED_COSINE`]), i.e. whose apical and basal
+/// faces have passed through each other.
 pub fn inverted_cells(t: &Tissue) -> Vec<usize> {
     let mut pts = CellPoints::new();
     (0..t.n_cells())
         .filter(|&c| {
             pts.load(t, c);
             // A cell without height (no axis) counts as inverted too.
-            let cos = axis_cosine(&pts);
+            let (cos, _) = axis_cosine(&pts);
             cos.is_nan() || cos <= INVERTED_COSINE
         })
         .collect()
 }
 
-/// The cosine between a loaded cell's apical normal and its axis (basal to
-/// apical centroid): 1 upright, −1 turned inside out.
-pub fn axis_cosine(pts: &CellPoints) -> f64 {
+/// The cosine between a loaded cell's larger face's normal (its vector area,
+/// up in an upright cell on either face; the apical face where they are
+/// equal) and its axis (basal to apical centroid): 1 upright, −1 turned
+/// inside out; with the face it was measured on.
+pub fn axis_cosine(pts: &CellPoints) -> (f64, Layer) {
     let axis = centroid(&pts.apical) - centroid(&pts.basal);
-    let normal = vector_area(&pts.apical);
-    normal.dot(&axis) / (normal.norm() * axis.norm())
+    let (apical, basal) = (vector_area(&pts.apical), vector_area(&pts.basal));
+    let (normal, face) = if basal.norm() > apical.norm() {
+        (basal, Layer::Basal)
+    } else {
+        (apical, Layer::Apical)
+    };
+    (normal.dot(&axis) / (normal.norm() * axis.norm()), face)
 }
 
 /// The first cell whose apical ring spans half the box or more along x or y, with

@@ -3,10 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::Strain;
 use crate::constraint::VolumeConstraint;
-use crate::energy::{BasalAreaPenalty, Energy};
+use crate::energy::{AreaPenalty, Energy};
 use crate::topology::T1Params;
+use crate::{Layer, Strain};
 
 /// How the initial displacement of a vertex is drawn, at standard deviation s.
 /// The paper displaces "each vertex … in a random direction such that the
@@ -99,6 +99,10 @@ pub struct SimParams {
     pub pinned_basal: bool,
     /// Add the basal-area penalty with the paper's k_b and A0.
     pub basal_penalty: bool,
+    /// Add its mirror image, the same penalty on the apical areas (the
+    /// spikes of crypts, β−α < 0; absent from older states: off).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub apical_penalty: bool,
     /// Cell volumes are projected back to 1 within this tolerance every step.
     pub volume_tolerance: f64,
     /// Time at step 0 (negative for an unmeasured warm-up; strain starts at t = 0).
@@ -130,6 +134,7 @@ impl SimParams {
             strain: Strain::None,
             pinned_basal: false,
             basal_penalty: false,
+            apical_penalty: false,
             volume_tolerance: 1e-10,
             t_start: 0.0,
             sigma: 0.0,
@@ -203,10 +208,42 @@ impl SimParams {
 
     /// The energy these parameters define.
     pub fn energy(&self) -> Energy {
-        let penalty = self
-            .basal_penalty
-            .then(|| BasalAreaPenalty::paper(self.alpha_plus_beta()));
-        Energy::new(self.alpha, self.beta, penalty)
+        let on = [
+            (self.basal_penalty, Layer::Basal),
+            (self.apical_penalty, Layer::Apical),
+        ];
+        let penalties = on
+            .into_iter()
+            .filter(|(on, _)| *on)
+            .map(|(_, face)| AreaPenalty::paper(face, self.alpha_plus_beta()));
+        Energy::new(self.alpha, self.beta, penalties)
+    }
+
+    /// The face whose area shrinks to spikes in strong activity: the basal
+    /// one where β ≥ α (villi), the apical one where β < α (crypts, the
+    /// mirror image). A rescue from a failure switches its penalty on.
+    pub fn spiking_face(&self) -> Layer {
+        if self.beta >= self.alpha {
+            Layer::Basal
+        } else {
+            Layer::Apical
+        }
+    }
+
+    /// Whether the area penalty of `face` is on.
+    pub fn penalises(&self, face: Layer) -> bool {
+        match face {
+            Layer::Basal => self.basal_penalty,
+            Layer::Apical => self.apical_penalty,
+        }
+    }
+
+    /// Switches the area penalty of `face` on.
+    pub fn penalise(&mut self, face: Layer) {
+        match face {
+            Layer::Basal => self.basal_penalty = true,
+            Layer::Apical => self.apical_penalty = true,
+        }
     }
 
     pub(crate) fn constraint(&self) -> VolumeConstraint {

@@ -34,13 +34,14 @@ pub enum SimError {
     #[error("t = {time}: non-finite position at vertex {vertex}")]
     NonFinite { time: f64, vertex: usize },
     #[error(
-        "t = {time}: cell {cell} is inverted (apical face turned into the cell: normal at cos {cosine:.2} to its axis; apical area {apical_area:.3}, basal {basal_area:.3})"
+        "t = {time}: cell {cell} is inverted ({} face turned into the cell: normal at cos {cosine:.2} to its axis; apical area {apical_area:.3}, basal {basal_area:.3})", face.name()
     )]
     InvertedCell {
         time: f64,
         cell: usize,
-        /// The cosine between its apical normal and its axis.
+        /// The cosine between its larger face's normal and its axis, and the face.
         cosine: f64,
+        face: crate::Layer,
         apical_area: f64,
         basal_area: f64,
     },
@@ -637,10 +638,12 @@ impl Simulation {
             Some(&cell) => {
                 let mut pts = crate::geometry::CellPoints::new();
                 pts.load(&self.tissue, cell);
+                let (cosine, face) = crate::geometry::axis_cosine(&pts);
                 Err(SimError::InvertedCell {
                     time,
                     cell,
-                    cosine: crate::geometry::axis_cosine(&pts),
+                    cosine,
+                    face,
                     apical_area: crate::geometry::polygon_area(&pts.apical),
                     basal_area: crate::geometry::polygon_area(&pts.basal),
                 })

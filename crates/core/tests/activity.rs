@@ -4,11 +4,13 @@ mod common;
 
 use common::{max_gradient_error, perturbed_mesh, shorten_junction};
 use epimorph_core::constraint::{Projector, VolumeConstraint};
-use epimorph_core::energy::{BasalAreaPenalty, Gradient};
+use epimorph_core::energy::{AreaPenalty, Gradient};
 use epimorph_core::geometry::cell_volumes;
 use epimorph_core::state::SimState;
 use epimorph_core::topology::{RosetteTiming, merge_junction, split_rosette};
-use epimorph_core::{Energy, Integrator, SimParams, Simulation, Strain, Tissue, V3, honeycomb};
+use epimorph_core::{
+    Energy, Integrator, Layer, SimParams, Simulation, Strain, Tissue, V3, honeycomb,
+};
 
 fn neighbours(t: &Tissue, a: u32, b: u32) -> bool {
     t.live_junctions()
@@ -23,7 +25,7 @@ fn check_volumes_and_gradient(t: &mut Tissue, what: &str) {
         assert!((v - 1.0).abs() <= 1e-9, "{what}: volume {v}");
     }
     t.validate().unwrap();
-    let energy = Energy::new(0.6, 1.4, Some(BasalAreaPenalty::paper(2.0)));
+    let energy = Energy::new(0.6, 1.4, Layer::BOTH.map(|f| AreaPenalty::paper(f, 2.0)));
     let mut g = Gradient::zeros(t.n_vertices());
     energy.gradient(t, &mut g);
     let err = max_gradient_error(&|x| energy.total(x), &g, t);

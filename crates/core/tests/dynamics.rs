@@ -5,7 +5,7 @@ mod common;
 use epimorph_core::geometry::cell_volumes;
 use epimorph_core::observe::{apical_height_field, delta_z_apical};
 use epimorph_core::state::SimState;
-use epimorph_core::{Integrator, SimParams, Simulation, Strain, V3, honeycomb};
+use epimorph_core::{Integrator, Layer, SimParams, Simulation, Strain, Tissue, V3, honeycomb};
 
 fn max_volume_error(sim: &Simulation) -> f64 {
     cell_volumes(&sim.tissue)
@@ -230,6 +230,43 @@ fn a_sheared_cell_is_not_inverted_until_its_apical_face_faces_into_it() {
     // cos = −0.45 and −0.89: the first still whole, the second inverted.
     assert!(!with_lateral(V3::new(-1.0, 0.0, 0.5)), "cos −0.45");
     assert!(with_lateral(V3::new(-0.5, 0.0, 1.0)), "cos −0.89");
+}
+
+/// The check is the same on a cell and on its mirror image (z → −z, apical ↔
+/// basal): a cell whose basal face has shrunk to a spike is judged by its
+/// apical face, its mirror (an apical spike, as crypts grow) by its basal
+/// face, and the two read alike.
+#[test]
+fn a_cell_and_its_mirror_image_are_inverted_alike() {
+    let t0 = honeycomb(4, 4, 2.0).unwrap();
+    let c = 5;
+    let mirror = |t: &Tissue| {
+        let flip = |v: &V3| V3::new(v.x, v.y, -v.z);
+        Tissue {
+            apical: t.basal.iter().map(flip).collect(),
+            basal: t.apical.iter().map(flip).collect(),
+            ..t.clone()
+        }
+    };
+    // The basal ring of cell 5 shrunk about a point drawn sideways: a spike.
+    for (shift, shrink) in [(-0.5, 0.05), (-1.5, 0.05), (-3.0, 0.02), (0.0, 0.5)] {
+        let mut t = t0.clone();
+        let ring = &t0.cells[c];
+        let centre = ring.iter().map(|&v| t0.basal[v as usize]).sum::<V3>() / ring.len() as f64;
+        for &v in ring {
+            let b = &mut t.basal[v as usize];
+            *b = centre + shrink * (*b - centre) + V3::new(shift, 0.0, 0.3);
+        }
+        let inverted = |t: &Tissue| epimorph_core::geometry::inverted_cells(t).contains(&c);
+        let mut pts = epimorph_core::geometry::CellPoints::new();
+        pts.load(&t, c);
+        let (cos, face) = epimorph_core::geometry::axis_cosine(&pts);
+        pts.load(&mirror(&t), c);
+        let (mirror_cos, mirror_face) = epimorph_core::geometry::axis_cosine(&pts);
+        assert_eq!((face, mirror_face), (Layer::Apical, Layer::Basal));
+        assert!((cos - mirror_cos).abs() < 1e-12, "{cos} {mirror_cos}");
+        assert_eq!(inverted(&t), inverted(&mirror(&t)), "shift {shift}");
+    }
 }
 
 /// Explicit Euler is first order and Heun second order in dt: the largest vertex

@@ -5,7 +5,7 @@ mod common;
 
 use common::{max_gradient_error, perturbed_mesh, shorten_junction};
 use epimorph_core::energy::{
-    ApicalTension, BasalAreaPenalty, BasalTension, EnergyTerm, Gradient, LateralTension,
+    ApicalTension, AreaPenalty, BasalTension, EnergyTerm, Gradient, LateralTension,
 };
 use epimorph_core::geometry::{cell_volumes, polygon_area};
 use epimorph_core::topology::{merge_junction, split_rosette};
@@ -29,16 +29,27 @@ fn each_term_matches_finite_differences() {
     check_term(&ApicalTension { alpha: 0.6 }, &t);
     check_term(&BasalTension { beta: 1.4 }, &t);
     check_term(&LateralTension, &t);
-    // A threshold near the typical basal area so that the penalty is active in
-    // some cells and not in others.
-    let penalty = BasalAreaPenalty {
-        k_b: 200.0,
-        a0: flat_area(2.0),
-    };
-    let mut g = Gradient::zeros(t.n_vertices());
-    penalty.add_gradient(&t, &mut g);
-    assert!(g.max_norm() > 0.0, "the penalty must be active somewhere");
-    check_term(&penalty, &t);
+    // A threshold near the typical face area so that the penalty is active in
+    // some cells and not in others, on either face.
+    for face in Layer::BOTH {
+        let penalty = AreaPenalty {
+            face,
+            k: 200.0,
+            a0: flat_area(2.0),
+        };
+        let mut g = Gradient::zeros(t.n_vertices());
+        penalty.add_gradient(&t, &mut g);
+        assert!(g.max_norm() > 0.0, "the penalty must be active somewhere");
+        let other = match face {
+            Layer::Apical => &g.basal,
+            Layer::Basal => &g.apical,
+        };
+        assert!(
+            other.iter().all(|v| *v == V3::zeros()),
+            "{face:?}: one face only"
+        );
+        check_term(&penalty, &t);
+    }
 }
 
 #[test]
@@ -47,7 +58,11 @@ fn total_energy_gradient_matches_finite_differences() {
         let t = perturbed_mesh(4, 5, apb, 0.04, seed);
         let alpha = 0.5 * (apb - bma);
         let beta = 0.5 * (apb + bma);
-        let energy = Energy::new(alpha, beta, Some(BasalAreaPenalty::paper(apb)));
+        let energy = Energy::new(
+            alpha,
+            beta,
+            Layer::BOTH.map(|face| AreaPenalty::paper(face, apb)),
+        );
         let mut g = Gradient::zeros(t.n_vertices());
         energy.gradient(&t, &mut g);
         let err = max_gradient_error(&|x| energy.total(x), &g, &t);
@@ -114,8 +129,9 @@ fn net_force_vanishes() {
     let energy = Energy::new(
         0.6,
         1.4,
-        Some(BasalAreaPenalty {
-            k_b: 200.0,
+        Layer::BOTH.map(|face| AreaPenalty {
+            face,
+            k: 200.0,
             a0: flat_area(2.0),
         }),
     );

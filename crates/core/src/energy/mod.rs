@@ -1,10 +1,10 @@
-//! The energy w = Σ_i [α a_a + β a_b + ½ a_l] (+ the optional basal-area penalty),
+//! The energy w = Σ_i [α a_a + β a_b + ½ a_l] (+ the optional area penalties),
 //! one type per term, each with its analytic gradient beside its energy.
 
-mod basal_penalty;
+mod area_penalty;
 mod surface;
 
-pub use basal_penalty::BasalAreaPenalty;
+pub use area_penalty::AreaPenalty;
 pub use surface::{ApicalTension, BasalTension, LateralTension};
 
 use serde::{Deserialize, Serialize};
@@ -123,14 +123,14 @@ pub struct Energy {
 }
 
 impl Energy {
-    /// w = Σ [α a_a + β a_b + ½ a_l], plus the basal-area penalty if given.
-    pub fn new(alpha: f64, beta: f64, penalty: Option<BasalAreaPenalty>) -> Self {
+    /// w = Σ [α a_a + β a_b + ½ a_l], plus the area penalties given.
+    pub fn new(alpha: f64, beta: f64, penalties: impl IntoIterator<Item = AreaPenalty>) -> Self {
         let mut terms: Vec<Box<dyn EnergyTerm>> = vec![
             Box::new(ApicalTension { alpha }),
             Box::new(BasalTension { beta }),
             Box::new(LateralTension),
         ];
-        if let Some(p) = penalty {
+        for p in penalties {
             terms.push(Box::new(p));
         }
         Self { terms }
