@@ -220,9 +220,16 @@ impl Folder {
     /// is kept as `summary.csv.damaged`), rebuilt from the run folders if
     /// they hold every run of the plan. Where neither tells every run of the
     /// plan, [`StoreError::Inconsistent`] names the table and the command
-    /// that rebuilds it from the plan, and nothing is written.
+    /// that rebuilds it from the plan, and nothing is written. A folder with
+    /// a table and no `runs/` (results kept before runs had records) keeps
+    /// its table unchanged.
     pub fn reconcile_summary(&self) -> Result<(Vec<SummaryRow>, Replaced), StoreError> {
         let path = self.summary();
+        // Results kept as a table alone, before runs had records: the table
+        // is all the folder holds of its runs, so it stands as it is.
+        if path.is_file() && !self.runs().exists() {
+            return Ok((summary::read(&path)?, Replaced::default()));
+        }
         let old = match path.is_file() {
             true => match summary::read(&path) {
                 Ok(rows) => Ok(rows),
@@ -320,5 +327,26 @@ mod tests {
             }
         }
         assert!(n > 800, "{n} finished runs");
+    }
+
+    /// A folder of a table alone (a committed sweep kept before runs had
+    /// records) is made true of nothing: its finished rows stay finished,
+    /// the file byte for byte, and nothing is written beside it.
+    #[test]
+    fn a_table_without_run_folders_stands_as_it_is() {
+        let committed = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../results/calibration/summary.csv");
+        let dir = std::env::temp_dir().join(format!("epimorph-table-alone-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let folder = Folder::new(&dir);
+        std::fs::copy(&committed, folder.summary()).unwrap();
+        let before = std::fs::read(folder.summary()).unwrap();
+        let (rows, replaced) = folder.reconcile_summary().unwrap();
+        assert!(rows.len() >= 8 && rows.iter().all(SummaryRow::is_finished));
+        assert_eq!(replaced, Replaced::default());
+        assert_eq!(std::fs::read(folder.summary()).unwrap(), before);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
