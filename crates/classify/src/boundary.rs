@@ -48,6 +48,15 @@ impl Crossing {
         0.5 * (self.hi - self.lo)
     }
 
+    /// How many of its two neighbours have an uncertain label: a boundary
+    /// drawn against one of them may move when it is decided.
+    pub fn uncertain_points(&self, points: &[DiagramPoint]) -> usize {
+        [self.lower, self.upper]
+            .iter()
+            .filter(|&&i| points[i].uncertain())
+            .count()
+    }
+
     pub fn label_changes(&self) -> bool {
         self.below.label != self.above.label
     }
@@ -136,7 +145,9 @@ pub fn diagram_crossings(points: &[DiagramPoint]) -> Vec<Crossing> {
 pub fn boundaries_csv(points: &[DiagramPoint], crossings: &[Crossing]) -> String {
     let mut out = String::from("axis,boundary,");
     out.push_str(&KEY_COLUMNS.join(","));
-    out.push_str(",estimate,half_width,lo,hi,label_below,label_above,phase_below,phase_above\n");
+    out.push_str(
+        ",estimate,half_width,lo,hi,label_below,label_above,phase_below,phase_above,uncertain_points\n",
+    );
     for c in crossings {
         let a = KEY_COLUMNS.iter().position(|k| *k == c.axis);
         let mut key = points[c.lower].key.clone();
@@ -146,7 +157,7 @@ pub fn boundaries_csv(points: &[DiagramPoint], crossings: &[Crossing]) -> String
         let phase = |s: &Side| s.phase.map(Phase::name).unwrap_or("");
         writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
             c.axis,
             c.kind(),
             key.join(","),
@@ -157,7 +168,8 @@ pub fn boundaries_csv(points: &[DiagramPoint], crossings: &[Crossing]) -> String
             c.below.label.name(),
             c.above.label.name(),
             phase(&c.below),
-            phase(&c.above)
+            phase(&c.above),
+            c.uncertain_points(points)
         )
         .unwrap();
     }

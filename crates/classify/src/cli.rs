@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::features::Features;
+use crate::features::Surfaces;
 use crate::field::Scene;
 use crate::frames::{MovieOptions, write_movie, write_paraview};
 use crate::labels::label;
@@ -306,15 +306,19 @@ fn run(cli: Cli) -> Result<()> {
             let sim = load(&state)?
                 .into_simulation()
                 .with_context(|| format!("{}", state.display()))?;
-            let f = Features::of(&Scene::of_simulation(&sim));
-            let out = serde_json::json!({ "label": label(&f), "features": f });
+            let s = Surfaces::of(&Scene::of_simulation(&sim));
+            let out = serde_json::json!({
+                "label": label(&s),
+                "features": s.apical,
+                "basal_features": s.basal,
+            });
             outln!("{}", serde_json::to_string_pretty(&out)?);
         }
         Command::Picture { state, output } => {
             let sim = load(&state)?
                 .into_simulation()
                 .with_context(|| format!("{}", state.display()))?;
-            let (_, l) = classify_state(&sim, &output)?;
+            let (_, _, l) = classify_state(&sim, &output)?;
             outln!(
                 "{}: {} ({:.2})",
                 output.display(),

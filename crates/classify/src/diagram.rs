@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::labels::Morphology;
+use crate::labels::{MORPHOLOGIES, Morphology, SURE_CONFIDENCE, is_uncertain};
 use crate::phase::Phase;
 use crate::store::summary::{RowStatus, SummaryRow};
 use epimorph_core::files::FileError;
@@ -191,7 +191,10 @@ pub struct DiagramPoint {
     /// `None` when no run is done.
     pub majority: Option<Morphology>,
     /// Fraction of done runs with each label, in [`Morphology::ALL`] order.
-    pub fractions: [f64; 6],
+    pub fractions: [f64; MORPHOLOGIES],
+    /// Fraction of done runs whose label is uncertain (confidence below
+    /// [`SURE_CONFIDENCE`]).
+    pub fraction_uncertain: f64,
     /// Fraction of the done runs with a phase that are fluid; `None` when no
     /// done run has one.
     pub fraction_fluid: Option<f64>,
@@ -215,6 +218,13 @@ impl DiagramPoint {
     /// majority is then a vote, and the diagram marks it.
     pub fn split(&self) -> bool {
         self.fractions.iter().filter(|&&f| f > 0.0).count() > 1
+    }
+
+    /// Whether the point's label is uncertain: at least half of its done
+    /// runs have a label the rules are unsure of. The diagrams draw it so,
+    /// and `sweep refine` gives it more replicas.
+    pub fn uncertain(&self) -> bool {
+        self.majority.is_some() && self.fraction_uncertain >= 0.5
     }
 
     /// The value of a key column, as a number.
@@ -283,8 +293,9 @@ pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<DiagramPoint>, 
             .map(|&i| (i, &rows[i]))
             .filter(|(_, r)| r.outcome.status == RowStatus::Done)
             .collect();
-        let mut counts = [0usize; 6];
-        let mut confidence = [0.0f64; 6];
+        let mut counts = [0usize; MORPHOLOGIES];
+        let mut confidence = [0.0f64; MORPHOLOGIES];
+        let mut uncertain = 0usize;
         for &(i, r) in &done {
             let m = r.label.label.ok_or_else(|| DiagramError::Value {
                 path: path.into(),
@@ -296,8 +307,9 @@ pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<DiagramPoint>, 
             let k = m as usize;
             counts[k] += 1;
             confidence[k] += r.label.confidence.unwrap_or(0.0);
+            uncertain += usize::from(r.label.confidence.is_none_or(is_uncertain));
         }
-        let majority = (0..6)
+        let majority = (0..MORPHOLOGIES)
             .filter(|&k| counts[k] > 0)
             .max_by(|&a, &b| {
                 counts[a].cmp(&counts[b]).then(
@@ -328,6 +340,7 @@ pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<DiagramPoint>, 
                 .count(),
             majority,
             fractions: counts.map(|c| c as f64 / n_done),
+            fraction_uncertain: uncertain as f64 / n_done,
             fraction_fluid,
             order,
         });
@@ -338,10 +351,11 @@ pub fn aggregate(path: &Path, rows: &[SummaryRow]) -> Result<Vec<DiagramPoint>, 
 /// `diagram.csv`: one tidy row per grid point.
 pub fn diagram_csv(points: &[DiagramPoint]) -> String {
     let mut out = KEY_COLUMNS.join(",");
-    out.push_str(",runs,done,failed,label");
+    out.push_str(",runs,done,failed,label,uncertain");
     for m in Morphology::ALL {
         write!(out, ",fraction_{m}").unwrap();
     }
+    out.push_str(",fraction_uncertain");
     out.push_str(",phase,fraction_fluid");
     for c in ORDER_COLUMNS {
         write!(out, ",{c}_mean,{c}_std").unwrap();
@@ -351,16 +365,22 @@ pub fn diagram_csv(points: &[DiagramPoint]) -> String {
         out.push_str(&p.key.join(","));
         write!(
             out,
-            ",{},{},{},{}",
+            ",{},{},{},{},{}",
             p.runs,
             p.done,
             p.failed,
-            p.majority.map(|m| m.name()).unwrap_or("")
+            p.majority.map(|m| m.name()).unwrap_or(""),
+            if p.majority.is_some() {
+                p.uncertain().to_string()
+            } else {
+                String::new()
+            }
         )
         .unwrap();
         for f in p.fractions {
             write!(out, ",{f}").unwrap();
         }
+        write!(out, ",{}", p.fraction_uncertain).unwrap();
         write!(
             out,
             ",{},{}",
@@ -382,7 +402,8 @@ pub fn diagram_csv(points: &[DiagramPoint]) -> String {
 /// A text state diagram per protocol ([`protocols`]: strain mode, α+β and
 /// whatever else differs between the points): β−α down (largest first), σ
 /// across, the majority label of each grid point (`-` none done yet, `*`
-/// after a label whose replicas disagree) and its majority phase (`S` solid,
+/// after a label whose replicas disagree, `?` after one the rules are unsure
+/// of: [`DiagramPoint::uncertain`]) and its majority phase (`S` solid,
 /// `F` fluid, `?` unmeasured; `S/F` where its replicas disagree).
 pub fn diagram_text(points: &[DiagramPoint]) -> String {
     let panels: Vec<(String, Vec<&DiagramPoint>)> = protocols(points)
@@ -424,9 +445,14 @@ pub fn diagram_text(points: &[DiagramPoint]) -> String {
                             Some(f) if f > 0.0 => "F",
                             Some(_) => "S",
                         };
+                        let marks = match (p.split(), p.uncertain()) {
+                            (true, true) => "*?",
+                            (true, false) => "*",
+                            (false, true) => "?",
+                            (false, false) => "",
+                        };
                         match p.majority {
-                            Some(m) if p.split() => format!("{}* {phase}", m.name()),
-                            Some(m) => format!("{} {phase}", m.name()),
+                            Some(m) => format!("{}{marks} {phase}", m.name()),
                             None => "-".into(),
                         }
                     })
@@ -444,6 +470,13 @@ pub fn diagram_text(points: &[DiagramPoint]) -> String {
     }
     if points.iter().any(DiagramPoint::split) {
         out.push_str("* the replicas of this point disagree; diagram.csv has the fractions\n");
+    }
+    if points.iter().any(DiagramPoint::uncertain) {
+        writeln!(
+            out,
+            "? at least half of the point's labels have a confidence below {SURE_CONFIDENCE}: uncertain"
+        )
+        .unwrap();
     }
     out.push_str("S solid, F fluid (the phase, measured apart from the label: phase_measure in summary.csv)\n");
     out

@@ -63,6 +63,139 @@ pub struct Features {
     pub thickness_height_correlation: f64,
 }
 
+/// The features of both surfaces of a state, each with its heights measured
+/// outward from the tissue: the apical surface's upward, the basal surface's
+/// downward (the apical features of the state's mirror image,
+/// [`Scene::mirrored`]). The labels read both, so that a state and its mirror
+/// get mirrored labels (villi ↔ crypts), exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Surfaces {
+    pub apical: Features,
+    pub basal: Features,
+}
+
+impl Surfaces {
+    pub fn of(scene: &Scene) -> Self {
+        Self {
+            apical: Features::of(scene),
+            basal: Features::of(&scene.mirrored()),
+        }
+    }
+
+    /// The surfaces of a state whose record keeps only its apical features
+    /// (written before the basal ones were kept): the basal surface taken
+    /// parallel to the apical one, its outward heights the apical heights
+    /// negated ([`Features::negated`]).
+    pub fn parallel(apical: Features) -> Self {
+        Self {
+            apical,
+            basal: apical.negated(),
+        }
+    }
+
+    /// The surfaces of a record: its apical features and, where it keeps
+    /// them, its basal ones ([`Surfaces::parallel`] where not).
+    pub fn of_record(apical: Features, basal: Option<Features>) -> Self {
+        basal.map_or(Self::parallel(apical), |basal| Self { apical, basal })
+    }
+
+    /// The surfaces of the mirror image: the two swapped.
+    pub fn mirrored(self) -> Self {
+        Self {
+            apical: self.basal,
+            basal: self.apical,
+        }
+    }
+}
+
+/// The features of a surface that the basal one has of its own (the others,
+/// the neighbour counts and the thickness amplitude, are the cells', equal
+/// on both), each a `basal_` column beside the apical one.
+pub const SURFACE_COLUMNS: [&str; 22] = [
+    "roughness",
+    "skewness",
+    "excess_kurtosis",
+    "dominant_wavelength",
+    "folds_x",
+    "folds_y",
+    "anisotropy",
+    "orientation_deg",
+    "coherence",
+    "nematic_order",
+    "zigzag_angle_deg",
+    "zigzag_order",
+    "bumps",
+    "bump_area",
+    "bump_elongation",
+    "bump_spanning",
+    "pits",
+    "pit_area",
+    "pit_elongation",
+    "pit_spanning",
+    "defect_height_correlation",
+    "thickness_height_correlation",
+];
+
+/// The basal surface's columns: `basal_` and each of [`SURFACE_COLUMNS`].
+pub fn basal_columns() -> Vec<String> {
+    SURFACE_COLUMNS
+        .iter()
+        .map(|c| format!("basal_{c}"))
+        .collect()
+}
+
+impl Features {
+    /// The features of the same scene with every height negated, bit for bit
+    /// those [`Features::of`] computes from it: the moments' odd ones and the
+    /// height correlations change sign, bumps and pits trade places, and the
+    /// spectrum and the structure tensor (quadratic in the heights) stay.
+    pub fn negated(self) -> Self {
+        Self {
+            skewness: -self.skewness,
+            bumps: self.pits,
+            bump_area: self.pit_area,
+            bump_elongation: self.pit_elongation,
+            bump_spanning: self.pit_spanning,
+            pits: self.bumps,
+            pit_area: self.bump_area,
+            pit_elongation: self.bump_elongation,
+            pit_spanning: self.bump_spanning,
+            defect_height_correlation: -self.defect_height_correlation,
+            thickness_height_correlation: -self.thickness_height_correlation,
+            ..self
+        }
+    }
+
+    /// The cells of [`SURFACE_COLUMNS`], in their order.
+    pub fn surface_values(&self) -> Vec<String> {
+        let values = self.values();
+        SURFACE_COLUMNS
+            .iter()
+            .map(|c| {
+                let k = COLUMNS.iter().position(|x| x == c).expect("a column");
+                values[k].clone()
+            })
+            .collect()
+    }
+
+    /// The basal features from a row's columns: the `basal_` ones for those
+    /// of [`SURFACE_COLUMNS`], the apical (the cells') for the rest. `None`
+    /// where the row has no basal column (written before they were kept).
+    pub fn basal_from_columns<'a>(
+        column: impl Fn(&str) -> Option<&'a str>,
+    ) -> Option<Result<Self, &'static str>> {
+        column("basal_roughness")?;
+        let at = |name: &str| {
+            if SURFACE_COLUMNS.contains(&name) {
+                column(&format!("basal_{name}"))
+            } else {
+                column(name)
+            }
+        };
+        Some(Self::from_columns(at))
+    }
+}
+
 /// Column names, in the order of [`Features::values`].
 pub const COLUMNS: [&str; 28] = [
     "roughness",

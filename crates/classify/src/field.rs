@@ -9,6 +9,18 @@
 use epimorph_core::geometry::cell_geometry;
 use epimorph_core::{Simulation, Tissue, flat_height};
 
+/// The columns of a cell's row in `scene.json`.
+pub const SCENE_COLUMNS: [&str; 8] = [
+    "x",
+    "y",
+    "z",
+    "basal_x",
+    "basal_y",
+    "basal_z",
+    "neighbours",
+    "rho",
+];
+
 /// What the classifier knows of one cell.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CellSample {
@@ -17,13 +29,20 @@ pub struct CellSample {
     pub y: f64,
     /// Apical height (the mean over cells removed).
     pub z: f64,
+    /// The basal face centre: in-plane position and height (upward, the
+    /// mean over cells removed).
+    pub basal_x: f64,
+    pub basal_y: f64,
+    pub basal_z: f64,
     /// Number of neighbours.
     pub neighbours: u32,
     /// Thickness modulation ρ = (h − h0)/h0 (paper Eq. 10).
     pub rho: f64,
 }
 
-/// The cells of one state in their periodic box.
+/// The cells of one state in their periodic box: what a label is computed
+/// from, kept with every run (`scene.json`, [`Scene::to_json`]) so that a
+/// change of the rules relabels results whose states are not kept.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scene {
     pub lx: f64,
@@ -36,8 +55,9 @@ impl Scene {
     pub fn of(t: &Tissue, alpha_plus_beta: f64) -> Self {
         let h0 = flat_height(alpha_plus_beta);
         let geometry = cell_geometry(t);
-        let mean =
-            geometry.iter().map(|g| g.apical_centroid.z).sum::<f64>() / geometry.len() as f64;
+        let n = geometry.len() as f64;
+        let mean = geometry.iter().map(|g| g.apical_centroid.z).sum::<f64>() / n;
+        let basal_mean = geometry.iter().map(|g| g.basal_centroid.z).sum::<f64>() / n;
         let cells = geometry
             .iter()
             .zip(t.neighbour_counts())
@@ -45,6 +65,9 @@ impl Scene {
                 x: g.apical_centroid.x.rem_euclid(t.bbox.lx),
                 y: g.apical_centroid.y.rem_euclid(t.bbox.ly),
                 z: g.apical_centroid.z - mean,
+                basal_x: g.basal_centroid.x.rem_euclid(t.bbox.lx),
+                basal_y: g.basal_centroid.y.rem_euclid(t.bbox.ly),
+                basal_z: g.basal_centroid.z - basal_mean,
                 neighbours: n as u32,
                 rho: (g.height - h0) / h0,
             })
@@ -61,7 +84,32 @@ impl Scene {
         Self::of(&sim.tissue, sim.params.alpha_plus_beta())
     }
 
-    /// A scene of heights only (every cell hexagonal, ρ = 0): synthetic fields.
+    /// The scene's mirror image through the tissue's mid-plane (z → −z,
+    /// apical ↔ basal): the state at β−α of the opposite sign whose apical
+    /// surface is this one's basal surface, seen from below. Exact: the
+    /// mirror of the mirror is the scene, bit for bit.
+    pub fn mirrored(&self) -> Self {
+        Self {
+            lx: self.lx,
+            ly: self.ly,
+            cells: self
+                .cells
+                .iter()
+                .map(|c| CellSample {
+                    x: c.basal_x,
+                    y: c.basal_y,
+                    z: -c.basal_z,
+                    basal_x: c.x,
+                    basal_y: c.y,
+                    basal_z: -c.z,
+                    ..*c
+                })
+                .collect(),
+        }
+    }
+
+    /// A scene of heights only (every cell hexagonal, ρ = 0, the basal
+    /// surface a copy of the apical one): synthetic fields.
     pub fn of_heights(lx: f64, ly: f64, points: &[(f64, f64)], z: &[f64]) -> Self {
         assert_eq!(points.len(), z.len());
         let mean = z.iter().sum::<f64>() / z.len() as f64;
@@ -75,11 +123,86 @@ impl Scene {
                     x,
                     y,
                     z: z - mean,
+                    basal_x: x,
+                    basal_y: y,
+                    basal_z: z - mean,
                     neighbours: 6,
                     rho: 0.0,
                 })
                 .collect(),
         }
+    }
+
+    /// The scene as `scene.json`: the box and one row per cell, in
+    /// [`SCENE_COLUMNS`] order, every number to its last bit.
+    pub fn to_json(&self) -> String {
+        let cells: Vec<[f64; 8]> = self
+            .cells
+            .iter()
+            .map(|c| {
+                [
+                    c.x,
+                    c.y,
+                    c.z,
+                    c.basal_x,
+                    c.basal_y,
+                    c.basal_z,
+                    f64::from(c.neighbours),
+                    c.rho,
+                ]
+            })
+            .collect();
+        serde_json::json!({
+            "lx": self.lx,
+            "ly": self.ly,
+            "columns": SCENE_COLUMNS,
+            "cells": cells,
+        })
+        .to_string()
+    }
+
+    /// The inverse of [`Scene::to_json`]; `Err` says what does not fit.
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        #[derive(serde::Deserialize)]
+        struct File {
+            lx: f64,
+            ly: f64,
+            columns: Vec<String>,
+            cells: Vec<[f64; 8]>,
+        }
+        let f: File = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        if f.columns != SCENE_COLUMNS {
+            return Err(format!(
+                "columns {:?}, expected {SCENE_COLUMNS:?}",
+                f.columns
+            ));
+        }
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !positive(f.lx) || !positive(f.ly) || f.cells.is_empty() {
+            return Err("expected a positive box and at least one cell".into());
+        }
+        let mut cells = Vec::with_capacity(f.cells.len());
+        for (i, c) in f.cells.iter().enumerate() {
+            let n = c[6];
+            if c.iter().any(|v| !v.is_finite()) || n.fract() != 0.0 || !(3.0..=64.0).contains(&n) {
+                return Err(format!("cell {i}: {c:?} is not a cell's row"));
+            }
+            cells.push(CellSample {
+                x: c[0],
+                y: c[1],
+                z: c[2],
+                basal_x: c[3],
+                basal_y: c[4],
+                basal_z: c[5],
+                neighbours: n as u32,
+                rho: c[7],
+            });
+        }
+        Ok(Self {
+            lx: f.lx,
+            ly: f.ly,
+            cells,
+        })
     }
 
     /// Mean distance between cell centres, √(L_x L_y / N).

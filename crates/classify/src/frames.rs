@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use epimorph_core::state::{SimState, write_atomic};
 
-use crate::features::Features;
+use crate::features::Surfaces;
 use crate::field::Scene;
 use crate::labels::label;
 use crate::plot::{frame_width, height_frame, height_range};
@@ -141,7 +141,7 @@ pub fn write_movie(run_dir: &Path, opts: &MovieOptions) -> Result<Written, Repor
                 path: states[k].1.clone(),
                 source,
             })?;
-        let l = label(&Features::of(&Scene::of_simulation(&sim)));
+        let l = label(&Surfaces::of(&Scene::of_simulation(&sim)));
         let title = format!(
             "σ {}, β−α {}, t = {t:.0}: {} ({:.2})",
             sim.params.sigma,

@@ -1,8 +1,21 @@
-//! Morphology labels from explicit, versioned rules over [`Features`]: the
-//! shape of the state alone (heights, excursion sets, orientation), never the
-//! run's history: the solid or fluid phase is its own column ([`crate::phase`]).
+//! Morphology labels from explicit, versioned rules over the [`Surfaces`]'
+//! features: the shape of the state alone (heights, excursion sets,
+//! orientation), never the run's history: the solid or fluid phase is its own
+//! column ([`crate::phase`]).
 //!
-//! The rules (version [`RULES_VERSION`]) are a short decision list:
+//! The model is symmetric under the mirror through the tissue's mid-plane
+//! (z → −z, apical ↔ basal, α ↔ β; paper §4: "a villus at a given β−α > 0 can
+//! also be regarded as a crypt at an equal and opposite β−α < 0"), and so are
+//! the rules. Each surface's heights are measured outward from the tissue.
+//! The *side* of a state is the apical skewness less the basal one: positive
+//! where the tissue protrudes apically, negative where it protrudes basally.
+//! The decision list below is run on the protruding surface's features; on
+//! the basal side, villi are `crypts` and previlli `precrypts` (folds stay
+//! folds). A mirrored state has its surfaces swapped and its side negated, so
+//! its label is the mirror of the state's, with the same confidence, bit for
+//! bit (at a side of exactly zero, the surface whose label is the surer).
+//!
+//! The decision list, on one surface:
 //! 1. `flat` if the apical roughness δz_a is below `flat_roughness`;
 //! 2. `villi` if the heights are strongly skewed upward (skewness ≥
 //!    `villi_skewness`: tall compact bumps on a flat table) and the crests do
@@ -25,7 +38,9 @@
 //!
 //! Each label carries a confidence in [0.5, 1]: the logistic of the smallest
 //! margin, in units of each feature's scale, among the comparisons that decided
-//! it (0.5 on a threshold, → 1 far from all). Where shape alone cannot tell two
+//! it (0.5 on a threshold, → 1 far from all); for villi, previlli, crypts and
+//! precrypts the side is one of them (bumps and pits alike are previlli or
+//! precrypts only as surely as one side protrudes). Where shape alone cannot tell two
 //! morphologies apart (a labyrinth of few round crests against large previlli,
 //! pale bumps against villi) the margin is small and so is the confidence.
 //! Thresholds live in [`Thresholds::DEFAULT`], with the data that set them.
@@ -35,7 +50,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::features::Features;
+use crate::features::{Features, Surfaces};
 
 /// Version of the rules; a change of any threshold or rule bumps it.
 ///
@@ -61,7 +76,13 @@ use crate::features::Features;
 ///   folds. Thresholds set on 92 calibration states labelled by eye
 ///   (`tests/data/eye_labels.csv`); judged on 98 validation states they never
 ///   saw (docs/classification.md).
-pub const RULES_VERSION: u32 = 5;
+/// - 6: both surfaces, and crypts and precrypts: the decision list of v5 is
+///   run on the protruding surface (the side: apical less basal skewness),
+///   and the side's margin (scale 0.2) bounds the confidence of villi,
+///   previlli, crypts and precrypts. Records that keep only the apical
+///   features are labelled with the basal surface taken parallel to the
+///   apical one ([`Surfaces::parallel`]).
+pub const RULES_VERSION: u32 = 6;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -72,17 +93,36 @@ pub enum Morphology {
     Labyrinth,
     Previlli,
     Villi,
+    Precrypts,
+    Crypts,
 }
 
+/// How many morphologies there are.
+pub const MORPHOLOGIES: usize = 8;
+
 impl Morphology {
-    pub const ALL: [Morphology; 6] = [
+    pub const ALL: [Morphology; MORPHOLOGIES] = [
         Morphology::Flat,
         Morphology::Longitudinal,
         Morphology::Herringbone,
         Morphology::Labyrinth,
         Morphology::Previlli,
         Morphology::Villi,
+        Morphology::Precrypts,
+        Morphology::Crypts,
     ];
+
+    /// The morphology of the mirror image (z → −z, apical ↔ basal):
+    /// villi ↔ crypts, previlli ↔ precrypts; flat and folds are their own.
+    pub fn mirror(self) -> Self {
+        match self {
+            Morphology::Villi => Morphology::Crypts,
+            Morphology::Crypts => Morphology::Villi,
+            Morphology::Previlli => Morphology::Precrypts,
+            Morphology::Precrypts => Morphology::Previlli,
+            m => m,
+        }
+    }
 
     pub fn name(self) -> &'static str {
         match self {
@@ -92,6 +132,8 @@ impl Morphology {
             Morphology::Labyrinth => "labyrinth",
             Morphology::Previlli => "previlli",
             Morphology::Villi => "villi",
+            Morphology::Precrypts => "precrypts",
+            Morphology::Crypts => "crypts",
         }
     }
 }
@@ -120,6 +162,25 @@ pub struct Label {
     pub rules_version: u32,
 }
 
+/// Labels of a confidence below this are marked uncertain (in `summary.csv`,
+/// `diagram.csv`, both diagrams and `boundaries.csv`), and `sweep refine`
+/// gives their points more replicas. Set on the calibration states: the
+/// smallest value above which every calibration label agrees with the eye
+/// (docs/classification.md reports it on the validation states).
+pub const SURE_CONFIDENCE: f64 = 0.7;
+
+/// Whether a label of confidence `confidence` is uncertain.
+pub fn is_uncertain(confidence: f64) -> bool {
+    confidence < SURE_CONFIDENCE
+}
+
+impl Label {
+    /// Whether the rules are unsure of it (confidence below [`SURE_CONFIDENCE`]).
+    pub fn uncertain(&self) -> bool {
+        is_uncertain(self.confidence)
+    }
+}
+
 /// A threshold and the scale over which crossing it becomes certain.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Threshold {
@@ -145,6 +206,8 @@ pub struct Thresholds {
     pub zigzag_order: Threshold,
     pub zigzag_coherence: Threshold,
     pub villi_skewness: Threshold,
+    /// The side: apical less basal skewness (0: neither protrudes).
+    pub side: Threshold,
 }
 
 impl Thresholds {
@@ -223,6 +286,10 @@ impl Thresholds {
             value: 0.78,
             scale: 0.15,
         },
+        side: Threshold {
+            value: 0.0,
+            scale: 0.2,
+        },
     };
 }
 
@@ -231,14 +298,35 @@ fn above(x: f64, t: Threshold) -> f64 {
     (x - t.value) / t.scale
 }
 
-/// The label of a state with features `f`.
-pub fn label(f: &Features) -> Label {
-    label_with(f, &Thresholds::DEFAULT)
+/// The label of a state whose surfaces have features `s`.
+pub fn label(s: &Surfaces) -> Label {
+    label_with(s, &Thresholds::DEFAULT)
 }
 
-pub fn label_with(f: &Features, th: &Thresholds) -> Label {
+pub fn label_with(s: &Surfaces, th: &Thresholds) -> Label {
+    let side = above(s.apical.skewness - s.basal.skewness, th.side);
+    let apical = surface_label(&s.apical, th, side);
+    let basal = surface_label(&s.basal, th, -side);
+    let basal = Label {
+        morphology: basal.morphology.mirror(),
+        ..basal
+    };
+    if side > 0.0 || (side == 0.0 && apical.confidence >= basal.confidence) {
+        apical
+    } else {
+        basal
+    }
+}
+
+/// The label of the state if it protrudes on the side of the surface with
+/// features `f`, `side` the margin of that side (negative: the other side
+/// protrudes), named as on the apical side.
+fn surface_label(f: &Features, th: &Thresholds, side: f64) -> Label {
     let mut margins = Vec::new();
     let morphology = decide(f, th, &mut margins);
+    if matches!(morphology, Morphology::Previlli | Morphology::Villi) {
+        margins.push(side);
+    }
     let smallest = margins.iter().fold(f64::INFINITY, |m, x| m.min(x.abs()));
     Label {
         morphology,
@@ -307,6 +395,12 @@ mod tests {
 
     const L: f64 = 48.0;
 
+    /// The label of a synthetic scene's features: its basal surface is a copy
+    /// of the apical one.
+    fn lab(f: &Features) -> Label {
+        label(&Surfaces::parallel(*f))
+    }
+
     fn features(f: impl Fn(f64, f64) -> f64) -> Features {
         let p = points(L, L, 56);
         let z: Vec<f64> = p.iter().map(|&(x, y)| f(x, y)).collect();
@@ -324,7 +418,7 @@ mod tests {
 
     #[test]
     fn a_flat_tissue_is_flat() {
-        let l = label(&features(|x, _| 0.01 * (TAU * x / L).sin()));
+        let l = lab(&features(|x, _| 0.01 * (TAU * x / L).sin()));
         assert_eq!(l.morphology, Morphology::Flat);
         assert!(l.confidence > 0.9, "{l:?}");
     }
@@ -332,7 +426,7 @@ mod tests {
     #[test]
     fn parallel_folds_are_longitudinal() {
         let f = features(|x, _| (TAU * 4.0 * x / L).sin());
-        let l = label(&f);
+        let l = lab(&f);
         assert_eq!(l.morphology, Morphology::Longitudinal, "{f:?}");
         assert!(l.confidence > 0.8, "{l:?} {f:?}");
     }
@@ -348,7 +442,7 @@ mod tests {
             }
         };
         let f = features(|x, y| (TAU * 4.0 * (x - 4.0 * tri(y)) / L).sin());
-        assert_eq!(label(&f).morphology, Morphology::Herringbone, "{f:?}");
+        assert_eq!(lab(&f).morphology, Morphology::Herringbone, "{f:?}");
     }
 
     #[test]
@@ -375,13 +469,14 @@ mod tests {
                 .map(|&(m, n, ph)| (TAU * (m * x + n * y) / L + ph).cos())
                 .sum()
         };
-        // The Gaussian field itself is bumps and pits alike (previlli); saturated
-        // about its zero level it becomes a maze of ridges of one width.
+        // The Gaussian field itself is bumps and pits alike: previlli or
+        // precrypts as neither side protrudes, so uncertain; saturated about
+        // its zero level it becomes a maze of ridges of one width.
         let f = features(g);
-        assert_eq!(label(&f).morphology, Morphology::Previlli, "{f:?}");
+        assert_bumps_and_pits_alike(&f);
         let f = features(|x, y| (2.0 * g(x, y)).tanh());
         assert!(f.excess_kurtosis < -1.0, "{f:?}");
-        assert_eq!(label(&f).morphology, Morphology::Labyrinth, "{f:?}");
+        assert_eq!(lab(&f).morphology, Morphology::Labyrinth, "{f:?}");
     }
 
     #[test]
@@ -397,12 +492,33 @@ mod tests {
         assert!(f.skewness > 1.0, "{f:?}");
         assert!(f.bump_elongation < 1.5 && f.bump_spanning == 0.0, "{f:?}");
         assert!(f.bumps > 3 * f.pits.max(1), "{f:?}");
-        assert_eq!(label(&f).morphology, Morphology::Villi, "{f:?}");
+        assert_eq!(lab(&f).morphology, Morphology::Villi, "{f:?}");
         // An egg crate: as many pits as bumps, no skew.
         let q = TAU * 6.0 / L;
         let f = features(|x, y| (q * x).cos() * (q * y).cos());
         assert!(f.skewness.abs() < 0.2, "{f:?}");
-        assert_eq!(label(&f).morphology, Morphology::Previlli, "{f:?}");
+        assert_bumps_and_pits_alike(&f);
+        // Raised a little, the bumps protrude: previlli, surely.
+        let f = features(|x, y| {
+            let z = (q * x).cos() * (q * y).cos();
+            z + 0.6 * z.max(0.0)
+        });
+        let l = lab(&f);
+        assert_eq!(l.morphology, Morphology::Previlli, "{f:?}");
+        assert!(!l.uncertain(), "{l:?} {f:?}");
+    }
+
+    /// Bumps and pits alike: previlli or precrypts, as the sign of a skewness
+    /// near zero has it, and uncertain.
+    fn assert_bumps_and_pits_alike(f: &Features) {
+        let l = lab(f);
+        let expected = if f.skewness > 0.0 {
+            Morphology::Previlli
+        } else {
+            Morphology::Precrypts
+        };
+        assert_eq!(l.morphology, expected, "{f:?}");
+        assert!(l.uncertain(), "{l:?} {f:?}");
     }
 
     /// Villi that touch make elongated crests and grooves (the `fig5a`
@@ -422,11 +538,11 @@ mod tests {
         f.bump_spanning = 0.0;
         f.pit_spanning = 0.0;
         f.skewness = 1.04;
-        assert_eq!(label(&f).morphology, Morphology::Villi, "{f:?}");
+        assert_eq!(lab(&f).morphology, Morphology::Villi, "{f:?}");
         f.skewness = 0.2;
         assert!(
             matches!(
-                label(&f).morphology,
+                lab(&f).morphology,
                 Morphology::Longitudinal | Morphology::Labyrinth | Morphology::Herringbone
             ),
             "{f:?}"
@@ -457,12 +573,12 @@ mod tests {
             large.bump_elongation < 2.0 && large.nematic_order > 0.9,
             "{large:?}"
         );
-        assert_eq!(label(&large).morphology, Morphology::Previlli, "{large:?}");
+        assert_eq!(lab(&large).morphology, Morphology::Previlli, "{large:?}");
         let bent = Features {
             nematic_order: 0.3,
             ..large
         };
-        assert_eq!(label(&bent).morphology, Morphology::Labyrinth, "{bent:?}");
+        assert_eq!(lab(&bent).morphology, Morphology::Labyrinth, "{bent:?}");
         let small = staggered(6.0);
         assert!(small.bump_area < 15.0, "{small:?}");
         for nematic_order in [0.3, small.nematic_order] {
@@ -470,7 +586,7 @@ mod tests {
                 nematic_order,
                 ..small
             };
-            assert_eq!(label(&f).morphology, Morphology::Previlli, "{f:?}");
+            assert_bumps_and_pits_alike(&f);
         }
     }
 
@@ -479,10 +595,10 @@ mod tests {
         let mut f = features(|x, _| (TAU * 4.0 * x / L).sin());
         let th = Thresholds::DEFAULT;
         f.nematic_order = th.aligned_order.value;
-        let on = label(&f);
+        let on = lab(&f);
         assert!((on.confidence - 0.5).abs() < 1e-12, "{on:?}");
         f.nematic_order = th.aligned_order.value + 3.0 * th.aligned_order.scale;
-        assert!(label(&f).confidence > 0.9);
+        assert!(lab(&f).confidence > 0.9);
     }
 
     #[test]

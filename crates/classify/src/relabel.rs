@@ -1,5 +1,9 @@
-//! Labels of finished runs redone under the current rules from the features
-//! their records already hold, so no state is needed: after a change of the
+//! Labels of finished runs redone under the current rules from what their
+//! records already hold, so no state is needed: the final state's scene
+//! (`scene.json`, from which the features are computed again) where the run
+//! keeps one, else the features its status and `summary.csv` hold (the basal
+//! surface taken parallel to the apical one where they keep no basal
+//! features: [`crate::features::Surfaces::parallel`]). After a change of the
 //! rules, `classify relabel DIR` brings a results folder's run statuses and
 //! `summary.csv` up to date (the sweep rebuilds the summary from the former,
 //! committed results may have only the latter), and `classify diagram DIR`
@@ -14,6 +18,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
+use crate::features::Surfaces;
 use crate::labels::{Morphology, label};
 use crate::phase::{PhaseReading, Rates};
 use crate::store::lock::{Claim, ClaimError, live_holder};
@@ -95,6 +100,7 @@ pub fn relabel(dir: &Path) -> Result<Relabelled, RelabelError> {
     }
     let mut run_changes = Vec::new();
     let mut phases = HashMap::new();
+    let mut surfaces = HashMap::new();
     for run in finished {
         let _claim = match Claim::take(&run.claim()) {
             Ok(claim) => claim,
@@ -118,12 +124,17 @@ pub fn relabel(dir: &Path) -> Result<Relabelled, RelabelError> {
             if let Some(phase) = status.phase {
                 phases.insert(run.id(), phase);
             }
+            // A row's basal cells are the measured ones only, never the
+            // parallel surface a record without them is labelled with.
+            if let (Some(apical), Some(basal)) = (status.features, status.basal_features) {
+                surfaces.insert(run.id(), Surfaces { apical, basal });
+            }
             done.statuses += 1;
         }
     }
     match rows {
         Some(mut rows) => {
-            done.changes = relabel_rows(&summary_path, &mut rows, &phases)?;
+            done.changes = relabel_rows(&summary_path, &mut rows, &phases, &surfaces)?;
             done.summary_rows = rows.iter().filter(|r| r.label.label.is_some()).count();
             summary::write(&summary_path, &rows)?;
         }
@@ -153,15 +164,21 @@ fn relabelled(run: &RunFolder) -> Result<Option<RunRelabelled>, RelabelError> {
     let mut series_changes = 0;
     let shapes = run.read_shapes()?.map(|mut shapes| {
         for row in &mut shapes {
-            let new = label(&row.features);
+            let new = label(&row.surfaces());
             series_changes += usize::from(new.morphology != row.label.morphology);
             row.label = new;
         }
         shapes
     });
+    let scene = run.read_scene()?;
     let status = match run.read_status()? {
         Some(mut status) if status.features.is_some() => {
-            let new = label(status.features.as_ref().expect("checked"));
+            if let Some(scene) = &scene {
+                let s = Surfaces::of(scene);
+                status.features = Some(s.apical);
+                status.basal_features = Some(s.basal);
+            }
+            let new = label(&status.surfaces().expect("checked"));
             let change = status
                 .label
                 .filter(|o| o.morphology != new.morphology)
@@ -218,20 +235,26 @@ fn run_phase(
 }
 
 /// Relabels the labelled rows of a summary and sets their phase (from
-/// `phases`, the run statuses', else from the row's own T1 rate and D_eff);
-/// returns the labels that changed.
+/// `phases`, the run statuses', else from the row's own T1 rate and D_eff)
+/// and their features (from `surfaces`, those the statuses now hold, else
+/// the row's own); returns the labels that changed.
 fn relabel_rows(
     path: &Path,
     rows: &mut [summary::SummaryRow],
     phases: &HashMap<String, PhaseReading>,
+    surfaces: &HashMap<String, Surfaces>,
 ) -> Result<Vec<Change>, RelabelError> {
     let mut changes = Vec::new();
     for (i, row) in rows.iter_mut().enumerate() {
         let Some(old) = row.label.label else {
             continue;
         };
-        let features = row
-            .features()
+        if let Some(s) = surfaces.get(&row.run.run_id) {
+            row.feature_cells = s.apical.values().map(Some);
+            row.set_basal(Some(&s.basal));
+        }
+        let surfaces = row
+            .surfaces()
             .map_err(|column| RelabelError::Feature {
                 path: path.into(),
                 row: i + 2,
@@ -242,7 +265,7 @@ fn relabel_rows(
                 row: i + 2,
                 column: crate::features::COLUMNS[0],
             })?;
-        let new = label(&features);
+        let new = label(&surfaces);
         if old != new.morphology {
             changes.push(Change {
                 run_id: row.run.run_id.clone(),
@@ -253,6 +276,7 @@ fn relabel_rows(
         let l = &mut row.label;
         l.label = Some(new.morphology);
         l.confidence = Some(new.confidence);
+        l.uncertain = Some(new.uncertain());
         l.rules_version = Some(new.rules_version);
         let phase = phases.get(&row.run.run_id).copied().or_else(|| {
             PhaseReading::of(Rates {
@@ -352,6 +376,7 @@ mod tests {
             vec![crate::store::series::ShapeRow {
                 t: 500.0,
                 features: f,
+                basal: None,
                 label,
             }]
         };
@@ -360,14 +385,17 @@ mod tests {
         let r = relabel(&dir).unwrap();
         assert_eq!((r.summary_rows, r.statuses), (1, 1));
         assert_eq!((r.series_rows, r.series_changes), (1, 1));
-        assert_eq!(run.read_shapes().unwrap(), Some(shapes(label(&f))));
+        assert_eq!(
+            run.read_shapes().unwrap(),
+            Some(shapes(label(&Surfaces::parallel(f))))
+        );
         let change = Change {
             run_id: "r1".into(),
             from: Morphology::Labyrinth,
             to: Morphology::Previlli,
         };
         assert_eq!(r.changes, vec![change]);
-        let now = label(&f);
+        let now = label(&Surfaces::parallel(f));
         assert_eq!(now.morphology, Morphology::Previlli);
         let text = std::fs::read_to_string(folder.summary()).unwrap();
         assert!(

@@ -7,7 +7,7 @@ use epimorph_core::Simulation;
 
 use crate::boundary::{boundaries_csv, boundaries_text, diagram_crossings};
 use crate::diagram::{DiagramError, DiagramPoint, aggregate, diagram_csv, diagram_text};
-use crate::features::Features;
+use crate::features::Surfaces;
 use crate::field::Scene;
 use crate::figures::ProfileClass;
 use crate::labels::{Label, label};
@@ -181,11 +181,15 @@ pub fn write_sigma_star(sweeps: &[PathBuf], out: &Path) -> Result<Analysis, Repo
     Ok(analysis)
 }
 
-/// Features and label of a simulation's state, and its height map at `path`,
-/// titled with its parameters, time and label.
-pub fn classify_state(sim: &Simulation, path: &Path) -> Result<(Features, Label), ReportError> {
-    let features = Features::of(&Scene::of_simulation(sim));
-    let label = label(&features);
+/// The scene of a simulation's state, its surfaces' features and its label,
+/// and its height map at `path`, titled with its parameters, time and label.
+pub fn classify_state(
+    sim: &Simulation,
+    path: &Path,
+) -> Result<(Scene, Surfaces, Label), ReportError> {
+    let scene = Scene::of_simulation(sim);
+    let surfaces = Surfaces::of(&scene);
+    let label = label(&surfaces);
     let title = format!(
         "σ = {}, β−α = {}, {}, t = {:.0}: {} ({:.2})",
         sim.params.sigma,
@@ -197,7 +201,7 @@ pub fn classify_state(sim: &Simulation, path: &Path) -> Result<(Features, Label)
         label.confidence
     );
     png(path, |p| height_png(&sim.tissue, &title, p))?;
-    Ok((features, label))
+    Ok((scene, surfaces, label))
 }
 
 /// Which grid points a montage shows, and the name of its files.

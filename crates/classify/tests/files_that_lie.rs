@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use epimorph_classify::features::Surfaces;
 use epimorph_classify::labels::label;
 use epimorph_classify::store::Folder;
 use epimorph_classify::store::manifest::Manifest;
@@ -123,7 +124,8 @@ fn three_runs(name: &str) -> (Folder, Vec<SummaryRow>) {
             msd: None,
             d_eff: None,
             features,
-            label: features.map(|f| label(&f)),
+            basal_features: None,
+            label: features.map(|f| label(&Surfaces::parallel(f))),
             phase: None,
             rewinds: Vec::new(),
         };

@@ -2,7 +2,7 @@
 //! paper's strains (CI-sized patches and compression times; the full-size runs
 //! are the reproduction plans').
 
-use epimorph_classify::features::Features;
+use epimorph_classify::features::{Features, Surfaces};
 use epimorph_classify::field::Scene;
 use epimorph_classify::labels::{Morphology, label};
 use epimorph_core::{SimParams, Simulation, Strain, honeycomb};
@@ -17,8 +17,8 @@ fn final_label(
     params.strain = strain;
     let mut sim = Simulation::new(honeycomb(rows, rows, 2.0).unwrap(), params, seed).unwrap();
     sim.run_until(240.0).unwrap();
-    let f = Features::of(&Scene::of_simulation(&sim));
-    (label(&f).morphology, f)
+    let s = Surfaces::of(&Scene::of_simulation(&sim));
+    (label(&s).morphology, s.apical)
 }
 
 #[test]

@@ -122,13 +122,13 @@ fn the_committed_calibration_labels_are_the_papers() {
     ];
     let mut rows = read_table(
         &results.join("calibration/summary.csv"),
-        &["label", "rules_version"],
+        &["label", "uncertain", "rules_version"],
     )
     .unwrap();
     rows.extend(
         read_table(
             &results.join("herringbone_small/summary.csv"),
-            &["label", "rules_version"],
+            &["label", "uncertain", "rules_version"],
         )
         .unwrap(),
     );
@@ -140,7 +140,16 @@ fn the_committed_calibration_labels_are_the_papers() {
                 r["strain_mode"] == mode && r["sigma"] == sigma && r["beta_minus_alpha"] == db
             })
             .unwrap_or_else(|| panic!("no run {mode} σ = {sigma} β−α = {db}"));
-        assert_eq!(r["label"], label, "{mode} σ = {sigma} β−α = {db}");
+        // At β−α = 0 the two sides are alike: bumps and pits in equal
+        // measure are previlli or precrypts (§3), and the label says it is
+        // unsure which.
+        let mirrored = db == "0" && label == "previlli" && r["label"] == "precrypts";
+        assert!(
+            r["label"] == label || (mirrored && r["uncertain"] == "true"),
+            "{mode} σ = {sigma} β−α = {db}: {} (uncertain: {})",
+            r["label"],
+            r["uncertain"]
+        );
         assert_eq!(
             r["rules_version"],
             RULES_VERSION.to_string(),
@@ -424,6 +433,7 @@ fn a_morphology_series_is_tabled_and_drawn_with_its_labels() {
                     folds_x,
                     ..features
                 },
+                basal: None,
                 label: Label {
                     morphology,
                     confidence,

@@ -37,7 +37,9 @@ fn same_number(a: &str, b: &str) -> bool {
 /// `label (k of n)`: k of its n done runs carry it; the replicas column ends
 /// with n, the number of done runs. The verdict: `agrees` where every run
 /// carries the paper's label, `split` where some do, `differs` where none
-/// does, `no number in the paper` where the paper names none (`—`).
+/// does, `no number in the paper` where the paper names none (`—`). At
+/// β−α = 0 a run labelled the mirror of the paper's label (precrypts for
+/// previlli) carries it.
 #[test]
 fn the_morphology_table_matches_the_committed_summaries() {
     let rows = table(&reproduction(), MORPHOLOGY).rows;
@@ -105,7 +107,16 @@ fn label_verdict(row: &HashMap<String, String>, labels: &[&str]) -> &'static str
         "{}: the label `{paper}` is neither in the quote nor marked derived",
         row["id"]
     );
-    match labels.iter().filter(|l| **l == paper).count() {
+    // At β−α = 0 the model is its own mirror image, so bumps and pits are
+    // previlli or, equivalently, precrypts (§3), and villi crypts.
+    let balanced = same_number(&row["β−α"], "0");
+    let mirror = match paper {
+        "previlli" => "precrypts",
+        "villi" => "crypts",
+        other => other,
+    };
+    let carries = |l: &str| l == paper || (balanced && l == mirror);
+    match labels.iter().filter(|l| carries(l)).count() {
         k if k == labels.len() => claims::AGREES,
         0 => claims::DIFFERS,
         _ => "split",
@@ -418,9 +429,10 @@ fn every_results_path_the_table_names_exists() {
 }
 
 /// The correlation between label and phase that README and REPRODUCTION.md
-/// state for `fig5a`, two columns measured apart: of 60 villi 59 fluid, all 75
-/// folded runs solid, the 33 previlli 21 fluid and 12 solid (10 at σ = 0.175,
-/// just above σ*, 2 below it where isotropic replicas split).
+/// state for `fig5a`, two columns measured apart: the folds are all solid,
+/// the villi nearly all fluid, the solid previlli mostly at σ = 0.175, just
+/// above σ*. The counts in both documents' prose are the ones the committed
+/// summary gives.
 #[test]
 fn the_fig5a_villi_are_fluid_and_its_folds_solid() {
     let summary = read_table(
@@ -432,27 +444,56 @@ fn the_fig5a_villi_are_fluid_and_its_folds_solid() {
         summary
             .iter()
             .filter(|r| r["status"] == "done" && labels.contains(&r["label"].as_str()))
-            .filter(|r| r["phase"] == phase)
+            .filter(|r| phase.is_empty() || r["phase"] == phase)
             .count()
     };
-    assert_eq!(
-        (count(&["villi"], "fluid"), count(&["villi"], "solid")),
-        (59, 1)
-    );
     let folds = ["longitudinal", "herringbone", "labyrinth"];
-    assert_eq!((count(&folds, "solid"), count(&folds, "fluid")), (75, 0));
-    assert_eq!(
-        (count(&["previlli"], "fluid"), count(&["previlli"], "solid")),
-        (21, 12)
+    let [villi, villi_fluid] = [count(&["villi"], ""), count(&["villi"], "fluid")];
+    let [folded, folded_solid] = [count(&folds, ""), count(&folds, "solid")];
+    let [previlli, previlli_fluid, previlli_solid] =
+        ["", "fluid", "solid"].map(|p| count(&["previlli"], p));
+    let [precrypts, precrypts_fluid] = [count(&["precrypts"], ""), count(&["precrypts"], "fluid")];
+    let solid_previlli_at_0175 = summary
+        .iter()
+        .filter(|r| r["label"] == "previlli" && r["phase"] == "solid" && r["sigma"] == "0.175")
+        .count();
+    assert_eq!(folded_solid, folded, "every folded run solid");
+    assert!(
+        villi_fluid * 20 >= villi * 19,
+        "{villi_fluid} of {villi} villi fluid"
     );
-    let solid_previlli_at = |sigma: &str| {
-        summary
-            .iter()
-            .filter(|r| r["label"] == "previlli" && r["phase"] == "solid")
-            .filter(|r| r["sigma"] == sigma)
-            .count()
+    assert!(solid_previlli_at_0175 * 4 >= previlli_solid * 3);
+    let prose = |file: &str| {
+        let text = std::fs::read_to_string(repo().join(file)).unwrap();
+        text.split_whitespace().collect::<Vec<_>>().join(" ")
     };
-    assert_eq!(solid_previlli_at("0.175"), 10);
+    let reproduction = prose("REPRODUCTION.md");
+    for fragment in [
+        format!("of the {villi} `fig5a` runs labelled villi, {villi_fluid} are fluid"),
+        format!(
+            "of the {folded} folded runs (longitudinal, herringbone, labyrinth), all {folded_solid} are solid"
+        ),
+        format!(
+            "of the {previlli} previlli, {previlli_fluid} are fluid and {previlli_solid} solid ({solid_previlli_at_0175} at σ = 0.175"
+        ),
+        format!("the {precrypts} precrypts are fluid"),
+    ] {
+        assert!(
+            reproduction.contains(&fragment),
+            "REPRODUCTION.md lacks “{fragment}”"
+        );
+    }
+    assert_eq!(precrypts, precrypts_fluid);
+    let readme = prose("README.md");
+    for fragment in [
+        format!("{villi_fluid} of the {villi} villi are fluid"),
+        format!("all {folded} folded runs are solid"),
+        format!(
+            "the previlli are {previlli_fluid} fluid and {previlli_solid} solid: {solid_previlli_at_0175} of the solid ones at σ = 0.175"
+        ),
+    ] {
+        assert!(readme.contains(&fragment), "README.md lacks “{fragment}”");
+    }
 }
 
 #[path = "reproduction/sections.rs"]
@@ -520,4 +561,20 @@ fn a_quote_at_the_wrong_section_is_found() {
         assert!(body("3.1").contains(&q[0]));
         assert!(!body("4").contains(&q[0]), "not in the discussion");
     }
+}
+
+/// The `fig5a` text diagram in the README is the one its committed summary
+/// draws.
+#[test]
+fn the_readme_diagram_is_the_committed_fig5a() {
+    use epimorph_classify::diagram::{aggregate, diagram_text};
+    let path = repo().join("results/fig5a/summary.csv");
+    let rows = epimorph_classify::store::summary::read(&path).unwrap();
+    let text = diagram_text(&aggregate(&path, &rows).unwrap());
+    let grid = text.split("\n\n*").next().unwrap().trim_end();
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    assert!(
+        readme.contains(&format!("```\n{grid}\n```")),
+        "README's fig5a diagram is stale; `classify diagram results/fig5a` draws\n{grid}"
+    );
 }

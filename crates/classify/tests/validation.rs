@@ -1,19 +1,21 @@
 //! The labeller judged on states it was not tuned on, and shown to read the
 //! state's shape alone.
 //!
-//! `tests/data/eye_labels.csv` holds 190 committed states labelled by eye from
+//! `tests/data/eye_labels.csv` holds committed states labelled by eye from
 //! their height maps (untitled, shuffled tiles: `tests/eye_sheets.py`) before
-//! rules v5 were run on any of them: a calibration set (92: `fig5a` replica 1
-//! and the 24 × 24 scenes), on which the thresholds were set, and a
-//! validation set (98: `fig5a` replica 0 and the 64 × 64 runs) that they
-//! never saw. The labels are recomputed here from the features in the
-//! committed `summary.csv` files.
+//! the rules that judge them were run on any of them: a calibration set
+//! (`fig5a` replica 1 and the 24 × 24 scenes), on which the thresholds were
+//! set; a validation set (`fig5a` replica 0 and the 64 × 64 runs) that they
+//! never saw; and a held-out set of parameters no other plan uses, labelled
+//! with crypts and precrypts offered. The labels are recomputed here from the
+//! features in the committed `summary.csv` files, and docs/classification.md
+//! holds what this file computes.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use epimorph_classify::features::Features;
-use epimorph_classify::labels::{Label, Morphology, label};
+use epimorph_classify::features::{Features, Surfaces};
+use epimorph_classify::labels::{Label, Morphology, SURE_CONFIDENCE, label};
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -37,13 +39,44 @@ fn read(path: &Path) -> Vec<Row> {
         .collect()
 }
 
-fn features(row: &Row) -> Features {
-    Features::from_columns(|c| row.get(c).map(String::as_str))
-        .unwrap_or_else(|c| panic!("run {}: column {c}", row["run_id"]))
+/// A row's surfaces: its features, and its basal ones where it has them.
+fn features(row: &Row) -> Surfaces {
+    let cell = |c: &str| row.get(c).map(String::as_str).filter(|v| !v.is_empty());
+    let fail = |c| panic!("run {}: column {c}", row["run_id"]);
+    let apical = Features::from_columns(cell).unwrap_or_else(fail);
+    let basal = Features::basal_from_columns(cell).map(|b| b.unwrap_or_else(fail));
+    Surfaces::of_record(apical, basal)
 }
 
-/// Every eye-labelled state: (set, eye label, rules' label).
-fn judged() -> Vec<(String, Morphology, Label)> {
+/// An eye-labelled state and the rules' label of it.
+struct Judged {
+    set: String,
+    eye: Morphology,
+    sure: bool,
+    /// Whether the eye was offered crypts and precrypts: the sets labelled
+    /// before those labels existed name a bump field by its shape alone.
+    crypts_offered: bool,
+    rules: Label,
+}
+
+impl Judged {
+    /// The rules' label as the eye was asked: where crypts were not offered,
+    /// precrypts count as previlli and crypts as villi.
+    fn scored(&self) -> Morphology {
+        match (self.crypts_offered, self.rules.morphology) {
+            (false, Morphology::Precrypts) => Morphology::Previlli,
+            (false, Morphology::Crypts) => Morphology::Villi,
+            (_, m) => m,
+        }
+    }
+
+    fn right(&self) -> bool {
+        self.scored() == self.eye
+    }
+}
+
+/// Every eye-labelled state, in the order of `eye_labels.csv`.
+fn judged() -> Vec<Judged> {
     let eye = read(&repo().join("crates/classify/tests/data/eye_labels.csv"));
     let mut summaries: BTreeMap<String, Vec<Row>> = BTreeMap::new();
     eye.iter()
@@ -57,86 +90,188 @@ fn judged() -> Vec<(String, Morphology, Label)> {
                 .unwrap_or_else(|| {
                     panic!("{}: run {} not in its summary", e["sweep"], e["run_id"])
                 });
-            let truth: Morphology = e["eye_label"].parse().unwrap();
-            (e["set"].clone(), truth, label(&features(row)))
+            let flag = |column: &str, yes: &str, no: &str| match e[column].as_str() {
+                v if v == yes => true,
+                v if v == no => false,
+                v => panic!("run {}: {column} = {v:?}", e["run_id"]),
+            };
+            Judged {
+                set: e["set"].clone(),
+                eye: e["eye_label"].parse().unwrap(),
+                sure: flag("certainty", "sure", "unsure"),
+                crypts_offered: flag("crypts_offered", "yes", "no"),
+                rules: label(&features(row)),
+            }
         })
         .collect()
 }
 
-/// The confusion matrix of one set, rows the eye's label, columns the rules',
-/// as the README's table; and the number right.
-fn confusion(judged: &[(String, Morphology, Label)], set: &str) -> (String, usize, usize) {
-    let shown = [
-        Morphology::Longitudinal,
-        Morphology::Herringbone,
-        Morphology::Labyrinth,
-        Morphology::Previlli,
-        Morphology::Villi,
-    ];
-    let mut table = String::from("| eye \\ rules |");
-    for m in shown {
-        table.push_str(&format!(" {m} |"));
-    }
-    table.push_str(" recall |\n|---|");
-    table.push_str(&"---:|".repeat(shown.len() + 1));
-    table.push('\n');
-    let of_set: Vec<_> = judged.iter().filter(|j| j.0 == set).collect();
-    for truth in shown {
-        let row: Vec<usize> = shown
-            .iter()
-            .map(|m| {
-                of_set
-                    .iter()
-                    .filter(|j| j.1 == truth && j.2.morphology == *m)
-                    .count()
-            })
-            .collect();
-        let total = of_set.iter().filter(|j| j.1 == truth).count();
-        let right = of_set
-            .iter()
-            .filter(|j| j.1 == truth && j.2.morphology == truth)
-            .count();
-        table.push_str(&format!("| {truth} |"));
-        for n in row {
-            table.push_str(&format!(" {n} |"));
-        }
-        table.push_str(&format!(" {right}/{total} |\n"));
-    }
-    let right = of_set.iter().filter(|j| j.1 == j.2.morphology).count();
-    (table, right, of_set.len())
+/// The sets in the order the docs give them.
+const SETS: [&str; 3] = ["calibration", "validation", "heldout"];
+
+/// One set's numbers and confusion matrix (rows the eye's label, columns
+/// the rules' as scored), as docs/classification.md gives them.
+struct SetReport {
+    right: usize,
+    n: usize,
+    text: String,
 }
 
-/// The accuracy the README reports: 85 of 98 validation states, 89 of 92
-/// calibration states; a change of the rules that does worse fails here.
+fn report(judged: &[Judged], set: &str) -> SetReport {
+    let of_set: Vec<&Judged> = judged.iter().filter(|j| j.set == set).collect();
+    let n = of_set.len();
+    let right = of_set.iter().filter(|j| j.right()).count();
+    let count = |f: &dyn Fn(&Judged) -> bool| of_set.iter().filter(|j| f(j)).count();
+    let shown: Vec<Morphology> = Morphology::ALL
+        .into_iter()
+        .filter(|m| of_set.iter().any(|j| j.eye == *m || j.scored() == *m))
+        .collect();
+    let offered = of_set.iter().all(|j| j.crypts_offered);
+    let mean = |f: &dyn Fn(&Judged) -> bool| {
+        let c: Vec<f64> = of_set
+            .iter()
+            .filter(|j| f(j))
+            .map(|j| j.rules.confidence)
+            .collect();
+        match c.len() {
+            0 => "none".to_string(),
+            k => format!("{:.2}", c.iter().sum::<f64>() / k as f64),
+        }
+    };
+    let mut text = format!(
+        "**{set}** ({n} states{}): {right}/{n} right ({:.0} %); {}/{} of the states the eye \
+         was sure of. Mean confidence {} on the right labels, {} on the wrong ones. \
+         {} labels are uncertain (confidence below {}), {} of them wrong; of the {} sure \
+         ones, {} are wrong.\n\n",
+        if offered {
+            ", crypts and precrypts offered to the eye"
+        } else {
+            "; crypts were not offered to the eye, so the rules' precrypts count as previlli \
+             and their crypts as villi"
+        },
+        100.0 * right as f64 / n.max(1) as f64,
+        count(&|j| j.sure && j.right()),
+        count(&|j| j.sure),
+        mean(&|j| j.right()),
+        mean(&|j| !j.right()),
+        count(&|j| j.rules.uncertain()),
+        SURE_CONFIDENCE,
+        count(&|j| j.rules.uncertain() && !j.right()),
+        count(&|j| !j.rules.uncertain()),
+        count(&|j| !j.rules.uncertain() && !j.right()),
+    );
+    text.push_str("| eye \\ rules |");
+    for m in &shown {
+        text.push_str(&format!(" {m} |"));
+    }
+    text.push_str(" recall |\n|---|");
+    text.push_str(&"---:|".repeat(shown.len() + 1));
+    text.push('\n');
+    for &truth in shown.iter().filter(|m| of_set.iter().any(|j| j.eye == **m)) {
+        text.push_str(&format!("| {truth} |"));
+        for &m in &shown {
+            text.push_str(&format!(
+                " {} |",
+                count(&|j| j.eye == truth && j.scored() == m)
+            ));
+        }
+        let total = count(&|j| j.eye == truth);
+        let hit = count(&|j| j.eye == truth && j.right());
+        text.push_str(&format!(" {hit}/{total} |\n"));
+    }
+    SetReport {
+        right,
+        n,
+        text,
+    }
+}
+
+const BEGIN: &str =
+    "<!-- validation: generated from the eye labels by crates/classify/tests/validation.rs -->";
+const END: &str = "<!-- end of the validation -->";
+
+/// The validation in docs/classification.md is the one the rules give
+/// today; with `CLASSIFICATION_UPDATE=1` it is rewritten instead.
+#[test]
+fn the_validation_in_the_docs_is_what_the_rules_give() {
+    let judged = judged();
+    let block = SETS
+        .iter()
+        .filter(|set| judged.iter().any(|j| j.set == **set))
+        .map(|set| report(&judged, set).text)
+        .collect::<Vec<_>>()
+        .join("\n");
+    let path = repo().join("docs/classification.md");
+    let doc = std::fs::read_to_string(&path).unwrap();
+    let (head, rest) = doc.split_once(BEGIN).expect("the begin marker");
+    let (_, tail) = rest.split_once(END).expect("the end marker");
+    let fresh = format!("{head}{BEGIN}\n{block}{END}{tail}");
+    if std::env::var_os("CLASSIFICATION_UPDATE").is_some() {
+        std::fs::write(&path, fresh).unwrap();
+    } else {
+        assert!(
+            fresh == doc,
+            "docs/classification.md's validation is stale: \
+             CLASSIFICATION_UPDATE=1 cargo test -p epimorph-classify --test validation\n{block}"
+        );
+    }
+}
+
+/// The accuracy the docs report, as floors: a change of the rules that does
+/// worse on any set fails here, and so does one whose wrong labels are no
+/// less confident than its right ones.
 #[test]
 fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
     let judged = judged();
-    let (table, right, n) = confusion(&judged, "validation");
-    println!("validation: {right}/{n}\n{table}");
-    assert_eq!(n, 98);
-    assert!(right >= 85, "validation accuracy {right}/{n}\n{table}");
-    let (table, right, n) = confusion(&judged, "calibration");
-    println!("calibration: {right}/{n}\n{table}");
-    assert_eq!(n, 92);
-    assert!(right >= 89, "calibration accuracy {right}/{n}\n{table}");
-    // The states the rules get wrong are those the shape leaves in doubt.
-    let wrong: Vec<f64> = judged
-        .iter()
-        .filter(|j| j.0 == "validation" && j.1 != j.2.morphology)
-        .map(|j| j.2.confidence)
-        .collect();
-    let right: Vec<f64> = judged
-        .iter()
-        .filter(|j| j.0 == "validation" && j.1 == j.2.morphology)
-        .map(|j| j.2.confidence)
-        .collect();
-    let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len() as f64;
+    for (set, n, floor) in [
+        ("calibration", 92, 90),
+        ("validation", 98, 85),
+        ("heldout", 10, 0),
+    ] {
+        let r = report(&judged, set);
+        println!("{}", r.text);
+        assert_eq!(r.n, n, "{set}");
+        assert!(r.right >= floor, "{set}: {}/{}", r.right, r.n);
+    }
+    let confidence = |right: bool| {
+        let c: Vec<f64> = judged
+            .iter()
+            .filter(|j| j.set != "calibration" && j.right() == right)
+            .map(|j| j.rules.confidence)
+            .collect();
+        c.iter().sum::<f64>() / c.len() as f64
+    };
+    assert!(confidence(false) < confidence(true) - 0.1);
+}
+
+/// The confidence below which a label is marked uncertain is the one the
+/// calibration set gives: every calibration label at or above it agrees with
+/// the eye, and on the states the thresholds never saw a label marked
+/// uncertain is wrong more often than a sure one.
+#[test]
+fn a_label_marked_uncertain_is_the_one_to_doubt() {
+    let judged = judged();
+    for j in judged.iter().filter(|j| j.set == "calibration") {
+        assert!(
+            j.right() || j.rules.uncertain(),
+            "a sure wrong calibration label: eye {}, rules {:?}",
+            j.eye,
+            j.rules
+        );
+    }
+    let rate = |uncertain: bool| {
+        let of: Vec<&Judged> = judged
+            .iter()
+            .filter(|j| j.set != "calibration" && j.rules.uncertain() == uncertain)
+            .collect();
+        of.iter().filter(|j| !j.right()).count() as f64 / of.len() as f64
+    };
     println!(
-        "mean confidence: right {:.3}, wrong {:.3}",
-        mean(&right),
-        mean(&wrong)
+        "wrong: {:.2} of the uncertain labels, {:.2} of the sure",
+        rate(true),
+        rate(false)
     );
-    assert!(mean(&wrong) < mean(&right) - 0.1, "{wrong:?}");
+    assert!(rate(true) > 2.0 * rate(false));
 }
 
 /// A summary row's label from its features, after any of its dynamic columns

@@ -49,6 +49,7 @@ fn status() -> Status {
         msd: None,
         d_eff: None,
         features: None,
+        basal_features: None,
         label: None,
         phase: None,
         rewinds: Vec::new(),

@@ -4,7 +4,8 @@
 //! ([`epimorph_classify::boundary`]). Refining runs the midpoint of every
 //! such pair on the lines of the plan's grid (bisection along each line, so
 //! that each level halves the bracket of each crossing), and more replicas
-//! of the points whose replicas leave the label or phase undecided. The
+//! of the points whose replicas leave the label or phase undecided, or whose
+//! label the rules are unsure of ([`DiagramPoint::uncertain`]). The
 //! result is the folder's plan with those points added (`[[points]]`, each
 //! with its `level`): a normal plan, run into the same folder, where the
 //! runs already done are kept and only the new ones run.
@@ -77,6 +78,8 @@ pub struct Extra {
     /// The share of the majority label and of the majority phase.
     pub label_share: f64,
     pub phase_share: Option<f64>,
+    /// Whether the point's label is uncertain ([`DiagramPoint::uncertain`]).
+    pub uncertain: bool,
 }
 
 /// Runs and expected CPU seconds.
@@ -282,7 +285,8 @@ pub fn refine_plan(
             .position(|m| *m == majority)
             .expect("a label of ALL")];
         let phase_share = d.fraction_fluid.map(|f| f.max(1.0 - f));
-        let undecided = label_share < DECIDED || phase_share.is_some_and(|s| s < DECIDED);
+        let undecided =
+            label_share < DECIDED || phase_share.is_some_and(|s| s < DECIDED) || d.uncertain();
         if !undecided || !chosen(point) {
             continue;
         }
@@ -293,6 +297,7 @@ pub fn refine_plan(
             point,
             label_share,
             phase_share,
+            uncertain: d.uncertain(),
         });
     }
     let mut refined = plan.clone();
@@ -434,14 +439,15 @@ impl Refinement {
         for e in &self.extras {
             writeln!(
                 out,
-                "  replicas {}…{} at {} (majority label {:.0} %{})",
+                "  replicas {}…{} at {} (majority label {:.0} %{}{})",
                 e.point.replicas.start,
                 e.point.replicas.end - 1,
                 where_(&e.point, ""),
                 100.0 * e.label_share,
                 e.phase_share
                     .map(|s| format!(", phase {:.0} %", 100.0 * s))
-                    .unwrap_or_default()
+                    .unwrap_or_default(),
+                if e.uncertain { ", label uncertain" } else { "" }
             )
             .unwrap();
         }

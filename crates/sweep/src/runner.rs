@@ -14,7 +14,7 @@ use epimorph_classify::store::{Record, RunFolder, StoreError, write_text};
 use epimorph_core::geometry::cell_geometry;
 use epimorph_core::observe::apical_height_field;
 use epimorph_core::state::{SimState, StateError};
-use epimorph_core::{SimError, Simulation, Tissue, flat_height, honeycomb};
+use epimorph_core::{Layer, SimError, Simulation, Tissue, flat_height, honeycomb};
 use serde::{Deserialize, Serialize};
 
 pub use epimorph_classify::store::status::{Outcome, Rewind, Status};
@@ -103,8 +103,10 @@ pub fn relabel(run: &RunFolder) -> Result<bool, RunError> {
     let sim = SimState::load(&path)?
         .into_simulation()
         .map_err(|e| corrupt(&path, e))?;
-    let (features, label) = classify_state(&sim, &run.height_png())?;
-    status.features = Some(features);
+    let (scene, surfaces, label) = classify_state(&sim, &run.height_png())?;
+    run.write_scene(&scene)?;
+    status.features = Some(surfaces.apical);
+    status.basal_features = Some(surfaces.basal);
     status.label = Some(label);
     let series = run.read_timeseries()?;
     status.phase = run_phase(
@@ -282,7 +284,8 @@ impl<'a> Going<'a> {
         // written before the state, so after a crash between the two it may
         // list a rewind the state has not had.
         let halvings = (run.params.dt / sim.params.dt).log2().round() as usize;
-        let rescued = usize::from(sim.params.basal_penalty && !run.params.basal_penalty);
+        let face = run.params.spiking_face();
+        let rescued = usize::from(sim.params.penalises(face) && !run.params.penalises(face));
         rewinds.truncate(halvings + rescued);
         let anchor =
             (run.tick_halvings > 0 || run.rescue_basal_penalty).then(|| SimState::of(&sim));
@@ -393,7 +396,8 @@ impl<'a> Going<'a> {
 
     /// Back to the last observation with the tick halved, as often as the
     /// plan allows; then once, with the paper's cure of basal spikes (§3,
-    /// Fig. S4), if it asks for it. `false`: the failure `e` stands.
+    /// Fig. S4), or its mirror image on the apical face where β < α, if it
+    /// asks for it. `false`: the failure `e` stands.
     fn rewind(&mut self, e: &SimError) -> Result<bool, RunError> {
         let Some(state) = &self.anchor else {
             return Ok(false);
@@ -403,20 +407,22 @@ impl<'a> Going<'a> {
             true => halved(state, &path)?,
             false => None,
         };
+        let face = self.sim.params.spiking_face();
         let next = match halved {
-            Some(sim) => (sim, false),
-            None if self.run.rescue_basal_penalty && !self.sim.params.basal_penalty => {
-                (penalised(state, &path)?, true)
+            Some(sim) => (sim, None),
+            None if self.run.rescue_basal_penalty && !self.sim.params.penalises(face) => {
+                (penalised(state, face, &path)?, Some(face))
             }
             None => return Ok(false),
         };
-        let (sim, basal_penalty) = next;
+        let (sim, penalty) = next;
         self.rewinds.push(Rewind {
             failed_at: e.time(),
             reason: e.to_string(),
             to: sim.time(),
             dt: sim.params.dt,
-            basal_penalty,
+            basal_penalty: penalty == Some(Layer::Basal),
+            apical_penalty: penalty == Some(Layer::Apical),
         });
         self.anchor = Some(SimState::of(&sim));
         self.sim = sim;
@@ -433,8 +439,13 @@ impl<'a> Going<'a> {
             due.advance();
             // The time as written in the plan (no float noise, decimals kept).
             let t = (time * 1e6).round() / 1e6;
-            let (features, label) = classify_state(&self.sim, &self.folder.height_png_at(t))?;
-            self.shapes.push(ShapeRow { t, features, label });
+            let (_, surfaces, label) = classify_state(&self.sim, &self.folder.height_png_at(t))?;
+            self.shapes.push(ShapeRow {
+                t,
+                features: surfaces.apical,
+                basal: Some(surfaces.basal),
+                label,
+            });
             // The state too: the frames of `classify movie` and ParaView's series.
             SimState::of(&self.sim).save(&self.folder.state_at(t))?;
         }
@@ -486,7 +497,8 @@ impl<'a> Going<'a> {
             &sim.tissue,
             flat_height(run.params.alpha_plus_beta()),
         ))?;
-        let (features, label) = classify_state(sim, &folder.height_png())?;
+        let (scene, surfaces, label) = classify_state(sim, &folder.height_png())?;
+        folder.write_scene(&scene)?;
         let last = self
             .series
             .rows
@@ -514,7 +526,8 @@ impl<'a> Going<'a> {
             t1_reversed: Some(sim.dynamics.t1_counts.reversed),
             msd: last.msd,
             d_eff,
-            features: Some(features),
+            features: Some(surfaces.apical),
+            basal_features: Some(surfaces.basal),
             label: Some(label),
             phase: None,
             rewinds: self.rewinds.clone(),
@@ -549,10 +562,10 @@ fn halved(state: &SimState, path: &Path) -> Result<Option<Simulation>, RunError>
     Ok(sim.halve_tick().is_ok().then_some(sim))
 }
 
-/// The simulation of `state` with the basal-area penalty switched on.
-fn penalised(state: &SimState, path: &Path) -> Result<Simulation, RunError> {
+/// The simulation of `state` with the area penalty of `face` switched on.
+fn penalised(state: &SimState, face: Layer, path: &Path) -> Result<Simulation, RunError> {
     let mut state = state.clone();
-    state.params.basal_penalty = true;
+    state.params.penalise(face);
     state.into_simulation().map_err(|e| corrupt(path, e))
 }
 
@@ -574,6 +587,7 @@ fn failed(e: &SimError, wall_s: f64, sim: Option<&Simulation>, rewinds: Vec<Rewi
         msd: None,
         d_eff: None,
         features: None,
+        basal_features: None,
         label: None,
         phase: None,
         rewinds,

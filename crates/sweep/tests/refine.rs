@@ -102,6 +102,7 @@ fn status(run: &Run, label: Morphology, phase: Phase, confidence: f64) -> Status
         msd: None,
         d_eff: None,
         features: None,
+        basal_features: None,
         label: Some(Label {
             morphology: label,
             confidence,

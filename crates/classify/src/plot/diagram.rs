@@ -51,6 +51,16 @@ where
     r.map_err(|e| e.to_string())
 }
 
+/// The mark beside a point whose label the rules are unsure of
+/// ([`DiagramPoint::uncertain`]): a bold `?` at its upper right.
+fn uncertain_mark() -> Text<'static, (i32, i32), String> {
+    Text::new(
+        "?".to_string(),
+        (6, -20),
+        (FONT, 17).into_font().color(&BLACK),
+    )
+}
+
 /// The bars of the boundaries' brackets.
 const BOUNDARY_GREY: RGBColor = RGBColor(120, 120, 120);
 /// The solid|fluid boundary's line.
@@ -148,7 +158,8 @@ fn draw_boundaries<DB: DrawingBackend>(
 /// filled = fluid and hollow = solid (the majority phase, measured apart from
 /// the label; filled where unmeasured), marker = strain mode (circle uniaxial,
 /// triangle isotropic, cross sequential, square none), ringed where the
-/// point's replicas disagree on the label; `sigma_star` is drawn as a dashed
+/// point's replicas disagree on the label, a `?` beside it where its label is
+/// uncertain ([`DiagramPoint::uncertain`]); `sigma_star` is drawn as a dashed
 /// vertical line, the paper's villi boundary as a dotted line. Each crossing
 /// (two neighbours that differ, [`crate::boundary`]) is drawn as a grey bar
 /// between them with a tick at its midpoint, the estimate; the estimates of
@@ -242,6 +253,12 @@ pub fn diagram_png(
                 .draw(&Circle::new((x, db), 10, BLACK.stroke_width(2)))
                 .map_err(|e| err(e.to_string()))?;
         }
+        if p.uncertain() {
+            chart
+                .plotting_area()
+                .draw(&(EmptyElement::at((x, db)) + uncertain_mark()))
+                .map_err(|e| err(e.to_string()))?;
+        }
     }
     let text = |s: &str, at: (i32, i32)| Text::new(s.to_string(), at, (FONT, 15).into_font());
     let mut y = 60;
@@ -270,6 +287,13 @@ pub fn diagram_png(
         legend
             .draw(&Circle::new((20, y), 10, BLACK.stroke_width(2)))
             .and_then(|_| legend.draw(&text("replicas disagree", (38, y - 9))))
+            .map_err(|e| err(e.to_string()))?;
+        y += 28;
+    }
+    if points.iter().any(DiagramPoint::uncertain) {
+        legend
+            .draw(&(EmptyElement::at((20, y)) + uncertain_mark()))
+            .and_then(|_| legend.draw(&text("label uncertain", (38, y - 9))))
             .map_err(|e| err(e.to_string()))?;
         y += 28;
     }

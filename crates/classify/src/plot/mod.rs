@@ -66,6 +66,8 @@ pub fn colour(m: Morphology) -> RGBColor {
         Morphology::Labyrinth => RGBColor(0, 158, 115),
         Morphology::Previlli => RGBColor(230, 159, 0),
         Morphology::Villi => RGBColor(213, 94, 0),
+        Morphology::Precrypts => RGBColor(204, 121, 167),
+        Morphology::Crypts => RGBColor(117, 45, 140),
     }
 }
 

@@ -216,6 +216,7 @@ fn columns_of_observation() -> Vec<String> {
 struct LabelCells {
     label: crate::labels::Morphology,
     confidence: f64,
+    uncertain: bool,
     rules_version: u32,
 }
 
@@ -236,9 +237,17 @@ fn morphology_table(entries: &[Entry]) -> Result<Option<(Vec<u8>, usize, usize)>
         for r in &rows {
             let mut cells = vec![("t".to_string(), float(r.t))];
             cells.extend(named_cells(&r.features));
+            if let Some(basal) = &r.basal {
+                cells.extend(
+                    crate::features::basal_columns()
+                        .into_iter()
+                        .zip(basal.surface_values()),
+                );
+            }
             cells.extend(named_cells(&LabelCells {
                 label: r.label.morphology,
                 confidence: r.label.confidence,
+                uncertain: r.label.uncertain(),
                 rules_version: r.label.rules_version,
             }));
             records.push(record(&lead, &columns, &cells));
@@ -401,6 +410,7 @@ mod tests {
         let shape = |t: f64| ShapeRow {
             t,
             features,
+            basal: Some(features),
             label: crate::labels::Label {
                 morphology: crate::labels::Morphology::Villi,
                 confidence: 0.9,

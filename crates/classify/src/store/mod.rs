@@ -425,6 +425,11 @@ impl RunFolder {
     pub fn height_field(&self) -> PathBuf {
         self.dir.join("height_field.csv")
     }
+    /// The final state's scene, what its features are computed from: kept
+    /// with the run's records, so that a change of the rules relabels it.
+    pub fn scene(&self) -> PathBuf {
+        self.dir.join("scene.json")
+    }
     pub fn cells(&self) -> PathBuf {
         self.dir.join("cells.csv")
     }
@@ -599,6 +604,24 @@ impl RunFolder {
 
     pub fn write_cells(&self, rows: &[CellRow]) -> Result<(), StoreError> {
         series::write_rows(&self.cells(), rows)
+    }
+
+    /// The final state's scene; `None` where the run keeps none (a run
+    /// finished before scenes were kept, or not finished).
+    pub fn read_scene(&self) -> Result<Option<crate::field::Scene>, StoreError> {
+        let path = self.scene();
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(io(&path)(e)),
+        };
+        crate::field::Scene::from_json(&text)
+            .map(Some)
+            .map_err(|message| StoreError::Corrupt { path, message })
+    }
+
+    pub fn write_scene(&self, scene: &crate::field::Scene) -> Result<(), StoreError> {
+        write_atomic(&self.scene(), scene.to_json().as_bytes()).map_err(StoreError::Write)
     }
 
     pub fn write_height_field(&self, points: &[HeightPoint]) -> Result<(), StoreError> {

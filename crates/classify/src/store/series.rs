@@ -10,7 +10,9 @@ use serde::{Deserialize, Serialize};
 
 use super::table::{self, Read};
 use super::{StoreError, write_atomic};
-use crate::features::{COLUMNS as FEATURE_COLUMNS, Features};
+use crate::features::{
+    COLUMNS as FEATURE_COLUMNS, Features, SURFACE_COLUMNS, Surfaces, basal_columns,
+};
 use crate::labels::{Label, Morphology};
 
 pub use epimorph_core::observe::Observation;
@@ -138,6 +140,9 @@ impl TimeSeries {
 pub struct ShapeRow {
     pub t: f64,
     pub features: Features,
+    /// The basal surface's features (absent in series written before they
+    /// were kept).
+    pub basal: Option<Features>,
     pub label: Label,
 }
 
@@ -155,8 +160,14 @@ impl ShapeRow {
     pub fn header() -> Vec<String> {
         let mut h = vec![TIME.to_string()];
         h.extend(FEATURE_COLUMNS.iter().map(|c| c.to_string()));
+        h.extend(basal_columns());
         h.extend(table::names::<LabelCells>());
         h
+    }
+
+    /// The row's surfaces ([`Surfaces::of_record`]).
+    pub fn surfaces(&self) -> Surfaces {
+        Surfaces::of_record(self.features, self.basal)
     }
 
     pub fn to_csv(rows: &[ShapeRow]) -> Vec<u8> {
@@ -166,6 +177,10 @@ impl ShapeRow {
                 let mut record = csv::StringRecord::new();
                 record.push_field(&r.t.to_string());
                 record.extend(r.features.values());
+                match &r.basal {
+                    Some(b) => record.extend(b.surface_values()),
+                    None => record.extend(SURFACE_COLUMNS.map(|_| "")),
+                }
                 record.extend(table::cells(&LabelCells {
                     label: Some(r.label.morphology),
                     confidence: Some(r.label.confidence),
@@ -200,8 +215,12 @@ impl ShapeRow {
                     let k = table.header.iter().position(|h| h == name)?;
                     record.get(k)
                 };
-                let features = Features::from_columns(cell)
-                    .map_err(|c| corrupt(i, format!("feature `{c}` is missing or not a number")))?;
+                let missing = |c| corrupt(i, format!("feature `{c}` is missing or not a number"));
+                let features = Features::from_columns(cell).map_err(missing)?;
+                let present = |name: &str| cell(name).filter(|v| !v.is_empty());
+                let basal = Features::basal_from_columns(present)
+                    .transpose()
+                    .map_err(missing)?;
                 let label = match l {
                     LabelCells {
                         label: Some(morphology),
@@ -214,7 +233,12 @@ impl ShapeRow {
                     },
                     _ => return Err(corrupt(i, "no label".into())),
                 };
-                Ok(Self { t, features, label })
+                Ok(Self {
+                    t,
+                    features,
+                    basal,
+                    label,
+                })
             })
             .collect::<Result<Vec<_>, _>>()
             .map(Some)

@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::{StoreError, io};
-use crate::features::Features;
+use crate::features::{Features, Surfaces};
 use crate::labels::Label;
 use crate::phase::PhaseReading;
 
@@ -57,8 +57,14 @@ pub struct Status {
     pub t1_reversed: Option<u64>,
     pub msd: Option<f64>,
     pub d_eff: Option<f64>,
-    /// Morphology features of the final state, and its label (done runs).
+    /// Morphology features of the final state's apical surface, and its label
+    /// (done runs).
     pub features: Option<Features>,
+    /// Those of its basal surface, heights measured downward (absent in
+    /// statuses written before they were kept: the labels then take the
+    /// basal surface parallel to the apical one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub basal_features: Option<Features>,
     pub label: Option<Label>,
     /// The run's solid or fluid phase, measured apart from the label (done
     /// runs; absent in statuses of rules ≤ 4 not relabelled since).
@@ -84,6 +90,9 @@ pub struct Rewind {
     /// (plan key `rescue_basal_penalty`) rather than with the tick halved.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub basal_penalty: bool,
+    /// Its mirror image, the apical-area penalty, where β < α (crypts).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub apical_penalty: bool,
 }
 
 /// What statuses of rules ≤ 4 held among their features and no longer do:
@@ -164,6 +173,12 @@ impl Status {
 
     pub fn is_done(&self) -> bool {
         self.outcome == Outcome::Done
+    }
+
+    /// The final state's surfaces, where the status has its features.
+    pub fn surfaces(&self) -> Option<Surfaces> {
+        self.features
+            .map(|apical| Surfaces::of_record(apical, self.basal_features))
     }
 
     pub fn to_json(&self) -> String {

@@ -10,7 +10,18 @@ use serde::{Deserialize, Serialize};
 
 use super::status::{Outcome, Status};
 use super::{StoreError, table, write_atomic};
-use crate::features::{COLUMNS as FEATURE_COLUMNS, Features};
+use crate::features::{
+    COLUMNS as FEATURE_COLUMNS, Features, SURFACE_COLUMNS, Surfaces, basal_columns,
+};
+
+/// A surface's cells in [`SURFACE_COLUMNS`] order.
+fn basal_cells(f: &Features) -> BasalCells {
+    let mut cells = BasalCells::default();
+    for (cell, value) in cells.iter_mut().zip(f.surface_values()) {
+        *cell = Some(value);
+    }
+    cells
+}
 use crate::labels::Morphology;
 use crate::phase::{Measure, Phase};
 
@@ -90,6 +101,8 @@ pub struct LabelColumns {
     pub t1_rate: Option<f64>,
     pub label: Option<Morphology>,
     pub confidence: Option<f64>,
+    /// The label's confidence is below [`crate::labels::SURE_CONFIDENCE`].
+    pub uncertain: Option<bool>,
     pub rules_version: Option<u32>,
     pub phase: Option<Phase>,
     pub phase_confidence: Option<f64>,
@@ -104,14 +117,25 @@ pub struct SummaryRow {
     pub run: RunColumns,
     pub outcome: OutcomeColumns,
     pub feature_cells: FeatureCells,
+    pub basal_cells: BasalCells,
     pub label: LabelColumns,
 }
 
 /// The cells of the feature columns, in [`crate::features::COLUMNS`] order.
 pub type FeatureCells = [Option<String>; FEATURE_COLUMNS.len()];
 
+/// The cells of the basal surface's columns (`basal_` and each of
+/// [`SURFACE_COLUMNS`]), empty in rows of records that keep none.
+pub type BasalCells = [Option<String>; SURFACE_COLUMNS.len()];
+
 /// A record's cells in [`SummaryRow::header`] order.
-type Cells = (RunColumns, OutcomeColumns, FeatureCells, LabelColumns);
+type Cells = (
+    RunColumns,
+    OutcomeColumns,
+    FeatureCells,
+    BasalCells,
+    LabelColumns,
+);
 
 impl SummaryRow {
     /// The row of a run: finished as `status` says, or pending.
@@ -145,10 +169,14 @@ impl SummaryRow {
             feature_cells: s
                 .features
                 .map_or_else(Default::default, |f| f.values().map(Some)),
+            basal_cells: s
+                .basal_features
+                .map_or_else(Default::default, |f| basal_cells(&f)),
             label: LabelColumns {
                 t1_rate: phase.and_then(|p| p.rates.t1_rate),
                 label: s.label.map(|l| l.morphology),
                 confidence: s.label.map(|l| l.confidence),
+                uncertain: s.label.map(|l| l.uncertain()),
                 rules_version: s.label.map(|l| l.rules_version),
                 phase: phase.map(|p| p.phase),
                 phase_confidence: phase.map(|p| p.confidence),
@@ -163,6 +191,7 @@ impl SummaryRow {
         let mut h = table::names::<RunColumns>();
         h.extend(table::names::<OutcomeColumns>());
         h.extend(FEATURE_COLUMNS.iter().map(|c| c.to_string()));
+        h.extend(basal_columns());
         h.extend(table::names::<LabelColumns>());
         h
     }
@@ -191,11 +220,37 @@ impl SummaryRow {
         Features::from_columns(at).map(Some)
     }
 
-    fn from_cells((run, outcome, feature_cells, label): Cells) -> Self {
+    /// The run's surfaces: its features and, where the row has them, its
+    /// basal ones ([`Surfaces::of_record`]); `None` where it has no features.
+    pub fn surfaces(&self) -> Result<Option<Surfaces>, &'static str> {
+        let Some(apical) = self.features()? else {
+            return Ok(None);
+        };
+        let at = |name: &str| {
+            let cell = match name.strip_prefix("basal_") {
+                Some(base) => {
+                    let k = SURFACE_COLUMNS.iter().position(|c| *c == base)?;
+                    &self.basal_cells[k]
+                }
+                None => &self.feature_cells[FEATURE_COLUMNS.iter().position(|c| *c == name)?],
+            };
+            cell.as_deref().filter(|v| !v.is_empty())
+        };
+        let basal = Features::basal_from_columns(at).transpose()?;
+        Ok(Some(Surfaces::of_record(apical, basal)))
+    }
+
+    /// Sets the basal cells from `basal` (emptied where `None`).
+    pub fn set_basal(&mut self, basal: Option<&Features>) {
+        self.basal_cells = basal.map_or_else(Default::default, basal_cells);
+    }
+
+    fn from_cells((run, outcome, feature_cells, basal_cells, label): Cells) -> Self {
         Self {
             run,
             outcome,
             feature_cells,
+            basal_cells,
             label,
         }
     }
@@ -269,6 +324,7 @@ pub fn to_csv<'a>(rows: impl IntoIterator<Item = &'a SummaryRow>) -> Vec<u8> {
             let mut record: csv::StringRecord = table::cells(&row.run).collect();
             record.extend(table::cells(&row.outcome));
             record.extend(row.feature_cells.iter().map(|v| v.as_deref().unwrap_or("")));
+            record.extend(row.basal_cells.iter().map(|v| v.as_deref().unwrap_or("")));
             record.extend(table::cells(&row.label));
             record
         }),
