@@ -273,3 +273,80 @@ fn a_scene_file_round_trips_and_a_bad_one_is_refused() {
     }
     assert!(Scene::from_json("{}").is_err());
 }
+
+const CRYPTS_BEGIN: &str =
+    "<!-- crypts: generated from results/crypts by crates/classify/tests/mirror.rs -->";
+const CRYPTS_END: &str = "<!-- end of the crypts -->";
+
+/// The committed `crypts` plan (uniaxial, β−α from −0.8 to 0.8) against its
+/// own mirror, point for point: the label at −β−α is the mirror of the label
+/// at +β−α wherever both are sure (the runs differ in their seeds, so the
+/// states are alike, not mirror images), and the side changes sign. The
+/// table in docs/classification.md is this comparison
+/// (`CLASSIFICATION_UPDATE=1` rewrites it).
+#[test]
+fn the_crypts_plan_at_negative_beta_minus_alpha_mirrors_its_positive_half() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let path = root.join("results/crypts/summary.csv");
+    let rows = epimorph_classify::store::summary::read(&path).unwrap();
+    let at = |sigma: f64, db: f64| {
+        let r = rows
+            .iter()
+            .find(|r| r.run.sigma == sigma && r.run.beta_minus_alpha == db && r.is_finished())
+            .unwrap_or_else(|| panic!("no done run at σ = {sigma}, β−α = {db}"));
+        let s = r.surfaces().unwrap().expect("features");
+        (label(&s), s.apical.skewness - s.basal.skewness)
+    };
+    let cell = |l: &Label| {
+        format!(
+            "{}{} ({:.2})",
+            l.morphology,
+            if l.uncertain() { "?" } else { "" },
+            l.confidence
+        )
+    };
+    let mut table = String::from(
+        "| σ | \\|β−α\\| | label at −\\|β−α\\| | label at +\\|β−α\\| | mirrored | side at − | side at + |\n|---:|---:|---|---|---|---:|---:|\n",
+    );
+    let mut crypts = 0;
+    for sigma in [0.0, 0.2, 0.3] {
+        for db in [0.0, 0.4, 0.8] {
+            let ((minus, side_minus), (plus, side_plus)) = (at(sigma, -db), at(sigma, db));
+            let mirrored = minus.morphology == plus.morphology.mirror();
+            let sure = !minus.uncertain() && !plus.uncertain();
+            if db > 0.0 && sure {
+                assert!(mirrored, "σ = {sigma}, β−α = ±{db}: {minus:?} against {plus:?}");
+            }
+            if db > 0.0 && sure && plus.morphology != plus.morphology.mirror() {
+                assert!(side_minus < 0.0 && side_plus > 0.0, "σ = {sigma}, ±{db}");
+            }
+            crypts += usize::from(minus.morphology == Morphology::Crypts);
+            let verdict = match (db == 0.0, mirrored, sure) {
+                (true, ..) => "its own mirror (one run)",
+                (false, true, _) => "yes",
+                (false, false, true) => "no",
+                (false, false, false) => "no (uncertain)",
+            };
+            table.push_str(&format!(
+                "| {sigma} | {db} | {} | {} | {verdict} | {side_minus:.2} | {side_plus:.2} |\n",
+                cell(&minus),
+                cell(&plus)
+            ));
+        }
+    }
+    assert!(crypts >= 2, "{crypts} crypts states\n{table}");
+    let doc_path = root.join("docs/classification.md");
+    let doc = std::fs::read_to_string(&doc_path).unwrap();
+    let (head, rest) = doc.split_once(CRYPTS_BEGIN).expect("the begin marker");
+    let (_, tail) = rest.split_once(CRYPTS_END).expect("the end marker");
+    let fresh = format!("{head}{CRYPTS_BEGIN}\n{table}{CRYPTS_END}{tail}");
+    if std::env::var_os("CLASSIFICATION_UPDATE").is_some() {
+        std::fs::write(&doc_path, fresh).unwrap();
+    } else {
+        assert!(
+            fresh == doc,
+            "docs/classification.md's crypts table is stale: \
+             CLASSIFICATION_UPDATE=1 cargo test -p epimorph-classify --test mirror\n{table}"
+        );
+    }
+}
