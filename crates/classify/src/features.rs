@@ -72,6 +72,10 @@ pub struct Features {
 pub struct Surfaces {
     pub apical: Features,
     pub basal: Features,
+    /// Whether the basal features were measured; `false` for a record that
+    /// kept only the apical ones ([`Surfaces::parallel`]), whose side is a
+    /// poorer measure (the labels widen its scale).
+    pub basal_measured: bool,
 }
 
 impl Surfaces {
@@ -79,6 +83,7 @@ impl Surfaces {
         Self {
             apical: Features::of(scene),
             basal: Features::of(&scene.mirrored()),
+            basal_measured: true,
         }
     }
 
@@ -90,13 +95,18 @@ impl Surfaces {
         Self {
             apical,
             basal: apical.negated(),
+            basal_measured: false,
         }
     }
 
     /// The surfaces of a record: its apical features and, where it keeps
     /// them, its basal ones ([`Surfaces::parallel`] where not).
     pub fn of_record(apical: Features, basal: Option<Features>) -> Self {
-        basal.map_or(Self::parallel(apical), |basal| Self { apical, basal })
+        basal.map_or(Self::parallel(apical), |basal| Self {
+            apical,
+            basal,
+            basal_measured: true,
+        })
     }
 
     /// The surfaces of the mirror image: the two swapped.
@@ -104,6 +114,7 @@ impl Surfaces {
         Self {
             apical: self.basal,
             basal: self.apical,
+            basal_measured: self.basal_measured,
         }
     }
 }
