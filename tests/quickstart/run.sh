@@ -10,7 +10,7 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 "$bin/sweep" sweeps/quickstart.toml --out "$out/quickstart"
 test "$(grep -c ',done,' "$out/quickstart/summary.csv")" -eq 4
-test "$(grep -c -E ',(flat|longitudinal|herringbone|labyrinth|previlli|villi),' "$out/quickstart/diagram.csv")" -eq 4
+test "$(grep -c -E ',(flat|longitudinal|herringbone|labyrinth|previlli|villi|precrypts|crypts),' "$out/quickstart/diagram.csv")" -eq 4
 test -s "$out/quickstart/diagram.png"
 state=$(ls "$out"/quickstart/runs/*/final.state.json | head -n 1)
 "$bin/sweep" inspect "$state" > "$out/inspect.json"
