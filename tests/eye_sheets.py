@@ -3,10 +3,13 @@
 Cuts every tile out of the committed height-map montages named below, drops
 its title (which holds the rules' label), shuffles the tiles with a fixed seed
 and draws them 16 to a sheet, numbered; the numbers are the `tile` column of
-eye_labels.csv. The labels were given by eye from these sheets before the
-rules of version 5 were run on any state.
+eye_labels.csv. The calibration and validation labels were given by eye from
+the first set's sheets before the rules of version 5 were run on any state;
+the held-out ones from the `heldout` set's sheets (negative β−α and
+parameters no other plan uses), with crypts and precrypts offered, before
+the rules of version 6 were run on them.
 
-    python3 tests/eye_sheets.py OUT_DIR     (needs pandas and matplotlib)
+    python3 tests/eye_sheets.py OUT_DIR [heldout]   (needs pandas and matplotlib)
 """
 
 import random
@@ -36,14 +39,27 @@ MONTAGES = [
     ("calibration", "montage-uniaxial-x.png", "uniaxial-x", 0),
     ("herringbone_small", "montage-sequential.png", "sequential", 0),
 ]
-TILE, TITLE, PER_SHEET, SEED = 360, 30, 16, 22
+# A montage of a sweep of several α+β is one per α+β (`-apbA`): those name it.
+HELDOUT = [
+    ("crypts", "montage-uniaxial-x.png", "uniaxial-x", 0),
+    ("heldout", "montage-uniaxial-x-apb1.png", "uniaxial-x", 0, 1.0),
+    ("heldout", "montage-uniaxial-x-apb2.png", "uniaxial-x", 0, 2.0),
+    ("heldout", "montage-uniaxial-x-apb3.png", "uniaxial-x", 0, 3.0),
+    ("heldout", "montage-uniaxial-y-apb2.png", "uniaxial-y", 0, 2.0),
+    ("heldout", "montage-isotropic-apb2.png", "isotropic", 0, 2.0),
+    ("heldout", "montage-isotropic-apb3.png", "isotropic", 0, 3.0),
+]
+TILE, TITLE, PER_SHEET = 360, 30, 16
+SEEDS = {"first": 22, "heldout": 23}
 
 
-def tiles(results):
+def tiles(results, montages, seed):
     out = []
-    for sweep, png, mode, replica in MONTAGES:
+    for sweep, png, mode, replica, *apb in montages:
         d = pd.read_csv(results / sweep / "summary.csv")
         d = d[(d.replica == replica) & (d.strain_mode == mode)]
+        if apb:
+            d = d[d.alpha_plus_beta == apb[0]]
         sigmas = sorted(d.sigma.unique())
         differences = sorted(d.beta_minus_alpha.unique())
         img = mpimg.imread(results / sweep / png)
@@ -59,15 +75,17 @@ def tiles(results):
                     img=img[i * TILE + TITLE : (i + 1) * TILE, j * TILE : (j + 1) * TILE],
                 )
             )
-    random.Random(SEED).shuffle(out)
+    random.Random(seed).shuffle(out)
     return out
 
 
 def main():
     root = Path(__file__).resolve().parent.parent
     out_dir = Path(sys.argv[1])
+    which = sys.argv[2] if len(sys.argv) > 2 else "first"
     out_dir.mkdir(parents=True, exist_ok=True)
-    all_tiles = tiles(root / "results")
+    montages = HELDOUT if which == "heldout" else MONTAGES
+    all_tiles = tiles(root / "results", montages, SEEDS[which])
     for s in range(0, len(all_tiles), PER_SHEET):
         fig, axs = plt.subplots(4, 4, figsize=(16, 16))
         for k, ax in enumerate(axs.flat):
