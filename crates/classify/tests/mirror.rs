@@ -315,7 +315,10 @@ fn the_crypts_plan_at_negative_beta_minus_alpha_mirrors_its_positive_half() {
             let mirrored = minus.morphology == plus.morphology.mirror();
             let sure = !minus.uncertain() && !plus.uncertain();
             if db > 0.0 && sure {
-                assert!(mirrored, "σ = {sigma}, β−α = ±{db}: {minus:?} against {plus:?}");
+                assert!(
+                    mirrored,
+                    "σ = {sigma}, β−α = ±{db}: {minus:?} against {plus:?}"
+                );
             }
             if db > 0.0 && sure && plus.morphology != plus.morphology.mirror() {
                 assert!(side_minus < 0.0 && side_plus > 0.0, "σ = {sigma}, ±{db}");

@@ -305,8 +305,8 @@ fn a_grid_point_whose_runs_all_failed_is_drawn_grey() {
     let before = grey_pixels(&dir.join("diagram.png"));
     let summary = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
     let failed = summary.replacen(
-        "uniaxial-x,0.2775,0,200,0.005,240,done",
-        "uniaxial-x,0.2775,0,200,0.005,240,failed",
+        "uniaxial-x,0.2775,0,,200,0.005,,,240,,,,done",
+        "uniaxial-x,0.2775,0,,200,0.005,,,240,,,,failed",
         1,
     );
     assert_ne!(failed, summary);

@@ -179,11 +179,7 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
         let hit = count(&|j| j.eye == truth && j.right());
         text.push_str(&format!(" {hit}/{total} |\n"));
     }
-    SetReport {
-        right,
-        n,
-        text,
-    }
+    SetReport { right, n, text }
 }
 
 const BEGIN: &str =
@@ -226,7 +222,7 @@ fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
     for (set, n, floor) in [
         ("calibration", 92, 90),
         ("validation", 98, 85),
-        ("heldout", 10, 0),
+        ("heldout", 25, 0),
     ] {
         let r = report(&judged, set);
         println!("{}", r.text);
