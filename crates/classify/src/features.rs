@@ -119,33 +119,54 @@ impl Surfaces {
     }
 }
 
-/// The features of a surface that the basal one has of its own (the others,
-/// the neighbour counts and the thickness amplitude, are the cells', equal
-/// on both), each a `basal_` column beside the apical one.
-pub const SURFACE_COLUMNS: [&str; 22] = [
-    "roughness",
-    "skewness",
-    "excess_kurtosis",
-    "dominant_wavelength",
-    "folds_x",
-    "folds_y",
-    "anisotropy",
-    "orientation_deg",
-    "coherence",
-    "nematic_order",
-    "zigzag_angle_deg",
-    "zigzag_order",
-    "bumps",
-    "bump_area",
-    "bump_elongation",
-    "bump_spanning",
-    "pits",
-    "pit_area",
-    "pit_elongation",
-    "pit_spanning",
-    "defect_height_correlation",
-    "thickness_height_correlation",
+/// The features that are the cells', not a surface's: equal on both.
+const CELL_COLUMNS: [&str; 6] = [
+    "sides4",
+    "sides5",
+    "sides6",
+    "sides7",
+    "sides8",
+    "thickness_amplitude",
 ];
+
+/// The features of a surface that the basal one has of its own (the others,
+/// [`CELL_COLUMNS`], are the cells'), each a `basal_` column beside the
+/// apical one; in the order of [`COLUMNS`].
+pub const SURFACE_COLUMNS: [&str; COLUMNS.len() - CELL_COLUMNS.len()] = surface_columns();
+
+const fn surface_columns() -> [&'static str; COLUMNS.len() - CELL_COLUMNS.len()] {
+    const fn same(a: &str, b: &str) -> bool {
+        let (a, b) = (a.as_bytes(), b.as_bytes());
+        if a.len() != b.len() {
+            return false;
+        }
+        let mut i = 0;
+        while i < a.len() {
+            if a[i] != b[i] {
+                return false;
+            }
+            i += 1;
+        }
+        true
+    }
+    let mut out = [""; COLUMNS.len() - CELL_COLUMNS.len()];
+    let (mut i, mut k) = (0, 0);
+    while i < COLUMNS.len() {
+        let mut cell = false;
+        let mut j = 0;
+        while j < CELL_COLUMNS.len() {
+            cell |= same(COLUMNS[i], CELL_COLUMNS[j]);
+            j += 1;
+        }
+        if !cell {
+            out[k] = COLUMNS[i];
+            k += 1;
+        }
+        i += 1;
+    }
+    assert!(k == out.len(), "every cell column is a column");
+    out
+}
 
 /// The basal surface's columns: `basal_` and each of [`SURFACE_COLUMNS`].
 pub fn basal_columns() -> Vec<String> {
