@@ -72,10 +72,6 @@ pub struct Features {
 pub struct Surfaces {
     pub apical: Features,
     pub basal: Features,
-    /// Whether the basal features were measured; `false` for a record that
-    /// kept only the apical ones ([`Surfaces::parallel`]), whose side is a
-    /// poorer measure (the labels widen its scale).
-    pub basal_measured: bool,
 }
 
 impl Surfaces {
@@ -83,7 +79,6 @@ impl Surfaces {
         Self {
             apical: Features::of(scene),
             basal: Features::of(&scene.mirrored()),
-            basal_measured: true,
         }
     }
 
@@ -95,18 +90,13 @@ impl Surfaces {
         Self {
             apical,
             basal: apical.negated(),
-            basal_measured: false,
         }
     }
 
     /// The surfaces of a record: its apical features and, where it keeps
     /// them, its basal ones ([`Surfaces::parallel`] where not).
     pub fn of_record(apical: Features, basal: Option<Features>) -> Self {
-        basal.map_or(Self::parallel(apical), |basal| Self {
-            apical,
-            basal,
-            basal_measured: true,
-        })
+        basal.map_or(Self::parallel(apical), |basal| Self { apical, basal })
     }
 
     /// The surfaces of the mirror image: the two swapped.
@@ -114,7 +104,6 @@ impl Surfaces {
         Self {
             apical: self.basal,
             basal: self.apical,
-            basal_measured: self.basal_measured,
         }
     }
 }

@@ -78,10 +78,10 @@ use crate::features::{Features, Surfaces};
 ///   saw (docs/classification.md).
 /// - 6: both surfaces, and crypts and precrypts: the decision list of v5 is
 ///   run on the protruding surface (the side: apical less basal skewness),
-///   and the side's margin (scale 0.25; 0.9 for records that keep only the
-///   apical features, labelled with the basal surface taken parallel to the
-///   apical one, [`Surfaces::parallel`]) bounds the confidence of villi,
-///   previlli, crypts and precrypts.
+///   and the side's margin (scale 0.9, set where β−α = 0) bounds the
+///   confidence of villi, previlli, crypts and precrypts. Records that keep
+///   only the apical features are labelled with the basal surface taken
+///   parallel to the apical one ([`Surfaces::parallel`]).
 pub const RULES_VERSION: u32 = 6;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -206,12 +206,8 @@ pub struct Thresholds {
     pub zigzag_order: Threshold,
     pub zigzag_coherence: Threshold,
     pub villi_skewness: Threshold,
-    /// The side: apical less basal skewness (0: neither protrudes), where
-    /// both surfaces were measured.
+    /// The side: apical less basal skewness (0: neither protrudes).
     pub side: Threshold,
-    /// The side of a record with the apical surface alone (the basal one
-    /// taken parallel, so the side is twice the apical skewness).
-    pub parallel_side: Threshold,
 }
 
 impl Thresholds {
@@ -291,19 +287,13 @@ impl Thresholds {
             scale: 0.15,
         },
         // Where the model is its own mirror image (β−α = 0) neither side is
-        // preferred, so the side measured there is noise, and the scale is
-        // set so that it leaves the side in doubt: the largest |side| among
-        // the measured β−α = 0 states of the `crypts` plan (0.19) at a
-        // confidence below 0.7; for records with the apical surface alone,
-        // 95 % of the 84 committed previlli at β−α = 0 (|side| up to 0.73:
-        // the apical surface of a fold is skewed by its offset from the
-        // mid-plane, which the parallel basal one doubles instead of
-        // cancelling).
+        // preferred, so the side measured there is noise, and the scale
+        // leaves 95 % of it in doubt (confidence below 0.7): |side| up to
+        // 0.73 over the 15 measured β−α = 0 states of the `sides` and
+        // `crypts` plans (scale 0.86), and up to 0.73 over the 84 committed
+        // β−α = 0 previlli records with the apical surface alone, whose side
+        // is twice their apical skewness (0.87).
         side: Threshold {
-            value: 0.0,
-            scale: 0.25,
-        },
-        parallel_side: Threshold {
             value: 0.0,
             scale: 0.9,
         },
@@ -321,12 +311,7 @@ pub fn label(s: &Surfaces) -> Label {
 }
 
 pub fn label_with(s: &Surfaces, th: &Thresholds) -> Label {
-    let side_threshold = if s.basal_measured {
-        th.side
-    } else {
-        th.parallel_side
-    };
-    let side = above(s.apical.skewness - s.basal.skewness, side_threshold);
+    let side = above(s.apical.skewness - s.basal.skewness, th.side);
     let apical = surface_label(&s.apical, th, side);
     let basal = surface_label(&s.basal, th, -side);
     let basal = Label {

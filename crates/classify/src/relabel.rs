@@ -127,7 +127,7 @@ pub fn relabel(dir: &Path) -> Result<Relabelled, RelabelError> {
             // A row's basal cells are the measured ones only, never the
             // parallel surface a record without them is labelled with.
             if let (Some(apical), Some(basal)) = (status.features, status.basal_features) {
-                surfaces.insert(run.id(), Surfaces::of_record(apical, Some(basal)));
+                surfaces.insert(run.id(), Surfaces { apical, basal });
             }
             done.statuses += 1;
         }

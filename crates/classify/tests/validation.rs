@@ -142,7 +142,7 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
         "**{set}** ({n} states{}): {right}/{n} right ({:.0} %); {}/{} of the states the eye \
          was sure of. Mean confidence {} on the right labels, {} on the wrong ones. \
          {} labels are uncertain (confidence below {}), {} of them wrong; of the {} sure \
-         ones, {} are wrong.\n\n",
+         ones, {} wrong.\n\n",
         if offered {
             ", crypts and precrypts offered to the eye"
         } else {
@@ -158,7 +158,10 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
         SURE_CONFIDENCE,
         count(&|j| j.rules.uncertain() && !j.right()),
         count(&|j| !j.rules.uncertain()),
-        count(&|j| !j.rules.uncertain() && !j.right()),
+        match count(&|j| !j.rules.uncertain() && !j.right()) {
+            1 => "1 is".to_string(),
+            k => format!("{k} are"),
+        },
     );
     text.push_str("| eye \\ rules |");
     for m in &shown {
