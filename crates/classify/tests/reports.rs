@@ -467,3 +467,30 @@ fn a_morphology_series_is_tabled_and_drawn_with_its_labels() {
     assert!(e.contains("morphology.csv") && e.contains("wiggly"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A diagram of negative β−α reaches down to its points: the crypts of the
+/// committed `crypts` plan (β−α = −0.4 and −0.8) are drawn as markers rows
+/// apart, not squeezed onto the axis.
+#[test]
+fn crypts_at_negative_beta_minus_alpha_are_drawn_where_they_are() {
+    let dir = std::env::temp_dir().join(format!("epimorph-classify-crypts-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results/crypts/summary.csv");
+    std::fs::copy(committed, dir.join("summary.csv")).unwrap();
+    drawn_from_table(&dir, None).unwrap();
+    let img = image::open(dir.join("diagram.png")).unwrap().to_rgb8();
+    let crypts = epimorph_classify::plot::colour(Morphology::Crypts);
+    // The plot's own area (the legend, right of x = 700, has a crypts swatch).
+    let rows: Vec<u32> = img
+        .enumerate_pixels()
+        .filter(|(x, _, p)| *x < 700 && p.0 == [crypts.0, crypts.1, crypts.2])
+        .map(|(_, y, _)| y)
+        .collect();
+    let (top, bottom) = (rows.iter().min().unwrap(), rows.iter().max().unwrap());
+    assert!(
+        bottom - top > 80,
+        "crypts drawn between rows {top} and {bottom}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

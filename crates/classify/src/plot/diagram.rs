@@ -88,10 +88,10 @@ fn draw_boundaries<DB: DrawingBackend>(
     points: &[DiagramPoint],
     crossings: &[Crossing],
     offset: &dyn Fn(&DiagramPoint) -> f64,
-    ymax: f64,
+    reach: f64,
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let tick = 0.012 * ymax;
+    let tick = 0.012 * reach;
     // The lines: one per strain mode, α+β, axis and kind, along the other axis.
     let mut lines: BTreeMap<LineKey, Vec<At>> = BTreeMap::new();
     for c in crossings {
@@ -184,12 +184,17 @@ pub fn diagram_png(
         .collect();
     let xmax = sigmas.iter().cloned().fold(0.3, f64::max) * 1.08;
     let ymax = dbetas.iter().cloned().fold(1.0, f64::max) * 1.08;
+    // Negative β−α (crypts) extends the axis down as far as the points go.
+    let ymin = match dbetas.iter().cloned().fold(0.0, f64::min) {
+        lowest if lowest < 0.0 => lowest * 1.08,
+        _ => -0.05 * ymax,
+    };
     let mut chart = ChartBuilder::on(&plot)
         .caption("State diagram", (FONT, 24))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(55)
-        .build_cartesian_2d(-0.02 * xmax..xmax, -0.05 * ymax..ymax)
+        .build_cartesian_2d(-0.02 * xmax..xmax, ymin..ymax)
         .map_err(|e| err(e.to_string()))?;
     chart
         .configure_mesh()
@@ -208,10 +213,25 @@ pub fn diagram_png(
             BLACK.mix(0.6).stroke_width(2),
         ))
         .map_err(|e| err(e.to_string()))?;
+    // Its mirror, the crypts' boundary (§4: a crypt at −β−α is a villus at
+    // +β−α), where the diagram reaches negative β−α.
+    if ymin < 0.0 {
+        chart
+            .draw_series(DashedLineSeries::new(
+                crate::paper::VILLI_BOUNDARY
+                    .iter()
+                    .map(|&(s, db)| (s, -db))
+                    .filter(|&(_, db)| db >= ymin),
+                4,
+                4,
+                BLACK.mix(0.6).stroke_width(2),
+            ))
+            .map_err(|e| err(e.to_string()))?;
+    }
     if let Some(s) = sigma_star.map(|l| l.value) {
         chart
             .draw_series(DashedLineSeries::new(
-                [(s, -0.05 * ymax), (s, ymax)],
+                [(s, ymin), (s, ymax)],
                 10,
                 6,
                 RGBColor(120, 0, 120).stroke_width(2),
@@ -231,7 +251,7 @@ pub fn diagram_png(
             .unwrap_or(0) as f64;
         shift * (k - (protocols.len() as f64 - 1.0) / 2.0)
     };
-    draw_boundaries(&mut chart, points, crossings, &offset, ymax).map_err(&err)?;
+    draw_boundaries(&mut chart, points, crossings, &offset, ymax.max(-ymin)).map_err(&err)?;
     for p in points {
         let (Some(s), Some(db)) = (p.number("sigma"), p.number("beta_minus_alpha")) else {
             continue;
