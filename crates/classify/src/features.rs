@@ -119,7 +119,7 @@ const CELL_COLUMNS: [&str; 6] = [
 ];
 
 /// The features of a surface that the basal one has of its own (the others,
-/// [`CELL_COLUMNS`], are the cells'), each a `basal_` column beside the
+/// `CELL_COLUMNS`, are the cells'), each a `basal_` column beside the
 /// apical one; in the order of [`COLUMNS`].
 pub const SURFACE_COLUMNS: [&str; COLUMNS.len() - CELL_COLUMNS.len()] = surface_columns();
 
