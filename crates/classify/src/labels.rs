@@ -78,7 +78,7 @@ use crate::features::{Features, Surfaces};
 ///   saw (docs/classification.md).
 /// - 6: both surfaces, and crypts and precrypts: the decision list of v5 is
 ///   run on the protruding surface (the side: apical less basal skewness),
-///   and the side's margin (scale 0.9, set where β−α = 0) bounds the
+///   and the side's margin (scale 0.95, set where β−α = 0) bounds the
 ///   confidence of villi, previlli, crypts and precrypts. Records that keep
 ///   only the apical features are labelled with the basal surface taken
 ///   parallel to the apical one ([`Surfaces::parallel`]).
@@ -288,14 +288,16 @@ impl Thresholds {
         },
         // Where the model is its own mirror image (β−α = 0) neither side is
         // preferred, so the side measured there is noise, and the scale
-        // leaves 95 % of it in doubt (confidence below 0.7): |side| up to
-        // 0.73 over the 15 measured β−α = 0 states of the `sides` and
-        // `crypts` plans (scale 0.86), and up to 0.73 over the 84 committed
-        // β−α = 0 previlli records with the apical surface alone, whose side
-        // is twice their apical skewness (0.87).
+        // leaves 95 % of it in doubt (confidence below 0.7): 95 % of |side|
+        // is below 0.73 over the 15 measured β−α = 0 states of the `sides`
+        // and `crypts` plans (scale 0.86), and below 0.78 over the 84
+        // committed β−α = 0 previlli records with the apical surface alone,
+        // whose side is twice their apical skewness (0.92); the test
+        // `the_side_scale_leaves_the_mirror_symmetric_states_in_doubt`
+        // recomputes both.
         side: Threshold {
             value: 0.0,
-            scale: 0.9,
+            scale: 0.95,
         },
     };
 }

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use epimorph_classify::features::{Features, Surfaces};
-use epimorph_classify::labels::{Label, Morphology, SURE_CONFIDENCE, label};
+use epimorph_classify::labels::{Label, Morphology, SURE_CONFIDENCE, Thresholds, label};
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -334,4 +334,77 @@ fn a_label_does_not_change_when_only_the_dynamics_do() {
         }
     }
     assert!(checked > 390, "{checked}");
+}
+
+/// The 95th percentile of `xs` (the value below which 95 % lie).
+fn p95(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[(0.95 * xs.len() as f64).ceil() as usize - 1]
+}
+
+/// The side's scale is the one its calibration gives: where the model is its
+/// own mirror image (β−α = 0) the side is noise, and the scale leaves 95 % of
+/// it below confidence 0.7, on the measured states of the `sides` and
+/// `crypts` plans and on the committed records with the apical surface alone
+/// (side twice the apical skewness); docs/classification.md states these
+/// numbers, and the villi's and crypts' sides, as computed here.
+#[test]
+fn the_side_scale_leaves_the_mirror_symmetric_states_in_doubt() {
+    let logit = (SURE_CONFIDENCE / (1.0 - SURE_CONFIDENCE)).ln();
+    let side = |r: &Row| features(r).apical.skewness - features(r).basal.skewness;
+    let done = |r: &Row| r["status"] == "done" && !r["label"].is_empty();
+    let balanced = |r: &Row| r["beta_minus_alpha"].parse::<f64>() == Ok(0.0);
+    let mut measured = Vec::new();
+    let mut protruding = Vec::new();
+    for sweep in ["sides", "crypts"] {
+        for r in read(&repo().join("results").join(sweep).join("summary.csv")) {
+            if done(&r) && balanced(&r) {
+                measured.push(side(&r).abs());
+            } else if done(&r) && ["villi", "crypts"].contains(&r["label"].as_str()) {
+                protruding.push(side(&r).abs());
+            }
+        }
+    }
+    let mut records = Vec::new();
+    for entry in std::fs::read_dir(repo().join("results")).unwrap() {
+        let path = entry.unwrap().path().join("summary.csv");
+        if !path.is_file() {
+            continue;
+        }
+        for r in read(&path) {
+            let bumps = ["previlli", "precrypts"].contains(&r["label"].as_str());
+            let apical_only = r.get("basal_roughness").is_none_or(|v| v.is_empty());
+            if done(&r) && balanced(&r) && bumps && apical_only {
+                records.push(side(&r).abs());
+            }
+        }
+    }
+    let (n, m) = (measured.len(), records.len());
+    let (q_measured, q_records) = (p95(measured), p95(records));
+    let (s_measured, s_records) = (q_measured / logit, q_records / logit);
+    let scale = Thresholds::DEFAULT.side.scale;
+    assert!(
+        scale >= s_measured.max(s_records) && scale - s_measured.max(s_records) < 0.05,
+        "side scale {scale}: measured {s_measured}, records {s_records}"
+    );
+    let lo = protruding.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = protruding.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        lo / scale > logit,
+        "villi and crypts sure of their side: {lo}"
+    );
+    let doc = std::fs::read_to_string(repo().join("docs/classification.md")).unwrap();
+    let doc = doc.split_whitespace().collect::<Vec<_>>().join(" ");
+    for fragment in [
+        format!("Over the {n} measured β−α = 0 states"),
+        format!("95 % of |side| lies below {q_measured:.2} (scale {s_measured:.2})"),
+        format!("over the {m} committed β−α = 0 previlli records"),
+        format!("below {q_records:.2} (scale {s_records:.2})"),
+        format!("have |side| {lo:.1} to {hi:.1}"),
+    ] {
+        assert!(
+            doc.contains(&fragment),
+            "docs/classification.md lacks “{fragment}”"
+        );
+    }
 }
