@@ -289,8 +289,8 @@ impl Thresholds {
         // Where the model is its own mirror image (β−α = 0) neither side is
         // preferred, so the side measured there is noise, and the scale
         // leaves 95 % of it in doubt (confidence below 0.7): 95 % of |side|
-        // is below 0.73 over the 15 measured β−α = 0 states of the `sides`
-        // and `crypts` plans (scale 0.86), and below 0.78 over the 84
+        // is below 0.73 over the 12 measured β−α = 0 states of the `sides`
+        // plan (scale 0.86), and below 0.78 over the 84
         // committed β−α = 0 previlli records with the apical surface alone,
         // whose side is twice their apical skewness (0.92); the test
         // `the_side_scale_leaves_the_mirror_symmetric_states_in_doubt`

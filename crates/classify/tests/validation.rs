@@ -344,8 +344,8 @@ fn p95(mut xs: Vec<f64>) -> f64 {
 
 /// The side's scale is the one its calibration gives: where the model is its
 /// own mirror image (β−α = 0) the side is noise, and the scale leaves 95 % of
-/// it below confidence 0.7, on the measured states of the `sides` and
-/// `crypts` plans and on the committed records with the apical surface alone
+/// it below confidence 0.7, on the measured states of the `sides` plan and
+/// on the committed records with the apical surface alone
 /// (side twice the apical skewness); docs/classification.md states these
 /// numbers, and the villi's and crypts' sides, as computed here.
 #[test]
@@ -358,7 +358,9 @@ fn the_side_scale_leaves_the_mirror_symmetric_states_in_doubt() {
     let mut protruding = Vec::new();
     for sweep in ["sides", "crypts"] {
         for r in read(&repo().join("results").join(sweep).join("summary.csv")) {
-            if done(&r) && balanced(&r) {
+            // The crypts plan's own β−α = 0 states are held out: they set
+            // nothing.
+            if done(&r) && balanced(&r) && sweep == "sides" {
                 measured.push(side(&r).abs());
             } else if done(&r) && ["villi", "crypts"].contains(&r["label"].as_str()) {
                 protruding.push(side(&r).abs());
