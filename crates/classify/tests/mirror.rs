@@ -15,14 +15,10 @@ use epimorph_core::{SimParams, Simulation, Strain, Tissue, V3, honeycomb};
 /// basal surface lies `h(x, y)` below, shifted in the plane by `shift`: the
 /// two surfaces differ, as a tissue's do.
 fn scene(l: f64, f: impl Fn(f64, f64) -> f64, h: impl Fn(f64, f64) -> f64) -> Scene {
+    use rand::{RngExt, SeedableRng};
     let n = 40;
-    let mut s = 7u64;
-    let mut rnd = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+    let mut rnd = || rng.random::<f64>();
     let mut cells = Vec::new();
     for i in 0..n {
         for j in 0..n {
