@@ -236,18 +236,56 @@ fn a_sheared_cell_is_not_inverted_until_its_apical_face_faces_into_it() {
 /// basal): a cell whose basal face has shrunk to a spike is judged by its
 /// apical face, its mirror (an apical spike, as crypts grow) by its basal
 /// face, and the two read alike.
+/// The tissue mirrored through its mid-plane: z → −z, apical ↔ basal.
+fn mirror(t: &Tissue) -> Tissue {
+    let flip = |v: &V3| V3::new(v.x, v.y, -v.z);
+    Tissue {
+        apical: t.basal.iter().map(flip).collect(),
+        basal: t.apical.iter().map(flip).collect(),
+        ..t.clone()
+    }
+}
+
+/// The spike rescue's penalty is the mirror image of the paper's: it acts on
+/// the face that shrinks (basal where β ≥ α, apical where β < α), and the
+/// mirrored tissue at α ↔ β with the apical penalty has the energy of the
+/// tissue with the basal one, wherever the penalty acts.
+#[test]
+fn the_rescue_penalises_the_spiking_face_as_its_mirror_image_does() {
+    let villi = SimParams::new(2.0, 0.8);
+    let crypts = SimParams::new(2.0, -0.8);
+    assert_eq!(villi.spiking_face(), Layer::Basal);
+    assert_eq!(crypts.spiking_face(), Layer::Apical);
+    let (mut p, mut q) = (villi.clone(), crypts.clone());
+    p.penalise(p.spiking_face());
+    q.penalise(q.spiking_face());
+    assert!(p.basal_penalty && !p.apical_penalty && q.apical_penalty && !q.basal_penalty);
+    assert!(p.penalises(Layer::Basal) && q.penalises(Layer::Apical));
+    assert_eq!((q.alpha, q.beta), (p.beta, p.alpha));
+    // A tissue with one basal face small enough for the penalty to act.
+    let mut t = honeycomb(4, 4, 2.0).unwrap();
+    let ring = t.cells[5].clone();
+    let centre = ring.iter().map(|&v| t.basal[v as usize]).sum::<V3>() / ring.len() as f64;
+    for &v in &ring {
+        let b = &mut t.basal[v as usize];
+        *b = centre + 0.2 * (*b - centre);
+    }
+    let (with, without) = (p.energy().total(&t), villi.energy().total(&t));
+    assert!(
+        with > without,
+        "the basal penalty acts: {with} against {without}"
+    );
+    let mirrored = q.energy().total(&mirror(&t));
+    assert!(
+        (mirrored - with).abs() <= 1e-12 * with,
+        "{mirrored} against {with}"
+    );
+}
+
 #[test]
 fn a_cell_and_its_mirror_image_are_inverted_alike() {
     let t0 = honeycomb(4, 4, 2.0).unwrap();
     let c = 5;
-    let mirror = |t: &Tissue| {
-        let flip = |v: &V3| V3::new(v.x, v.y, -v.z);
-        Tissue {
-            apical: t.basal.iter().map(flip).collect(),
-            basal: t.apical.iter().map(flip).collect(),
-            ..t.clone()
-        }
-    };
     // The basal ring of cell 5 shrunk about a point drawn sideways: a spike.
     for (shift, shrink) in [(-0.5, 0.05), (-1.5, 0.05), (-3.0, 0.02), (0.0, 0.5)] {
         let mut t = t0.clone();
