@@ -7,9 +7,13 @@ eye_labels.csv. The calibration and validation labels were given by eye from
 the first set's sheets before the rules of version 5 were run on any state;
 the held-out ones from the `heldout` set's sheets (negative β−α and
 parameters no other plan uses), with crypts and precrypts offered, before
-the rules of version 6 were run on them.
+the rules of version 6 were run on them. The `folds` set (calibration of the
+fold bands at 24 × 24 to 64 × 64) and the `sequential` set (held out:
+sequential compression at 64 × 64) are the runs' own height maps, their
+titles cut off, labelled before the rules of version 7 were set on them.
 
-    python3 tests/eye_sheets.py OUT_DIR [heldout]   (needs pandas and matplotlib)
+    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential]
+    (needs pandas and matplotlib)
 """
 
 import random
@@ -49,8 +53,13 @@ HELDOUT = [
     ("heldout", "montage-isotropic-apb2.png", "isotropic", 0, 2.0),
     ("heldout", "montage-isotropic-apb3.png", "isotropic", 0, 3.0),
 ]
-TILE, TITLE, PER_SHEET = 360, 30, 16
-SEEDS = {"first": 22, "heldout": 23}
+# Sweeps whose every run's height map (height.png, title 28 px) is a tile.
+RUN_MAPS = {
+    "folds": ["folds_24", "folds_32", "folds_48", "folds_64"],
+    "sequential": ["heldout_sequential"],
+}
+TILE, TITLE, MAP_TITLE, PER_SHEET = 360, 30, 28, 16
+SEEDS = {"first": 22, "heldout": 23, "folds": 24, "sequential": 25}
 
 
 def tiles(results, montages, seed):
@@ -79,13 +88,37 @@ def tiles(results, montages, seed):
     return out
 
 
+def run_maps(results, sweeps, seed):
+    out = []
+    for sweep in sweeps:
+        d = pd.read_csv(results / sweep / "summary.csv")
+        for _, r in d[d.status == "done"].sort_values("run_id").iterrows():
+            png = f"results/{sweep}/runs/{r.run_id}/height.png"
+            img = mpimg.imread(results.parent / png)
+            out.append(
+                dict(
+                    sweep=sweep,
+                    run_id=r.run_id,
+                    montage=png,
+                    montage_row=0,
+                    montage_column=0,
+                    img=img[MAP_TITLE:],
+                )
+            )
+    random.Random(seed).shuffle(out)
+    return out
+
+
 def main():
     root = Path(__file__).resolve().parent.parent
     out_dir = Path(sys.argv[1])
     which = sys.argv[2] if len(sys.argv) > 2 else "first"
     out_dir.mkdir(parents=True, exist_ok=True)
-    montages = HELDOUT if which == "heldout" else MONTAGES
-    all_tiles = tiles(root / "results", montages, SEEDS[which])
+    if which in RUN_MAPS:
+        all_tiles = run_maps(root / "results", RUN_MAPS[which], SEEDS[which])
+    else:
+        montages = HELDOUT if which == "heldout" else MONTAGES
+        all_tiles = tiles(root / "results", montages, SEEDS[which])
     for s in range(0, len(all_tiles), PER_SHEET):
         fig, axs = plt.subplots(4, 4, figsize=(16, 16))
         for k, ax in enumerate(axs.flat):
