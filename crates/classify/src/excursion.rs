@@ -36,10 +36,47 @@ pub struct ExcursionSet {
 
 /// One connected region.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Region {
-    nodes: usize,
-    elongation: f64,
-    spans: bool,
+pub(crate) struct Region {
+    pub nodes: usize,
+    pub elongation: f64,
+    /// How the region wraps around the torus: not at all, along one
+    /// direction (a band), or along two (a network).
+    pub wrap: Wrap,
+}
+
+/// The loops a region of the torus holds that go around the box, as box
+/// windings (p, q): p times along x and q times along y.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Wrap {
+    /// An island: every loop in it can be shrunk to a point.
+    None,
+    /// A band: every loop around the box winds along this one primitive
+    /// direction (p ≥ 0, and q > 0 where p = 0).
+    Band(i64, i64),
+    /// A network: loops along two independent directions.
+    Network,
+}
+
+impl Wrap {
+    /// The wrap after meeting a loop of winding `w` (non-zero).
+    fn with(self, w: (i64, i64)) -> Self {
+        let g = gcd(w.0.abs(), w.1.abs());
+        let (p, q) = (w.0 / g, w.1 / g);
+        let (p, q) = if p < 0 || (p == 0 && q < 0) {
+            (-p, -q)
+        } else {
+            (p, q)
+        };
+        match self {
+            Wrap::None => Wrap::Band(p, q),
+            Wrap::Band(a, b) if (a, b) == (p, q) => self,
+            _ => Wrap::Network,
+        }
+    }
+}
+
+fn gcd(a: i64, b: i64) -> i64 {
+    if b == 0 { a } else { gcd(b, a % b) }
 }
 
 /// The regions above `+LEVEL·δz` and below `−LEVEL·δz`; `cell_area` is the
@@ -73,14 +110,15 @@ pub fn excursion_sets(grid: &HeightGrid, cell_area: f64) -> (ExcursionSet, Excur
                 nodes as f64 * node_area / kept.len() as f64 / cell_area
             },
             elongation: weighted(|r| r.elongation),
-            spanning_fraction: weighted(|r| if r.spans { 1.0 } else { 0.0 }),
+            spanning_fraction: weighted(|r| if r.wrap == Wrap::None { 0.0 } else { 1.0 }),
         }
     };
     (summarise(above), summarise(below))
 }
 
-fn regions(grid: &HeightGrid, inside: impl Fn(f64) -> bool) -> Vec<Region> {
-    let nx = grid.nx as i64;
+/// The 4-connected regions of the nodes whose value is `inside`.
+pub(crate) fn regions(grid: &HeightGrid, inside: impl Fn(f64) -> bool) -> Vec<Region> {
+    let (nx, ny) = (grid.nx as i64, grid.ny as i64);
     // Unwrapped (i, j) of each visited node.
     let mut seen: Vec<Option<(i64, i64)>> = vec![None; grid.values.len()];
     let mut out = Vec::new();
@@ -93,7 +131,7 @@ fn regions(grid: &HeightGrid, inside: impl Fn(f64) -> bool) -> Vec<Region> {
         seen[start] = Some(s);
         stack.push(s);
         let mut nodes = 0usize;
-        let mut spans = false;
+        let mut wrap = Wrap::None;
         let mut perimeter = 0.0;
         while let Some((i, j)) = stack.pop() {
             nodes += 1;
@@ -109,7 +147,10 @@ fn regions(grid: &HeightGrid, inside: impl Fn(f64) -> bool) -> Vec<Region> {
                         seen[k] = Some((a, b));
                         stack.push((a, b));
                     }
-                    Some(u) => spans |= u != (a, b),
+                    Some(u) if u != (a, b) => {
+                        wrap = wrap.with(((a - u.0) / nx, (b - u.1) / ny));
+                    }
+                    Some(_) => {}
                 }
             }
         }
@@ -118,7 +159,7 @@ fn regions(grid: &HeightGrid, inside: impl Fn(f64) -> bool) -> Vec<Region> {
         out.push(Region {
             nodes,
             elongation: perimeter * perimeter / (4.0 * std::f64::consts::PI * area),
-            spans,
+            wrap,
         });
     }
     out

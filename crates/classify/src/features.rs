@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::bands::bands;
 use crate::excursion::excursion_sets;
 use crate::field::{HeightGrid, Scene};
 use crate::moments::HeightMoments;
@@ -61,6 +62,17 @@ pub struct Features {
     /// the height (positive: thick crests, thin grooves; paper Fig. 3b).
     pub thickness_amplitude: f64,
     pub thickness_height_correlation: f64,
+    /// Zero-level bands ([`crate::bands`]): the fraction of crests and of
+    /// grooves that wrap around the box along one direction, and the fold
+    /// periods across the box normal to them. `None` (an empty column) in
+    /// records written before they were measured.
+    #[serde(default)]
+    pub band_fraction: Option<f64>,
+    #[serde(default)]
+    pub band_periods: Option<f64>,
+    /// The local wave directions' order about the bands' normal.
+    #[serde(default)]
+    pub band_order: Option<f64>,
 }
 
 /// The features of both surfaces of a state, each with its heights measured
@@ -218,7 +230,7 @@ impl Features {
 }
 
 /// Column names, in the order of [`Features::values`].
-pub const COLUMNS: [&str; 28] = [
+pub const COLUMNS: [&str; 31] = [
     "roughness",
     "skewness",
     "excess_kurtosis",
@@ -247,6 +259,9 @@ pub const COLUMNS: [&str; 28] = [
     "defect_height_correlation",
     "thickness_amplitude",
     "thickness_height_correlation",
+    "band_fraction",
+    "band_periods",
+    "band_order",
 ];
 
 impl Features {
@@ -260,6 +275,7 @@ impl Features {
         let window = (0.25 * s.dominant_wavelength).max(ell);
         let o = orientation(&grid, window);
         let (up, down) = excursion_sets(&grid, ell * ell);
+        let b = bands(&grid, s.mean_wavelength, &o.histogram);
         let n = scene.cells.len() as f64;
         let sides = |k: u32| scene.cells.iter().filter(|c| c.neighbours == k).count() as f64 / n;
         let charge: Vec<f64> = scene
@@ -297,14 +313,18 @@ impl Features {
             defect_height_correlation: correlation(&charge, &z),
             thickness_amplitude: 2f64.sqrt() * HeightMoments::of(&rho).roughness,
             thickness_height_correlation: correlation(&rho, &z),
+            band_fraction: Some(b.fraction),
+            band_periods: Some(b.periods),
+            band_order: Some(b.order),
         }
     }
 }
 
 impl Features {
     /// The values as text, in the order of [`COLUMNS`].
-    pub fn values(&self) -> [String; 28] {
+    pub fn values(&self) -> [String; 31] {
         let f = |x: f64| x.to_string();
+        let known = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
         [
             f(self.roughness),
             f(self.skewness),
@@ -334,6 +354,9 @@ impl Features {
             f(self.defect_height_correlation),
             f(self.thickness_amplitude),
             f(self.thickness_height_correlation),
+            known(self.band_fraction),
+            known(self.band_periods),
+            known(self.band_order),
         ]
     }
 
@@ -355,6 +378,11 @@ impl Features {
                 .ok_or(name)
         };
         let n = |name: &'static str| column(name).and_then(|v| v.parse::<u64>().ok()).ok_or(name);
+        // Measured later than the rest: absent or empty is unknown.
+        let optional = |name: &'static str| match column(name) {
+            None | Some("") => Ok(None),
+            Some(v) => v.parse::<f64>().map(Some).map_err(|_| name),
+        };
         Ok(Self {
             roughness: x("roughness")?,
             skewness: x("skewness")?,
@@ -384,6 +412,9 @@ impl Features {
             defect_height_correlation: x("defect_height_correlation")?,
             thickness_amplitude: x("thickness_amplitude")?,
             thickness_height_correlation: x("thickness_height_correlation")?,
+            band_fraction: optional("band_fraction")?,
+            band_periods: optional("band_periods")?,
+            band_order: optional("band_order")?,
         })
     }
 }

@@ -20,7 +20,15 @@
 //! 2. `villi` if the heights are strongly skewed upward (skewness ≥
 //!    `villi_skewness`: tall compact bumps on a flat table) and the crests do
 //!    not span the box;
-//! 3. otherwise the state has *long ridges* if its crests and its grooves both
+//! 3. folds that run across the box in bands ([`crate::bands`]: crests and
+//!    grooves at the zero level both mostly bands, band fraction ≥
+//!    `band_fraction`, over at least `band_periods` fold periods) are
+//!    `longitudinal` if aligned (nematic order ≥ `aligned_order`), else
+//!    `herringbone`: bent or zig-zag folds on any patch size. The bands
+//!    decide only where they change the label of the steps below (straight
+//!    folds are longitudinal either way), and records written before the
+//!    bands were measured skip this step;
+//! 4. otherwise the state has *long ridges* if its crests and its grooves both
 //!    span the box (`ridge_spanning`), or are both elongated
 //!    (`ridge_elongation`), or are both fairly elongated
 //!    (`straight_elongation`) along one axis (nematic order ≥
@@ -29,11 +37,11 @@
 //!    `large_crest_area`: a labyrinth's bent crests on a small patch are few,
 //!    finite and not elongated by perimeter, but they are large), else it has
 //!    bumps: `previlli`;
-//! 4. long ridges are `herringbone` if they zig-zag (deviation angle in
+//! 5. long ridges are `herringbone` if they zig-zag (deviation angle in
 //!    `zigzag_angle_min..max`, zig-zag order ≥ `zigzag_order`, coherence ≥
 //!    `zigzag_coherence`) and span the box, else `longitudinal` if aligned
 //!    (nematic order ≥ `aligned_order`), else `labyrinth`;
-//! 5. large crests without long ridges are a `labyrinth` if their directions
+//! 6. large crests without long ridges are a `labyrinth` if their directions
 //!    are not aligned, else rows of large bumps: `previlli`.
 //!
 //! Each label carries a confidence in [0.5, 1]: the logistic of the smallest
@@ -82,7 +90,14 @@ use crate::features::{Features, Surfaces};
 ///   confidence of villi, previlli, crypts and precrypts. Records that keep
 ///   only the apical features are labelled with the basal surface taken
 ///   parallel to the apical one ([`Surfaces::parallel`]).
-pub const RULES_VERSION: u32 = 6;
+/// - 7: folds across the box in bands. v6 called Fig. 4b,c's 64 × 64
+///   herringbone a labyrinth (its crests above +δz are pinched, so they do
+///   not span the box, and its zig-zag order is low); the topology of the
+///   zero-level sets sees its folds cross the box in bands over five
+///   periods. Thresholds set on 20 calibration states of 24 × 24 to 64 × 64
+///   (`folds_*` plans); records without the band features are labelled as
+///   by v6.
+pub const RULES_VERSION: u32 = 7;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -208,12 +223,18 @@ pub struct Thresholds {
     pub villi_skewness: Threshold,
     /// The side: apical less basal skewness (0: neither protrudes).
     pub side: Threshold,
+    /// Folds across the box: the zero-level band fraction and the fold
+    /// periods across the bands ([`crate::bands`]).
+    pub band_fraction: Threshold,
+    pub band_periods: Threshold,
+    pub band_order: Threshold,
 }
 
 impl Thresholds {
     /// The rules' thresholds, with the data behind them. The calibration
-    /// states are the 92 of `tests/data/eye_labels.csv` (`fig5a` replica 1,
-    /// the 24 × 24 `calibration`, `herringbone_small` and `fig5de_small` runs),
+    /// states are the 112 of `tests/data/eye_labels.csv` (`fig5a` replica 1,
+    /// the 24 × 24 `calibration`, `herringbone_small` and `fig5de_small` runs,
+    /// and the `folds_*` runs of 24 × 24 to 64 × 64 that set the bands),
     /// labelled by eye from their height maps; the synthetic fields are the
     /// tests'; the flat runs are the σ* protocol's.
     /// - flat: δz_a below 0.1, a tenth of a cell width (unchanged since v1);
@@ -236,7 +257,20 @@ impl Thresholds {
     ///   labyrinths (0.13–0.69);
     /// - zig-zag: arms 15°–60° off the mean axis, ordered (≥ 0.4) and coherent
     ///   (≥ 0.5): the simulated herringbone has 35°, 0.57, 0.73; the synthetic
-    ///   zig-zag φ ≈ 30°, order ≈ 0.8; straight folds ≤ 4°.
+    ///   zig-zag φ ≈ 30°, order ≈ 0.8; straight folds ≤ 4°;
+    /// - bands: on the 20 `folds_*` calibration states (24 × 24 to 64 × 64),
+    ///   folds across the box are bands on both surfaces or one (band
+    ///   fraction 0.74–1), so one half, and zero for bumps; the
+    ///   herringbones of sequential compression lie across 3.6–5.3 fold
+    ///   periods, the labyrinths of isotropic compression on 48 × 48 and
+    ///   64 × 64 across 1.8–3.0 (where their zero-level sets are bands at
+    ///   all), so 3. On 24 × 24 and 32 × 32 an isotropic tissue's folds are
+    ///   one or two bent bands (1.4–1.9 periods) that the eye calls a
+    ///   herringbone, unsure, and the rules a labyrinth: the scale (1.9) is the
+    ///   smallest that leaves each of them uncertain (the test
+    ///   `the_band_scale_leaves_the_small_chevrons_in_doubt` recomputes it).
+    ///   A patch of fewer than about five fold periods cannot tell a
+    ///   herringbone from a labyrinth surely.
     pub const DEFAULT: Thresholds = Thresholds {
         flat_roughness: Threshold {
             value: 0.1,
@@ -299,6 +333,18 @@ impl Thresholds {
             value: 0.0,
             scale: 0.95,
         },
+        band_fraction: Threshold {
+            value: 0.5,
+            scale: 0.15,
+        },
+        band_periods: Threshold {
+            value: 3.0,
+            scale: 1.9,
+        },
+        band_order: Threshold {
+            value: 0.1,
+            scale: 0.1,
+        },
     };
 }
 
@@ -314,8 +360,14 @@ pub fn label(s: &Surfaces) -> Label {
 
 pub fn label_with(s: &Surfaces, th: &Thresholds) -> Label {
     let side = above(s.apical.skewness - s.basal.skewness, th.side);
-    let apical = surface_label(&s.apical, th, side);
-    let basal = surface_label(&s.basal, th, -side);
+    // Bands are the tissue's, not a surface's: a pinch on one surface (noise
+    // in a groove) breaks its zero-level band where the other keeps it.
+    let bands = match (banded(&s.apical, th), banded(&s.basal, th)) {
+        (Some(a), Some(b)) => Some(a.max(b)),
+        (a, b) => a.or(b),
+    };
+    let apical = surface_label(&s.apical, th, side, bands);
+    let basal = surface_label(&s.basal, th, -side, bands);
     let basal = Label {
         morphology: basal.morphology.mirror(),
         ..basal
@@ -330,9 +382,9 @@ pub fn label_with(s: &Surfaces, th: &Thresholds) -> Label {
 /// The label of the state if it protrudes on the side of the surface with
 /// features `f`, `side` the margin of that side (negative: the other side
 /// protrudes), named as on the apical side.
-fn surface_label(f: &Features, th: &Thresholds, side: f64) -> Label {
+fn surface_label(f: &Features, th: &Thresholds, side: f64, bands: Option<f64>) -> Label {
     let mut margins = Vec::new();
-    let morphology = decide(f, th, &mut margins);
+    let morphology = decide(f, th, bands, &mut margins);
     if matches!(morphology, Morphology::Previlli | Morphology::Villi) {
         margins.push(side);
     }
@@ -344,8 +396,19 @@ fn surface_label(f: &Features, th: &Thresholds, side: f64) -> Label {
     }
 }
 
-/// Walks the decision list, pushing the margin of every comparison that decided.
-fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
+/// The margin of a surface's folds running across the box in bands over
+/// enough periods (`None` where its record predates the bands).
+fn banded(f: &Features, th: &Thresholds) -> Option<f64> {
+    Some(
+        above(f.band_fraction?, th.band_fraction)
+            .min(above(f.band_periods?, th.band_periods))
+            .min(above(f.band_order?, th.band_order)),
+    )
+}
+
+/// Walks the decision list, pushing the margin of every comparison that
+/// decided; `bands` is the margin of folds across the box ([`banded`]).
+fn decide(f: &Features, th: &Thresholds, bands: Option<f64>, margins: &mut Vec<f64>) -> Morphology {
     let flat = above(f.roughness, th.flat_roughness);
     margins.push(flat);
     if flat < 0.0 {
@@ -357,6 +420,35 @@ fn decide(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
     if villi >= 0.0 {
         return Morphology::Villi;
     }
+    let aligned = above(f.nematic_order, th.aligned_order);
+    let across = if aligned >= 0.0 {
+        Morphology::Longitudinal
+    } else {
+        Morphology::Herringbone
+    };
+    let mut inside = Vec::new();
+    let morphology = within(f, th, &mut inside);
+    // The bands decide only where they change the label: straight folds are
+    // longitudinal in bands or not.
+    let Some(bands) = bands else {
+        margins.extend(inside);
+        return morphology;
+    };
+    let decided = morphology != across;
+    if bands >= 0.0 {
+        margins.push(aligned);
+    } else {
+        margins.extend(inside);
+    }
+    if decided {
+        margins.push(bands);
+    }
+    if bands >= 0.0 { across } else { morphology }
+}
+
+/// The decision list of a state whose folds do not run across the box in
+/// bands: ridges, large crests or bumps.
+fn within(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
     let spanning = above(f.bump_spanning.min(f.pit_spanning), th.ridge_spanning);
     let elongation = f.bump_elongation.min(f.pit_elongation);
     let elongated = above(elongation, th.ridge_elongation);
@@ -558,9 +650,10 @@ mod tests {
         );
     }
 
-    /// Short stripes, staggered: crests that neither span the box nor are
-    /// elongated by perimeter. Large, they fold (a labyrinth where bent,
-    /// previlli where aligned, as rows of large bumps); small, they are bumps.
+    /// Short stripes, staggered by half a period (so no crest meets the next
+    /// row's: no bands): crests that neither span the box nor are elongated
+    /// by perimeter. Large, they fold (a labyrinth where bent, previlli where
+    /// aligned, as rows of large bumps); small, they are bumps.
     #[test]
     fn large_crests_fold_and_small_ones_are_bumps() {
         let staggered = |period: f64| {
@@ -568,7 +661,7 @@ mod tests {
                 let shift = if (y / period).rem_euclid(2.0) < 1.0 {
                     0.0
                 } else {
-                    0.2 * period
+                    0.5 * period
                 };
                 (TAU * (x + shift) / period).sin() * (TAU * y / (2.0 * period)).sin().abs().sqrt()
             })

@@ -5,6 +5,7 @@
 //! finishes; the `classify` binary aggregates finished sweeps.
 
 pub mod accuracy;
+pub mod bands;
 pub mod boundary;
 pub mod cli;
 pub mod diagram;

@@ -29,6 +29,9 @@ pub struct Spectrum {
     pub dominant: Mode,
     /// 2π/|q| of the dominant mode.
     pub dominant_wavelength: f64,
+    /// 2π/⟨|q|⟩, the mean over the power: the wavelength of folds whose
+    /// power a bend or a zig-zag spreads over several modes.
+    pub mean_wavelength: f64,
     /// Wavelengths of the dominant mode along x and y: the number of folds a line
     /// along that axis crosses.
     pub folds_x: u32,
@@ -70,7 +73,7 @@ pub fn spectrum(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64, max_mode: i3
         .expect("at least one mode");
     let q = |md: &Mode| (TAU * md.m as f64 / lx, TAU * md.n as f64 / ly);
     let (qx, qy) = q(&dominant);
-    let (mut txx, mut txy, mut tyy, mut total) = (0.0, 0.0, 0.0, 0.0);
+    let (mut txx, mut txy, mut tyy, mut total, mut q_sum) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for md in &modes {
         let (a, b) = q(md);
         let norm2 = a * a + b * b;
@@ -78,6 +81,7 @@ pub fn spectrum(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64, max_mode: i3
         txy += md.power * a * b / norm2;
         tyy += md.power * b * b / norm2;
         total += md.power;
+        q_sum += md.power * norm2.sqrt();
     }
     let anisotropy = if total > 0.0 {
         (((txx - tyy) / total).powi(2) + (2.0 * txy / total).powi(2)).sqrt()
@@ -86,6 +90,11 @@ pub fn spectrum(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64, max_mode: i3
     };
     Spectrum {
         dominant_wavelength: TAU / (qx * qx + qy * qy).sqrt(),
+        mean_wavelength: if q_sum > 0.0 {
+            TAU * total / q_sum
+        } else {
+            f64::INFINITY
+        },
         folds_x: dominant.m.unsigned_abs(),
         folds_y: dominant.n.unsigned_abs(),
         anisotropy,
@@ -112,6 +121,9 @@ mod tests {
             let s = spectrum(&p, &z, lx, ly, 8);
             assert_eq!((s.folds_x, s.folds_y), (folds, 0));
             assert!((s.dominant_wavelength - lx / folds as f64).abs() < 1e-9);
+            // The jittered points leak a little power into other modes.
+            let rel = s.mean_wavelength * folds as f64 / lx - 1.0;
+            assert!(rel.abs() < 0.03, "mean wavelength {}", s.mean_wavelength);
             assert!(s.anisotropy > 0.95, "anisotropy {}", s.anisotropy);
             assert!(s.orientation.abs() < 1e-12);
         }

@@ -57,6 +57,8 @@ struct Judged {
     /// before those labels existed name a bump field by its shape alone.
     crypts_offered: bool,
     rules: Label,
+    surfaces: Surfaces,
+    n_cells: usize,
 }
 
 impl Judged {
@@ -101,6 +103,9 @@ fn judged() -> Vec<Judged> {
                 sure: flag("certainty", "sure", "unsure"),
                 crypts_offered: flag("crypts_offered", "yes", "no"),
                 rules: label(&features(row)),
+                surfaces: features(row),
+                n_cells: row["rows"].parse::<usize>().unwrap()
+                    * row["cols"].parse::<usize>().unwrap(),
             }
         })
         .collect()
@@ -126,7 +131,7 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
         .into_iter()
         .filter(|m| of_set.iter().any(|j| j.eye == *m || j.scored() == *m))
         .collect();
-    let offered = of_set.iter().all(|j| j.crypts_offered);
+    let offered = count(&|j| j.crypts_offered);
     let mean = |f: &dyn Fn(&Judged) -> bool| {
         let c: Vec<f64> = of_set
             .iter()
@@ -139,15 +144,19 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
         }
     };
     let mut text = format!(
-        "**{set}** ({n} states{}): {right}/{n} right ({:.0} %); {}/{} of the states the eye \
+        "**{set}** ({n} states{}): {right}/{n} right ({:.1} %); {}/{} of the states the eye \
          was sure of. Mean confidence {} on the right labels, {} on the wrong ones. \
          {} labels are uncertain (confidence below {}), {} of them wrong; of the {} sure \
          ones, {} wrong.\n\n",
-        if offered {
-            ", crypts and precrypts offered to the eye"
-        } else {
-            "; crypts were not offered to the eye, so the rules' precrypts count as previlli \
-             and their crypts as villi"
+        match offered {
+            k if k == n => ", crypts and precrypts offered to the eye".to_string(),
+            0 => "; crypts were not offered to the eye, so the rules' precrypts count as \
+                  previlli and their crypts as villi"
+                .to_string(),
+            k => format!(
+                "; crypts were offered to the eye on {k} of them, and on the others the \
+                 rules' precrypts count as previlli and their crypts as villi"
+            ),
         },
         100.0 * right as f64 / n.max(1) as f64,
         count(&|j| j.sure && j.right()),
@@ -223,9 +232,9 @@ fn the_validation_in_the_docs_is_what_the_rules_give() {
 fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
     let judged = judged();
     for (set, n, floor) in [
-        ("calibration", 92, 90),
-        ("validation", 98, 85),
-        ("heldout", 25, 0),
+        ("calibration", 112, 104),
+        ("validation", 98, 86),
+        ("heldout", 29, 25),
     ] {
         let r = report(&judged, set);
         println!("{}", r.text);
@@ -409,4 +418,132 @@ fn the_side_scale_leaves_the_mirror_symmetric_states_in_doubt() {
             "docs/classification.md lacks “{fragment}”"
         );
     }
+}
+
+/// The periods' scale: on 24 × 24 and 32 × 32 an isotropic tissue's folds
+/// are one or two bent bands across the box, which the eye calls a
+/// herringbone, unsure, and the rules a labyrinth (too few periods); the
+/// scale is the smallest that leaves every such calibration label uncertain,
+/// and docs/classification.md states it as computed here.
+#[test]
+fn the_band_scale_leaves_the_small_chevrons_in_doubt() {
+    let logit = (SURE_CONFIDENCE / (1.0 - SURE_CONFIDENCE)).ln();
+    let th = Thresholds::DEFAULT;
+    let (mut needed, mut periods, mut n) = (0.0f64, Vec::new(), 0);
+    let (mut needed_order, mut orders) = (0.0f64, Vec::new());
+    let (mut herringbones, mut labyrinths) = (Vec::new(), Vec::new());
+    for j in judged().iter().filter(|j| j.set == "calibration") {
+        let s = &j.surfaces;
+        let (Some(fa), Some(fb), Some(pa), Some(pb), Some(oa), Some(ob)) = (
+            s.apical.band_fraction,
+            s.basal.band_fraction,
+            s.apical.band_periods,
+            s.basal.band_periods,
+            s.apical.band_order,
+            s.basal.band_order,
+        ) else {
+            continue;
+        };
+        let (fraction, p, order) = (fa.max(fb), pa.max(pb), oa.max(ob));
+        if fraction < th.band_fraction.value {
+            continue;
+        }
+        let few = p < th.band_periods.value;
+        let chevron = j.eye == Morphology::Herringbone && !j.right();
+        if chevron && few {
+            needed = needed.max((th.band_periods.value - p) / logit);
+            periods.push(p);
+            n += 1;
+        }
+        if chevron && order < th.band_order.value {
+            needed_order = needed_order.max((th.band_order.value - order) / logit);
+            orders.push(order);
+        }
+        if !chevron && j.eye == Morphology::Herringbone {
+            herringbones.push((p, order));
+        } else if j.eye == Morphology::Labyrinth {
+            labyrinths.push((p, order));
+        }
+    }
+    // The herringbones lie above both thresholds; each labyrinth with bands
+    // lies below one.
+    let range = |xs: Vec<f64>| {
+        let lo = xs.iter().cloned().fold(f64::INFINITY, f64::min);
+        (lo, xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max))
+    };
+    for &(p, o) in &herringbones {
+        assert!(
+            p > th.band_periods.value && o > th.band_order.value,
+            "{p} {o}"
+        );
+    }
+    for &(p, o) in &labyrinths {
+        assert!(
+            p < th.band_periods.value || o < th.band_order.value,
+            "{p} {o}"
+        );
+    }
+    let h = range(herringbones.iter().map(|x| x.0).collect());
+    let l = range(labyrinths.iter().map(|x| x.0).collect());
+    let ho = range(herringbones.iter().map(|x| x.1).collect());
+    let lo_order = range(labyrinths.iter().map(|x| x.1).collect());
+    let scale_order = th.band_order.scale;
+    assert!(
+        scale_order >= needed_order && scale_order - needed_order < 0.05,
+        "band order scale {scale_order}: the chevrons need {needed_order}"
+    );
+    assert!(n > 0, "no calibration chevron");
+    let scale = th.band_periods.scale;
+    assert!(
+        scale >= needed && scale - needed < 0.1,
+        "band periods scale {scale}: the chevrons need {needed}"
+    );
+    let lo = periods.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = periods.iter().cloned().fold(0.0, f64::max);
+    let doc = std::fs::read_to_string(repo().join("docs/classification.md")).unwrap();
+    let doc = doc.split_whitespace().collect::<Vec<_>>().join(" ");
+    for fragment in [
+        format!(
+            "the {n} calibration chevrons lie across {lo:.2} to {hi:.2} periods (scale {needed:.2})"
+        ),
+        format!("herringbones lie across {:.1}–{:.1} fold periods", h.0, h.1),
+        format!(
+            "where their crests and grooves are bands at all, across {:.1}–{:.1}",
+            l.0, l.1
+        ),
+        format!("band order {:.2} to {:.2} for the herringbones", ho.0, ho.1),
+        format!(
+            "{:.2} to {:.2} for those labyrinths",
+            lo_order.0, lo_order.1
+        ),
+        format!(
+            "{} chevrons below it, down to {:.2} (scale {needed_order:.2})",
+            orders.len(),
+            range(orders.clone()).0
+        ),
+    ] {
+        assert!(
+            doc.contains(&fragment),
+            "docs/classification.md lacks “{fragment}”"
+        );
+    }
+}
+
+/// Paper Fig. 4b,c on its own 64 × 64 patch: the sequentially compressed
+/// tissue is a herringbone, in the eye-labelled run and in most replicas.
+#[test]
+fn fig_4bc_at_64_by_64_is_a_herringbone() {
+    let rows = read(&repo().join("results/fig4bc/summary.csv"));
+    let labels: Vec<Label> = rows.iter().map(|r| label(&features(r))).collect();
+    let herringbones = labels
+        .iter()
+        .filter(|l| l.morphology == Morphology::Herringbone)
+        .count();
+    assert!(2 * herringbones > labels.len(), "{labels:?}");
+    let eye = judged()
+        .into_iter()
+        .find(|j| j.set == "validation" && j.eye == Morphology::Herringbone && j.n_cells == 4096)
+        .expect("the eye-labelled Fig. 4b,c run");
+    assert_eq!(eye.rules.morphology, Morphology::Herringbone);
+    assert!(!eye.rules.uncertain(), "{:?}", eye.rules);
 }
