@@ -8,11 +8,13 @@ the first set's sheets before the rules of version 5 were run on any state;
 the held-out ones from the `heldout` set's sheets (negative β−α and
 parameters no other plan uses), with crypts and precrypts offered, before
 the rules of version 6 were run on them. The `folds` set (calibration of the
-fold bands at 24 × 24 to 64 × 64) and the `sequential` set (held out:
-sequential compression at 64 × 64) are the runs' own height maps, their
-titles cut off, labelled before the rules of version 7 were set on them.
+fold bands at 24 × 24 to 64 × 64) and the `sequential` and `sizes` sets
+(held out: sequential compression at 64 × 64; 12 × 12 and 32 × 32 patches)
+are the runs' own height maps, their titles cut off (the runs must be there:
+run their plans first), labelled before the rules of version 7 were set on,
+or judged on, them.
 
-    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential]
+    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential|sizes]
     (needs pandas and matplotlib)
 """
 
@@ -57,9 +59,10 @@ HELDOUT = [
 RUN_MAPS = {
     "folds": ["folds_24", "folds_32", "folds_48", "folds_64"],
     "sequential": ["heldout_sequential"],
+    "sizes": ["heldout_12", "heldout_32"],
 }
 TILE, TITLE, MAP_TITLE, PER_SHEET = 360, 30, 28, 16
-SEEDS = {"first": 22, "heldout": 23, "folds": 24, "sequential": 25}
+SEEDS = {"first": 22, "heldout": 23, "folds": 24, "sequential": 25, "sizes": 26}
 
 
 def tiles(results, montages, seed):
