@@ -250,7 +250,7 @@ fn relabel_rows(
             continue;
         };
         if let Some(s) = surfaces.get(&row.run.run_id) {
-            row.feature_cells = s.apical.values().map(Some);
+            row.feature_cells = summary::feature_cells(&s.apical);
             row.set_basal(Some(&s.basal));
         }
         let surfaces = row

@@ -18,9 +18,20 @@ use crate::features::{
 fn basal_cells(f: &Features) -> BasalCells {
     let mut cells = BasalCells::default();
     for (cell, value) in cells.iter_mut().zip(f.surface_values()) {
-        *cell = Some(value);
+        *cell = known(value);
     }
     cells
+}
+
+/// A feature's cell: empty (a feature the record predates) is `None`, as a
+/// table reads it back.
+fn known(value: String) -> Option<String> {
+    (!value.is_empty()).then_some(value)
+}
+
+/// The feature cells of `f`.
+pub fn feature_cells(f: &Features) -> FeatureCells {
+    f.values().map(known)
 }
 use crate::labels::Morphology;
 use crate::phase::{Measure, Phase};
@@ -168,7 +179,7 @@ impl SummaryRow {
             },
             feature_cells: s
                 .features
-                .map_or_else(Default::default, |f| f.values().map(Some)),
+                .map_or_else(Default::default, |f| feature_cells(&f)),
             basal_cells: s
                 .basal_features
                 .map_or_else(Default::default, |f| basal_cells(&f)),
