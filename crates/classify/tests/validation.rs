@@ -59,6 +59,8 @@ struct Judged {
     rules: Label,
     surfaces: Surfaces,
     n_cells: usize,
+    /// The run, as a reader finds it: sweep, patch, strain, σ, β−α.
+    what: String,
 }
 
 impl Judged {
@@ -106,6 +108,16 @@ fn judged() -> Vec<Judged> {
                 surfaces: features(row),
                 n_cells: row["rows"].parse::<usize>().unwrap()
                     * row["cols"].parse::<usize>().unwrap(),
+                what: format!(
+                    "`{}` {} × {}, {}, α+β = {}, σ = {}, β−α = {}",
+                    e["sweep"],
+                    row["rows"],
+                    row["cols"],
+                    row["strain_mode"],
+                    row["alpha_plus_beta"],
+                    row["sigma"],
+                    row["beta_minus_alpha"]
+                ),
             }
         })
         .collect()
@@ -191,6 +203,19 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
         let hit = count(&|j| j.eye == truth && j.right());
         text.push_str(&format!(" {hit}/{total} |\n"));
     }
+    if set == "heldout" {
+        text.push_str("\nThe held-out states the rules get wrong:\n");
+        for j in of_set.iter().filter(|j| !j.right()) {
+            text.push_str(&format!(
+                "- {}: the eye {} ({}), the rules {} ({:.2})\n",
+                j.what,
+                j.eye,
+                if j.sure { "sure" } else { "unsure" },
+                j.scored(),
+                j.rules.confidence
+            ));
+        }
+    }
     SetReport { right, n, text }
 }
 
@@ -234,7 +259,7 @@ fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
     for (set, n, floor) in [
         ("calibration", 112, 104),
         ("validation", 98, 86),
-        ("heldout", 29, 25),
+        ("heldout", 41, 35),
     ] {
         let r = report(&judged, set);
         println!("{}", r.text);
