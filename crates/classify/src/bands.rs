@@ -112,7 +112,7 @@ pub fn bands(grid: &HeightGrid, wavelength: f64, histogram: &[f64]) -> Bands {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::field::synthetic::{dist2, grid_of};
+    use crate::field::synthetic::{dist2, grid_of, triangle};
     use crate::orientation::orientation;
     use std::f64::consts::TAU;
 
@@ -155,14 +155,7 @@ mod tests {
 
     #[test]
     fn zigzag_folds_are_bands() {
-        let tri = |y: f64| {
-            let u = (y / 24.0).rem_euclid(1.0);
-            if u < 0.5 {
-                4.0 * u - 1.0
-            } else {
-                3.0 - 4.0 * u
-            }
-        };
+        let tri = |y: f64| triangle(y, 24.0);
         let b = of(|x, y| (TAU * 4.0 * (x - 4.0 * tri(y)) / L).sin(), L / 4.0);
         assert_eq!(b.fraction, 1.0);
         assert!((b.periods - 4.0).abs() < 1e-12, "{b:?}");

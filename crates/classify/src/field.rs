@@ -372,6 +372,17 @@ pub(crate) mod synthetic {
         super::HeightGrid::of_heights(&super::Scene::of_heights(lx, ly, &p, &z))
     }
 
+    /// A triangle wave of unit amplitude and period `period`: −1 at 0, 1 at
+    /// half the period (a zig-zag fold's crest line, slope ±4/period).
+    pub fn triangle(y: f64, period: f64) -> f64 {
+        let u = (y / period).rem_euclid(1.0);
+        if u < 0.5 {
+            4.0 * u - 1.0
+        } else {
+            3.0 - 4.0 * u
+        }
+    }
+
     /// Minimum-image distance squared in an `lx × ly` box.
     pub fn dist2(a: (f64, f64), b: (f64, f64), lx: f64, ly: f64) -> f64 {
         let mut dx = (a.0 - b.0).rem_euclid(lx);

@@ -491,7 +491,7 @@ fn within(f: &Features, th: &Thresholds, margins: &mut Vec<f64>) -> Morphology {
 mod tests {
     use super::*;
     use crate::field::Scene;
-    use crate::field::synthetic::{dist2, points};
+    use crate::field::synthetic::{dist2, points, triangle};
     use std::f64::consts::TAU;
 
     const L: f64 = 48.0;
@@ -534,14 +534,7 @@ mod tests {
 
     #[test]
     fn zigzag_folds_are_herringbone() {
-        let tri = |y: f64| {
-            let u = (y / 24.0).rem_euclid(1.0);
-            if u < 0.5 {
-                4.0 * u - 1.0
-            } else {
-                3.0 - 4.0 * u
-            }
-        };
+        let tri = |y: f64| triangle(y, 24.0);
         let f = features(|x, y| (TAU * 4.0 * (x - 4.0 * tri(y)) / L).sin());
         assert_eq!(lab(&f).morphology, Morphology::Herringbone, "{f:?}");
     }

@@ -106,7 +106,7 @@ pub fn orientation(grid: &HeightGrid, window: f64) -> Orientation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::field::synthetic::grid_of;
+    use crate::field::synthetic::{grid_of, triangle};
     use std::f64::consts::TAU;
 
     fn grid(lx: f64, ly: f64, f: impl Fn(f64, f64) -> f64) -> HeightGrid {
@@ -132,14 +132,7 @@ mod tests {
         // crest at height y sits at x = A·tri(y), slope ±4A/λ_y.
         let (lx, ly) = (48.0, 48.0);
         let (amp, lam_y) = (3.0, 24.0);
-        let tri = |y: f64| {
-            let u = (y / lam_y).rem_euclid(1.0);
-            if u < 0.5 {
-                4.0 * u - 1.0
-            } else {
-                3.0 - 4.0 * u
-            }
-        };
+        let tri = |y: f64| triangle(y, lam_y);
         let g = grid(lx, ly, |x, y| (TAU * 4.0 * (x - amp * tri(y)) / lx).sin());
         let o = orientation(&g, 1.5);
         let phi = (4.0 * amp / lam_y).atan().to_degrees();
