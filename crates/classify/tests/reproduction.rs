@@ -7,6 +7,8 @@
 
 #[path = "reproduction/claims.rs"]
 mod claims;
+#[path = "reproduction/fig5a.rs"]
+mod fig5a;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -28,6 +30,10 @@ const SIGMA_STAR: &str = "| id | α+β |";
 const LAW: &str = "| id | law |";
 const PATCH: &str = "| id | patch |";
 const CONCLUSIONS: &str = "| ids | conclusion |";
+const FIG5A: &str = "| id | claim | strain | σ | β−α | paper | ours | confidence | phase | verdict |";
+const FIG5A_BEGIN: &str =
+    "<!-- fig5a points: generated from results/fig5a by crates/classify/tests/reproduction.rs -->";
+const FIG5A_END: &str = "<!-- end of the fig5a points -->";
 
 fn same_number(a: &str, b: &str) -> bool {
     matches!((a.parse::<f64>(), b.parse::<f64>()), (Ok(x), Ok(y)) if x == y)
@@ -337,6 +343,7 @@ const END: &str = "<!-- end of the generated list -->";
 /// (what was measured stays in the conclusions table).
 fn differences(text: &str) -> String {
     let mut verdicts: Vec<HashMap<String, String>> = table(text, MORPHOLOGY).rows;
+    verdicts.extend(table(text, FIG5A).rows);
     verdicts.extend(numeric_rows(text));
     let differing: Vec<&HashMap<String, String>> = verdicts
         .iter()
@@ -577,4 +584,41 @@ fn the_readme_diagram_is_the_committed_fig5a() {
         readme.contains(&format!("```\n{grid}\n```")),
         "README's fig5a diagram is stale; `classify diagram results/fig5a` draws\n{grid}"
     );
+}
+
+/// Every point of the committed Fig. 5a is a row, with the paper's label by
+/// the reading of §4 (`fig5a::paper_label`), ours, its confidences and
+/// phases, and the verdict; the counts above the table are the verdicts'.
+/// With `REPRODUCTION_UPDATE=1` the block is rewritten instead.
+#[test]
+fn every_fig5a_point_is_a_row_of_the_committed_diagram() {
+    let rows = read_table(&repo().join("results/fig5a/summary.csv"), &["label"]).unwrap();
+    let verdict = |paper: &str, db: &str, labels: &[&str]| {
+        let row: HashMap<String, String> = [
+            ("id", "5a".to_string()),
+            ("paper", format!("{paper} (derived: §4 on Fig. 5a)")),
+            ("paper says (where)", String::new()),
+            ("β−α", db.to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        label_verdict(&row, labels)
+    };
+    let expected = fig5a::block(&rows, verdict);
+    assert_eq!(expected.matches("| 5a-").count(), 84, "{expected}");
+    let text = reproduction();
+    let (before, rest) = text.split_once(FIG5A_BEGIN).expect("the fig5a begin marker");
+    let (block, after) = rest.split_once(FIG5A_END).expect("the fig5a end marker");
+    if std::env::var_os("REPRODUCTION_UPDATE").is_some() {
+        let path = repo().join("REPRODUCTION.md");
+        let tmp = path.with_extension("md.tmp");
+        std::fs::write(&tmp, format!("{before}{FIG5A_BEGIN}{expected}{FIG5A_END}{after}")).unwrap();
+        std::fs::rename(tmp, path).unwrap();
+    } else {
+        assert_eq!(
+            block, expected,
+            "REPRODUCTION.md's Fig. 5a points are stale: REPRODUCTION_UPDATE=1 cargo test -p epimorph-classify --test reproduction"
+        );
+    }
 }
