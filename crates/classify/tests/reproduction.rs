@@ -13,7 +13,7 @@ mod fig5a;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use claims::{Table, numbers, parse_paper, parse_tolerance, quoted, table, verdict, written};
+use claims::{Table, parse_paper, parse_tolerance, quoted, table, verdict, written};
 use epimorph_classify::diagram::read_table;
 
 fn repo() -> PathBuf {
@@ -30,7 +30,8 @@ const SIGMA_STAR: &str = "| id | α+β |";
 const LAW: &str = "| id | law |";
 const PATCH: &str = "| id | patch |";
 const CONCLUSIONS: &str = "| ids | conclusion |";
-const FIG5A: &str = "| id | claim | strain | σ | β−α | paper | ours | confidence | phase | verdict |";
+const FIG5A: &str =
+    "| id | claim | strain | σ | β−α | paper | ours | confidence | phase | verdict |";
 const FIG5A_BEGIN: &str =
     "<!-- fig5a points: generated from results/fig5a by crates/classify/tests/reproduction.rs -->";
 const FIG5A_END: &str = "<!-- end of the fig5a points -->";
@@ -287,18 +288,16 @@ fn numeric_rows(text: &str) -> Vec<HashMap<String, String>> {
 fn every_verdict_follows_from_the_numbers() {
     let text = reproduction();
     let rows = numeric_rows(&text);
-    let mut first: HashMap<String, f64> = HashMap::new();
+    let mut first: HashMap<String, claims::Measured> = HashMap::new();
     for r in &rows {
-        let value = numbers(&r["ours"]).first().copied();
+        let value = claims::measured(&r["ours"]).unwrap_or(claims::Measured {
+            value: f64::NAN,
+            se: None,
+        });
         let id = r["id"].clone();
-        assert!(
-            first
-                .insert(id.clone(), value.unwrap_or(f64::NAN))
-                .is_none(),
-            "id {id} twice"
-        );
+        assert!(first.insert(id.clone(), value).is_none(), "id {id} twice");
     }
-    let mut judged = [0usize; 3];
+    let mut judged = [0usize; 4];
     for r in &rows {
         let id = &r["id"];
         let paper = parse_paper(&r["paper"]).unwrap_or_else(|e| panic!("{id}: {e}"));
@@ -317,21 +316,26 @@ fn every_verdict_follows_from_the_numbers() {
                 );
             }
         }
-        let expected = verdict(&paper, tolerance, &numbers(&r["ours"]), &first)
-            .unwrap_or_else(|e| panic!("{id}: {e}"));
+        let expected =
+            verdict(&paper, tolerance, &r["ours"], &first).unwrap_or_else(|e| panic!("{id}: {e}"));
         assert_eq!(
             r["verdict"], expected,
             "{id}: paper {}, ours {}",
             r["paper"], r["ours"]
         );
-        judged[[claims::AGREES, claims::DIFFERS, claims::NO_NUMBER]
-            .iter()
-            .position(|v| *v == expected)
-            .unwrap()] += 1;
+        judged[[
+            claims::AGREES,
+            claims::DIFFERS,
+            claims::NO_NUMBER,
+            claims::WITHIN_NOISE,
+        ]
+        .iter()
+        .position(|v| *v == expected)
+        .unwrap()] += 1;
     }
     assert!(
         judged.iter().all(|n| *n > 0),
-        "agrees, differs, no number: {judged:?}"
+        "agrees, differs, no number, within noise: {judged:?}"
     );
 }
 
@@ -608,12 +612,18 @@ fn every_fig5a_point_is_a_row_of_the_committed_diagram() {
     let expected = fig5a::block(&rows, verdict);
     assert_eq!(expected.matches("| 5a-").count(), 84, "{expected}");
     let text = reproduction();
-    let (before, rest) = text.split_once(FIG5A_BEGIN).expect("the fig5a begin marker");
+    let (before, rest) = text
+        .split_once(FIG5A_BEGIN)
+        .expect("the fig5a begin marker");
     let (block, after) = rest.split_once(FIG5A_END).expect("the fig5a end marker");
     if std::env::var_os("REPRODUCTION_UPDATE").is_some() {
         let path = repo().join("REPRODUCTION.md");
         let tmp = path.with_extension("md.tmp");
-        std::fs::write(&tmp, format!("{before}{FIG5A_BEGIN}{expected}{FIG5A_END}{after}")).unwrap();
+        std::fs::write(
+            &tmp,
+            format!("{before}{FIG5A_BEGIN}{expected}{FIG5A_END}{after}"),
+        )
+        .unwrap();
         std::fs::rename(tmp, path).unwrap();
     } else {
         assert_eq!(

@@ -9,7 +9,12 @@
 //!   (`± T (why)`, required);
 //! - `< X`, `> X`, `≤ X`, `≥ X`: a bound on ours;
 //! - `< @id` …: ours against row `id`'s value (the first number of its
-//!   `ours` cell), for the paper's trends ("slightly shorter at larger β−α");
+//!   `ours` cell), for the paper's trends ("slightly shorter at larger β−α"),
+//!   decided against the two rows' combined standard error where both give
+//!   a spread over their runs (`M ± SD (N runs …)`: SE = √(SD₁²/N₁ + SD₂²/N₂)):
+//!   the trend agrees beyond two standard errors, differs beyond two the
+//!   other way, and is `within noise` between; where either row is one run,
+//!   or the spread is zero, the plain comparison decides;
 //! - `< second` …: the row's first number against its second ("an excess of
 //!   pentagons at the tip": top against bottom).
 
@@ -201,36 +206,114 @@ pub fn parse_tolerance(cell: &str) -> Result<Option<f64>, String> {
 pub const AGREES: &str = "agrees";
 pub const DIFFERS: &str = "differs";
 pub const NO_NUMBER: &str = "no number in the paper";
+pub const WITHIN_NOISE: &str = "within noise";
 
-/// The verdict of a row: `values` are its `ours` numbers, `others` every
-/// row's first number by id.
+/// A row's measured value: its `ours` cell's first number and, where the
+/// cell gives a spread over runs (`M ± SD (N runs …)`), its standard error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measured {
+    pub value: f64,
+    pub se: Option<f64>,
+}
+
+/// The measured value of an `ours` cell (`None` where it has no number).
+pub fn measured(cell: &str) -> Option<Measured> {
+    let n = numbers(cell);
+    let value = *n.first()?;
+    let se = cell.contains(" ± ").then(|| {
+        let runs = cell.split_once(" (")?.1;
+        let (count, rest) = runs.split_once(' ')?;
+        rest.starts_with("run")
+            .then(|| count.parse::<f64>().ok())
+            .flatten()
+            .map(|k| n.get(1).copied().unwrap_or(f64::NAN) / k.sqrt())
+    });
+    Some(Measured {
+        value,
+        se: se.flatten().filter(|s| s.is_finite()),
+    })
+}
+
+/// The trend `ours OP other` against the rows' combined standard error.
+fn trend(op: Op, ours: Measured, other: Measured) -> &'static str {
+    let se = match (ours.se, other.se) {
+        (Some(a), Some(b)) if a.hypot(b) > 0.0 => a.hypot(b),
+        _ => {
+            return if op.holds(ours.value, other.value) {
+                AGREES
+            } else {
+                DIFFERS
+            };
+        }
+    };
+    let d = ours.value - other.value;
+    let wanted = match op {
+        Op::Less | Op::AtMost => -d,
+        Op::Greater | Op::AtLeast => d,
+    };
+    if wanted > 2.0 * se {
+        AGREES
+    } else if wanted < -2.0 * se {
+        DIFFERS
+    } else {
+        WITHIN_NOISE
+    }
+}
+
+/// The verdict of a row whose `ours` cell is `cell`; `others` is every
+/// row's measured value by id. A condition that differs decides; else one
+/// within noise does.
 pub fn verdict(
     paper: &Paper,
     tolerance: Option<f64>,
-    values: &[f64],
-    others: &HashMap<String, f64>,
+    cell: &str,
+    others: &HashMap<String, Measured>,
 ) -> Result<&'static str, String> {
     if paper.conditions.is_empty() {
         return Ok(NO_NUMBER);
     }
-    let ours = *values.first().ok_or("`ours` has no number")?;
-    let mut agrees = true;
+    let values = numbers(cell);
+    let measured = measured(cell).ok_or("`ours` has no number")?;
+    let ours = measured.value;
+    let mut outcome = AGREES;
     for c in &paper.conditions {
-        agrees &= match c {
+        let judged = match c {
             Condition::Value(x) => {
                 let t = tolerance.ok_or("a value `≈ X` needs a tolerance `± T (why)`")?;
-                (ours - x).abs() <= t
+                if (ours - x).abs() <= t {
+                    AGREES
+                } else {
+                    DIFFERS
+                }
             }
-            Condition::Bound(op, x) => op.holds(ours, *x),
-            Condition::Row(op, id) => {
-                op.holds(ours, *others.get(id).ok_or(format!("no row `{id}`"))?)
+            Condition::Bound(op, x) => {
+                if op.holds(ours, *x) {
+                    AGREES
+                } else {
+                    DIFFERS
+                }
             }
+            Condition::Row(op, id) => trend(
+                *op,
+                measured,
+                *others.get(id).ok_or(format!("no row `{id}`"))?,
+            ),
             Condition::Second(op) => {
-                op.holds(ours, *values.get(1).ok_or("`ours` has no second number")?)
+                let second = *values.get(1).ok_or("`ours` has no second number")?;
+                if op.holds(ours, second) {
+                    AGREES
+                } else {
+                    DIFFERS
+                }
             }
         };
+        outcome = match (outcome, judged) {
+            (_, DIFFERS) | (DIFFERS, _) => DIFFERS,
+            (_, WITHIN_NOISE) | (WITHIN_NOISE, _) => WITHIN_NOISE,
+            _ => AGREES,
+        };
     }
-    Ok(if agrees { AGREES } else { DIFFERS })
+    Ok(outcome)
 }
 
 /// Whether a value the paper states, `x`, is in the row's quote as the paper
@@ -250,18 +333,51 @@ pub fn quoted(x: f64, quote: &str) -> bool {
 mod tests {
     use super::*;
 
-    fn others() -> HashMap<String, f64> {
-        HashMap::from([("base".to_string(), 569.0)])
+    fn others() -> HashMap<String, Measured> {
+        HashMap::from([
+            ("base".to_string(), measured("569").unwrap()),
+            (
+                "spread".to_string(),
+                measured("5.50 ± 1.00 (4 runs)").unwrap(),
+            ),
+        ])
     }
 
     fn judge(paper: &str, tolerance: &str, ours: &str) -> &'static str {
         verdict(
             &parse_paper(paper).unwrap(),
             parse_tolerance(tolerance).unwrap(),
-            &numbers(ours),
+            ours,
             &others(),
         )
         .unwrap()
+    }
+
+    #[test]
+    fn a_trend_is_judged_against_the_rows_combined_standard_error() {
+        // SE = √(1²/4 + 1²/4) ≈ 0.71: a trend holds beyond 1.41.
+        assert_eq!(
+            judge("> @spread", "—", "5.75 ± 1.00 (4 runs)"),
+            WITHIN_NOISE
+        );
+        assert_eq!(judge("> @spread", "—", "7.00 ± 1.00 (4 runs)"), AGREES);
+        assert_eq!(judge("> @spread", "—", "4.00 ± 1.00 (4 runs)"), DIFFERS);
+        assert_eq!(
+            judge("< @spread", "—", "5.25 ± 1.00 (4 runs)"),
+            WITHIN_NOISE
+        );
+        // Widened past the difference, the same trend is noise.
+        assert_eq!(
+            judge("> @spread", "—", "7.00 ± 4.00 (4 runs)"),
+            WITHIN_NOISE
+        );
+        // One run, or no spread: the plain comparison.
+        assert_eq!(judge("> @spread", "—", "5.75 (1 run)"), AGREES);
+        assert_eq!(judge("> @base", "—", "570 ± 0.00 (4 runs)"), AGREES);
+        assert_eq!(
+            measured("2.0 ± 0.5 (4 runs, 24 × 24)").unwrap().se,
+            Some(0.25)
+        );
     }
 
     #[test]
@@ -270,7 +386,7 @@ mod tests {
         assert_eq!(judge("≈ 500", t, "549 ± 15 (10 runs)"), AGREES);
         assert_eq!(judge("≈ 500", t, "551 ± 15 (10 runs)"), DIFFERS);
         assert_eq!(judge("≈ 500", t, "449"), DIFFERS);
-        assert!(verdict(&parse_paper("≈ 500").unwrap(), None, &[500.0], &others()).is_err());
+        assert!(verdict(&parse_paper("≈ 500").unwrap(), None, "500", &others()).is_err());
     }
 
     #[test]

@@ -58,10 +58,7 @@ pub fn points(rows: &[Row]) -> BTreeMap<(String, String, String), Runs> {
 }
 
 /// The generated block: the counts of the verdicts, then the table.
-pub fn block(
-    rows: &[Row],
-    verdict: impl Fn(&str, &str, &[&str]) -> &'static str,
-) -> String {
+pub fn block(rows: &[Row], verdict: impl Fn(&str, &str, &[&str]) -> &'static str) -> String {
     let mut table = String::from(
         "| id | claim | strain | σ | β−α | paper | ours | confidence | phase | verdict |\n\
          |---|---|---|---|---|---|---|---|---|---|\n",
@@ -122,7 +119,9 @@ pub fn block(
         count("agrees"),
         count("split"),
         count("differs"),
-        epimorph_classify::labels::Thresholds::DEFAULT.villi_skewness.value,
+        epimorph_classify::labels::Thresholds::DEFAULT
+            .villi_skewness
+            .value,
         domains(rows)
     )
 }
