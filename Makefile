@@ -128,7 +128,8 @@ fidelity: build ## the measurements beside the paper's claims (REPRODUCTION.md)
 	./target/release/classify sigma-star results/sigma_star_8_ba0_4
 	for d in unstrained_sigma0 second_compression second_compression_48 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 sides folds_24 folds_32 folds_48 folds_64; do \
 		./target/release/classify montage results/$$d || exit 1; done
-	python3 tests/previlli_orientation.py results/previlli_orientation.csv
+	python3 tests/bump_orientation.py results/previlli_orientation.csv previlli
+	python3 tests/bump_orientation.py results/villi_orientation.csv villi
 	./target/release/sweep sweeps/paper/fig2b.toml --out results/fig2b_states
 	python3 tests/thickness_metrics.py results/fig2b_states results/fig2b/thickness_metrics.csv
 
