@@ -130,6 +130,7 @@ fidelity: build ## the measurements beside the paper's claims (REPRODUCTION.md)
 		./target/release/classify montage results/$$d || exit 1; done
 	python3 tests/bump_orientation.py results/previlli_orientation.csv previlli
 	python3 tests/bump_orientation.py results/villi_orientation.csv villi
+	python3 tests/cell_shape.py results/cell_shape.csv
 	./target/release/sweep sweeps/paper/fig2b.toml --out results/fig2b_states
 	python3 tests/thickness_metrics.py results/fig2b_states results/fig2b/thickness_metrics.csv
 
