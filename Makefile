@@ -119,13 +119,15 @@ MONTAGE2_fig5a = --replica 1
 # β−α beside their mirror, the held-out states of the labels' validation
 # (sequential compression at 64 × 64, 12 × 12 and 32 × 32 patches among them), the β−α = 0 states that set
 # the scale of their side, and the fold states of 24 × 24 to 64 × 64 that set
-# the fold bands.
-FIDELITY_PLANS := unstrained_sigma0 second_compression second_compression_48 sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 sides folds_24 folds_32 folds_48 folds_64
+# the fold bands, and Fig. 2b's buckling time at two other initial noises.
+FIDELITY_PLANS := unstrained_sigma0 second_compression second_compression_48 sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 sides folds_24 folds_32 folds_48 folds_64 buckling_noise_0_01 buckling_noise_0_1
 .PHONY: fidelity
 fidelity: build ## the measurements beside the paper's claims (REPRODUCTION.md)
 	for p in $(FIDELITY_PLANS); do ./target/release/sweep sweeps/fidelity/$$p.toml || exit 1; done
 	./target/release/classify sigma-star results/sigma_star_8_ba1_0
 	./target/release/classify sigma-star results/sigma_star_8_ba0_4
+	./target/release/classify buckling results/buckling_noise_0_01
+	./target/release/classify buckling results/buckling_noise_0_1
 	for d in unstrained_sigma0 second_compression second_compression_48 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 sides folds_24 folds_32 folds_48 folds_64; do \
 		./target/release/classify montage results/$$d || exit 1; done
 	python3 tests/bump_orientation.py results/previlli_orientation.csv previlli
