@@ -355,25 +355,20 @@ mod tests {
 
     #[test]
     fn a_trend_is_judged_against_the_rows_combined_standard_error() {
-        // SE = √(1²/4 + 1²/4) ≈ 0.71: a trend holds beyond 1.41.
-        assert_eq!(
-            judge("> @spread", "—", "5.75 ± 1.00 (4 runs)"),
-            WITHIN_NOISE
-        );
-        assert_eq!(judge("> @spread", "—", "7.00 ± 1.00 (4 runs)"), AGREES);
-        assert_eq!(judge("> @spread", "—", "4.00 ± 1.00 (4 runs)"), DIFFERS);
-        assert_eq!(
-            judge("< @spread", "—", "5.25 ± 1.00 (4 runs)"),
-            WITHIN_NOISE
-        );
-        // Widened past the difference, the same trend is noise.
-        assert_eq!(
-            judge("> @spread", "—", "7.00 ± 4.00 (4 runs)"),
-            WITHIN_NOISE
-        );
-        // One run, or no spread: the plain comparison.
-        assert_eq!(judge("> @spread", "—", "5.75 (1 run)"), AGREES);
-        assert_eq!(judge("> @base", "—", "570 ± 0.00 (4 runs)"), AGREES);
+        // SE = √(1²/4 + 1²/4) ≈ 0.71: a trend holds beyond 1.41; widened
+        // past the difference, the same trend is noise; one run, or no
+        // spread, is compared plainly.
+        for (paper, ours, expected) in [
+            ("> @spread", "5.75 ± 1.00 (4 runs)", WITHIN_NOISE),
+            ("> @spread", "7.00 ± 1.00 (4 runs)", AGREES),
+            ("> @spread", "4.00 ± 1.00 (4 runs)", DIFFERS),
+            ("< @spread", "5.25 ± 1.00 (4 runs)", WITHIN_NOISE),
+            ("> @spread", "7.00 ± 4.00 (4 runs)", WITHIN_NOISE),
+            ("> @spread", "5.75 (1 run)", AGREES),
+            ("> @base", "570 ± 0.00 (4 runs)", AGREES),
+        ] {
+            assert_eq!(judge(paper, "—", ours), expected, "{paper} against {ours}");
+        }
         assert_eq!(
             measured("2.0 ± 0.5 (4 runs, 24 × 24)").unwrap().se,
             Some(0.25)
