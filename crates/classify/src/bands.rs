@@ -4,9 +4,9 @@
 //!
 //! Folds that run across the box, straight or bent (longitudinal folds, a
 //! herringbone), cut it into bands: regions that wrap around the box along
-//! one direction, crests and grooves alternating. A labyrinth's zero-level
-//! sets are a network and islands, and villi's crests are islands in a
-//! network of table. Two measures, both free of the patch's size:
+//! one direction, crests and grooves alternating. A labyrinth's crests and
+//! grooves are a network and islands, and villi's crests are islands in a
+//! network of table. Three measures, all free of the patch's size:
 //! - the band fraction: the smaller of the crests' and the grooves' area
 //!   fractions that lie in bands (1 for folds across the box, 0 for islands
 //!   in a network);

@@ -21,8 +21,9 @@
 //!    `villi_skewness`: tall compact bumps on a flat table) and the crests do
 //!    not span the box;
 //! 3. folds that run across the box in bands ([`crate::bands`]: crests and
-//!    grooves at the zero level both mostly bands, band fraction ≥
-//!    `band_fraction`, over at least `band_periods` fold periods) are
+//!    grooves a quarter δz off the mean both mostly bands, band fraction ≥
+//!    `band_fraction`, over at least `band_periods` fold periods, the local
+//!    fold directions along them, band order ≥ `band_order`) are
 //!    `longitudinal` if aligned (nematic order ≥ `aligned_order`), else
 //!    `herringbone`: bent or zig-zag folds on any patch size. The bands
 //!    decide only where they change the label of the steps below (straight
@@ -92,9 +93,10 @@ use crate::features::{Features, Surfaces};
 ///   parallel to the apical one ([`Surfaces::parallel`]).
 /// - 7: folds across the box in bands. v6 called Fig. 4b,c's 64 × 64
 ///   herringbone a labyrinth (its crests above +δz are pinched, so they do
-///   not span the box, and its zig-zag order is low); the topology of the
-///   zero-level sets sees its folds cross the box in bands over five
-///   periods. Thresholds set on 20 calibration states of 24 × 24 to 64 × 64
+///   not span the box, and its zig-zag order is low); the topology of its
+///   crests and grooves a quarter δz off the mean sees its folds cross the
+///   box in bands over five periods, the fold directions along them.
+///   Thresholds set on 20 calibration states of 24 × 24 to 64 × 64
 ///   (`folds_*` plans); records without the band features are labelled as
 ///   by v6.
 pub const RULES_VERSION: u32 = 7;
@@ -223,8 +225,9 @@ pub struct Thresholds {
     pub villi_skewness: Threshold,
     /// The side: apical less basal skewness (0: neither protrudes).
     pub side: Threshold,
-    /// Folds across the box: the zero-level band fraction and the fold
-    /// periods across the bands ([`crate::bands`]).
+    /// Folds across the box: the band fraction, the fold periods across
+    /// the bands and the fold directions' order along them
+    /// ([`crate::bands`]).
     pub band_fraction: Threshold,
     pub band_periods: Threshold,
     pub band_order: Threshold,
@@ -259,16 +262,19 @@ impl Thresholds {
     ///   (≥ 0.5): the simulated herringbone has 35°, 0.57, 0.73; the synthetic
     ///   zig-zag φ ≈ 30°, order ≈ 0.8; straight folds ≤ 4°;
     /// - bands: on the 20 `folds_*` calibration states (24 × 24 to 64 × 64),
-    ///   folds across the box are bands on both surfaces or one (band
-    ///   fraction 0.74–1), so one half, and zero for bumps; the
-    ///   herringbones of sequential compression lie across 3.6–5.3 fold
-    ///   periods, the labyrinths of isotropic compression on 48 × 48 and
-    ///   64 × 64 across 1.8–3.0 (where their zero-level sets are bands at
-    ///   all), so 3. On 24 × 24 and 32 × 32 an isotropic tissue's folds are
-    ///   one or two bent bands (1.4–1.9 periods) that the eye calls a
-    ///   herringbone, unsure, and the rules a labyrinth: the scale (1.9) is the
-    ///   smallest that leaves each of them uncertain (the test
-    ///   `the_band_scale_leaves_the_small_chevrons_in_doubt` recomputes it).
+    ///   folds across the box are bands on at least one surface (band
+    ///   fraction 1 in every calibration herringbone and straight fold), so
+    ///   one half, and zero for bumps; the herringbones of sequential
+    ///   compression lie across 3.6–5.3 fold periods, the labyrinths of
+    ///   isotropic compression on 48 × 48 and 64 × 64 across 1.8–3.0 (where
+    ///   their crests and grooves are bands at all), so 3; their band order
+    ///   is 0.20–0.72 against −0.38 to 0.07, so 0.1 (a random field's chance
+    ///   bands fall below it: `bands.rs` tests). On 24 × 24 and 32 × 32 an
+    ///   isotropic tissue's folds are one or two bent bands (1.4–1.9
+    ///   periods, some with band order near 0) that the eye calls a
+    ///   herringbone, unsure, and the rules a labyrinth: the scales (1.9 and
+    ///   0.1) are the smallest that leave each of them uncertain (the test
+    ///   `the_band_scale_leaves_the_small_chevrons_in_doubt` recomputes them).
     ///   A patch of fewer than about five fold periods cannot tell a
     ///   herringbone from a labyrinth surely.
     pub const DEFAULT: Thresholds = Thresholds {
@@ -361,7 +367,7 @@ pub fn label(s: &Surfaces) -> Label {
 pub fn label_with(s: &Surfaces, th: &Thresholds) -> Label {
     let side = above(s.apical.skewness - s.basal.skewness, th.side);
     // Bands are the tissue's, not a surface's: a pinch on one surface (noise
-    // in a groove) breaks its zero-level band where the other keeps it.
+    // in a groove) breaks its band where the other keeps it.
     let bands = match (banded(&s.apical, th), banded(&s.basal, th)) {
         (Some(a), Some(b)) => Some(a.max(b)),
         (a, b) => a.or(b),
