@@ -17,18 +17,18 @@
 //! - the band order: the nematic order of the local wave directions
 //!   ([`crate::orientation`]) about the bands' normal, ⟨cos 2(θ − θ_n)⟩: 1 for
 //!   straight folds along the bands, cos 2φ for a zig-zag of arms at ±φ about
-//!   them, and about 0 where an isotropic field happens to wrap in bands (as
-//!   a random field at the percolation threshold does on a torus in about
-//!   one box of five), its folds not running along them.
+//!   them, and about 0 where an isotropic field happens to wrap in bands, its
+//!   folds not running along them.
 //!
 //! Disjoint bands of a torus are parallel, so every band, crest or groove,
 //! has the same winding.
 //!
 //! The sets are taken a little off the mean: at the mean itself both sets of
 //! an isotropic random field (a labyrinth) are at the percolation threshold,
-//! and on a torus they wrap around it along one direction, as bands, about as
-//! often as not; a quarter δz off it, neither does, while folds across the
-//! box stay bands.
+//! and on a torus they often wrap around it along one direction, as bands; a
+//! quarter δz off it, they rarely do, while folds across the box stay bands,
+//! and the band order refuses the chance bands left
+//! (`chance_bands_of_a_random_field_are_not_folds` counts them).
 
 use crate::excursion::{Wrap, regions};
 use crate::field::HeightGrid;
@@ -52,9 +52,14 @@ pub struct Bands {
 /// wave directions `histogram` (weights of θ in equal bins over [−90°, 90°),
 /// as [`crate::orientation::Orientation::histogram`]).
 pub fn bands(grid: &HeightGrid, wavelength: f64, histogram: &[f64]) -> Bands {
+    bands_at(grid, wavelength, histogram, LEVEL)
+}
+
+/// [`bands`] with the crests and grooves taken `level`·δz off the mean.
+fn bands_at(grid: &HeightGrid, wavelength: f64, histogram: &[f64], level: f64) -> Bands {
     let n = grid.values.len() as f64;
     let mean = grid.values.iter().sum::<f64>() / n;
-    let gap = LEVEL * grid.std();
+    let gap = level * grid.std();
     let mut winding = None;
     let mut in_bands = |inside: &dyn Fn(f64) -> bool| {
         let rs = regions(grid, inside);
@@ -167,8 +172,9 @@ mod tests {
     }
 
     /// Saturated random-phase fields of six wavelengths (a labyrinth's
-    /// stand-in): some wrap the torus in bands by chance, and those bands
-    /// have no fold order along them, so the rules' band order refuses them.
+    /// stand-in) wrap the torus in bands by chance, at the mean more often
+    /// than a quarter δz off it; the chance bands left there have no fold
+    /// order along them, so the rules' band order refuses them.
     #[test]
     fn chance_bands_of_a_random_field_are_not_folds() {
         use rand::{RngExt, SeedableRng};
@@ -181,27 +187,29 @@ mod tests {
             .map(|(m, n)| (m as f64, n as f64))
             .collect();
         let order = crate::labels::Thresholds::DEFAULT.band_order.value;
-        let mut banded = 0;
+        let (mut banded, mut at_mean) = (0, 0);
         for seed in 0..20 {
             let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
             let phases: Vec<f64> = waves.iter().map(|_| rng.random_range(0.0..TAU)).collect();
-            let b = of(
-                |x: f64, y: f64| -> f64 {
-                    let g: f64 = waves
-                        .iter()
-                        .zip(&phases)
-                        .map(|(&(m, n), ph)| (TAU * (m * x + n * y) / L + ph).cos())
-                        .sum();
-                    (2.0 * g).tanh()
-                },
-                L / 6.0,
-            );
+            let g = grid(|x: f64, y: f64| -> f64 {
+                let g: f64 = waves
+                    .iter()
+                    .zip(&phases)
+                    .map(|(&(m, n), ph)| (TAU * (m * x + n * y) / L + ph).cos())
+                    .sum();
+                (2.0 * g).tanh()
+            });
+            let histogram = orientation(&g, L / 24.0).histogram;
+            let b = bands(&g, L / 6.0, &histogram);
+            if bands_at(&g, L / 6.0, &histogram, 0.0).fraction >= 0.5 {
+                at_mean += 1;
+            }
             if b.fraction >= 0.5 {
                 banded += 1;
                 assert!(b.order < order, "seed {seed}: {b:?}");
             }
         }
-        assert!(banded > 0, "no chance bands in 20 fields");
+        assert!(at_mean > banded, "{at_mean} at the mean, {banded} off it");
     }
 
     #[test]
