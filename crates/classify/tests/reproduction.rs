@@ -30,6 +30,7 @@ const SIGMA_STAR: &str = "| id | α+β |";
 const LAW: &str = "| id | law |";
 const PATCH: &str = "| id | patch |";
 const CONCLUSIONS: &str = "| ids | conclusion |";
+const DEFINITIONS: &str = "| definition | candidates (rows) | verdicts |";
 const FIG5A: &str =
     "| id | claim | strain | σ | β−α | paper | ours | confidence | phase | verdict |";
 const FIG5A_BEGIN: &str =
@@ -630,5 +631,43 @@ fn every_fig5a_point_is_a_row_of_the_committed_diagram() {
             block, expected,
             "REPRODUCTION.md's Fig. 5a points are stale: REPRODUCTION_UPDATE=1 cargo test -p epimorph-classify --test reproduction"
         );
+    }
+}
+
+/// Every definition chosen after the comparison lists its candidates' rows
+/// with the verdict under each: each verdict is its row's, and every
+/// candidate after the first says in its claim that it was chosen after.
+#[test]
+fn each_definition_chosen_after_the_comparison_shows_every_candidates_verdict() {
+    let text = reproduction();
+    let rows = numeric_rows(&text);
+    let verdict_of = |id: &str| {
+        rows.iter()
+            .find(|r| r["id"] == id)
+            .unwrap_or_else(|| panic!("no row `{id}`"))
+    };
+    let definitions = table(&text, DEFINITIONS).rows;
+    assert!(!definitions.is_empty());
+    for d in &definitions {
+        let candidates: Vec<&str> = d["candidates (rows)"].split("; ").collect();
+        let verdicts: Vec<&str> = d["verdicts"].split("; ").collect();
+        assert_eq!(candidates.len(), verdicts.len(), "{}", d["definition"]);
+        for (k, (candidate, verdicts)) in candidates.iter().zip(&verdicts).enumerate() {
+            let (_, ids) = candidate
+                .rsplit_once(": ")
+                .unwrap_or_else(|| panic!("`{candidate}`: `what: id, …` expected"));
+            let ids: Vec<&str> = ids.split(", ").collect();
+            let verdicts: Vec<&str> = verdicts.split(", ").collect();
+            assert_eq!(ids.len(), verdicts.len(), "{candidate}");
+            for (id, v) in ids.iter().zip(&verdicts) {
+                let row = verdict_of(id);
+                assert_eq!(row["verdict"], *v, "{id} in `{}`", d["definition"]);
+                assert_eq!(
+                    k > 0,
+                    row["claim"].contains("(chosen after the comparison)"),
+                    "{id}: a later candidate, and only one, says it was chosen after"
+                );
+            }
+        }
     }
 }
