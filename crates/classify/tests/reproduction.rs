@@ -403,15 +403,29 @@ fn the_list_of_differences_is_generated_from_the_verdicts() {
     let (before, rest) = text.split_once(BEGIN).expect("the list's begin marker");
     let (list, after) = rest.split_once(END).expect("the list's end marker");
     let expected = format!("\n{}", differences(&text));
+    generated(
+        (before, list, after),
+        (BEGIN, END),
+        &expected,
+        "list of differences",
+    );
+}
+
+/// A generated block of REPRODUCTION.md (`parts`: before, the block, after
+/// its `markers`) checked against `expected`; with `REPRODUCTION_UPDATE=1`
+/// rewritten instead (atomically).
+fn generated(parts: (&str, &str, &str), markers: (&str, &str), expected: &str, what: &str) {
+    let (before, block, after) = parts;
+    let (begin, end) = markers;
     if std::env::var_os("REPRODUCTION_UPDATE").is_some() {
         let path = repo().join("REPRODUCTION.md");
         let tmp = path.with_extension("md.tmp");
-        std::fs::write(&tmp, format!("{before}{BEGIN}{expected}{END}{after}")).unwrap();
+        std::fs::write(&tmp, format!("{before}{begin}{expected}{end}{after}")).unwrap();
         std::fs::rename(tmp, path).unwrap();
     } else {
         assert_eq!(
-            list, expected,
-            "REPRODUCTION.md's list of differences is stale: REPRODUCTION_UPDATE=1 cargo test -p epimorph-classify --test reproduction"
+            block, expected,
+            "REPRODUCTION.md's {what} is stale: REPRODUCTION_UPDATE=1 cargo test -p epimorph-classify --test reproduction"
         );
     }
 }
@@ -617,21 +631,12 @@ fn every_fig5a_point_is_a_row_of_the_committed_diagram() {
         .split_once(FIG5A_BEGIN)
         .expect("the fig5a begin marker");
     let (block, after) = rest.split_once(FIG5A_END).expect("the fig5a end marker");
-    if std::env::var_os("REPRODUCTION_UPDATE").is_some() {
-        let path = repo().join("REPRODUCTION.md");
-        let tmp = path.with_extension("md.tmp");
-        std::fs::write(
-            &tmp,
-            format!("{before}{FIG5A_BEGIN}{expected}{FIG5A_END}{after}"),
-        )
-        .unwrap();
-        std::fs::rename(tmp, path).unwrap();
-    } else {
-        assert_eq!(
-            block, expected,
-            "REPRODUCTION.md's Fig. 5a points are stale: REPRODUCTION_UPDATE=1 cargo test -p epimorph-classify --test reproduction"
-        );
-    }
+    generated(
+        (before, block, after),
+        (FIG5A_BEGIN, FIG5A_END),
+        &expected,
+        "Fig. 5a points",
+    );
 }
 
 /// Every definition chosen after the comparison lists its candidates' rows

@@ -77,17 +77,11 @@ pub fn block(rows: &[Row], verdict: impl Fn(&str, &str, &[&str]) -> &'static str
         let v = verdict(paper, db, &labels);
         *counts.entry(v).or_default() += 1;
         // Ours: the paper's label where any run has it, else the first run's.
-        let shown = if v == "agrees" {
-            labels[0]
-        } else if v == "split" {
-            labels
-                .iter()
-                .copied()
-                .find(|l| verdict(paper, db, &[l]) == "agrees")
-                .unwrap()
-        } else {
-            labels[0]
-        };
+        let shown = labels
+            .iter()
+            .copied()
+            .find(|l| verdict(paper, db, &[l]) == "agrees")
+            .unwrap_or(labels[0]);
         let k = labels.iter().filter(|l| **l == shown).count();
         let ours = if k == labels.len() {
             shown.to_string()
