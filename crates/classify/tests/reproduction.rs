@@ -9,11 +9,15 @@
 mod claims;
 #[path = "reproduction/fig5a.rs"]
 mod fig5a;
+#[path = "reproduction/phase.rs"]
+mod phase;
+#[path = "reproduction/tolerance.rs"]
+mod tolerance;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use claims::{Table, parse_paper, parse_tolerance, quoted, table, verdict, written};
+use claims::{Table, parse_paper, quoted, table, verdict, written};
 use epimorph_classify::diagram::read_table;
 
 fn repo() -> PathBuf {
@@ -25,7 +29,7 @@ fn reproduction() -> String {
 }
 
 const MORPHOLOGY: &str = "| id | claim | paper says (where) | strain |";
-const FIGURES: &str = "| id | claim | paper says (where) | paper |";
+const FIGURES: &str = "| id | claim | paper says (where) | paper | tolerance (why) |";
 const SIGMA_STAR: &str = "| id | α+β |";
 const LAW: &str = "| id | law |";
 const PATCH: &str = "| id | patch |";
@@ -294,6 +298,7 @@ fn every_verdict_follows_from_the_numbers() {
         let value = claims::measured(&r["ours"]).unwrap_or(claims::Measured {
             value: f64::NAN,
             se: None,
+            interval: None,
         });
         let id = r["id"].clone();
         assert!(first.insert(id.clone(), value).is_none(), "id {id} twice");
@@ -303,7 +308,7 @@ fn every_verdict_follows_from_the_numbers() {
         let id = &r["id"];
         let paper = parse_paper(&r["paper"]).unwrap_or_else(|e| panic!("{id}: {e}"));
         let tolerance =
-            parse_tolerance(&r["tolerance (why)"]).unwrap_or_else(|e| panic!("{id}: {e}"));
+            tolerance::parse(&r["tolerance (why)"]).unwrap_or_else(|e| panic!("{id}: {e}"));
         let quote = &r["paper says (where)"];
         assert!(
             quote.contains('§') || quote.contains("Fig."),
@@ -317,6 +322,13 @@ fn every_verdict_follows_from_the_numbers() {
                 );
             }
         }
+        for c in &paper.conditions {
+            if let (claims::Condition::Value(x), Some(t)) = (c, &tolerance) {
+                t.check((*x, paper.derived), &first[id], &first)
+                    .unwrap_or_else(|e| panic!("{id}: {e}"));
+            }
+        }
+        let tolerance = tolerance.map(|t| t.half_width);
         let expected =
             verdict(&paper, tolerance, &r["ours"], &first).unwrap_or_else(|e| panic!("{id}: {e}"));
         assert_eq!(
@@ -349,6 +361,7 @@ const END: &str = "<!-- end of the generated list -->";
 fn differences(text: &str) -> String {
     let mut verdicts: Vec<HashMap<String, String>> = table(text, MORPHOLOGY).rows;
     verdicts.extend(table(text, FIG5A).rows);
+    verdicts.extend(table(text, phase::HEADER).rows);
     verdicts.extend(numeric_rows(text));
     let differing: Vec<&HashMap<String, String>> = verdicts
         .iter()
@@ -452,74 +465,6 @@ fn every_results_path_the_table_names_exists() {
         checked += 1;
     }
     assert!(checked > 50, "only {checked} results paths found");
-}
-
-/// The correlation between label and phase that README and REPRODUCTION.md
-/// state for `fig5a`, two columns measured apart: the folds are all solid,
-/// the villi nearly all fluid, the solid previlli mostly at σ = 0.175, just
-/// above σ*. The counts in both documents' prose are the ones the committed
-/// summary gives.
-#[test]
-fn the_fig5a_villi_are_fluid_and_its_folds_solid() {
-    let summary = read_table(
-        &repo().join("results/fig5a/summary.csv"),
-        &["label", "phase", "sigma"],
-    )
-    .unwrap();
-    let count = |labels: &[&str], phase: &str| {
-        summary
-            .iter()
-            .filter(|r| r["status"] == "done" && labels.contains(&r["label"].as_str()))
-            .filter(|r| phase.is_empty() || r["phase"] == phase)
-            .count()
-    };
-    let folds = ["longitudinal", "herringbone", "labyrinth"];
-    let [villi, villi_fluid] = [count(&["villi"], ""), count(&["villi"], "fluid")];
-    let [folded, folded_solid] = [count(&folds, ""), count(&folds, "solid")];
-    let [previlli, previlli_fluid, previlli_solid] =
-        ["", "fluid", "solid"].map(|p| count(&["previlli"], p));
-    let [precrypts, precrypts_fluid] = [count(&["precrypts"], ""), count(&["precrypts"], "fluid")];
-    let solid_previlli_at_0175 = summary
-        .iter()
-        .filter(|r| r["label"] == "previlli" && r["phase"] == "solid" && r["sigma"] == "0.175")
-        .count();
-    assert_eq!(folded_solid, folded, "every folded run solid");
-    assert!(
-        villi_fluid * 20 >= villi * 19,
-        "{villi_fluid} of {villi} villi fluid"
-    );
-    assert!(solid_previlli_at_0175 * 4 >= previlli_solid * 3);
-    let prose = |file: &str| {
-        let text = std::fs::read_to_string(repo().join(file)).unwrap();
-        text.split_whitespace().collect::<Vec<_>>().join(" ")
-    };
-    let reproduction = prose("REPRODUCTION.md");
-    for fragment in [
-        format!("of the {villi} `fig5a` runs labelled villi, {villi_fluid} are fluid"),
-        format!(
-            "of the {folded} folded runs (longitudinal, herringbone, labyrinth), all {folded_solid} are solid"
-        ),
-        format!(
-            "of the {previlli} previlli, {previlli_fluid} are fluid and {previlli_solid} solid ({solid_previlli_at_0175} at σ = 0.175"
-        ),
-        format!("the {precrypts} precrypts are fluid"),
-    ] {
-        assert!(
-            reproduction.contains(&fragment),
-            "REPRODUCTION.md lacks “{fragment}”"
-        );
-    }
-    assert_eq!(precrypts, precrypts_fluid);
-    let readme = prose("README.md");
-    for fragment in [
-        format!("{villi_fluid} of the {villi} villi are fluid"),
-        format!("all {folded} folded runs are solid"),
-        format!(
-            "the previlli are {previlli_fluid} fluid and {previlli_solid} solid: {solid_previlli_at_0175} of the solid ones at σ = 0.175"
-        ),
-    ] {
-        assert!(readme.contains(&fragment), "README.md lacks “{fragment}”");
-    }
 }
 
 #[path = "reproduction/sections.rs"]

@@ -6,7 +6,7 @@
 //! ` (derived: …)` where the value is ours, not the paper's (Eq. 9
 //! evaluated, a point read off a figure). A condition is
 //! - `≈ X`: the paper's value; agrees when |ours − X| ≤ the row's tolerance
-//!   (`± T (why)`, required);
+//!   (`± T (parts)`, required; `tolerance.rs` gives its rule);
 //! - `< X`, `> X`, `≤ X`, `≥ X`: a bound on ours;
 //! - `< @id` …: ours against row `id`'s value (the first number of its
 //!   `ours` cell), for the paper's trends ("slightly shorter at larger β−α"),
@@ -183,37 +183,19 @@ pub fn parse_paper(cell: &str) -> Result<Paper, String> {
     })
 }
 
-/// The half-width of a `± T (why)` cell; `—` is none. A tolerance without its
-/// reason is an error.
-pub fn parse_tolerance(cell: &str) -> Result<Option<f64>, String> {
-    if cell == "—" {
-        return Ok(None);
-    }
-    let rest = cell
-        .strip_prefix("± ")
-        .ok_or_else(|| format!("`{cell}`: `± T (why)` or `—` expected"))?;
-    let (t, why) = rest
-        .split_once(" (")
-        .ok_or_else(|| format!("`{cell}`: the tolerance's reason, in parentheses, expected"))?;
-    if !why.ends_with(')') || why.len() < 10 {
-        return Err(format!("`{cell}`: the tolerance's reason is missing"));
-    }
-    t.parse()
-        .map(Some)
-        .map_err(|_| format!("`{cell}`: a number after ± expected"))
-}
-
 pub const AGREES: &str = "agrees";
 pub const DIFFERS: &str = "differs";
 pub const NO_NUMBER: &str = "no number in the paper";
 pub const WITHIN_NOISE: &str = "within noise";
 
 /// A row's measured value: its `ours` cell's first number and, where the
-/// cell gives a spread over runs (`M ± SD (N runs …)`), its standard error.
+/// cell gives a spread over runs (`M ± SD (N runs …)`), its standard error,
+/// or, where it gives a 95 % interval (`M [low, high]`), the interval.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measured {
     pub value: f64,
     pub se: Option<f64>,
+    pub interval: Option<(f64, f64)>,
 }
 
 /// The measured value of an `ours` cell (`None` where it has no number).
@@ -228,9 +210,14 @@ pub fn measured(cell: &str) -> Option<Measured> {
             .flatten()
             .map(|k| n.get(1).copied().unwrap_or(f64::NAN) / k.sqrt())
     });
+    let interval = match (cell.contains(" ["), n.get(1), n.get(2)) {
+        (true, Some(&low), Some(&high)) => Some((low, high)),
+        _ => None,
+    };
     Some(Measured {
         value,
         se: se.flatten().filter(|s| s.is_finite()),
+        interval,
     })
 }
 
@@ -346,7 +333,9 @@ mod tests {
     fn judge(paper: &str, tolerance: &str, ours: &str) -> &'static str {
         verdict(
             &parse_paper(paper).unwrap(),
-            parse_tolerance(tolerance).unwrap(),
+            crate::tolerance::parse(tolerance)
+                .unwrap()
+                .map(|t| t.half_width),
             ours,
             &others(),
         )
@@ -377,7 +366,7 @@ mod tests {
 
     #[test]
     fn a_value_agrees_within_its_tolerance_only() {
-        let t = "± 50 (a round number)";
+        let t = "± 50 (rounding to 100: a round number)";
         assert_eq!(judge("≈ 500", t, "549 ± 15 (10 runs)"), AGREES);
         assert_eq!(judge("≈ 500", t, "551 ± 15 (10 runs)"), DIFFERS);
         assert_eq!(judge("≈ 500", t, "449"), DIFFERS);
@@ -397,7 +386,7 @@ mod tests {
 
     #[test]
     fn every_condition_must_hold_and_a_dash_has_no_number() {
-        let t = "± 50 (a round number)";
+        let t = "± 50 (rounding to 100: a round number)";
         assert_eq!(judge("≈ 500 and < @base", t, "528"), AGREES);
         assert_eq!(judge("≈ 500 and < @base", t, "570"), DIFFERS);
         assert_eq!(judge("—", "—", "3"), NO_NUMBER);
@@ -411,9 +400,6 @@ mod tests {
         assert!(parse_paper("about 500").is_err());
         assert!(parse_paper("≈ five hundred").is_err());
         assert!(parse_paper("≈").is_err());
-        assert!(parse_tolerance("± 50").is_err(), "no reason");
-        assert!(parse_tolerance("50 (why)").is_err());
-        assert_eq!(parse_tolerance("—").unwrap(), None);
     }
 
     #[test]
