@@ -133,7 +133,7 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
         sizes
     };
     println!(
-        "cells\tvertices\tsteps\tstep_ns_per_vertex\tfastest\tslowest\tenergy_ns_per_vertex\tjacobian_ns_per_vertex\tvolumes_ns_per_vertex\tnewton_per_step\tcg_per_step"
+        "cells\tvertices\tsteps\tstep_ns_per_vertex\tfastest\tslowest\tenergy_ns_per_vertex\tjacobian_ns_per_vertex\tvolumes_ns_per_vertex\tnewton_per_step\tcg_per_step\tforce_cg_per_step"
     );
     for &n in &sizes {
         let mut params = SimParams::new(2.0, 0.0);
@@ -144,13 +144,14 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
         let nv = sim.tissue.n_vertices();
         timed_steps(&mut sim, counts.warmup);
         let steps = counts.timed(nv) as usize;
-        let (mut newton, mut cg) = (0, 0);
+        let (mut newton, mut cg, mut force_cg) = (0, 0, 0);
         let mut blocks: Vec<f64> = (0..counts.repeat)
             .map(|_| {
                 let start = Instant::now();
-                let (n, c) = timed_steps(&mut sim, steps as u64);
+                let (n, c, f) = timed_steps(&mut sim, steps as u64);
                 newton += n;
                 cg += c;
+                force_cg += f;
                 start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64
             })
             .collect();
@@ -179,14 +180,15 @@ fn bench(args: &[String], tolerance: Option<f64>, counts: Counts) {
         }
         let volumes_ns = start.elapsed().as_secs_f64() * 1e9 / (steps * nv) as f64;
         println!(
-            "{}\t{nv}\t{all_steps}\t{step_ns:.0}\t{fastest:.0}\t{slowest:.0}\t{energy_ns:.0}\t{jacobian_ns:.0}\t{volumes_ns:.0}\t{:.2}\t{:.2}",
+            "{}\t{nv}\t{all_steps}\t{step_ns:.0}\t{fastest:.0}\t{slowest:.0}\t{energy_ns:.0}\t{jacobian_ns:.0}\t{volumes_ns:.0}\t{:.2}\t{:.2}\t{:.2}",
             n * n,
             newton as f64 / all_steps as f64,
-            cg as f64 / all_steps as f64
+            cg as f64 / all_steps as f64,
+            force_cg as f64 / all_steps as f64
         );
     }
     println!(
-        "\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\tmean_dt\tms_per_time_unit\t(stages in ns per vertex per step)",
+        "\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\tforce_cg_per_step\tmean_dt\tms_per_time_unit\t(stages in ns per vertex per step)",
         stage_names()
     );
     for n in &sizes {
@@ -235,9 +237,12 @@ fn stage_names() -> String {
     names.join("\t")
 }
 
-/// Takes `steps` steps; returns the Newton (chord) corrections and CG
-/// iterations they needed.
-fn timed_steps(sim: &mut Simulation, steps: u64) -> (usize, usize) {
+/// The Newton (chord) corrections, the projections' CG iterations and the
+/// force projections' CG iterations of a stretch of steps.
+type Iterations = (usize, usize, usize);
+
+/// Takes `steps` steps; returns the iterations they needed.
+fn timed_steps(sim: &mut Simulation, steps: u64) -> Iterations {
     let mut taken = 0;
     steps_while(sim, u64::MAX, |_| {
         taken += 1;
@@ -246,19 +251,20 @@ fn timed_steps(sim: &mut Simulation, steps: u64) -> (usize, usize) {
 }
 
 /// Steps, none past step index `limit`, while `more` says so; returns the
-/// Newton (chord) corrections and CG iterations they needed.
+/// iterations they needed.
 fn steps_while(
     sim: &mut Simulation,
     limit: u64,
     mut more: impl FnMut(&Simulation) -> bool,
-) -> (usize, usize) {
-    let (mut newton, mut cg) = (0, 0);
+) -> Iterations {
+    let (mut newton, mut cg, mut force_cg) = (0, 0, 0);
     while more(sim) {
         let s = sim.step_within(limit).unwrap();
         newton += s.newton_iterations;
         cg += s.cg_iterations;
+        force_cg += s.force_cg_iterations;
     }
-    (newton, cg)
+    (newton, cg, force_cg)
 }
 
 /// Prints one row of the stage table for a run timed since `start` (at time `t0`).
@@ -266,7 +272,7 @@ fn report(
     scene: &str,
     cells: usize,
     sim: &Simulation,
-    (newton, cg): (usize, usize),
+    (newton, cg, force_cg): Iterations,
     start: Instant,
     t0: f64,
 ) {
@@ -282,11 +288,12 @@ fn report(
         .collect();
     let steps = t.steps as f64;
     println!(
-        "{scene}\t{cells}\t{}\t{}\t{:.2}\t{:.2}\t{:.4}\t{:.1}",
+        "{scene}\t{cells}\t{}\t{}\t{:.2}\t{:.2}\t{:.2}\t{:.4}\t{:.1}",
         t.steps,
         cols.join("\t"),
         newton as f64 / steps,
         cg as f64 / steps,
+        force_cg as f64 / steps,
         simulated / steps,
         wall * 1e3 / simulated
     );
@@ -305,7 +312,7 @@ fn from_state(path: &std::path::Path, stretch: Stretch, adjust: impl Fn(&mut Sim
     let t_state = state.time;
     let mut sim = state.into_simulation().unwrap();
     println!(
-        "# {} at t = {t_state}\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\tmean_dt\tms_per_time_unit",
+        "# {} at t = {t_state}\nscene\tcells\tsteps\t{}\tnewton_per_step\tcg_per_step\tforce_cg_per_step\tmean_dt\tms_per_time_unit",
         path.display(),
         stage_names()
     );
@@ -313,7 +320,7 @@ fn from_state(path: &std::path::Path, stretch: Stretch, adjust: impl Fn(&mut Sim
     let before = sim.dynamics.t1_counts;
     let t0 = sim.time();
     let start = Instant::now();
-    let (newton, cg) = match stretch {
+    let iterations = match stretch {
         Stretch::Steps(steps) => timed_steps(&mut sim, steps),
         Stretch::Time(duration) => {
             let end = sim.tick_at(t0 + duration);
@@ -321,7 +328,7 @@ fn from_state(path: &std::path::Path, stretch: Stretch, adjust: impl Fn(&mut Sim
         }
     };
     let after = sim.dynamics.t1_counts;
-    report("state", sim.tissue.n_cells(), &sim, (newton, cg), start, t0);
+    report("state", sim.tissue.n_cells(), &sim, iterations, start, t0);
     let reversed = after.reversed - before.reversed;
     let merged = after.merged - before.merged;
     println!(

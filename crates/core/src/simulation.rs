@@ -97,6 +97,8 @@ pub struct Simulation {
     velocity: Gradient,
     /// The energy gradient's block buffers, reused from step to step.
     gradient_scratch: GradientScratch,
+    /// CG iterations of this step's force projections (Heun has two).
+    force_cg_iterations: usize,
     /// Heun's scratch: the force at the start of the step, the start positions
     /// and the predictor's Lagrange multipliers.
     heun: Option<HeunScratch>,
@@ -237,6 +239,7 @@ impl Simulation {
             projector: Projector::default(),
             velocity: Gradient::zeros(nv),
             gradient_scratch: GradientScratch::default(),
+            force_cg_iterations: 0,
             heun: None,
             touched: Vec::new(),
             lengths: Vec::new(),
@@ -352,6 +355,7 @@ impl Simulation {
     /// the topology), tension update.
     pub fn step_within(&mut self, limit: u64) -> Result<ProjectionStats, SimError> {
         let mut mark = self.timings.map(|_| std::time::Instant::now());
+        self.force_cg_iterations = 0;
         let active = self.params.sigma > 0.0;
         let ticks = match self.params.integrator {
             Integrator::Euler => {
@@ -398,6 +402,7 @@ impl Simulation {
             stats.cg_iterations += again.cg_iterations;
             stats.max_error = again.max_error;
         }
+        stats.force_cg_iterations = std::mem::take(&mut self.force_cg_iterations);
         lap(&mut self.timings, &mut mark, |t| &mut t.t1);
         if active {
             OrnsteinUhlenbeck::new(self.params.sigma, self.params.tau_m, dt).advance(
@@ -562,7 +567,7 @@ impl Simulation {
         }
 
         let lambda = lambda.unwrap_or(&mut self.dynamics.pressures);
-        self.projector.constrain_force(
+        self.force_cg_iterations += self.projector.constrain_force(
             &self.tissue,
             &mut self.velocity,
             self.params.pinned_basal,

@@ -72,11 +72,14 @@ pub enum ConstraintError {
     NonFinite { cell: usize },
 }
 
-/// What one projection did.
+/// What one projection did (and, from a step, its force projection).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ProjectionStats {
     pub newton_iterations: usize,
     pub cg_iterations: usize,
+    /// CG iterations of the step's force projection(s), F ← F − Jᵀλ (set by
+    /// the step; a projection alone leaves 0).
+    pub force_cg_iterations: usize,
     /// max |V − target| after the projection.
     pub max_error: f64,
 }
