@@ -120,7 +120,7 @@ MONTAGE2_fig5a = --replica 1
 # (sequential compression at 64 × 64, 12 × 12 and 32 × 32 patches among them), the β−α = 0 states that set
 # the scale of their side, and the fold states of 24 × 24 to 64 × 64 that set
 # the fold bands, and Fig. 2b's buckling time at two other initial noises.
-FIDELITY_PLANS := unstrained_sigma0 second_compression second_compression_48 sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 sides folds_24 folds_32 folds_48 folds_64 buckling_noise_0_01 buckling_noise_0_1
+FIDELITY_PLANS := unstrained_sigma0 second_compression second_compression_48 sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 sides folds_24 folds_32 folds_48 folds_64 buckling_noise_0_01 buckling_noise_0_1 cell_geometry cell_geometry_64 villi_penalty fold_coarsening
 .PHONY: fidelity
 fidelity: build ## the measurements beside the paper's claims (REPRODUCTION.md)
 	for p in $(FIDELITY_PLANS); do ./target/release/sweep sweeps/fidelity/$$p.toml || exit 1; done
@@ -135,6 +135,11 @@ fidelity: build ## the measurements beside the paper's claims (REPRODUCTION.md)
 	python3 tests/cell_shape.py results/cell_shape.csv
 	./target/release/sweep sweeps/paper/fig2b.toml --out results/fig2b_states
 	python3 tests/thickness_metrics.py results/fig2b_states results/fig2b/thickness_metrics.csv
+	for p in cell_geometry cell_geometry_64 villi_penalty; do \
+		./target/release/sweep sweeps/fidelity/$$p.toml --out results/$${p}_states || exit 1; done
+	python3 tests/cell_geometry.py results/cell_geometry.csv results/cell_geometry_states results/cell_geometry_64_states results/villi_penalty_states
+	python3 tests/fold_coarsening.py results/fold_coarsening.csv
+	python3 tests/fold_shape.py results/fold_shape.csv
 
 # The uniaxial half of Fig. 5a (12 × 12) on a coarse grid, then two
 # levels of `sweep refine` (the runs done are kept; each level runs only its

@@ -7,6 +7,8 @@
 
 #[path = "reproduction/claims.rs"]
 mod claims;
+#[path = "reproduction/excerpts.rs"]
+mod excerpts;
 #[path = "reproduction/fig5a.rs"]
 mod fig5a;
 #[path = "reproduction/phase.rs"]
@@ -426,21 +428,33 @@ fn the_list_of_differences_is_generated_from_the_verdicts() {
 
 /// A generated block of REPRODUCTION.md (`parts`: before, the block, after
 /// its `markers`) checked against `expected`; with `REPRODUCTION_UPDATE=1`
-/// rewritten instead (atomically).
+/// rewritten instead (atomically, the file read again under [`rewrite`]'s
+/// lock so that blocks rewritten side by side keep each other's).
 fn generated(parts: (&str, &str, &str), markers: (&str, &str), expected: &str, what: &str) {
-    let (before, block, after) = parts;
+    let (_, block, _) = parts;
     let (begin, end) = markers;
     if std::env::var_os("REPRODUCTION_UPDATE").is_some() {
-        let path = repo().join("REPRODUCTION.md");
-        let tmp = path.with_extension("md.tmp");
-        std::fs::write(&tmp, format!("{before}{begin}{expected}{end}{after}")).unwrap();
-        std::fs::rename(tmp, path).unwrap();
+        rewrite(|text| {
+            let (before, rest) = text.split_once(begin).expect("the block's begin marker");
+            let (_, after) = rest.split_once(end).expect("the block's end marker");
+            format!("{before}{begin}{expected}{end}{after}")
+        });
     } else {
         assert_eq!(
             block, expected,
             "REPRODUCTION.md's {what} is stale: REPRODUCTION_UPDATE=1 cargo test -p epimorph-classify --test reproduction"
         );
     }
+}
+
+/// Rewrites REPRODUCTION.md as `change` makes it, one test at a time.
+fn rewrite(change: impl FnOnce(&str) -> String) {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _held = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let path = repo().join("REPRODUCTION.md");
+    let tmp = path.with_extension("md.tmp");
+    std::fs::write(&tmp, change(&reproduction())).unwrap();
+    std::fs::rename(tmp, path).unwrap();
 }
 
 /// Every results file or folder that `REPRODUCTION.md` names (pictures
@@ -585,8 +599,9 @@ fn every_fig5a_point_is_a_row_of_the_committed_diagram() {
 }
 
 /// Every definition chosen after the comparison lists its candidates' rows
-/// with the verdict under each: each verdict is its row's, and every
-/// candidate after the first says in its claim that it was chosen after.
+/// with the verdict under each: each verdict is its row's, every candidate
+/// after the first says in its claim that it was chosen after, and every row
+/// that says so is a candidate of a listed definition.
 #[test]
 fn each_definition_chosen_after_the_comparison_shows_every_candidates_verdict() {
     let text = reproduction();
@@ -598,6 +613,7 @@ fn each_definition_chosen_after_the_comparison_shows_every_candidates_verdict() 
     };
     let definitions = table(&text, DEFINITIONS).rows;
     assert!(!definitions.is_empty());
+    let mut listed = Vec::new();
     for d in &definitions {
         let candidates: Vec<&str> = d["candidates (rows)"].split("; ").collect();
         let verdicts: Vec<&str> = d["verdicts"].split("; ").collect();
@@ -612,12 +628,23 @@ fn each_definition_chosen_after_the_comparison_shows_every_candidates_verdict() 
             for (id, v) in ids.iter().zip(&verdicts) {
                 let row = verdict_of(id);
                 assert_eq!(row["verdict"], *v, "{id} in `{}`", d["definition"]);
-                assert_eq!(
-                    k > 0,
-                    row["claim"].contains("(chosen after the comparison)"),
-                    "{id}: a later candidate, and only one, says it was chosen after"
+                let marked = row["claim"].contains("(chosen after the comparison)");
+                assert!(
+                    k == 0 || marked,
+                    "{id}: a later candidate says it was chosen after"
                 );
+                listed.push(id.to_string());
             }
+        }
+    }
+    for r in &rows {
+        let claim = r.get("claim").map_or("", String::as_str);
+        if claim.contains("(chosen after the comparison)") {
+            assert!(
+                listed.contains(&r["id"]),
+                "{}: chosen after the comparison, but no definition lists it",
+                r["id"]
+            );
         }
     }
 }

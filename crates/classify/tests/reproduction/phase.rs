@@ -5,6 +5,9 @@
 use std::collections::BTreeMap;
 
 use epimorph_classify::diagram::read_table;
+use epimorph_classify::paper::SIGMA_STAR_AT_2 as SIGMA_STAR;
+use epimorph_classify::phase::{FLUID_D_EFF, FLUID_T1_RATE, LATE_FRACTION};
+use epimorph_classify::sigma_star::FIT_POINTS;
 
 use crate::{generated, repo, reproduction};
 
@@ -46,7 +49,7 @@ fn exceptions(runs: &[&Row], phase: &str) -> String {
         .filter(|r| r["phase"] != phase)
         .map(|r| {
             format!(
-                "{} σ = {}, β−α = {}, late T1 rate {:.4} against the threshold 0.01",
+                "{} σ = {}, β−α = {}, late T1 rate {:.4} against the threshold {FLUID_T1_RATE}",
                 r["strain_mode"],
                 r["sigma"],
                 r["beta_minus_alpha"],
@@ -61,6 +64,25 @@ fn exceptions(runs: &[&Row], phase: &str) -> String {
     }
 }
 
+/// The runs not in `phase`, counted by σ.
+fn by_point(runs: &[&Row], phase: &str) -> String {
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for r in runs.iter().filter(|r| r["phase"] != phase) {
+        match counts.iter_mut().find(|(s, _)| *s == r["sigma"]) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((r["sigma"].clone(), 1)),
+        }
+    }
+    if counts.is_empty() {
+        return String::new();
+    }
+    let parts: Vec<String> = counts
+        .iter()
+        .map(|(s, n)| format!("{n} at σ = {s}"))
+        .collect();
+    format!("; not: {}", parts.join(", "))
+}
+
 fn block(summary: &[Row]) -> String {
     let folds = runs(summary, &["longitudinal", "herringbone", "labyrinth"]);
     let villi = runs(summary, &["villi"]);
@@ -73,7 +95,43 @@ fn block(summary: &[Row]) -> String {
     } else {
         "agrees"
     };
+    let by_sigma = |below: bool| -> Vec<&Row> {
+        summary
+            .iter()
+            .filter(|r| r["status"] == "done")
+            .filter(|r| (r["sigma"].parse::<f64>().unwrap() < SIGMA_STAR) == below)
+            .collect()
+    };
+    let (below, above) = (by_sigma(true), by_sigma(false));
+    let (below_solid, above_fluid) = (in_phase(&below, "solid"), in_phase(&above, "fluid"));
+    let sstar = "§2.3: \"At the tissue tension of α+β = 2 … the threshold is σ = σ* ≈ 0.165\"";
     let rows = [
+        (
+            "lp-below",
+            "below the paper's σ*, the compressed tissue is solid",
+            sstar,
+            "solid",
+            format!(
+                "solid ({} of {}{})",
+                below_solid.len(),
+                below.len(),
+                by_point(&below, "solid")
+            ),
+            all_in(below_solid.len(), below.len()),
+        ),
+        (
+            "lp-above",
+            "above it, fluid",
+            sstar,
+            "fluid",
+            format!(
+                "fluid ({} of {}{})",
+                above_fluid.len(),
+                above.len(),
+                by_point(&above, "fluid")
+            ),
+            all_in(above_fluid.len(), above.len()),
+        ),
         (
             "lp-folds",
             "the folds (longitudinal, herringbone, labyrinth) are solid",
@@ -206,4 +264,32 @@ fn a_phase_verdict_needs_every_run() {
     assert_eq!(all_in(76, 76), "agrees");
     assert_eq!(all_in(59, 60), "split");
     assert_eq!(all_in(0, 3), "differs");
+}
+
+/// The thresholds the prose states are the classifier's: the phase from the
+/// T1 rate over the run's last quarter, and σ* from D_eff and the line
+/// through the first fluid σ values.
+#[test]
+fn the_thresholds_in_the_prose_are_the_rules() {
+    let text = reproduction()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let quarter = match LATE_FRACTION {
+        0.25 => "quarter",
+        other => panic!("the late fraction {other} has no word here"),
+    };
+    let four = ["", "one", "two", "three", "four", "five", "six"][FIT_POINTS];
+    for fragment in [
+        format!(
+            "T1 rate over the last {quarter} of each run, fluid above {FLUID_T1_RATE} per cell per unit time"
+        ),
+        format!("a run is fluid when D_eff > {FLUID_D_EFF:e}"),
+        format!("the mean D_eff of the first {four} fluid σ values"),
+    ] {
+        assert!(
+            text.contains(&fragment),
+            "REPRODUCTION.md lacks “{fragment}”"
+        );
+    }
 }
