@@ -254,6 +254,7 @@ fn the_fig5a_villi_are_fluid_and_its_folds_solid() {
         format!(
             "the previlli are {previlli_fluid} fluid and {previlli_solid} solid: {solid_previlli_at_0175} of the solid ones at σ = 0.175"
         ),
+        format!("the {precrypts} precrypts"),
     ] {
         assert!(readme.contains(&fragment), "README.md lacks “{fragment}”");
     }
