@@ -12,9 +12,10 @@ fold bands at 24 × 24 to 64 × 64) and the `sequential` and `sizes` sets
 (held out: sequential compression at 64 × 64; 12 × 12 and 32 × 32 patches)
 are the runs' own height maps, their titles cut off (the runs must be there:
 run their plans first), labelled before the rules of version 7 were set on,
-or judged on, them.
+or judged on, them; so is the `tension` set (held out: α+β = 2.5), labelled
+before the rules of version 7 were run on it.
 
-    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential|sizes]
+    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential|sizes|tension]
     (needs pandas and matplotlib)
 """
 
@@ -60,9 +61,10 @@ RUN_MAPS = {
     "folds": ["folds_24", "folds_32", "folds_48", "folds_64"],
     "sequential": ["heldout_sequential"],
     "sizes": ["heldout_12", "heldout_32"],
+    "tension": ["heldout_25"],
 }
 TILE, TITLE, MAP_TITLE, PER_SHEET = 360, 30, 28, 16
-SEEDS = {"first": 22, "heldout": 23, "folds": 24, "sequential": 25, "sizes": 26}
+SEEDS = {"first": 22, "heldout": 23, "folds": 24, "sequential": 25, "sizes": 26, "tension": 27}
 
 
 def tiles(results, montages, seed):
