@@ -462,16 +462,12 @@ fn rewrite(change: impl FnOnce(&str) -> String) {
 /// are left out.
 #[test]
 fn every_results_path_the_table_names_exists() {
-    let text = std::fs::read_to_string(repo().join("REPRODUCTION.md")).unwrap();
-    let allowed = |c: char| c.is_ascii_alphanumeric() || "_./-".contains(c);
+    let text = reproduction();
     let mut checked = 0;
-    for (at, _) in text.match_indices("results/") {
-        let rest = &text[at..];
-        let end = rest.find(|c: char| !allowed(c)).unwrap_or(rest.len());
-        if rest[end..].starts_with(['<', '*', '{']) {
+    for (path, placeholder) in results_paths(&text) {
+        if placeholder {
             continue;
         }
-        let path = rest[..end].trim_end_matches('.');
         assert!(
             repo().join(path).exists(),
             "REPRODUCTION.md names `{path}`, which is not in the repository"
@@ -479,6 +475,20 @@ fn every_results_path_the_table_names_exists() {
         checked += 1;
     }
     assert!(checked > 50, "only {checked} results paths found");
+}
+
+/// Every `results/…` path `text` names, and whether a placeholder (`<run>`,
+/// `*`, `{…}`) follows where the path stops.
+fn results_paths(text: &str) -> impl Iterator<Item = (&str, bool)> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || "_./-".contains(c);
+    text.match_indices("results/").map(move |(at, _)| {
+        let rest = &text[at..];
+        let end = rest.find(|c: char| !allowed(c)).unwrap_or(rest.len());
+        (
+            rest[..end].trim_end_matches('.'),
+            rest[end..].starts_with(['<', '*', '{']),
+        )
+    })
 }
 
 #[path = "reproduction/sections.rs"]

@@ -112,14 +112,10 @@ pub fn table(root: &Path, e: &Excerpt) -> Result<String, String> {
 /// Every results folder with a summary that `text` names, and its runs by
 /// status.
 pub fn status(root: &Path, text: &str) -> Result<String, String> {
-    let mut folders: Vec<&str> = text
-        .match_indices("results/")
-        .map(|(at, _)| {
-            let rest = &text[at + "results/".len()..];
-            let end = rest
-                .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
-                .unwrap_or(rest.len());
-            &text[at..at + "results/".len() + end]
+    let mut folders: Vec<&str> = crate::results_paths(text)
+        .map(|(path, _)| {
+            let name = path["results/".len()..].split('/').next().unwrap_or("");
+            &path[.."results/".len() + name.len()]
         })
         .filter(|f| root.join(f).join("summary.csv").exists())
         .collect();

@@ -17,6 +17,9 @@ const END: &str = "<!-- end of label and phase -->";
 
 type Row = BTreeMap<String, String>;
 
+/// The fold labels, whose tissue the paper calls low-activity.
+const FOLDS: [&str; 3] = ["longitudinal", "herringbone", "labyrinth"];
+
 /// The done runs of `fig5a` whose label is one of `labels`.
 fn runs<'a>(summary: &'a [Row], labels: &[&str]) -> Vec<&'a Row> {
     summary
@@ -84,7 +87,7 @@ fn by_point(runs: &[&Row], phase: &str) -> String {
 }
 
 fn block(summary: &[Row]) -> String {
-    let folds = runs(summary, &["longitudinal", "herringbone", "labyrinth"]);
+    let folds = runs(summary, &FOLDS);
     let villi = runs(summary, &["villi"]);
     let previlli = runs(summary, &["previlli"]);
     let (folds_solid, villi_fluid) = (in_phase(&folds, "solid"), in_phase(&villi, "fluid"));
@@ -210,9 +213,8 @@ fn the_fig5a_villi_are_fluid_and_its_folds_solid() {
             in_phase(&r, phase).len()
         }
     };
-    let folds = ["longitudinal", "herringbone", "labyrinth"];
     let [villi, villi_fluid] = [count(&["villi"], ""), count(&["villi"], "fluid")];
-    let [folded, folded_solid] = [count(&folds, ""), count(&folds, "solid")];
+    let [folded, folded_solid] = [count(&FOLDS, ""), count(&FOLDS, "solid")];
     let [previlli, previlli_fluid, previlli_solid] =
         ["", "fluid", "solid"].map(|p| count(&["previlli"], p));
     let [precrypts, precrypts_fluid] = [count(&["precrypts"], ""), count(&["precrypts"], "fluid")];
