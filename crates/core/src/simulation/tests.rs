@@ -36,3 +36,29 @@ fn each_noise_mode_draws_the_displacement_it_names() {
         );
     }
 }
+
+/// A step reports its force projection's CG iterations (Heun, two force
+/// projections a step, at least as many as Euler), and a projection alone
+/// none.
+#[test]
+fn a_step_counts_its_force_projections_iterations() {
+    let mut counts = Vec::new();
+    for integrator in [Integrator::Euler, Integrator::Heun] {
+        let mut params = SimParams::new(2.0, 0.0);
+        params.sigma = 0.2;
+        params.integrator = integrator;
+        let mut sim = Simulation::new(crate::honeycomb(8, 8, 2.0).unwrap(), params, 3).unwrap();
+        let steps: Vec<usize> = (0..3)
+            .map(|_| sim.step().unwrap().force_cg_iterations)
+            .collect();
+        assert!(steps.iter().all(|&n| n > 0), "{integrator:?}: {steps:?}");
+        assert_eq!(sim.project().unwrap().force_cg_iterations, 0);
+        counts.push(steps[0]);
+    }
+    assert!(
+        counts[1] >= counts[0],
+        "Euler {}, Heun {}",
+        counts[0],
+        counts[1]
+    );
+}
