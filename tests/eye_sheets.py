@@ -15,10 +15,18 @@ run their plans first), labelled before the rules of version 7 were set on,
 or judged on, them; so is the `tension` set (held out: α+β = 2.5), labelled
 before the rules of version 7 were run on it.
 
-    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential|sizes|tension]
-    (needs pandas and matplotlib)
+A top view of the apical surface hides a crypt narrower than its depth (its
+constricted apical faces line the tube), so the held-out states are drawn
+again from their `scene.json` (`held-out-surfaces`, and `fresh` for the
+plans added with it): per state, both surfaces' height maps in one colour
+scale (up is the apical side) and two sections through the cell of the
+largest apical excursion, along x and along y, drawn to scale.
+
+    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential|sizes|tension|held-out-surfaces|fresh]
+    (needs pandas, matplotlib and, for the surfaces, numpy and scipy)
 """
 
+import json
 import random
 import sys
 from pathlib import Path
@@ -63,8 +71,30 @@ RUN_MAPS = {
     "sizes": ["heldout_12", "heldout_32"],
     "tension": ["heldout_25"],
 }
+# Sweeps whose every run is drawn from its scene: both surfaces and sections.
+SURFACES = {
+    "held-out-surfaces": [
+        "crypts",
+        "heldout",
+        "heldout_sequential",
+        "heldout_12",
+        "heldout_32",
+        "heldout_25",
+    ],
+    "fresh": ["heldout_175", "heldout_40"],
+}
 TILE, TITLE, MAP_TITLE, PER_SHEET = 360, 30, 28, 16
-SEEDS = {"first": 22, "heldout": 23, "folds": 24, "sequential": 25, "sizes": 26, "tension": 27}
+STATES_PER_SURFACE_SHEET = 6
+SEEDS = {
+    "first": 22,
+    "heldout": 23,
+    "folds": 24,
+    "sequential": 25,
+    "sizes": 26,
+    "tension": 27,
+    "held-out-surfaces": 28,
+    "fresh": 29,
+}
 
 
 def tiles(results, montages, seed):
@@ -114,11 +144,112 @@ def run_maps(results, sweeps, seed):
     return out
 
 
+def scene_states(results, sweeps, seed):
+    out = []
+    for sweep in sweeps:
+        d = pd.read_csv(results / sweep / "summary.csv")
+        for _, r in d[d.status == "done"].sort_values("run_id").iterrows():
+            path = f"results/{sweep}/runs/{r.run_id}/scene.json"
+            scene = json.loads((results.parent / path).read_text())
+            out.append(
+                dict(
+                    sweep=sweep,
+                    run_id=r.run_id,
+                    montage=path,
+                    montage_row=0,
+                    montage_column=0,
+                    scene=scene,
+                    height=r.mean_height,
+                )
+            )
+    random.Random(seed).shuffle(out)
+    return out
+
+
+def height_map(x, y, z, lx, ly, pixels=160):
+    """The heights on a grid over the periodic box (rows along y), linear
+    between cells."""
+    import numpy as np
+    from scipy.interpolate import griddata
+
+    shifts = [(i * lx, j * ly) for i in (-1, 0, 1) for j in (-1, 0, 1)]
+    px = np.concatenate([x + a for a, _ in shifts])
+    py = np.concatenate([y + b for _, b in shifts])
+    pz = np.tile(z, len(shifts))
+    n = max(2, round(pixels * lx / max(lx, ly)))
+    m = max(2, round(pixels * ly / max(lx, ly)))
+    gx, gy = np.meshgrid((np.arange(n) + 0.5) * lx / n, (np.arange(m) + 0.5) * ly / m)
+    return griddata((px, py), pz, (gx, gy), method="linear")
+
+
+def section(ax, apical, basal, lx, ly, height, at, axis):
+    """The tissue cut through the grid point `at` along `axis` (0: x, 1: y):
+    both surfaces' heights on the cut, to scale, the apical surface on top."""
+    import numpy as np
+
+    i, j = at
+    za, zb = (apical[i, :], basal[i, :]) if axis == 0 else (apical[:, j], basal[:, j])
+    span = (lx, ly)[axis]
+    s = (np.arange(len(za)) + 0.5) * span / len(za)
+    top, bottom = za + 0.5 * height, zb - 0.5 * height
+    ax.fill_between(s, bottom, top, color="0.85")
+    ax.plot(s, top, color="tab:red", lw=1.5)
+    ax.plot(s, bottom, color="tab:blue", lw=1.5)
+    ax.set_xlim(0, span)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.tick_params(labelsize=7)
+
+
+def surface_sheets(states, out_dir):
+    import numpy as np
+
+    per = STATES_PER_SURFACE_SHEET
+    for s in range(0, len(states), per):
+        fig, axs = plt.subplots(per, 4, figsize=(16, 3.3 * per))
+        for k in range(per):
+            row = axs[k]
+            for ax in row:
+                ax.axis("off")
+            if s + k >= len(states):
+                continue
+            st = states[s + k]
+            sc = st["scene"]
+            c = np.array(sc["cells"], dtype=float)
+            lx, ly = sc["lx"], sc["ly"]
+            apical = height_map(c[:, 0], c[:, 1], c[:, 2], lx, ly)
+            basal = height_map(c[:, 3], c[:, 4], c[:, 5], lx, ly)
+            v = max(np.nanmax(np.abs(apical)), np.nanmax(np.abs(basal)), 1e-9)
+            for ax, field, name in ((row[0], apical, "apical"), (row[1], basal, "basal")):
+                ax.imshow(field, origin="lower", cmap="viridis", vmin=-v, vmax=v, extent=(0, lx, 0, ly))
+                ax.set_title(f"#{s + k} {name} (±{v:.1f})", fontsize=12)
+            # The cut runs through the largest apical excursion.
+            at = np.unravel_index(np.nanargmax(np.abs(apical)), apical.shape)
+            for ax, axis, name in ((row[2], 0, "x"), (row[3], 1, "y")):
+                ax.axis("on")
+                section(ax, apical, basal, lx, ly, st["height"], at, axis)
+                ax.set_title(f"#{s + k} section along {name}", fontsize=12)
+        fig.tight_layout()
+        fig.savefig(out_dir / f"sheet{s // per:02d}.png", dpi=60)
+        plt.close(fig)
+    return len(range(0, len(states), per))
+
+
 def main():
     root = Path(__file__).resolve().parent.parent
     out_dir = Path(sys.argv[1])
     which = sys.argv[2] if len(sys.argv) > 2 else "first"
     out_dir.mkdir(parents=True, exist_ok=True)
+    if which in SURFACES:
+        states = scene_states(root / "results", SURFACES[which], SEEDS[which])
+        sheets = surface_sheets(states, out_dir)
+        key = pd.DataFrame(
+            [{k: v for k, v in t.items() if k not in ("scene", "height")} for t in states]
+        )
+        key.index.name = "tile"
+        key.to_csv(out_dir / "key.csv")
+        print(f"{len(states)} states, {sheets} sheets in {out_dir}")
+        return
     if which in RUN_MAPS:
         all_tiles = run_maps(root / "results", RUN_MAPS[which], SEEDS[which])
     else:

@@ -9,7 +9,10 @@
 //! never saw; and a held-out set of parameters no other plan uses, labelled
 //! with crypts and precrypts offered. The labels are recomputed here from the
 //! features in the committed `summary.csv` files, and docs/classification.md
-//! holds what this file computes.
+//! holds what this file computes. A state may be labelled twice, from its
+//! apical height map alone and from both surfaces and sections (`material`):
+//! the richer material's label is the one judged, and the report lists where
+//! the two disagree.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -57,6 +60,9 @@ struct Judged {
     /// before those labels existed name a bump field by its shape alone.
     crypts_offered: bool,
     rules: Label,
+    /// The eye's label from the apical map alone, where the judged label is
+    /// from both surfaces and sections.
+    apical_eye: Option<Morphology>,
     surfaces: Surfaces,
     n_cells: usize,
     /// The run, as a reader finds it: sweep, patch, strain, σ, β−α.
@@ -79,12 +85,38 @@ impl Judged {
     }
 }
 
-/// Every eye-labelled state, in the order of `eye_labels.csv`.
+/// Every eye-labelled state, in the order of `eye_labels.csv` (a state
+/// labelled from both surfaces where its first label was, or at its end).
 fn judged() -> Vec<Judged> {
-    let eye = read(&repo().join("crates/classify/tests/data/eye_labels.csv"));
+    let rows = read(&repo().join("crates/classify/tests/data/eye_labels.csv"));
+    let key = |e: &Row| (e["set"].clone(), e["sweep"].clone(), e["run_id"].clone());
+    let mut richer: BTreeMap<_, &Row> = BTreeMap::new();
+    for e in &rows {
+        match e["material"].as_str() {
+            "apical" => {}
+            "surfaces" => assert!(
+                richer.insert(key(e), e).is_none(),
+                "run {} labelled twice from its surfaces",
+                e["run_id"]
+            ),
+            m => panic!("run {}: material = {m:?}", e["run_id"]),
+        }
+    }
+    let apical: BTreeMap<_, &Row> = rows
+        .iter()
+        .filter(|e| e["material"] == "apical")
+        .map(|e| (key(e), e))
+        .collect();
+    let eye: Vec<(&Row, Option<&Row>)> = rows
+        .iter()
+        .filter_map(|e| match e["material"].as_str() {
+            "apical" => Some(richer.get(&key(e)).map_or((e, None), |r| (*r, Some(e)))),
+            _ => (!apical.contains_key(&key(e))).then_some((e, None)),
+        })
+        .collect();
     let mut summaries: BTreeMap<String, Vec<Row>> = BTreeMap::new();
     eye.iter()
-        .map(|e| {
+        .map(|&(e, first)| {
             let rows = summaries.entry(e["sweep"].clone()).or_insert_with(|| {
                 read(&repo().join("results").join(&e["sweep"]).join("summary.csv"))
             });
@@ -105,6 +137,7 @@ fn judged() -> Vec<Judged> {
                 sure: flag("certainty", "sure", "unsure"),
                 crypts_offered: flag("crypts_offered", "yes", "no"),
                 rules: label(&features(row)),
+                apical_eye: first.map(|f| f["eye_label"].parse().unwrap()),
                 surfaces: features(row),
                 n_cells: row["rows"].parse::<usize>().unwrap()
                     * row["cols"].parse::<usize>().unwrap(),
@@ -213,6 +246,29 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
                 if j.sure { "sure" } else { "unsure" },
                 j.scored(),
                 j.rules.confidence
+            ));
+        }
+    }
+    let relabelled: Vec<&&Judged> = of_set.iter().filter(|j| j.apical_eye.is_some()).collect();
+    if !relabelled.is_empty() {
+        let changed: Vec<&&&Judged> = relabelled
+            .iter()
+            .filter(|j| j.apical_eye != Some(j.eye))
+            .collect();
+        text.push_str(&format!(
+            "\n{} of these states were labelled again from both surfaces and sections; \
+             the eye's label from the apical map alone differs on {}:\n",
+            relabelled.len(),
+            changed.len()
+        ));
+        for j in changed {
+            text.push_str(&format!(
+                "- {}: the apical map {}, both surfaces {} ({}), the rules {}\n",
+                j.what,
+                j.apical_eye.unwrap(),
+                j.eye,
+                if j.sure { "sure" } else { "unsure" },
+                j.scored(),
             ));
         }
     }
