@@ -237,6 +237,22 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
         text.push_str(&format!(" {hit}/{total} |\n"));
     }
     if set == "heldout" {
+        let mut plans: Vec<(&str, usize, usize)> = Vec::new();
+        for j in &of_set {
+            let sweep = j.what.split('`').nth(1).unwrap_or_default();
+            match plans.iter_mut().find(|p| p.0 == sweep) {
+                Some(p) => {
+                    p.1 += usize::from(j.right());
+                    p.2 += 1;
+                }
+                None => plans.push((sweep, usize::from(j.right()), 1)),
+            }
+        }
+        let by_plan: Vec<String> = plans
+            .iter()
+            .map(|(sweep, right, n)| format!("`{sweep}` {right}/{n}"))
+            .collect();
+        text.push_str(&format!("\nBy plan: {}.\n", by_plan.join(", ")));
         text.push_str("\nThe held-out states the rules get wrong:\n");
         for j in of_set.iter().filter(|j| !j.right()) {
             text.push_str(&format!(
@@ -315,7 +331,7 @@ fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
     for (set, n, floor) in [
         ("calibration", 112, 104),
         ("validation", 98, 86),
-        ("heldout", 53, 44),
+        ("heldout", 73, 65),
     ] {
         let r = report(&judged, set);
         println!("{}", r.text);
