@@ -12,7 +12,8 @@
 //! holds what this file computes. A state may be labelled twice, from its
 //! apical height map alone and from both surfaces and sections (`material`):
 //! the richer material's label is the one judged, and the report lists where
-//! the two disagree.
+//! the two disagree; a second blind eye (`eye_labels_second.csv`) labels the
+//! held-out sheets again, and the report counts where the eyes agree.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -63,6 +64,9 @@ struct Judged {
     /// The eye's label from the apical map alone, where the judged label is
     /// from both surfaces and sections.
     apical_eye: Option<Morphology>,
+    /// A second blind eye's label from the same sheets, and whether it was
+    /// sure (`eye_labels_second.csv`).
+    second: Option<(Morphology, bool)>,
     surfaces: Surfaces,
     n_cells: usize,
     /// The run, as a reader finds it: sweep, patch, strain, σ, β−α.
@@ -114,6 +118,18 @@ fn judged() -> Vec<Judged> {
             _ => (!apical.contains_key(&key(e))).then_some((e, None)),
         })
         .collect();
+    let second: BTreeMap<_, (Morphology, bool)> =
+        read(&repo().join("crates/classify/tests/data/eye_labels_second.csv"))
+            .iter()
+            .map(|e| {
+                let sure = match e["certainty"].as_str() {
+                    "sure" => true,
+                    "unsure" => false,
+                    v => panic!("run {}: certainty = {v:?}", e["run_id"]),
+                };
+                (key(e), (e["eye_label"].parse().unwrap(), sure))
+            })
+            .collect();
     let mut summaries: BTreeMap<String, Vec<Row>> = BTreeMap::new();
     eye.iter()
         .map(|&(e, first)| {
@@ -138,6 +154,7 @@ fn judged() -> Vec<Judged> {
                 crypts_offered: flag("crypts_offered", "yes", "no"),
                 rules: label(&features(row)),
                 apical_eye: first.map(|f| f["eye_label"].parse().unwrap()),
+                second: second.get(&key(e)).copied(),
                 surfaces: features(row),
                 n_cells: row["rows"].parse::<usize>().unwrap()
                     * row["cols"].parse::<usize>().unwrap(),
@@ -287,6 +304,31 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
                 j.scored(),
             ));
         }
+    }
+    let twice: Vec<&&Judged> = of_set.iter().filter(|j| j.second.is_some()).collect();
+    if !twice.is_empty() {
+        let agree = |f: &dyn Fn(&Judged) -> bool| {
+            twice
+                .iter()
+                .filter(|j| f(j) && j.second.unwrap().0 == j.eye)
+                .count()
+        };
+        let both_sure = |j: &Judged| j.sure && j.second.unwrap().1;
+        let rules_second = twice
+            .iter()
+            .filter(|j| j.second.unwrap().0 == j.scored())
+            .count();
+        text.push_str(&format!(
+            "\nA second blind eye labelled {} of them from the same sheets: it agrees with \
+             the first on {} ({} of the {} both were sure of), and the rules agree with it \
+             on {}; on the states where the two eyes agree, the rules are right on {}.\n",
+            twice.len(),
+            agree(&|_| true),
+            agree(&both_sure),
+            twice.iter().filter(|j| both_sure(j)).count(),
+            rules_second,
+            agree(&|j| j.right()),
+        ));
     }
     SetReport { right, n, text }
 }
