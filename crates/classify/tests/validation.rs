@@ -389,6 +389,17 @@ fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
         c.iter().sum::<f64>() / c.len() as f64
     };
     assert!(confidence(false) < confidence(true) - 0.1);
+    // docs/classification.md: the two eyes differ only where both are unsure.
+    for j in &judged {
+        if let Some((second, sure)) = j.second {
+            assert!(
+                second == j.eye || !(sure || j.sure),
+                "{}: the eyes differ ({} against {second}) and one was sure",
+                j.what,
+                j.eye
+            );
+        }
+    }
 }
 
 /// The confidence below which a label is marked uncertain is the one the
