@@ -16,6 +16,14 @@ use crate::spectrum::spectrum;
 /// Highest Fourier mode index examined along each axis.
 pub const MAX_MODE: i32 = 8;
 
+/// The shortest fold, in cell spacings, that the fold wavelength of the bands
+/// counts. Heights are one per cell, so the lattice carries no wave shorter
+/// than two spacings, and the narrowest fold of the calibration states spans
+/// 11; three lies between. On a 12 × 12 patch the box's upper modes reach
+/// the cells' roughness, which counted as folds made one fold across the box
+/// read as four or five periods.
+pub const SHORTEST_FOLD: f64 = 3.0;
+
 /// Features of one state. Heights are apical face centres; "bumps" and "pits"
 /// are the excursion sets above +δz and below −δz of the resampled field.
 /// Statuses written under rules ≤ 4 also hold the run's `t1_rate` here; it is
@@ -269,9 +277,16 @@ impl Features {
     pub fn of(scene: &Scene) -> Self {
         let z = scene.heights();
         let m = HeightMoments::of(&z);
-        let s = spectrum(&scene.points(), &z, scene.lx, scene.ly, MAX_MODE);
-        let grid = HeightGrid::of_heights(scene);
         let ell = scene.spacing();
+        let s = spectrum(
+            &scene.points(),
+            &z,
+            scene.lx,
+            scene.ly,
+            MAX_MODE,
+            SHORTEST_FOLD * ell,
+        );
+        let grid = HeightGrid::of_heights(scene);
         let window = (0.25 * s.dominant_wavelength).max(ell);
         let o = orientation(&grid, window);
         let (up, down) = excursion_sets(&grid, ell * ell);

@@ -99,7 +99,14 @@ use crate::features::{Features, Surfaces};
 ///   Thresholds set on 20 calibration states of 24 × 24 to 64 × 64
 ///   (`folds_*` plans); records without the band features are labelled as
 ///   by v6.
-pub const RULES_VERSION: u32 = 7;
+/// - 8: the bands' fold periods count fold-scale modes only (wavelength ≥
+///   [`crate::features::SHORTEST_FOLD`] cell spacings). On a 12 × 12 patch
+///   the spectrum's upper modes reach the cells' roughness, so one fold
+///   across the box read as four to seven periods, and a bump and a pit the
+///   box's size passed for folds across it in bands. The calibration
+///   states' periods move by at most a tenth of the threshold (none of
+///   their labels), the thresholds stay.
+pub const RULES_VERSION: u32 = 8;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -265,7 +272,7 @@ impl Thresholds {
     ///   folds across the box are bands on at least one surface (band
     ///   fraction 1 in every calibration herringbone and straight fold), so
     ///   one half, and zero for bumps; the herringbones of sequential
-    ///   compression lie across 3.6–5.3 fold periods, the labyrinths of
+    ///   compression lie across 3.2–5.3 fold periods, the labyrinths of
     ///   isotropic compression on 48 × 48 and 64 × 64 across 1.8–3.0 (where
     ///   their crests and grooves are bands at all), so 3; their band order
     ///   is 0.20–0.72 against −0.38 to 0.07, so 0.1 (a random field's chance

@@ -29,8 +29,10 @@ pub struct Spectrum {
     pub dominant: Mode,
     /// 2π/|q| of the dominant mode.
     pub dominant_wavelength: f64,
-    /// 2π/⟨|q|⟩, the mean over the power: the wavelength of folds whose
-    /// power a bend or a zig-zag spreads over several modes.
+    /// 2π/⟨|q|⟩, the mean over the power of the modes of wavelength at least
+    /// the shortest fold's: the wavelength of folds whose power a bend or a
+    /// zig-zag spreads over several modes. A small box's upper modes reach
+    /// the cell-scale roughness, which would otherwise count as folds.
     pub mean_wavelength: f64,
     /// Wavelengths of the dominant mode along x and y: the number of folds a line
     /// along that axis crosses.
@@ -42,8 +44,16 @@ pub struct Spectrum {
     pub orientation: f64,
 }
 
-/// The structure factor of heights `z` at points `(x, y)` in a box `lx × ly`.
-pub fn spectrum(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64, max_mode: i32) -> Spectrum {
+/// The structure factor of heights `z` at points `(x, y)` in a box `lx × ly`;
+/// the mean wavelength counts the modes of wavelength ≥ `shortest_fold`.
+pub fn spectrum(
+    points: &[(f64, f64)],
+    z: &[f64],
+    lx: f64,
+    ly: f64,
+    max_mode: i32,
+    shortest_fold: f64,
+) -> Spectrum {
     assert_eq!(points.len(), z.len());
     let n_pts = z.len() as f64;
     let mean = z.iter().sum::<f64>() / n_pts;
@@ -73,7 +83,8 @@ pub fn spectrum(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64, max_mode: i3
         .expect("at least one mode");
     let q = |md: &Mode| (TAU * md.m as f64 / lx, TAU * md.n as f64 / ly);
     let (qx, qy) = q(&dominant);
-    let (mut txx, mut txy, mut tyy, mut total, mut q_sum) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut txx, mut txy, mut tyy, mut total) = (0.0, 0.0, 0.0, 0.0);
+    let (mut fold_power, mut q_sum) = (0.0, 0.0);
     for md in &modes {
         let (a, b) = q(md);
         let norm2 = a * a + b * b;
@@ -81,7 +92,10 @@ pub fn spectrum(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64, max_mode: i3
         txy += md.power * a * b / norm2;
         tyy += md.power * b * b / norm2;
         total += md.power;
-        q_sum += md.power * norm2.sqrt();
+        if TAU / norm2.sqrt() >= shortest_fold {
+            fold_power += md.power;
+            q_sum += md.power * norm2.sqrt();
+        }
     }
     let anisotropy = if total > 0.0 {
         (((txx - tyy) / total).powi(2) + (2.0 * txy / total).powi(2)).sqrt()
@@ -91,7 +105,7 @@ pub fn spectrum(points: &[(f64, f64)], z: &[f64], lx: f64, ly: f64, max_mode: i3
     Spectrum {
         dominant_wavelength: TAU / (qx * qx + qy * qy).sqrt(),
         mean_wavelength: if q_sum > 0.0 {
-            TAU * total / q_sum
+            TAU * fold_power / q_sum
         } else {
             f64::INFINITY
         },
@@ -118,7 +132,7 @@ mod tests {
                 .iter()
                 .map(|&(x, _)| (TAU * folds as f64 * x / lx).sin())
                 .collect();
-            let s = spectrum(&p, &z, lx, ly, 8);
+            let s = spectrum(&p, &z, lx, ly, 8, 0.0);
             assert_eq!((s.folds_x, s.folds_y), (folds, 0));
             assert!((s.dominant_wavelength - lx / folds as f64).abs() < 1e-9);
             // The jittered points leak a little power into other modes.
@@ -129,9 +143,32 @@ mod tests {
         }
         // Folds along x (varying in y) are recognised too.
         let z: Vec<f64> = p.iter().map(|&(_, y)| (TAU * 2.0 * y / ly).cos()).collect();
-        let s = spectrum(&p, &z, lx, ly, 8);
+        let s = spectrum(&p, &z, lx, ly, 8, 0.0);
         assert_eq!((s.folds_x, s.folds_y), (0, 2));
         assert!(s.anisotropy > 0.95);
+    }
+
+    /// One fold across a small box with roughness at the box's eighth mode
+    /// (a cell-scale wave on a 12 × 12 patch): the mean wavelength is the
+    /// fold's once the modes shorter than the shortest fold are left out, and
+    /// far below it where they count.
+    #[test]
+    fn the_mean_wavelength_leaves_out_what_is_shorter_than_a_fold() {
+        let (lx, ly) = (8.0, 8.0);
+        let p = points(lx, ly, 24);
+        let z: Vec<f64> = p
+            .iter()
+            .map(|&(x, y)| (TAU * x / lx).sin() + 0.6 * (TAU * 8.0 * y / ly).sin())
+            .collect();
+        let folds = spectrum(&p, &z, lx, ly, 8, 2.0);
+        assert!(
+            (folds.mean_wavelength / lx - 1.0).abs() < 0.03,
+            "{}",
+            folds.mean_wavelength
+        );
+        let all = spectrum(&p, &z, lx, ly, 8, 0.0);
+        assert!(all.mean_wavelength < 0.5 * lx, "{}", all.mean_wavelength);
+        assert_eq!(folds.dominant, all.dominant);
     }
 
     #[test]
@@ -158,7 +195,7 @@ mod tests {
                     .sum()
             })
             .collect();
-        let s = spectrum(&p, &z, lx, ly, 8);
+        let s = spectrum(&p, &z, lx, ly, 8, 0.0);
         assert!(s.anisotropy < 0.2, "anisotropy {}", s.anisotropy);
         let q = ((s.folds_x.pow(2) + s.folds_y.pow(2)) as f64).sqrt();
         assert!(
