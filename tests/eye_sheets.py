@@ -18,11 +18,11 @@ before the rules of version 7 were run on it.
 A top view of the apical surface hides a crypt narrower than its depth (its
 constricted apical faces line the tube), so the held-out states are drawn
 again from their `scene.json` (`held-out-surfaces`, and `fresh` for the
-plans added with it): per state, both surfaces' height maps in one colour
+plans added with it; `small` for the 16 × 16 plan that judged rules v8): per state, both surfaces' height maps in one colour
 scale (up is the apical side) and two sections through the cell of the
 largest apical excursion, along x and along y, drawn to scale.
 
-    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential|sizes|tension|held-out-surfaces|fresh]
+    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential|sizes|tension|held-out-surfaces|fresh|small]
     (needs pandas, matplotlib and, for the surfaces, numpy and scipy)
 """
 
@@ -82,6 +82,7 @@ SURFACES = {
         "heldout_25",
     ],
     "fresh": ["heldout_175", "heldout_40"],
+    "small": ["heldout_16"],
 }
 TILE, TITLE, MAP_TITLE, PER_SHEET = 360, 30, 28, 16
 STATES_PER_SURFACE_SHEET = 6
@@ -94,6 +95,7 @@ SEEDS = {
     "tension": 27,
     "held-out-surfaces": 28,
     "fresh": 29,
+    "small": 30,
 }
 
 
