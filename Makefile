@@ -117,10 +117,10 @@ MONTAGE2_fig5a = --replica 1
 # corners at a second compression, the previlli's order against patch size,
 # Fig. 3b's thickness measures (from fig2b's final states), crypts at negative
 # β−α beside their mirror, the held-out states of the labels' validation
-# (sequential compression at 64 × 64 and 40 × 40, 12 × 12 and 32 × 32 patches, α+β = 1.75 and 2.5 among them), the β−α = 0 states that set
+# (sequential compression at 64 × 64 and 40 × 40, 12 × 12, 16 × 16 and 32 × 32 patches, α+β = 1.75 and 2.5 among them), the β−α = 0 states that set
 # the scale of their side, and the fold states of 24 × 24 to 64 × 64 that set
 # the fold bands, and Fig. 2b's buckling time at two other initial noises.
-FIDELITY_PLANS := unstrained_sigma0 second_compression second_compression_48 sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 heldout_25 heldout_175 heldout_40 sides folds_24 folds_32 folds_48 folds_64 buckling_noise_0_01 buckling_noise_0_1 cell_geometry cell_geometry_64 villi_penalty fold_coarsening
+FIDELITY_PLANS := unstrained_sigma0 second_compression second_compression_48 sigma_star_8_ba1_0 sigma_star_8_ba0_4 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 heldout_25 heldout_175 heldout_40 heldout_16 sides folds_24 folds_32 folds_48 folds_64 buckling_noise_0_01 buckling_noise_0_1 cell_geometry cell_geometry_64 villi_penalty fold_coarsening
 .PHONY: fidelity
 fidelity: build ## the measurements beside the paper's claims (REPRODUCTION.md)
 	for p in $(FIDELITY_PLANS); do ./target/release/sweep sweeps/fidelity/$$p.toml || exit 1; done
@@ -128,7 +128,7 @@ fidelity: build ## the measurements beside the paper's claims (REPRODUCTION.md)
 	./target/release/classify sigma-star results/sigma_star_8_ba0_4
 	./target/release/classify buckling results/buckling_noise_0_01
 	./target/release/classify buckling results/buckling_noise_0_1
-	for d in unstrained_sigma0 second_compression second_compression_48 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 heldout_25 heldout_175 heldout_40 sides folds_24 folds_32 folds_48 folds_64; do \
+	for d in unstrained_sigma0 second_compression second_compression_48 previlli_12 previlli_32 previlli_48 crypts heldout heldout_sequential heldout_12 heldout_32 heldout_25 heldout_175 heldout_40 heldout_16 sides folds_24 folds_32 folds_48 folds_64; do \
 		./target/release/classify montage results/$$d || exit 1; done
 	python3 tests/bump_orientation.py results/previlli_orientation.csv previlli
 	python3 tests/bump_orientation.py results/villi_orientation.csv villi

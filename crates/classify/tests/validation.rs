@@ -373,7 +373,7 @@ fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
     for (set, n, floor) in [
         ("calibration", 112, 104),
         ("validation", 98, 86),
-        ("heldout", 73, 65),
+        ("heldout", 91, 77),
     ] {
         let r = report(&judged, set);
         println!("{}", r.text);
