@@ -125,34 +125,14 @@ def tiles(results, montages, seed):
     return out
 
 
-def run_maps(results, sweeps, seed):
+def done_runs(results, sweeps, seed, file, read):
+    """Every done run of `sweeps`, shuffled: its file `file` and what `read`
+    takes from it (and from the run's summary row)."""
     out = []
     for sweep in sweeps:
         d = pd.read_csv(results / sweep / "summary.csv")
         for _, r in d[d.status == "done"].sort_values("run_id").iterrows():
-            png = f"results/{sweep}/runs/{r.run_id}/height.png"
-            img = mpimg.imread(results.parent / png)
-            out.append(
-                dict(
-                    sweep=sweep,
-                    run_id=r.run_id,
-                    montage=png,
-                    montage_row=0,
-                    montage_column=0,
-                    img=img[MAP_TITLE:],
-                )
-            )
-    random.Random(seed).shuffle(out)
-    return out
-
-
-def scene_states(results, sweeps, seed):
-    out = []
-    for sweep in sweeps:
-        d = pd.read_csv(results / sweep / "summary.csv")
-        for _, r in d[d.status == "done"].sort_values("run_id").iterrows():
-            path = f"results/{sweep}/runs/{r.run_id}/scene.json"
-            scene = json.loads((results.parent / path).read_text())
+            path = f"results/{sweep}/runs/{r.run_id}/{file}"
             out.append(
                 dict(
                     sweep=sweep,
@@ -160,12 +140,27 @@ def scene_states(results, sweeps, seed):
                     montage=path,
                     montage_row=0,
                     montage_column=0,
-                    scene=scene,
-                    height=r.mean_height,
+                    **read(results.parent / path, r),
                 )
             )
     random.Random(seed).shuffle(out)
     return out
+
+
+def run_maps(results, sweeps, seed):
+    return done_runs(
+        results, sweeps, seed, "height.png", lambda p, _: dict(img=mpimg.imread(p)[MAP_TITLE:])
+    )
+
+
+def scene_states(results, sweeps, seed):
+    return done_runs(
+        results,
+        sweeps,
+        seed,
+        "scene.json",
+        lambda p, r: dict(scene=json.loads(p.read_text()), height=r.mean_height),
+    )
 
 
 def height_map(x, y, z, lx, ly, pixels=160):
