@@ -17,12 +17,17 @@ before the rules of version 7 were run on it.
 
 A top view of the apical surface hides a crypt narrower than its depth (its
 constricted apical faces line the tube), so the held-out states are drawn
-again from their `scene.json` (`held-out-surfaces`, and `fresh` for the
-plans added with it; `small` for the 16 × 16 plan that judged rules v8): per state, both surfaces' height maps in one colour
-scale (up is the apical side) and two sections through the cell of the
-largest apical excursion, along x and along y, drawn to scale.
+again from their `scene.json` (`held-out-surfaces`; `fresh` and `small` for
+the plans labelled so only): per state, both surfaces' height maps in one
+colour scale (up is the apical side) and two sections through the cell of
+the largest apical excursion, along x and along y, to scale in the plane;
+the two surfaces are drawn a mean cell height apart, measured vertically, so
+a steep fold looks thicker than it is. Such a label's `montage` names the
+scene and its `tile` the state's number on its set's sheets.
 
-    python3 tests/eye_sheets.py OUT_DIR [heldout|folds|sequential|sizes|tension|held-out-surfaces|fresh|small]
+    python3 tests/eye_sheets.py OUT_DIR [SET]
+    SET: first (the default), heldout, folds, sequential, sizes, tension,
+    held-out-surfaces, fresh or small
     (needs pandas, matplotlib and, for the surfaces, numpy and scipy)
 """
 
@@ -218,7 +223,9 @@ def surface_sheets(states, out_dir):
             basal = height_map(c[:, 3], c[:, 4], c[:, 5], lx, ly)
             v = max(np.nanmax(np.abs(apical)), np.nanmax(np.abs(basal)), 1e-9)
             for ax, field, name in ((row[0], apical, "apical"), (row[1], basal, "basal")):
-                ax.imshow(field, origin="lower", cmap="viridis", vmin=-v, vmax=v, extent=(0, lx, 0, ly))
+                ax.imshow(
+                    field, origin="lower", cmap="viridis", vmin=-v, vmax=v, extent=(0, lx, 0, ly)
+                )
                 ax.set_title(f"#{s + k} {name} (±{v:.1f})", fontsize=12)
             # The cut runs through the largest apical excursion.
             at = np.unravel_index(np.nanargmax(np.abs(apical)), apical.shape)

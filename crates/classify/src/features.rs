@@ -19,9 +19,10 @@ pub const MAX_MODE: i32 = 8;
 /// The shortest fold, in cell spacings, that the fold wavelength of the bands
 /// counts. Heights are one per cell, so the lattice carries no wave shorter
 /// than two spacings, and the narrowest fold of the calibration states spans
-/// 11; three lies between. On a 12 × 12 patch the box's upper modes reach
-/// the cells' roughness, which counted as folds made one fold across the box
-/// read as four or five periods.
+/// 11; three lies between. The spectrum's modes go to [`MAX_MODE`] whatever
+/// the box, so on a small patch the upper ones reach the cells' roughness,
+/// which counted as folds made one fold across a 12 × 12 box read as four
+/// to seven periods.
 pub const SHORTEST_FOLD: f64 = 3.0;
 
 /// Features of one state. Heights are apical face centres; "bumps" and "pits"

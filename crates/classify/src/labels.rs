@@ -100,12 +100,15 @@ use crate::features::{Features, Surfaces};
 ///   (`folds_*` plans); records without the band features are labelled as
 ///   by v6.
 /// - 8: the bands' fold periods count fold-scale modes only (wavelength ≥
-///   [`crate::features::SHORTEST_FOLD`] cell spacings). On a 12 × 12 patch
-///   the spectrum's upper modes reach the cells' roughness, so one fold
-///   across the box read as four to seven periods, and a bump and a pit the
-///   box's size passed for folds across it in bands. The calibration
-///   states' periods move by at most a tenth of the threshold (none of
-///   their labels), the thresholds stay.
+///   [`crate::features::SHORTEST_FOLD`] cell spacings). The spectrum's
+///   modes go to index 8 whatever the box, so on patches up to about 34
+///   cells across its corner modes reach the cells' roughness: on 12 × 12
+///   one fold across the box read as four to seven periods, and a bump and
+///   a pit the box's size passed for folds across it in bands. The
+///   calibration states' periods fall by up to 0.43 (24 × 24 herringbones,
+///   3.59–3.71 → 3.21–3.28); none of their labels changes, and the
+///   thresholds stay. It was found on a held-out miss (12 × 12), so the
+///   held-out plans before `heldout_16` are not blind to it.
 pub const RULES_VERSION: u32 = 8;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]

@@ -64,11 +64,13 @@ struct Judged {
     /// The eye's label from the apical map alone, where the judged label is
     /// from both surfaces and sections.
     apical_eye: Option<Morphology>,
-    /// A second blind eye's label from the same sheets, and whether it was
-    /// sure (`eye_labels_second.csv`).
+    /// A second blind eye's label from the same sheets, crypts and
+    /// precrypts offered, and whether it was sure (`eye_labels_second.csv`).
     second: Option<(Morphology, bool)>,
     surfaces: Surfaces,
     n_cells: usize,
+    /// The plan the run belongs to.
+    sweep: String,
     /// The run, as a reader finds it: sweep, patch, strain, σ, β−α.
     what: String,
 }
@@ -89,28 +91,28 @@ impl Judged {
     }
 }
 
-/// Every eye-labelled state, in the order of `eye_labels.csv` (a state
-/// labelled from both surfaces where its first label was, or at its end).
+/// Every eye-labelled state, in the order of `eye_labels.csv`: a state
+/// labelled from the apical map and again from both surfaces at the place
+/// of its first label, with the second; one labelled from both surfaces
+/// only at its own place. Each state has at most one label per material,
+/// and every second eye's label is of a state labelled from both surfaces.
 fn judged() -> Vec<Judged> {
     let rows = read(&repo().join("crates/classify/tests/data/eye_labels.csv"));
     let key = |e: &Row| (e["set"].clone(), e["sweep"].clone(), e["run_id"].clone());
-    let mut richer: BTreeMap<_, &Row> = BTreeMap::new();
+    let (mut apical, mut richer) = (BTreeMap::new(), BTreeMap::new());
     for e in &rows {
-        match e["material"].as_str() {
-            "apical" => {}
-            "surfaces" => assert!(
-                richer.insert(key(e), e).is_none(),
-                "run {} labelled twice from its surfaces",
-                e["run_id"]
-            ),
+        let material = match e["material"].as_str() {
+            "apical" => &mut apical,
+            "surfaces" => &mut richer,
             m => panic!("run {}: material = {m:?}", e["run_id"]),
-        }
+        };
+        assert!(
+            material.insert(key(e), e).is_none(),
+            "run {} labelled twice from its {}",
+            e["run_id"],
+            e["material"]
+        );
     }
-    let apical: BTreeMap<_, &Row> = rows
-        .iter()
-        .filter(|e| e["material"] == "apical")
-        .map(|e| (key(e), e))
-        .collect();
     let eye: Vec<(&Row, Option<&Row>)> = rows
         .iter()
         .filter_map(|e| match e["material"].as_str() {
@@ -118,18 +120,25 @@ fn judged() -> Vec<Judged> {
             _ => (!apical.contains_key(&key(e))).then_some((e, None)),
         })
         .collect();
-    let second: BTreeMap<_, (Morphology, bool)> =
-        read(&repo().join("crates/classify/tests/data/eye_labels_second.csv"))
-            .iter()
-            .map(|e| {
-                let sure = match e["certainty"].as_str() {
-                    "sure" => true,
-                    "unsure" => false,
-                    v => panic!("run {}: certainty = {v:?}", e["run_id"]),
-                };
-                (key(e), (e["eye_label"].parse().unwrap(), sure))
-            })
-            .collect();
+    let mut second: BTreeMap<_, (Morphology, bool)> = BTreeMap::new();
+    for e in &read(&repo().join("crates/classify/tests/data/eye_labels_second.csv")) {
+        let sure = match e["certainty"].as_str() {
+            "sure" => true,
+            "unsure" => false,
+            v => panic!("run {}: certainty = {v:?}", e["run_id"]),
+        };
+        assert!(
+            richer.contains_key(&key(e)),
+            "the second eye's run {} has no label from both surfaces",
+            e["run_id"]
+        );
+        let label = (e["eye_label"].parse().unwrap(), sure);
+        assert!(
+            second.insert(key(e), label).is_none(),
+            "run {} labelled twice by the second eye",
+            e["run_id"]
+        );
+    }
     let mut summaries: BTreeMap<String, Vec<Row>> = BTreeMap::new();
     eye.iter()
         .map(|&(e, first)| {
@@ -155,6 +164,7 @@ fn judged() -> Vec<Judged> {
                 rules: label(&features(row)),
                 apical_eye: first.map(|f| f["eye_label"].parse().unwrap()),
                 second: second.get(&key(e)).copied(),
+                sweep: e["sweep"].clone(),
                 surfaces: features(row),
                 n_cells: row["rows"].parse::<usize>().unwrap()
                     * row["cols"].parse::<usize>().unwrap(),
@@ -256,13 +266,12 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
     if set == "heldout" {
         let mut plans: Vec<(&str, usize, usize)> = Vec::new();
         for j in &of_set {
-            let sweep = j.what.split('`').nth(1).unwrap_or_default();
-            match plans.iter_mut().find(|p| p.0 == sweep) {
+            match plans.iter_mut().find(|p| p.0 == j.sweep) {
                 Some(p) => {
                     p.1 += usize::from(j.right());
                     p.2 += 1;
                 }
-                None => plans.push((sweep, usize::from(j.right()), 1)),
+                None => plans.push((&j.sweep, usize::from(j.right()), 1)),
             }
         }
         let by_plan: Vec<String> = plans
@@ -284,8 +293,10 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
     }
     let relabelled: Vec<&&Judged> = of_set.iter().filter(|j| j.apical_eye.is_some()).collect();
     if !relabelled.is_empty() {
-        let changed: Vec<&&&Judged> = relabelled
+        let changed: Vec<&Judged> = relabelled
             .iter()
+            .copied()
+            .copied()
             .filter(|j| j.apical_eye != Some(j.eye))
             .collect();
         text.push_str(&format!(
@@ -389,6 +400,18 @@ fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
         c.iter().sum::<f64>() / c.len() as f64
     };
     assert!(confidence(false) < confidence(true) - 0.1);
+    // docs/classification.md names the held-out classes (of at least three
+    // states) whose recall is below 2/3.
+    let held_out: Vec<&Judged> = judged.iter().filter(|j| j.set == "heldout").collect();
+    let short: Vec<Morphology> = Morphology::ALL
+        .into_iter()
+        .filter(|&m| {
+            let of: Vec<&&Judged> = held_out.iter().filter(|j| j.eye == m).collect();
+            let hit = of.iter().filter(|j| j.right()).count();
+            of.len() >= 3 && 3 * hit < 2 * of.len()
+        })
+        .collect();
+    assert_eq!(short, [Morphology::Previlli, Morphology::Precrypts]);
     // docs/classification.md: the two eyes differ only where both are unsure.
     for j in &judged {
         if let Some((second, sure)) = j.second {
