@@ -52,6 +52,15 @@ fn features(row: &Row) -> Surfaces {
     Surfaces::of_record(apical, basal)
 }
 
+/// A yes-or-no column of an eye label: `yes` or `no`, nothing else.
+fn flag(e: &Row, column: &str, yes: &str, no: &str) -> bool {
+    match e[column].as_str() {
+        v if v == yes => true,
+        v if v == no => false,
+        v => panic!("run {}: {column} = {v:?}", e["run_id"]),
+    }
+}
+
 /// An eye-labelled state and the rules' label of it.
 struct Judged {
     set: String,
@@ -122,11 +131,7 @@ fn judged() -> Vec<Judged> {
         .collect();
     let mut second: BTreeMap<_, (Morphology, bool)> = BTreeMap::new();
     for e in &read(&repo().join("crates/classify/tests/data/eye_labels_second.csv")) {
-        let sure = match e["certainty"].as_str() {
-            "sure" => true,
-            "unsure" => false,
-            v => panic!("run {}: certainty = {v:?}", e["run_id"]),
-        };
+        let sure = flag(e, "certainty", "sure", "unsure");
         assert!(
             richer.contains_key(&key(e)),
             "the second eye's run {} has no label from both surfaces",
@@ -151,16 +156,11 @@ fn judged() -> Vec<Judged> {
                 .unwrap_or_else(|| {
                     panic!("{}: run {} not in its summary", e["sweep"], e["run_id"])
                 });
-            let flag = |column: &str, yes: &str, no: &str| match e[column].as_str() {
-                v if v == yes => true,
-                v if v == no => false,
-                v => panic!("run {}: {column} = {v:?}", e["run_id"]),
-            };
             Judged {
                 set: e["set"].clone(),
                 eye: e["eye_label"].parse().unwrap(),
-                sure: flag("certainty", "sure", "unsure"),
-                crypts_offered: flag("crypts_offered", "yes", "no"),
+                sure: flag(e, "certainty", "sure", "unsure"),
+                crypts_offered: flag(e, "crypts_offered", "yes", "no"),
                 rules: label(&features(row)),
                 apical_eye: first.map(|f| f["eye_label"].parse().unwrap()),
                 second: second.get(&key(e)).copied(),
@@ -191,6 +191,8 @@ const SETS: [&str; 3] = ["calibration", "validation", "heldout"];
 struct SetReport {
     right: usize,
     n: usize,
+    /// Per class the eye gave: the states the rules label so, and all.
+    recall: Vec<(Morphology, usize, usize)>,
     text: String,
 }
 
@@ -251,6 +253,7 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
     text.push_str(" recall |\n|---|");
     text.push_str(&"---:|".repeat(shown.len() + 1));
     text.push('\n');
+    let mut recall = Vec::new();
     for &truth in shown.iter().filter(|m| of_set.iter().any(|j| j.eye == **m)) {
         text.push_str(&format!("| {truth} |"));
         for &m in &shown {
@@ -262,6 +265,7 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
         let total = count(&|j| j.eye == truth);
         let hit = count(&|j| j.eye == truth && j.right());
         text.push_str(&format!(" {hit}/{total} |\n"));
+        recall.push((truth, hit, total));
     }
     if set == "heldout" {
         let mut plans: Vec<(&str, usize, usize)> = Vec::new();
@@ -341,7 +345,12 @@ fn report(judged: &[Judged], set: &str) -> SetReport {
             agree(&|j| j.right()),
         ));
     }
-    SetReport { right, n, text }
+    SetReport {
+        right,
+        n,
+        recall,
+        text,
+    }
 }
 
 const BEGIN: &str =
@@ -402,14 +411,11 @@ fn the_labels_agree_with_the_eye_on_states_the_thresholds_never_saw() {
     assert!(confidence(false) < confidence(true) - 0.1);
     // docs/classification.md names the held-out classes (of at least three
     // states) whose recall is below 2/3.
-    let held_out: Vec<&Judged> = judged.iter().filter(|j| j.set == "heldout").collect();
-    let short: Vec<Morphology> = Morphology::ALL
+    let short: Vec<Morphology> = report(&judged, "heldout")
+        .recall
         .into_iter()
-        .filter(|&m| {
-            let of: Vec<&&Judged> = held_out.iter().filter(|j| j.eye == m).collect();
-            let hit = of.iter().filter(|j| j.right()).count();
-            of.len() >= 3 && 3 * hit < 2 * of.len()
-        })
+        .filter(|&(_, hit, total)| total >= 3 && 3 * hit < 2 * total)
+        .map(|(m, ..)| m)
         .collect();
     assert_eq!(short, [Morphology::Previlli, Morphology::Precrypts]);
     // docs/classification.md: the two eyes differ only where both are unsure.

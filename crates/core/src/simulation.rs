@@ -97,8 +97,6 @@ pub struct Simulation {
     velocity: Gradient,
     /// The energy gradient's block buffers, reused from step to step.
     gradient_scratch: GradientScratch,
-    /// CG iterations of this step's force projections (Heun has two).
-    force_cg_iterations: usize,
     /// Heun's scratch: the force at the start of the step, the start positions
     /// and the predictor's Lagrange multipliers.
     heun: Option<HeunScratch>,
@@ -239,7 +237,6 @@ impl Simulation {
             projector: Projector::default(),
             velocity: Gradient::zeros(nv),
             gradient_scratch: GradientScratch::default(),
-            force_cg_iterations: 0,
             heun: None,
             touched: Vec::new(),
             lengths: Vec::new(),
@@ -355,11 +352,11 @@ impl Simulation {
     /// the topology), tension update.
     pub fn step_within(&mut self, limit: u64) -> Result<ProjectionStats, SimError> {
         let mut mark = self.timings.map(|_| std::time::Instant::now());
-        self.force_cg_iterations = 0;
         let active = self.params.sigma > 0.0;
-        let ticks = match self.params.integrator {
+        let (ticks, force_cg_iterations) = match self.params.integrator {
             Integrator::Euler => {
-                self.constrained_velocity_into(&mut mark, None, None, STEP_FORCE_TOLERANCE);
+                let force_cg =
+                    self.constrained_velocity_into(&mut mark, None, None, STEP_FORCE_TOLERANCE);
                 // The box update after the move carries the tissue affinely.
                 let affine = if self.params.strain.is_static() {
                     (0.0, 0.0)
@@ -371,7 +368,7 @@ impl Simulation {
                 self.move_by(ticks as f64 * self.params.dt);
                 self.advance_clock(ticks);
                 self.update_box();
-                ticks
+                (ticks, force_cg)
             }
             Integrator::Heun => self.heun_step(&mut mark, limit)?,
         };
@@ -402,7 +399,7 @@ impl Simulation {
             stats.cg_iterations += again.cg_iterations;
             stats.max_error = again.max_error;
         }
-        stats.force_cg_iterations = std::mem::take(&mut self.force_cg_iterations);
+        stats.force_cg_iterations = force_cg_iterations;
         lap(&mut self.timings, &mut mark, |t| &mut t.t1);
         if active {
             OrnsteinUhlenbeck::new(self.params.sigma, self.params.tau_m, dt).advance(
@@ -473,12 +470,13 @@ impl Simulation {
     /// [`Strain::affine_rate_at`]): including it in the projected field, rather
     /// than rescaling positions after the move as the Euler step does, keeps the
     /// scheme second order under strain. The predictor's positions stay
-    /// unwrapped, so that a r means the same image in both stages.
+    /// unwrapped, so that a r means the same image in both stages. Returns the
+    /// step's ticks and its two force projections' CG iterations.
     fn heun_step(
         &mut self,
         mark: &mut Option<std::time::Instant>,
         limit: u64,
-    ) -> Result<u64, SimError> {
+    ) -> Result<(u64, usize), SimError> {
         let nv = self.tissue.n_vertices();
         let rate = |sim: &Self| {
             (!sim.params.strain.is_static())
@@ -490,7 +488,8 @@ impl Simulation {
             basal: Vec::new(),
             lambda: Vec::new(),
         });
-        self.constrained_velocity_into(mark, None, rate(self), STEP_FORCE_TOLERANCE);
+        let mut force_cg =
+            self.constrained_velocity_into(mark, None, rate(self), STEP_FORCE_TOLERANCE);
         // Heun's force already holds the affine velocity.
         let ticks = self.controlled_ticks(limit, (0.0, 0.0));
         lap(&mut self.timings, mark, |t| &mut t.step_control);
@@ -508,7 +507,12 @@ impl Simulation {
         // state), so a resumed run solves from the same guess.
         h.lambda.clone_from(&self.dynamics.pressures);
         lap(&mut self.timings, mark, |t| &mut t.move_and_box);
-        self.constrained_velocity_into(mark, Some(&mut h.lambda), rate(self), STEP_FORCE_TOLERANCE);
+        force_cg += self.constrained_velocity_into(
+            mark,
+            Some(&mut h.lambda),
+            rate(self),
+            STEP_FORCE_TOLERANCE,
+        );
         let t = &mut self.tissue;
         for ((p, p0), (f0, f1)) in t
             .apical
@@ -528,7 +532,7 @@ impl Simulation {
         }
         t.wrap_positions();
         self.heun = Some(h);
-        Ok(ticks)
+        Ok((ticks, force_cg))
     }
 
     /// A failed projection after a cell outgrew half the box is that cell's fault:
@@ -547,14 +551,15 @@ impl Simulation {
     /// Overwrites `self.velocity` with the force −∇w (+ the active line forces, + the
     /// affine velocity (a_x x, a_y y, 0) of a deforming box if given) made tangent
     /// to the fixed-volume manifold; the multipliers warm-start from and end in
-    /// `lambda`, or in the run's pressures.
+    /// `lambda`, or in the run's pressures. Returns the CG iterations of the
+    /// force projection.
     fn constrained_velocity_into(
         &mut self,
         mark: &mut Option<std::time::Instant>,
         lambda: Option<&mut Vec<f64>>,
         affine_rate: Option<(f64, f64)>,
         rel_tol: f64,
-    ) {
+    ) -> usize {
         self.energy
             .gradient_with(&self.tissue, &mut self.velocity, &mut self.gradient_scratch);
         lap(&mut self.timings, mark, |t| &mut t.forces);
@@ -567,7 +572,7 @@ impl Simulation {
         }
 
         let lambda = lambda.unwrap_or(&mut self.dynamics.pressures);
-        self.force_cg_iterations += self.projector.constrain_force(
+        let iterations = self.projector.constrain_force(
             &self.tissue,
             &mut self.velocity,
             self.params.pinned_basal,
@@ -576,6 +581,7 @@ impl Simulation {
             affine_rate,
         );
         lap(&mut self.timings, mark, |t| &mut t.constrain);
+        iterations
     }
 
     /// r ← r + dt · `self.velocity`, unwrapped (the box update wraps).
