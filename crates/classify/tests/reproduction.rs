@@ -414,25 +414,22 @@ fn differences(text: &str) -> String {
 /// `REPRODUCTION_UPDATE=1` it is rewritten instead.
 #[test]
 fn the_list_of_differences_is_generated_from_the_verdicts() {
-    let text = reproduction();
-    let (before, rest) = text.split_once(BEGIN).expect("the list's begin marker");
-    let (list, after) = rest.split_once(END).expect("the list's end marker");
-    let expected = format!("\n{}", differences(&text));
-    generated(
-        (before, list, after),
-        (BEGIN, END),
-        &expected,
-        "list of differences",
-    );
+    let expected = format!("\n{}", differences(&reproduction()));
+    generated((BEGIN, END), &expected, "list of differences");
 }
 
-/// A generated block of REPRODUCTION.md (`parts`: before, the block, after
-/// its `markers`) checked against `expected`; with `REPRODUCTION_UPDATE=1`
-/// rewritten instead (atomically, the file read again under [`rewrite`]'s
-/// lock so that blocks rewritten side by side keep each other's).
-fn generated(parts: (&str, &str, &str), markers: (&str, &str), expected: &str, what: &str) {
-    let (_, block, _) = parts;
-    let (begin, end) = markers;
+/// The generated block of REPRODUCTION.md between `markers` checked against
+/// `expected`; with `REPRODUCTION_UPDATE=1` rewritten instead (atomically,
+/// the file read again under [`rewrite`]'s lock so that blocks rewritten side
+/// by side keep each other's).
+fn generated((begin, end): (&str, &str), expected: &str, what: &str) {
+    let text = reproduction();
+    let (_, rest) = text
+        .split_once(begin)
+        .unwrap_or_else(|| panic!("the {what}'s begin marker"));
+    let (block, _) = rest
+        .split_once(end)
+        .unwrap_or_else(|| panic!("the {what}'s end marker"));
     if std::env::var_os("REPRODUCTION_UPDATE").is_some() {
         rewrite(|text| {
             let (before, rest) = text.split_once(begin).expect("the block's begin marker");
@@ -595,17 +592,7 @@ fn every_fig5a_point_is_a_row_of_the_committed_diagram() {
     };
     let expected = fig5a::block(&rows, verdict);
     assert_eq!(expected.matches("| 5a-").count(), 84, "{expected}");
-    let text = reproduction();
-    let (before, rest) = text
-        .split_once(FIG5A_BEGIN)
-        .expect("the fig5a begin marker");
-    let (block, after) = rest.split_once(FIG5A_END).expect("the fig5a end marker");
-    generated(
-        (before, block, after),
-        (FIG5A_BEGIN, FIG5A_END),
-        &expected,
-        "Fig. 5a points",
-    );
+    generated((FIG5A_BEGIN, FIG5A_END), &expected, "Fig. 5a points");
 }
 
 /// Every definition chosen after the comparison lists its candidates' rows

@@ -195,15 +195,7 @@ fn the_fig5a_villi_are_fluid_and_its_folds_solid() {
         &["label", "phase", "sigma", "t1_rate_late"],
     )
     .unwrap();
-    let text = reproduction();
-    let (before, rest) = text.split_once(BEGIN).expect("the label-and-phase marker");
-    let (table, after) = rest.split_once(END).expect("its end marker");
-    generated(
-        (before, table, after),
-        (BEGIN, END),
-        &block(&summary),
-        "label and phase",
-    );
+    generated((BEGIN, END), &block(&summary), "label and phase");
 
     let count = |labels: &[&str], phase: &str| {
         let r = runs(&summary, labels);
